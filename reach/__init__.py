@@ -1,0 +1,1 @@
+"""Sets: trajectory simulation, reachable sets, return times and level-set solvers."""

@@ -1,0 +1,348 @@
+"""Model types of the workbench and the loading of model files.
+
+Three immutable systems (SPEC §1):
+
+* :class:`DoubleIntegrator` -- ``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]``.
+* :class:`PitchModel` -- the quadcopter pitch axis with four rotors, each an optional
+  first-order lag, rotor limits and hover trim.
+* :class:`LumpedModel` -- one lag on the angular acceleration (SPEC 1.3), derived from a
+  :class:`PitchModel` by :meth:`PitchModel.lumped`, never typed in by hand.
+
+Motors are numbered as Betaflight quad-X: 1 rear-right, 2 front-right, 3 rear-left,
+4 front-left, so ``Uq = w2 + w4 - w1 - w3`` (front minus aft).
+Rotor speeds are in eRPM as logged; everything else is SI.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+CONFIG_NAMES: tuple[str, ...] = ("aft", "half-aft", "neutral", "half-forward", "forward")
+ACTUATOR_SETS: tuple[str, ...] = ("default", "updated", "none")
+
+#: sign of each motor in Uq (front +, aft -), motors 1-4
+UQ_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+FRONT = np.array([False, True, False, True])
+
+
+class ModelError(ValueError):
+    """A model file or model parameter is invalid; the message names field, value and rule."""
+
+
+def _check(cond: bool, name: str, value: object, rule: str) -> None:
+    if not cond:
+        raise ModelError(f"{name} = {value!r} is invalid: {rule}")
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{name} = {value!r} is invalid: must be a number") from None
+    _check(math.isfinite(v), name, value, "must be finite")
+    return v
+
+
+@dataclass(frozen=True)
+class DoubleIntegrator:
+    """``x1' = x2, x2' = u`` with ``u in [u_lo, u_hi]``, ``u_lo < 0 < u_hi``.
+
+    Parameters
+    ----------
+    u_lo, u_hi : float
+        Input bounds (units of x2 per second; rad/s^2 for the no-lag quadcopter).
+    """
+
+    u_lo: float = -1.0
+    u_hi: float = 1.0
+
+    def __post_init__(self) -> None:
+        lo, hi = _finite("u_lo", self.u_lo), _finite("u_hi", self.u_hi)
+        _check(lo < 0.0, "u_lo", lo, "must be < 0 (the origin must be an equilibrium)")
+        _check(hi > 0.0, "u_hi", hi, "must be > 0 (the origin must be an equilibrium)")
+
+
+@dataclass(frozen=True)
+class LumpedModel:
+    """Lumped lag model ``theta' = q, q' = a, a' = (u - a) / tau``, ``u in [u_lo, u_hi]``.
+
+    Parameters
+    ----------
+    u_lo, u_hi : float
+        Bounds of the commanded angular acceleration [rad/s^2].
+    tau : float
+        Lag time constant [s], > 0.
+    name : str
+        Name of the pitch model it was derived from.
+    """
+
+    u_lo: float
+    u_hi: float
+    tau: float
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        DoubleIntegrator(self.u_lo, self.u_hi)
+        tau = _finite("tau", self.tau)
+        _check(tau > 0.0, "tau", tau, "must be > 0 s (use the no-lag double integrator instead)")
+
+    @property
+    def no_lag(self) -> DoubleIntegrator:
+        """The same bounds without the lag (tau -> 0)."""
+        return DoubleIntegrator(self.u_lo, self.u_hi)
+
+
+@dataclass(frozen=True)
+class PitchModel:
+    """Quadcopter pitch axis (SPEC 1.2).
+
+    Parameters
+    ----------
+    name : str
+    I_yy : float
+        Pitch inertia [kg m^2], > 0.
+    M0, M1, M2 : float
+        Moment model ``M_y = M0 + M1 * max(Uq, 0) + M2 * min(Uq, 0)`` [N m, N m/eRPM].
+    hover_eRPM : tuple of 4 floats
+        Hover trim speeds of motors 1-4 [eRPM].
+    tau_s : tuple of 4 floats or None
+        Rotor lag time constants of motors 1-4 [s]; ``None`` means no actuator dynamics.
+    rotor_min_eRPM, rotor_max_eRPM : float
+        Rotor speed and command limits [eRPM].
+    covariance : 3x3 tuple or None
+        Parameter covariance of (M0, M1, M2), if known.
+    actuator : str
+        Label of the tau set ("default", "updated", "none" or "file").
+    """
+
+    name: str
+    I_yy: float
+    M0: float
+    M1: float
+    M2: float
+    hover_eRPM: tuple[float, float, float, float]
+    tau_s: tuple[float, float, float, float] | None = None
+    rotor_min_eRPM: float = 200.0
+    rotor_max_eRPM: float = 2100.0
+    covariance: tuple[tuple[float, ...], ...] | None = field(default=None, compare=False)
+    actuator: str = "none"
+
+    def __post_init__(self) -> None:
+        _check(self.I_yy > 0 and math.isfinite(self.I_yy), "I_yy", self.I_yy, "must be > 0 kg m^2")
+        for k in ("M0", "M1", "M2"):
+            _finite(k, getattr(self, k))
+        _check(self.M1 > 0, "M1", self.M1, "must be > 0 N m/eRPM (pitch up must raise the moment)")
+        _check(self.M2 > 0, "M2", self.M2, "must be > 0 N m/eRPM (Uq_minus is signed, <= 0)")
+        lo = _finite("rotor_min_eRPM", self.rotor_min_eRPM)
+        hi = _finite("rotor_max_eRPM", self.rotor_max_eRPM)
+        _check(0 <= lo < hi, "rotor_min_eRPM/rotor_max_eRPM", (lo, hi), "need 0 <= min < max")
+        _check(len(self.hover_eRPM) == 4, "hover_eRPM", self.hover_eRPM, "needs 4 values")
+        for i, w in enumerate(self.hover_eRPM):
+            w = _finite(f"hover_eRPM[{i}]", w)
+            _check(lo <= w <= hi, f"hover_eRPM[{i}]", w, f"must lie in [{lo}, {hi}] eRPM")
+        if self.tau_s is not None:
+            _check(len(self.tau_s) == 4, "tau_s", self.tau_s, "needs 4 values (motors 1-4)")
+            for i, t in enumerate(self.tau_s):
+                t = _finite(f"tau_s[{i}]", t)
+                _check(t > 0, f"tau_s[{i}]", t, "must be > 0 s")
+        u_lo = (self.M0 - self.M2 * self.uq_max) / self.I_yy
+        u_hi = (self.M0 + self.M1 * self.uq_max) / self.I_yy
+        _check(u_lo < 0 < u_hi, "M0", self.M0,
+               f"too large for the moment model: bang accelerations [{u_lo:.3g}, {u_hi:.3g}] "
+               "rad/s^2 must bracket 0")
+
+    # --- derived quantities -----------------------------------------------------------
+    @property
+    def has_lag(self) -> bool:
+        return self.tau_s is not None
+
+    @property
+    def uq_max(self) -> float:
+        """Largest |Uq| [eRPM]: front rotors at max, aft at min (``2 (max - min)``)."""
+        return 2.0 * (self.rotor_max_eRPM - self.rotor_min_eRPM)
+
+    @property
+    def hover(self) -> np.ndarray:
+        """Hover trim speeds, shape (4,) [eRPM]."""
+        return np.asarray(self.hover_eRPM, dtype=float)
+
+    def bang_commands(self, sign: float) -> np.ndarray:
+        """Rotor commands of a bang input, shape (4,) [eRPM].
+
+        ``sign = +1`` (pitch up) sets the front rotors to the maximum and the aft rotors to the
+        minimum; ``-1`` the reverse; ``0`` commands hover trim.
+        """
+        if sign == 0:
+            return self.hover
+        front_hi = sign > 0
+        hi, lo = self.rotor_max_eRPM, self.rotor_min_eRPM
+        return np.where(FRONT == front_hi, hi, lo).astype(float)
+
+    def moment(self, w: np.ndarray) -> np.ndarray:
+        """Pitching moment ``M_y`` [N m] of rotor speeds ``w`` [eRPM], shape (..., 4) -> (...)."""
+        uq = np.asarray(w) @ UQ_SIGNS
+        return self.moment_of_uq(uq)
+
+    def moment_of_uq(self, uq: np.ndarray) -> np.ndarray:
+        """``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` [N m] for ``Uq`` [eRPM]."""
+        uq = np.asarray(uq, dtype=float)
+        return self.M0 + self.M1 * np.maximum(uq, 0.0) + self.M2 * np.minimum(uq, 0.0)
+
+    @property
+    def hover_moment(self) -> float:
+        """Moment at hover trim [N m]; close to zero for a trimmed model."""
+        return float(self.moment(self.hover))
+
+    @property
+    def u_hi(self) -> float:
+        """Pitch-up angular acceleration [rad/s^2] (SPEC 1.3)."""
+        return (self.M0 + self.M1 * self.uq_max) / self.I_yy
+
+    @property
+    def u_lo(self) -> float:
+        """Pitch-down angular acceleration [rad/s^2] (SPEC 1.3), < 0."""
+        return (self.M0 - self.M2 * self.uq_max) / self.I_yy
+
+    @property
+    def tau_mean(self) -> float | None:
+        return None if self.tau_s is None else float(np.mean(self.tau_s))
+
+    def lumped(self) -> LumpedModel | DoubleIntegrator:
+        """The lumped model of SPEC 1.3 (a :class:`DoubleIntegrator` without actuator lag)."""
+        if self.tau_s is None:
+            return DoubleIntegrator(self.u_lo, self.u_hi)
+        return LumpedModel(self.u_lo, self.u_hi, self.tau_mean, name=self.name)
+
+    def with_actuator(self, actuator: str) -> PitchModel:
+        """A copy with the tau set ``"default"``, ``"updated"`` or ``"none"``."""
+        return replace(self, tau_s=load_tau_set(actuator), actuator=actuator)
+
+    def to_toml(self) -> str:
+        """The model in the model-file schema (loads back with :func:`load_model`)."""
+        def arr(v):
+            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+        lines = [
+            f'name = "{self.name}"',
+            f"I_yy = {self.I_yy!r}",
+            f"M0 = {self.M0!r}",
+            f"M1 = {self.M1!r}",
+            f"M2 = {self.M2!r}",
+            f"hover_eRPM = {arr(self.hover_eRPM)}",
+            f"rotor_min_eRPM = {self.rotor_min_eRPM!r}",
+            f"rotor_max_eRPM = {self.rotor_max_eRPM!r}",
+        ]
+        if self.tau_s is not None:
+            lines.append(f"tau_s = {arr(self.tau_s)}")
+        if self.covariance is not None:
+            lines += ["", "[covariance]", "matrix = ["]
+            lines += [f"    {arr(row)}," for row in self.covariance]
+            lines.append("]")
+        return "\n".join(lines) + "\n"
+
+
+# --- loading --------------------------------------------------------------------------
+def _read_toml(text: str, origin: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"{origin}: not valid TOML ({exc})") from None
+
+
+def load_tau_set(actuator: str) -> tuple[float, float, float, float] | None:
+    """Time constants [s] of motors 1-4 for ``"default"`` or ``"updated"``; None for ``"none"``."""
+    if actuator == "none":
+        return None
+    if actuator not in ACTUATOR_SETS:
+        raise ModelError(f"actuator = {actuator!r} is invalid: choose one of "
+                         f"{', '.join(ACTUATOR_SETS)}")
+    text = resources.files("sysid").joinpath(f"data/actuators/{actuator}.toml").read_text()
+    return tuple(float(t) for t in _read_toml(text, actuator)["tau_s"])
+
+
+def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
+    """Build a :class:`PitchModel` from a parsed model file (see the shipped TOML files)."""
+    required = ("I_yy", "M0", "M1", "M2", "hover_eRPM")
+    for k in required:
+        if k not in d:
+            raise ModelError(f"{origin}: missing field {k!r} (required: {', '.join(required)})")
+    hover = d["hover_eRPM"]
+    if not isinstance(hover, list) or len(hover) != 4:
+        raise ModelError(f"{origin}: hover_eRPM = {hover!r} is invalid: needs a list of 4 values")
+    tau = d.get("tau_s")
+    if tau is not None and (not isinstance(tau, list) or len(tau) != 4):
+        raise ModelError(f"{origin}: tau_s = {tau!r} is invalid: needs a list of 4 values")
+    cov = d.get("covariance", {}).get("matrix")
+    if cov is not None:
+        c = np.asarray(cov, dtype=float)
+        if c.shape != (3, 3) or not np.all(np.isfinite(c)):
+            raise ModelError(f"{origin}: covariance.matrix is invalid: needs a finite 3x3 matrix")
+        cov = tuple(tuple(float(x) for x in row) for row in c)
+    try:
+        return PitchModel(
+            name=str(d.get("name", origin)),
+            I_yy=_finite("I_yy", d["I_yy"]),
+            M0=_finite("M0", d["M0"]),
+            M1=_finite("M1", d["M1"]),
+            M2=_finite("M2", d["M2"]),
+            hover_eRPM=tuple(_finite(f"hover_eRPM[{i}]", w) for i, w in enumerate(hover)),
+            tau_s=None if tau is None else tuple(_finite(f"tau_s[{i}]", t)
+                                                 for i, t in enumerate(tau)),
+            rotor_min_eRPM=_finite("rotor_min_eRPM", d.get("rotor_min_eRPM", 200.0)),
+            rotor_max_eRPM=_finite("rotor_max_eRPM", d.get("rotor_max_eRPM", 2100.0)),
+            covariance=cov,
+            actuator="file" if tau is not None else "none",
+        )
+    except ModelError as exc:
+        raise ModelError(f"{origin}: {exc}") from None
+
+
+def load_model(spec: str | Path, actuator: str | None = "default") -> PitchModel:
+    """Load a thesis configuration by name or a model TOML file by path.
+
+    Parameters
+    ----------
+    spec : str or Path
+        One of :data:`CONFIG_NAMES`, or a path to a model file in the same schema.
+    actuator : {"default", "updated", "none"} or None
+        Tau set to use. ``None`` keeps the file's own ``tau_s`` (or ``"default"`` when the file
+        has none).
+
+    Examples
+    --------
+    >>> m = load_model("neutral", "none")
+    >>> round(m.u_hi, 1)
+    408.4
+    """
+    spec_s = str(spec)
+    if spec_s in CONFIG_NAMES:
+        text = resources.files("sysid").joinpath(f"data/configs/{spec_s}.toml").read_text()
+        model = model_from_dict(_read_toml(text, spec_s), spec_s)
+    else:
+        path = Path(spec_s)
+        if not path.suffix == ".toml" and not path.exists():
+            raise ModelError(f"unknown model {spec_s!r}: use one of {', '.join(CONFIG_NAMES)} "
+                             "or a path to a model .toml file")
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ModelError(f"cannot read model file {spec_s}: {exc.strerror}") from None
+        model = model_from_dict(_read_toml(text, spec_s), spec_s)
+    if actuator is None:
+        return model if model.tau_s is not None else model.with_actuator("default")
+    return model.with_actuator(actuator)
+
+
+def builtin_models(actuator: str = "default") -> list[PitchModel]:
+    """The five thesis configurations, aft to forward."""
+    return [load_model(n, actuator) for n in CONFIG_NAMES]

@@ -1,0 +1,1 @@
+"""Application layer: closed-form references, metrics, experiments, reports and the `sfe` CLI."""

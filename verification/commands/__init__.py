@@ -1,0 +1,1 @@
+"""Subcommands of `sfe`, one module each (discovered by verification.cli)."""

@@ -1,0 +1,35 @@
+"""`sfe simulate`: one constant bang input from hover trim."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reach.simulate import SCHEMES, constant_input
+from verification.cli_common import add_model_args, add_output_args, emit, positive_float
+
+
+def register(sub) -> None:
+    p = sub.add_parser("simulate", help="simulate a constant pitch-up/down input from hover",
+                       description="End state after a constant bang input from hover trim.")
+    add_model_args(p)
+    p.add_argument("--input", choices=("up", "down"), required=True,
+                   help="up: front rotors max, aft min; down: the reverse")
+    p.add_argument("--T", type=positive_float, required=True, help="window [s]")
+    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (default 0.001)")
+    p.add_argument("--scheme", choices=SCHEMES, default="euler",
+                   help="euler: thesis semi-implicit Euler (default); exact: exact ZOH")
+    add_output_args(p, out=False)
+    p.set_defaults(func=run)
+
+
+def run(args) -> None:
+    from sysid.models import load_model
+
+    m = load_model(args.model, args.actuator)
+    r = constant_input(m, 1 if args.input == "up" else -1, args.T, args.dt, args.scheme)
+    out = {"theta_deg": float(np.degrees(r.theta[0])), "q_deg_s": float(np.degrees(r.q[0])),
+           "a_rad_s2": float(r.moment[0] / m.I_yy), "T_s": float(r.t[0]),
+           "model": m.name, "actuator": m.actuator, "scheme": args.scheme, "dt_s": args.dt}
+    emit(args, out, f"{m.name} ({m.actuator}) {args.input} for {out['T_s']:g} s: "
+         f"theta = {out['theta_deg']:.2f} deg, q = {out['q_deg_s']:.2f} deg/s, "
+         f"a = {out['a_rad_s2']:.2f} rad/s^2")
