@@ -1,0 +1,1 @@
+"""Optimal control: analytic minimum-time laws, switching surfaces, direct multiple shooting."""

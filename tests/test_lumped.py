@@ -1,0 +1,107 @@
+import numpy as np
+import pytest
+from scipy.linalg import expm
+from scipy.optimize import linprog
+
+from ocp.double_integrator import time_to_origin
+from ocp.lumped import flow, follow_arcs, min_time
+from sysid.models import CONFIG_NAMES, LumpedModel, load_model
+
+
+def random_states(m, n, seed):
+    rng = np.random.default_rng(seed)
+    return (rng.uniform(-2.5, 2.5, n), rng.uniform(-45, 45, n), rng.uniform(m.u_lo, m.u_hi, n))
+
+
+def A_B(tau):
+    A = np.array([[0, 1, 0], [0, 0, 1], [0, 0, -1 / tau]], float)
+    return A, np.array([0, 0, 1 / tau])
+
+
+def test_flow_matches_matrix_exponential():
+    tau, u, t = 0.05, 300.0, 0.037
+    A, B = A_B(tau)
+    x0 = np.array([0.3, -2.0, 50.0])
+    M = expm(np.block([[A, B[:, None]], [np.zeros((1, 4))]]) * t)
+    ref = M[:3, :3] @ x0 + M[:3, 3] * u
+    np.testing.assert_allclose(flow(*x0, u, t, tau), ref, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", CONFIG_NAMES)
+def test_arcs_reach_origin(name):
+    m = load_model(name, "default").lumped()
+    th, q, a = random_states(m, 1500, 7)
+    sol = min_time(m, th, q, a)
+    assert np.all(np.isfinite(sol.time))
+    assert np.all(sol.arc_t >= 0)
+    np.testing.assert_allclose(sol.arc_t.sum(axis=1), sol.time, rtol=1e-12)
+    end = np.stack(follow_arcs(th, q, a, sol.arc_u, sol.arc_t, m.tau))
+    assert np.max(np.abs(end)) < 1e-6
+    # arcs alternate bounds: uA, uB, uA
+    assert np.all(sol.arc_u[:, 0] == sol.arc_u[:, 2]) and np.all(sol.arc_u[:, 0] != sol.arc_u[:, 1])
+
+
+def lp_min_time(x0, m, t_guess, n=300):
+    """Independent check: bisection on T of LP feasibility over piecewise-constant inputs."""
+    A, B = A_B(m.tau)
+
+    def feasible(T):
+        h = T / n
+        M = expm(np.block([[A, B[:, None]], [np.zeros((1, 4))]]) * h)
+        Ad, Bd = M[:3, :3], M[:3, 3]
+        cols, P = [], np.eye(3)
+        for _ in range(n):
+            cols.append(P @ Bd)
+            P = Ad @ P
+        G = np.column_stack(cols[::-1])           # x_N = Ad^n x0 + G u
+        r = linprog(np.zeros(n), A_eq=G, b_eq=-P @ x0, bounds=[(m.u_lo, m.u_hi)] * n,
+                    method="highs")
+        return r.status == 0
+
+    lo, hi = 0.8 * t_guess, 1.1 * t_guess
+    assert not feasible(lo) and feasible(hi)
+    for _ in range(16):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    return hi
+
+
+def test_no_faster_control_exists():
+    m = load_model("half-aft", "default").lumped()
+    th, q, a = random_states(m, 12, 11)
+    sol = min_time(m, th, q, a)
+    for i in range(th.size):
+        t_lp = lp_min_time(np.array([th[i], q[i], a[i]]), m, sol.time[i])
+        # the LP searches every piecewise-constant input on a 300-step grid: never faster,
+        # and only slower by the grid resolution
+        assert t_lp >= sol.time[i] * (1 - 1e-4)
+        assert t_lp <= sol.time[i] * (1 + 0.02)
+
+
+def test_converges_to_double_integrator_as_tau_vanishes():
+    base = load_model("aft", "none")
+    rng = np.random.default_rng(2)
+    th, q = rng.uniform(-2, 2, 500), rng.uniform(-30, 30, 500)
+    t_di = time_to_origin(th, q, base.u_lo, base.u_hi)[0]
+    errs = []
+    for tau in (1e-2, 1e-3, 1e-4):
+        sol = min_time(LumpedModel(base.u_lo, base.u_hi, tau), th, q, 0.0)
+        errs.append(np.max(np.abs(sol.time - t_di)))
+    # near the switching curve the lag makes the vehicle brake ~tau late; correcting the
+    # O(tau) overshoot costs O(sqrt(tau)), so the worst case converges like sqrt(tau)
+    assert errs[0] / errs[1] > 2.5 and errs[1] / errs[2] > 2.5
+    assert errs[2] < 5e-3
+
+
+def test_wraps_reduce_time():
+    m = load_model("neutral").lumped()
+    th = np.radians([190.0, -185.0, 10.0])
+    plain, wrapped = min_time(m, th, 0.0, 0.0), min_time(m, th, 0.0, 0.0, wraps=1)
+    assert np.all(wrapped.time <= plain.time + 1e-12)
+    assert wrapped.time[0] < plain.time[0] and wrapped.wrap[0] == 1 and wrapped.wrap[1] == -1
+    assert wrapped.time[2] == plain.time[2]
+
+
+def test_nonfinite_rejected():
+    with pytest.raises(ValueError, match="finite"):
+        min_time(load_model("aft").lumped(), [np.nan], [0.0])
