@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from sysid.models import UQ_SIGNS, PitchModel
+from sysid.models import UQ_SIGNS, DoubleIntegrator, PitchModel
 
 SCHEMES = ("euler", "exact")
 
@@ -234,3 +234,42 @@ def constant_input(model: PitchModel, sign: int, T: float, dt: float = 0.001,
                    scheme: str = "euler") -> SimResult:
     """End state of one trajectory under a constant bang input ``sign`` (+1 up, -1 down)."""
     return simulate(model, np.full((n_steps(T, dt), 1), float(sign)), dt, scheme=scheme)
+
+
+def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: float, *,
+                               scheme: str = "euler", x1: np.ndarray | float = 0.0,
+                               x2: np.ndarray | float = 0.0
+                               ) -> tuple[np.ndarray, np.ndarray]:
+    """End states of ``n`` double-integrator trajectories under bang signs.
+
+    Parameters
+    ----------
+    model : DoubleIntegrator
+    signs : array, shape (n_steps, n)
+        +1 applies ``u_hi``, -1 ``u_lo``, 0 no input.
+    dt : float
+        Step [s].
+    scheme : {"euler", "exact"}
+        Semi-implicit Euler as the thesis (``x2 += dt u; x1 += dt x2``), or the exact flow.
+    x1, x2 : float or array (n,)
+        Initial state (default the origin).
+
+    Returns
+    -------
+    x1, x2 : arrays (n,)
+    """
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme = {scheme!r} is invalid: choose one of {', '.join(SCHEMES)}")
+    signs = np.asarray(signs, dtype=float)
+    n = signs.shape[1]
+    x1 = np.broadcast_to(np.asarray(x1, float), (n,)).copy()
+    x2 = np.broadcast_to(np.asarray(x2, float), (n,)).copy()
+    for s in signs:
+        u = np.where(s > 0, model.u_hi, np.where(s < 0, model.u_lo, 0.0))
+        if scheme == "euler":
+            x2 = x2 + dt * u
+            x1 = x1 + dt * x2
+        else:
+            x1 = x1 + dt * x2 + 0.5 * dt * dt * u
+            x2 = x2 + dt * u
+    return x1, x2

@@ -1,0 +1,185 @@
+"""Forward reachable sets by Monte Carlo (SPEC §2).
+
+Samplers produce bang-bang sign sequences, shape (n_steps, n_traj):
+
+``thesis``
+    The thesis sampler as SPEC §2 reads it: stride ``s = round(100 / N_switch)`` steps,
+    occasions at steps 0, s, 2s, ... (``N`` occasions); the first input is +-1 with equal
+    probability and at every later occasion the input flips with probability ``p_s``, where
+    ``p_c = (1 - p_s)^N``.
+``switch`` (default)
+    Pontryagin's boundary structure: bang-bang with one switch (optionally two) at a switch
+    step drawn uniformly (stratified over the window, so the boundary is covered evenly), half
+    of the trajectories starting with each sign. Trajectories 0 and 1 are the constant
+    pitch-up and pitch-down inputs (the set's corners).
+
+End states are (theta, q) at ``T``; the set is their hull or alpha shape (:mod:`reach.geometry`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from reach.geometry import boundary, metrics
+from reach.simulate import n_steps, simulate, simulate_double_integrator
+from sysid.models import DoubleIntegrator, PitchModel
+
+SAMPLERS = ("switch", "thesis")
+
+
+def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
+                 rng: np.random.Generator) -> np.ndarray:
+    """Thesis sampler signs, shape (k, n_traj).
+
+    Parameters
+    ----------
+    n_traj : int
+    k : int
+        Steps in the window.
+    p_c : float
+        Probability in (0, 1] that a trajectory never flips.
+    n_switch : float
+        Sampling percentage in (0, 100]: stride ``round(100 / n_switch)`` steps.
+    rng : numpy Generator
+    """
+    if not 0 < p_c <= 1:
+        raise ValueError(f"p_c = {p_c!r} is invalid: must be in (0, 1]")
+    if not 0 < n_switch <= 100:
+        raise ValueError(f"n_switch = {n_switch!r} is invalid: must be in (0, 100] percent")
+    stride = max(1, int(round(100.0 / n_switch)))
+    occasions = np.arange(0, k, stride)
+    p_s = 1.0 - p_c ** (1.0 / occasions.size)
+    first = rng.choice([-1.0, 1.0], size=n_traj)
+    flips = rng.random((occasions.size, n_traj)) < p_s
+    flips[0] = False
+    at_occasion = first * np.where(np.cumsum(flips, axis=0) % 2 == 1, -1.0, 1.0)
+    step_to_occasion = np.searchsorted(occasions, np.arange(k), side="right") - 1
+    return at_occasion[step_to_occasion]
+
+
+def switch_signs(n_traj: int, k: int, rng: np.random.Generator, switches: int = 1
+                 ) -> np.ndarray:
+    """Boundary sampler signs, shape (k, n_traj); columns 0 and 1 are constant up and down.
+
+    Switch steps are stratified-uniform over ``0..k`` (a switch at step ``k`` means none).
+    """
+    if switches not in (1, 2):
+        raise ValueError(f"switches = {switches!r} is invalid: choose 1 or 2")
+    if n_traj < 3:
+        raise ValueError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+    m = n_traj - 2
+    start = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
+    # stratified: trajectory j of each sign gets a switch time in its own slice of [0, 1)
+    rank = np.arange(m) // 2
+    per_sign = np.array([np.sum(start > 0), np.sum(start < 0)])
+    strata = np.where(start > 0, per_sign[0], per_sign[1])
+    frac = (rank + rng.random(m)) / strata
+    steps = np.arange(k)[:, None]
+    if switches == 1:
+        sw = np.floor(frac * (k + 1)).astype(int)
+        sign = np.where(steps < sw[None, :], start, -start)
+    else:
+        second = rng.random(m)
+        t_a, t_b = np.minimum(frac, second), np.maximum(frac, second)
+        sa, sb = np.floor(t_a * (k + 1)).astype(int), np.floor(t_b * (k + 1)).astype(int)
+        inside = (steps >= sa[None, :]) & (steps < sb[None, :])
+        sign = np.where(inside, -start, start)
+    const = np.column_stack([np.ones(k), -np.ones(k)])
+    return np.hstack([const, sign])
+
+
+@dataclass(frozen=True)
+class FrsSample:
+    """End states of a Monte Carlo FRS run.
+
+    Attributes
+    ----------
+    theta, q : (n,) end angle [rad] and rate [rad/s] (``x1, x2`` for a double integrator)
+    a : (n,) end angular acceleration [rad/s^2] (the input for a double integrator)
+    params : run parameters (model, T, dt, sampler, seed, ...)
+    """
+
+    theta: np.ndarray
+    q: np.ndarray
+    a: np.ndarray
+    params: dict = field(default_factory=dict)
+
+    @property
+    def points(self) -> np.ndarray:
+        """End states (n, 2) in (theta, q)."""
+        return np.column_stack([self.theta, self.q])
+
+
+def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
+               p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> np.ndarray:
+    """Signs (k, n_traj) of the named sampler."""
+    if n_traj < 3:
+        raise ValueError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+    if sampler == "thesis":
+        return thesis_signs(n_traj, k, p_c, n_switch, rng)
+    if sampler == "switch":
+        return switch_signs(n_traj, k, rng, switches)
+    raise ValueError(f"sampler = {sampler!r} is invalid: choose one of {', '.join(SAMPLERS)}")
+
+
+def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
+               scheme: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(theta, q, a) at the end of bang-bang runs from hover (or the origin)."""
+    if isinstance(model, DoubleIntegrator):
+        x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme)
+        last = signs[-1]
+        return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0))
+    r = simulate(model, signs, dt, scheme=scheme)
+    return r.theta, r.q, r.moment / model.I_yy
+
+
+def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *,
+           sampler: str = "switch", dt: float = 0.001, scheme: str = "euler", seed: int = 0,
+           p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> FrsSample:
+    """Monte Carlo end states of the FRS from hover.
+
+    Parameters
+    ----------
+    model : PitchModel or DoubleIntegrator
+    T : float
+        Window [s].
+    n_traj : int
+        Trajectories (>= 3).
+    sampler : {"switch", "thesis"}
+    dt : float
+        Step [s].
+    scheme : {"euler", "exact"}
+    seed : int
+        Seed of the numpy Generator.
+    p_c, n_switch : float
+        Thesis sampler settings (SPEC §2).
+    switches : {1, 2}
+        Switch sampler: switches per trajectory.
+
+    Examples
+    --------
+    >>> from sysid import load_model
+    >>> s = sample(load_model("neutral", "none"), 0.1, 200)
+    >>> s.points.shape
+    (200, 2)
+    """
+    k = n_steps(T, dt)
+    rng = np.random.default_rng(seed)
+    signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)
+    theta, q, a = end_states(model, signs, dt, scheme)
+    name = getattr(model, "name", "double-integrator")
+    params = {"model": name, "actuator": getattr(model, "actuator", "none"), "T_s": k * dt,
+              "dt_s": dt, "n_traj": n_traj, "sampler": sampler, "scheme": scheme, "seed": seed}
+    if sampler == "thesis":
+        params.update(p_c=p_c, n_switch_pct=n_switch)
+    else:
+        params.update(switches=switches)
+    return FrsSample(theta, q, a, params)
+
+
+def estimate(s: FrsSample, method: str = "hull", alpha: float = 0.001):
+    """Boundary region and :class:`~reach.geometry.SetMetrics` of a sample."""
+    region = boundary(s.points, method, alpha)
+    return region, metrics(region, s.points)
