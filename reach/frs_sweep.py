@@ -1,0 +1,57 @@
+"""FRS sweeps over models, actuator sets and time windows (SPEC §2), with the thesis' % changes.
+
+Each row holds the set metrics of one (model, actuator, T); the derived columns are the %
+change of the area and extremes versus the neutral configuration (same actuator and T) and
+versus no actuator dynamics (same model and T).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+from reach.frs import estimate, sample
+from sysid.models import CONFIG_NAMES, load_model
+
+WINDOWS = (0.05, 0.1, 0.15, 0.2)
+COMPARED = ("area_rad2_s", "theta_min_deg", "theta_max_deg", "q_min_deg_s", "q_max_deg_s")
+
+
+def pct_change(value: float, base: float) -> float:
+    """``100 (value - base) / |base|``."""
+    return 100.0 * (value - base) / abs(base)
+
+
+def sweep(models: Iterable[str] = CONFIG_NAMES,
+          actuators: Iterable[str] = ("none", "default", "updated"),
+          windows: Iterable[float] = WINDOWS, *, n_traj: int = 1000, sampler: str = "switch",
+          dt: float = 0.001, seed: int = 0, boundary_method: str = "hull", alpha: float = 0.001,
+          p_c: float = 0.1, n_switch: float = 100.0,
+          progress: Callable[[Iterable], Iterable] = lambda it: it) -> list[dict]:
+    """FRS metrics for every combination, with % changes.
+
+    Returns
+    -------
+    list of dict
+        ``model``, ``actuator``, ``T_s``, the `sfe frs` metric keys, and
+        ``pct_vs_neutral_<key>`` / ``pct_vs_no_actuator_<key>`` for the keys in
+        :data:`COMPARED` (None where the base is not in the sweep).
+    """
+    combos = [(m, a, T) for m in models for a in actuators for T in windows]
+    rows = []
+    for name, act, T in progress(combos):
+        model = load_model(name, act)
+        s = sample(model, T, n_traj, sampler=sampler, dt=dt, seed=seed, p_c=p_c,
+                   n_switch=n_switch)
+        _, mt = estimate(s, boundary_method, alpha)
+        rows.append({"model": model.name, "actuator": act, "T_s": T, **mt.to_dict(),
+                     "n_traj": n_traj, "sampler": sampler, "dt_s": dt, "seed": seed})
+    index = {(r["model"], r["actuator"], r["T_s"]): r for r in rows}
+    for r in rows:
+        neutral = index.get(("neutral", r["actuator"], r["T_s"]))
+        nolag = index.get((r["model"], "none", r["T_s"]))
+        for key in COMPARED:
+            r[f"pct_vs_neutral_{key}"] = None if neutral is None else pct_change(r[key],
+                                                                                 neutral[key])
+            r[f"pct_vs_no_actuator_{key}"] = None if nolag is None else pct_change(r[key],
+                                                                                  nolag[key])
+    return rows

@@ -1,0 +1,101 @@
+"""The thesis' MC-parameter tuning routine for the thesis sampler (SPEC §2).
+
+For every setting ``(p_c, N_switch)`` and realization the FRS is estimated; per setting the mean
+and spread of the area and of the four extremes are reported. A setting counts as converged when
+its mean extremes are within ``tol`` of the set's true extremes, which for bang-bang inputs are
+the constant-input corners (the constant up/down trajectories end at the extreme angle and
+rate). The chosen setting is the converged one with the largest mean area.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+
+import numpy as np
+
+from reach.frs import end_states, make_signs
+from reach.geometry import boundary
+from reach.simulate import n_steps
+from sysid.models import DoubleIntegrator, PitchModel
+
+#: thesis grid (SPEC §2)
+PC_GRID = (0.001, 0.01, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+NSWITCH_GRID = (10, 20, 30, 40, 50, 60, 70, 80, 90, 100)
+EXTREMES = ("theta_min", "theta_max", "q_min", "q_max")
+
+
+def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: str = "euler"
+            ) -> dict[str, float]:
+    """True extremes of the bang-bang FRS: the constant-input end states [rad, rad/s]."""
+    k = n_steps(T, dt)
+    th, q, _ = end_states(model, np.column_stack([np.ones(k), -np.ones(k)]), dt, scheme)
+    return {"theta_min": float(th[1]), "theta_max": float(th[0]),
+            "q_min": float(q[1]), "q_max": float(q[0])}
+
+
+def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.001,
+         n_traj: int = 1000, realizations: int = 10, pc_grid: Iterable[float] = PC_GRID,
+         nswitch_grid: Iterable[float] = NSWITCH_GRID, seed: int = 0, tol: float = 0.01,
+         boundary_method: str = "hull", alpha: float = 0.001, scheme: str = "euler",
+         progress: Callable[[Iterable], Iterable] = lambda it: it) -> dict:
+    """Run the tuning grid.
+
+    Parameters
+    ----------
+    model : PitchModel or DoubleIntegrator
+    T, dt : float
+        Window and step [s].
+    n_traj, realizations : int
+        Trajectories per set, sets per setting.
+    pc_grid, nswitch_grid : iterables
+        ``p_c`` in (0, 1] and ``N_switch`` in (0, 100] [%].
+    seed : int
+        Base seed; setting ``i`` uses ``seed + i`` (all realizations in one batch).
+    tol : float
+        Relative tolerance on the extremes for "converged".
+    progress : callable
+        Wraps the iteration over settings (a progress bar).
+
+    Returns
+    -------
+    dict
+        ``rows`` (one per setting: ``p_c``, ``n_switch_pct``, ``area_mean``, ``area_std``, and
+        mean/std of each extreme, ``converged``), ``best`` (the chosen row), ``corners``.
+    """
+    k = n_steps(T, dt)
+    pcs, nss = list(pc_grid), list(nswitch_grid)
+    for pc in pcs:
+        if not 0 < pc <= 1:
+            raise ValueError(f"p_c = {pc!r} is invalid: must be in (0, 1]")
+    for ns in nss:
+        if not 0 < ns <= 100:
+            raise ValueError(f"n_switch = {ns!r} is invalid: must be in (0, 100] percent")
+    ref = corners(model, T, dt, scheme)
+    settings = [(pc, ns) for pc in pcs for ns in nss]
+    rows = []
+    for i, (pc, ns) in enumerate(progress(settings)):
+        rng = np.random.default_rng(seed + i)
+        signs = make_signs("thesis", n_traj * realizations, k, rng, p_c=pc, n_switch=ns)
+        th, q, _ = end_states(model, signs, dt, scheme)
+        th, q = th.reshape(realizations, n_traj), q.reshape(realizations, n_traj)
+        areas = np.array([boundary(np.column_stack([th[r], q[r]]), boundary_method, alpha).area
+                          for r in range(realizations)])
+        ext = {"theta_min": th.min(axis=1), "theta_max": th.max(axis=1),
+               "q_min": q.min(axis=1), "q_max": q.max(axis=1)}
+        row = {"p_c": pc, "n_switch_pct": ns, "area_mean": float(areas.mean()),
+               "area_std": float(areas.std(ddof=1)) if realizations > 1 else 0.0}
+        conv = True
+        for key, v in ext.items():
+            row[f"{key}_mean"] = float(v.mean())
+            row[f"{key}_std"] = float(v.std(ddof=1)) if realizations > 1 else 0.0
+            conv &= abs(v.mean() - ref[key]) <= tol * abs(ref[key])
+        row["converged"] = bool(conv)
+        rows.append(row)
+    pool = [r for r in rows if r["converged"]] or rows
+    best = max(pool, key=lambda r: r["area_mean"])
+    return {"rows": rows, "best": best, "corners": ref,
+            "params": {"T_s": k * dt, "dt_s": dt, "n_traj": n_traj,
+                       "realizations": realizations, "seed": seed, "tol": tol,
+                       "boundary": boundary_method, "alpha": alpha, "scheme": scheme,
+                       "model": getattr(model, "name", "double-integrator"),
+                       "actuator": getattr(model, "actuator", "none")}}

@@ -1,0 +1,124 @@
+"""`sfe frs`: Monte Carlo forward reachable set from hover (SPEC §2)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from reach.frs import SAMPLERS, estimate, sample
+from reach.geometry import BOUNDARIES
+from reach.simulate import SCHEMES
+from verification import io
+from verification.cli_common import (
+    add_model_args,
+    add_output_args,
+    emit,
+    int_at_least,
+    models_from_args,
+    nonneg_float,
+    positive_float,
+    progress,
+)
+from verification.plots import frs_figure
+
+
+def probability(text: str) -> float:
+    v = positive_float(text)
+    if v > 1:
+        raise argparse.ArgumentTypeError(f"{text} must be in (0, 1]")
+    return v
+
+
+def percent(text: str) -> float:
+    v = positive_float(text)
+    if v > 100:
+        raise argparse.ArgumentTypeError(f"{text} must be in (0, 100]")
+    return v
+
+
+def add_sampler_args(p: argparse.ArgumentParser) -> None:
+    """Sampler and boundary options shared by the FRS commands."""
+    p.add_argument("--sampler", choices=SAMPLERS, default="switch",
+                   help="switch: one-switch boundary sampler (default); thesis: p_c/N_switch")
+    p.add_argument("--pc", type=probability, default=0.1,
+                   help="thesis sampler: probability in (0, 1] of never switching (0.1)")
+    p.add_argument("--n-switch", type=percent, default=100.0,
+                   help="thesis sampler: sampling percentage in (0, 100] (100)")
+    p.add_argument("--switches", type=int, choices=(1, 2), default=1,
+                   help="switch sampler: switches per trajectory (1)")
+    p.add_argument("--boundary", choices=BOUNDARIES, default="hull",
+                   help="hull (default) or alpha shape")
+    p.add_argument("--alpha", type=nonneg_float, default=0.001,
+                   help="alpha-shape parameter in rad units (0.001, the thesis')")
+    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (0.001)")
+    p.add_argument("--scheme", choices=SCHEMES, default="euler", help="integration (euler)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("frs", help="Monte Carlo forward reachable set from hover",
+                       description="Monte Carlo FRS of bang-bang inputs from hover (SPEC §2).")
+    add_model_args(p, multiple=True)
+    p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
+    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    p.add_argument("--realizations", type=int_at_least(1), default=1,
+                   help="independent sets (seeds seed..seed+R-1); metrics are their means")
+    add_sampler_args(p)
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def _one(model, args, bar):
+    t0 = time.perf_counter()
+    results = []
+    for r in bar:
+        s = sample(model, args.T, args.n_traj, sampler=args.sampler, dt=args.dt,
+                   scheme=args.scheme, seed=args.seed + r, p_c=args.pc, n_switch=args.n_switch,
+                   switches=args.switches)
+        region, mt = estimate(s, args.boundary, args.alpha)
+        results.append((s, region, mt.to_dict()))
+    wall = (time.perf_counter() - t0) / len(results)
+    s, region, summary = results[0]
+    if len(results) > 1:
+        for key in list(summary):
+            vals = np.array([res[2][key] for res in results], dtype=float)
+            summary[key] = vals.mean(axis=0).tolist() if vals.ndim > 1 else float(vals.mean())
+            if vals.ndim == 1:
+                summary[f"{key}_std"] = float(vals.std(ddof=1))
+    summary.update(n_traj=args.n_traj, wall_s=wall, realizations=len(results),
+                   params=s.params | {"boundary": args.boundary, "alpha": args.alpha})
+    return s, region, summary
+
+
+def run(args) -> None:
+    models = models_from_args(args)
+    sets, summaries = [], []
+    for m in models:
+        bar = progress(range(args.realizations), args, desc=f"frs {m.name}")
+        s, region, summary = _one(m, args, bar)
+        sets.append((f"{m.name} ({m.actuator})", s, region))
+        summaries.append(summary)
+    if args.out:
+        out = Path(args.out)
+        for (_, s, region), summary in zip(sets, summaries):
+            stem = f"frs_{s.params['model']}_{s.params['actuator']}"
+            io.write_npz(out / f"{stem}.npz", theta=s.theta, q=s.q, a=s.a,
+                         params=io.dumps(s.params))
+            ring = np.asarray(region.exterior.coords) if hasattr(region, "exterior") else \
+                np.vstack([np.asarray(g.exterior.coords) for g in region.geoms])
+            io.write_csv(out / f"{stem}_boundary.csv",
+                         [{"theta_deg": np.degrees(x), "q_deg_s": np.degrees(y)} for x, y in ring])
+            io.write_json(out / f"{stem}.json", summary)
+        io.write_figure(out / "frs.png", frs_figure(
+            [(label, s.points, region) for label, s, region in sets],
+            f"FRS, T = {args.T:g} s, {args.sampler} sampler, n = {args.n_traj}"))
+    result = summaries[0] if len(summaries) == 1 else {"sets": summaries}
+    lines = [f"{s['params']['model']:>13} ({s['params']['actuator']}): area "
+             f"{s['area_rad2_s']:.3f} rad^2/s = {s['area_deg2_s']:.0f} deg^2/s, theta "
+             f"[{s['theta_min_deg']:.2f}, {s['theta_max_deg']:.2f}] deg, q "
+             f"[{s['q_min_deg_s']:.1f}, {s['q_max_deg_s']:.1f}] deg/s, {s['wall_s']:.3f} s"
+             for s in summaries]
+    emit(args, result, "\n".join(lines))

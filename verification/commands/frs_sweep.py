@@ -1,0 +1,72 @@
+"""`sfe frs-sweep`: FRS over models, actuator sets and time windows, with % changes."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+
+from reach.frs_sweep import WINDOWS, sweep
+from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
+from verification import io
+from verification.cli_common import (
+    add_output_args,
+    emit,
+    int_at_least,
+    positive_float,
+    progress,
+)
+from verification.commands.frs import add_sampler_args
+
+
+def register(sub) -> None:
+    p = sub.add_parser("frs-sweep", help="FRS over models x actuator sets x windows",
+                       description="FRS sweep with % change vs neutral and vs no actuator "
+                       "dynamics (SPEC §2).")
+    p.add_argument("--models", nargs="+", default=list(CONFIG_NAMES), help="models (all five)")
+    p.add_argument("--actuators", nargs="+", choices=ACTUATOR_SETS,
+                   default=list(ACTUATOR_SETS), help="tau sets (none default updated)")
+    p.add_argument("--T", type=positive_float, nargs="+", default=list(WINDOWS),
+                   help="windows [s] (0.05 0.1 0.15 0.2)")
+    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    add_sampler_args(p)
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def sweep_figure(rows: list[dict]):
+    """Area against window per model, one panel per actuator set."""
+    acts = list(dict.fromkeys(r["actuator"] for r in rows))
+    fig, axes = plt.subplots(1, len(acts), figsize=(4.5 * len(acts), 3.8), squeeze=False)
+    for ax, act in zip(axes[0], acts):
+        for i, name in enumerate(dict.fromkeys(r["model"] for r in rows)):
+            sel = sorted((r for r in rows if r["model"] == name and r["actuator"] == act),
+                         key=lambda r: r["T_s"])
+            ax.plot([r["T_s"] for r in sel], [r["area_rad2_s"] for r in sel], "o-",
+                    color=f"C{i}", label=name)
+        ax.set_title(f"actuator: {act}")
+        ax.set_xlabel("T [s]")
+        ax.set_ylabel("area [rad^2/s]")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def run(args) -> None:
+    rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj, sampler=args.sampler,
+                 dt=args.dt, seed=args.seed, boundary_method=args.boundary, alpha=args.alpha,
+                 p_c=args.pc, n_switch=args.n_switch,
+                 progress=lambda it: progress(it, args, desc="frs-sweep"))
+    if args.out:
+        out = Path(args.out)
+        flat = [{k: (v if not isinstance(v, list) else " ".join(f"{x:.4g}" for x in v))
+                 for k, v in r.items()} for r in rows]
+        io.write_csv(out / "frs_sweep.csv", flat)
+        io.write_json(out / "frs_sweep.json", {"rows": rows})
+        io.write_figure(out / "frs_sweep.png", sweep_figure(rows))
+    lines = [f"{r['model']:>13} {r['actuator']:>8} T={r['T_s']:<5g} area {r['area_rad2_s']:9.3f} "
+             f"rad^2/s  vs neutral {r['pct_vs_neutral_area_rad2_s'] or 0:+7.1f} %  vs no-lag "
+             f"{r['pct_vs_no_actuator_area_rad2_s'] or 0:+7.1f} %" for r in rows]
+    emit(args, {"rows": rows}, "\n".join(lines))

@@ -1,0 +1,62 @@
+"""`sfe frs-tune`: the thesis' MC-parameter tuning routine (SPEC §2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from reach.frs_tuning import NSWITCH_GRID, PC_GRID, tune
+from verification import io
+from verification.cli_common import (
+    add_model_args,
+    add_output_args,
+    emit,
+    int_at_least,
+    models_from_args,
+    positive_float,
+    progress,
+)
+from verification.commands.frs import percent, probability
+from verification.plots import tuning_figure
+
+
+def register(sub) -> None:
+    p = sub.add_parser("frs-tune", help="tune the thesis sampler's p_c and N_switch",
+                       description="Thesis MC-parameter tuning: for each (p_c, N_switch) and "
+                       "realization estimate the FRS; choose the largest mean area among the "
+                       "settings whose extremes converged to the constant-input corners.")
+    add_model_args(p)
+    p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
+    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (0.001)")
+    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    p.add_argument("--realizations", type=int_at_least(2), default=10, help="per setting (10)")
+    p.add_argument("--pc", type=probability, nargs="+", default=list(PC_GRID),
+                   help="p_c grid (thesis grid)")
+    p.add_argument("--n-switch", type=percent, nargs="+", default=list(NSWITCH_GRID),
+                   help="N_switch grid [%%] (thesis grid)")
+    p.add_argument("--tol", type=positive_float, default=0.01,
+                   help="relative tolerance of converged extremes (0.01)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> None:
+    (m,) = models_from_args(args)
+    res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
+               pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
+               progress=lambda it: progress(it, args, desc=f"frs-tune {m.name}"))
+    if args.out:
+        out = Path(args.out)
+        stem = f"frs_tune_{m.name}_{m.actuator}"
+        io.write_csv(out / f"{stem}.csv", res["rows"])
+        io.write_json(out / f"{stem}.json", res)
+        io.write_figure(out / f"{stem}.png", tuning_figure(
+            res["rows"], f"Thesis sampler tuning: {m.name} ({m.actuator}), T = {args.T:g} s, "
+            f"{args.realizations} realizations x {args.n_traj} trajectories"))
+    b = res["best"]
+    emit(args, res, f"{m.name} ({m.actuator}): best p_c = {b['p_c']:g}, N_switch = "
+         f"{b['n_switch_pct']:g} %, area {b['area_mean']:.3f} +- {b['area_std']:.3f} rad^2/s "
+         f"({b['area_mean'] * np.degrees(1) ** 2:.0f} deg^2/s); "
+         f"{sum(r['converged'] for r in res['rows'])}/{len(res['rows'])} settings converged")

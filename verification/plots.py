@@ -1,0 +1,68 @@
+"""Figures shared by the commands (matplotlib, Agg backend; degrees at the edge)."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from shapely.geometry.base import BaseGeometry  # noqa: E402
+
+
+def region_outline(region: BaseGeometry) -> list[np.ndarray]:
+    """Exterior rings of a (Multi)Polygon as arrays (k, 2)."""
+    geoms = getattr(region, "geoms", [region])
+    return [np.asarray(g.exterior.coords) for g in geoms if hasattr(g, "exterior")]
+
+
+def frs_figure(sets: list[tuple[str, np.ndarray, BaseGeometry]], title: str = ""):
+    """End states and boundaries in (theta [deg], q [deg/s]); ``sets`` = (label, points, region)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    for i, (label, pts, region) in enumerate(sets):
+        color = f"C{i}"
+        ax.plot(np.degrees(pts[:, 0]), np.degrees(pts[:, 1]), ".", ms=2, color=color,
+                alpha=0.4)
+        for ring in region_outline(region):
+            ax.plot(np.degrees(ring[:, 0]), np.degrees(ring[:, 1]), "-", color=color,
+                    label=label)
+            label = None
+    ax.set_xlabel("theta [deg]")
+    ax.set_ylabel("q [deg/s]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    return fig
+
+
+def tuning_figure(rows: list[dict], title: str = ""):
+    """Area and extremes (mean +- std bands) against p_c (top) and N_switch (bottom)."""
+    keys = [("area_mean", "area_std", "area [rad^2/s]", 1.0),
+            ("theta_min_mean", "theta_min_std", "theta min [deg]", np.degrees(1.0)),
+            ("theta_max_mean", "theta_max_std", "theta max [deg]", np.degrees(1.0)),
+            ("q_min_mean", "q_min_std", "q min [deg/s]", np.degrees(1.0)),
+            ("q_max_mean", "q_max_std", "q max [deg/s]", np.degrees(1.0))]
+    pcs = sorted({r["p_c"] for r in rows})
+    nss = sorted({r["n_switch_pct"] for r in rows})
+    fig, axes = plt.subplots(2, 5, figsize=(18, 6.5))
+    cmap = plt.get_cmap("viridis")
+    for row_i, (xkey, gkey, groups) in enumerate(
+            (("p_c", "n_switch_pct", nss), ("n_switch_pct", "p_c", pcs))):
+        for col, (mk, sk, label, scale) in enumerate(keys):
+            ax = axes[row_i, col]
+            for gi, g in enumerate(groups):
+                sel = sorted((r for r in rows if r[gkey] == g), key=lambda r: r[xkey])
+                x = np.array([r[xkey] for r in sel])
+                m = np.array([r[mk] for r in sel]) * scale
+                s = np.array([r[sk] for r in sel]) * scale
+                c = cmap(gi / max(1, len(groups) - 1))
+                ax.plot(x, m, "-", color=c, lw=1, label=f"{gkey}={g:g}" if col == 0 else None)
+                ax.fill_between(x, m - s, m + s, color=c, alpha=0.15)
+            ax.set_xlabel("p_c" if xkey == "p_c" else "N_switch [%]")
+            ax.set_title(label, fontsize=9)
+            ax.grid(alpha=0.3)
+        axes[row_i, 0].legend(fontsize=6, ncol=2)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
