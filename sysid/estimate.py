@@ -1,0 +1,575 @@
+"""Estimation (SPEC §7): OLS pitching-moment model, actuator time constants, stepwise
+regression, residual autocorrelation, and the export of an identified :class:`PitchModel`.
+
+Metrics follow SPEC §7: ``NRMSE = RMSE / (y_max - y_min)``, ``R^2 = 1 - RSS / TSS`` and
+``R^2_adj = 1 - (1 - R^2) (N - 1) / (N - k - 1)`` with ``k`` the number of regressors
+*excluding* the bias column.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import lfilter
+
+from sysid.logs import FlightLog, LogError
+from sysid.models import FRONT, ModelError, PitchModel
+from sysid.preprocess import Prepared, concat, derivative, lowpass, resample
+
+COEFFS: tuple[str, ...] = ("M0", "M1", "M2")
+
+
+# --- metrics and OLS ----------------------------------------------------------------------
+def fit_metrics(y: np.ndarray, yhat: np.ndarray, k: int) -> dict[str, float]:
+    """NRMSE, RMSE, R^2 and adjusted R^2 of a prediction.
+
+    Parameters
+    ----------
+    y, yhat : array, shape (N,)
+        Measured and predicted values.
+    k : int
+        Number of regressors excluding the bias (for the adjusted R^2).
+
+    Returns
+    -------
+    dict
+        ``{"n", "rmse", "nrmse", "r2", "r2_adj"}``.
+    """
+    y, yhat = np.asarray(y, float), np.asarray(yhat, float)
+    n = y.shape[0]
+    e = y - yhat
+    rss = float(e @ e)
+    tss = float(((y - y.mean()) ** 2).sum())
+    rmse = math.sqrt(rss / n) if n else float("nan")
+    span = float(y.max() - y.min()) if n else 0.0
+    r2 = 1.0 - rss / tss if tss > 0 else float("nan")
+    r2_adj = 1.0 - (1.0 - r2) * (n - 1) / (n - k - 1) if n - k - 1 > 0 else float("nan")
+    return {"n": int(n), "rmse": rmse, "nrmse": rmse / span if span > 0 else float("nan"),
+            "r2": r2, "r2_adj": r2_adj}
+
+
+@dataclass(frozen=True)
+class OLSResult:
+    """Ordinary least squares ``z = A theta + eps``.
+
+    Attributes
+    ----------
+    theta : (k,) estimates; cov : (k, k) ``eps^T eps / (N - k) (A^T A)^-1``; std : (k,)
+    cov_hac : (k, k) Newey-West (Bartlett kernel) covariance, robust to correlated residuals
+    residuals : (N,); names : regressor names; metrics : :func:`fit_metrics` on the data
+    """
+
+    theta: np.ndarray
+    cov: np.ndarray
+    residuals: np.ndarray
+    names: tuple[str, ...]
+    metrics: dict[str, float]
+    cov_hac: np.ndarray | None = None
+    hac_lags: int = 0
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov))
+
+    @property
+    def std_hac(self) -> np.ndarray | None:
+        return None if self.cov_hac is None else np.sqrt(np.diag(self.cov_hac))
+
+
+def newey_west_lags(n: int) -> int:
+    """Newey-West rule of thumb ``floor(4 (n / 100)^(2/9))`` for the HAC lag window."""
+    return int(4 * (n / 100.0) ** (2.0 / 9.0))
+
+
+def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int) -> np.ndarray:
+    """Newey-West covariance ``(A^T A)^-1 S (A^T A)^-1`` with Bartlett weights.
+
+    Parameters
+    ----------
+    A : array, shape (N, k)
+    e : array, shape (N,)
+        Residuals.
+    lags : int
+        Largest lag in ``S = sum_l w_l (Gamma_l + Gamma_l^T)``, ``w_l = 1 - l / (lags + 1)``.
+    """
+    g = A * e[:, None]
+    s = g.T @ g
+    for lag in range(1, lags + 1):
+        gam = g[lag:].T @ g[:-lag]
+        s += (1.0 - lag / (lags + 1.0)) * (gam + gam.T)
+    inv = np.linalg.inv(A.T @ A)
+    return inv @ s @ inv
+
+
+def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
+        has_bias: bool = True, hac_lags: int | None = None) -> OLSResult:
+    """OLS estimate ``theta = (A^T A)^-1 A^T z`` with the SPEC §7 covariance.
+
+    Parameters
+    ----------
+    A : array, shape (N, k)
+        Regressors (column 0 the bias when ``has_bias``).
+    z : array, shape (N,)
+        Measurements.
+    names : tuple of str, optional
+    has_bias : bool
+        Whether column 0 is the bias (it is excluded from ``k`` in the adjusted R^2).
+    hac_lags : int or None
+        Lags of the Newey-West covariance; None uses :func:`newey_west_lags`, 0 skips it.
+
+    Examples
+    --------
+    >>> A = np.array([[1.0, 0.0], [1.0, 1.0], [1.0, 2.0]])
+    >>> r = ols(A, np.array([1.0, 3.0, 5.0]), hac_lags=0)
+    >>> np.round(r.theta, 6).tolist()
+    [1.0, 2.0]
+    """
+    A = np.asarray(A, float)
+    z = np.asarray(z, float)
+    n, k = A.shape
+    if n <= k:
+        raise LogError(f"only {n} samples for {k} regressors: not enough data to fit")
+    ata = A.T @ A
+    if np.linalg.cond(ata) > 1e14:
+        raise LogError("regressors are collinear (e.g. Uq never positive or never negative): "
+                       "the log does not excite the model")
+    theta = np.linalg.solve(ata, A.T @ z)
+    e = z - A @ theta
+    cov = float(e @ e) / (n - k) * np.linalg.inv(ata)
+    lags = newey_west_lags(n) if hac_lags is None else hac_lags
+    cov_hac = hac_covariance(A, e, lags) if lags > 0 else None
+    names = names or tuple(f"x{i}" for i in range(k))
+    return OLSResult(theta, cov, e, tuple(names), fit_metrics(z, A @ theta, k - int(has_bias)),
+                     cov_hac, lags)
+
+
+# --- pitching-moment model ----------------------------------------------------------------
+def moment_regressors(uq: np.ndarray) -> np.ndarray:
+    """``A = [1, max(Uq, 0), min(Uq, 0)]``, shape (N, 3)."""
+    uq = np.asarray(uq, float)
+    return np.stack([np.ones_like(uq), np.maximum(uq, 0.0), np.minimum(uq, 0.0)], axis=1)
+
+
+@dataclass(frozen=True)
+class MomentFit:
+    """OLS fit of ``M_y = M0 + M1 Uq_plus + M2 Uq_minus`` on the training segments.
+
+    Attributes
+    ----------
+    ols : :class:`OLSResult` on the training samples
+    train, validation : :func:`fit_metrics` dicts (validation empty without a validation set)
+    acf : residual autocorrelation of the training fit (:func:`autocorrelation`)
+    """
+
+    ols: OLSResult
+    train: dict[str, float]
+    validation: dict[str, float]
+    acf: dict = field(repr=False)
+
+    @property
+    def coefficients(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(COEFFS, self.ols.theta, strict=True)}
+
+    @property
+    def std(self) -> dict[str, float]:
+        return {n: float(v) for n, v in zip(COEFFS, self.ols.std, strict=True)}
+
+    @property
+    def std_hac(self) -> dict[str, float] | None:
+        s = self.ols.std_hac
+        return None if s is None else {n: float(v) for n, v in zip(COEFFS, s, strict=True)}
+
+    @property
+    def headline(self) -> dict[str, float]:
+        """Validation metrics when there is a validation set, else training metrics."""
+        return self.validation if self.validation else self.train
+
+
+def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50) -> MomentFit:
+    """OLS of the measured moment on ``[1, Uq_plus, Uq_minus]`` (SPEC §7).
+
+    Parameters
+    ----------
+    prep : Prepared
+        Output of :func:`sysid.preprocess.prepare`.
+    hac_lags : int or None
+        Newey-West lags (None: rule of thumb).
+    acf_lags : int
+        Lags of the residual autocorrelation.
+    """
+    z, uq = concat(prep.train, prep.moment, prep.uq)
+    res = ols(moment_regressors(uq), z, COEFFS, has_bias=True, hac_lags=hac_lags)
+    val: dict[str, float] = {}
+    if prep.validation:
+        zv, uqv = concat(prep.validation, prep.moment, prep.uq)
+        if zv.shape[0] > 4:
+            val = fit_metrics(zv, moment_regressors(uqv) @ res.theta, 2)
+    return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags))
+
+
+# --- residual analysis --------------------------------------------------------------------
+def autocorrelation(e: np.ndarray, max_lag: int = 50) -> dict:
+    """Sample autocorrelation of residuals with the 95% white-noise bounds.
+
+    Parameters
+    ----------
+    e : array, shape (N,)
+    max_lag : int
+
+    Returns
+    -------
+    dict
+        ``{"lags": (L+1,), "acf": (L+1,), "bound": 1.96 / sqrt(N), "frac_outside": fraction of
+        lags 1..L outside the bounds}``.
+    """
+    e = np.asarray(e, float) - np.mean(e)
+    n = e.shape[0]
+    max_lag = int(min(max_lag, n - 1))
+    nfft = 1 << int(np.ceil(np.log2(2 * n)))
+    f = np.fft.rfft(e, nfft)
+    ac = np.fft.irfft(f * np.conj(f), nfft)[: max_lag + 1]
+    ac = ac / ac[0] if ac[0] > 0 else ac
+    bound = 1.96 / math.sqrt(n)
+    outside = float(np.mean(np.abs(ac[1:]) > bound)) if max_lag > 0 else 0.0
+    return {"lags": np.arange(max_lag + 1), "acf": ac, "bound": bound, "frac_outside": outside}
+
+
+# --- actuator time constants --------------------------------------------------------------
+@dataclass(frozen=True)
+class ActuatorFit:
+    """First-order lag fits ``tau y' + y = u`` of motors 1-4.
+
+    Attributes
+    ----------
+    tau_s : (4,) [s]; std_s : (4,) standard deviation of tau (delta method) [s]
+    deriv : per motor :func:`fit_metrics` of the ``y'`` regression
+    sim : per motor :func:`fit_metrics` of the lag simulated from ``u`` against ``y``
+    """
+
+    tau_s: np.ndarray
+    std_s: np.ndarray
+    deriv: list[dict[str, float]]
+    sim: list[dict[str, float]]
+
+
+def simulate_lag(u: np.ndarray, tau: float, dt: float, y0: float) -> np.ndarray:
+    """Response of ``tau y' + y = u`` to ``u`` held over each step: ``y[k+1] = a y[k] +
+    (1 - a) u[k]``, ``a = exp(-dt / tau)``, ``y[0] = y0``; shapes (N,) -> (N,)."""
+    a = math.exp(-dt / tau)
+    y, _ = lfilter([0.0, 1.0 - a], [1.0, -a], np.asarray(u, float), zi=[float(y0)])
+    return y
+
+
+def fit_actuators(log: FlightLog, rate_hz: float = 500.0, cutoff_rad_s: float = 10.0,
+                  order: int = 4, trim_s: float = 0.5) -> ActuatorFit:
+    """Per-motor time constants from logged commands ``u`` and rotor speeds ``y`` (SPEC §7).
+
+    Both signals are resampled, low-passed forward-backward at ``cutoff_rad_s``, ``y`` is
+    differentiated and ``1/tau`` is the OLS slope of ``y'`` on ``u - y`` (no intercept).
+
+    Parameters
+    ----------
+    log : FlightLog
+        Needs ``cmd`` (commands) and ``w`` (measured speeds), i.e. ``input = "rpm"``.
+    rate_hz : float
+        Resampling rate [Hz].
+    cutoff_rad_s : float
+        Low-pass cut-off [rad/s] (thesis: 10 rad/s).
+    order : int
+        Butterworth order.
+    trim_s : float
+        Samples this close to either end are dropped (filter transients) [s].
+
+    Raises
+    ------
+    LogError
+        No commands in the log, or the commands never differ from the speeds.
+    """
+    if log.cmd is None:
+        raise LogError(f"{log.source}: the actuator fit needs commanded and measured rotor "
+                       "speeds (CSV cmd1..cmd4 with w1..w4, or blackbox eRPM telemetry with "
+                       "--input rpm)")
+    t, x = resample(log.t, np.concatenate([log.w, log.cmd], axis=1), rate_hz)
+    dt = 1.0 / rate_hz
+    xf = lowpass(x, rate_hz, cutoff_rad_s / (2 * math.pi), order)
+    nt = int(round(trim_s * rate_hz))
+    sel = slice(nt, len(t) - nt) if len(t) > 4 * nt + 10 else slice(0, len(t))
+    taus, stds, deriv, sim = [], [], [], []
+    for i in range(4):
+        y, u = xf[:, i], xf[:, 4 + i]
+        yd = derivative(y, dt)[sel]
+        x1 = (u - y)[sel]
+        if not np.any(np.abs(x1) > 1e-9):
+            raise LogError(f"{log.source}: motor {i + 1} command never differs from its speed")
+        res = ols(x1[:, None], yd, ("1/tau",), has_bias=False, hac_lags=0)
+        inv_tau = float(res.theta[0])
+        if not inv_tau > 0:
+            raise LogError(f"{log.source}: motor {i + 1} lag fit gives 1/tau = {inv_tau:.4g} "
+                           "1/s (not > 0): commands and speeds do not follow a first-order lag")
+        tau = 1.0 / inv_tau
+        taus.append(tau)
+        stds.append(float(res.std[0]) / inv_tau**2)
+        deriv.append(res.metrics)
+        ysim = simulate_lag(x[:, 4 + i], tau, dt, float(x[0, i]))
+        sim.append(fit_metrics(x[sel, i], ysim[sel], 1))
+    return ActuatorFit(np.array(taus), np.array(stds), deriv, sim)
+
+
+# --- stepwise regression ------------------------------------------------------------------
+def candidate_pool(variables: dict[str, np.ndarray], max_order: int = 4,
+                   scales: dict[str, float] | None = None
+                   ) -> tuple[list[str], np.ndarray, dict[str, float]]:
+    """All monomials of the variables up to total degree ``max_order`` (no constant).
+
+    Each variable is divided by a scale first (default: its largest magnitude) so the columns
+    are O(1). Products of ``Uq_plus`` and ``Uq_minus`` (identically zero) are skipped.
+
+    Parameters
+    ----------
+    variables : dict of name -> array (N,)
+    max_order : int
+    scales : dict of name -> float, optional
+        Reuse the training scales for validation data.
+
+    Returns
+    -------
+    names : list of str
+        Like ``"Uq_plus^2*q"``.
+    X : array, shape (N, m)
+    scales : dict of name -> float
+    """
+    keys = list(variables)
+    if scales is None:
+        scales = {k: float(np.max(np.abs(variables[k]))) or 1.0 for k in keys}
+    scaled = {k: np.asarray(variables[k], float) / scales[k] for k in keys}
+    names, cols = [], []
+    for deg in range(1, max_order + 1):
+        for combo in itertools.combinations_with_replacement(keys, deg):
+            if "Uq_plus" in combo and "Uq_minus" in combo:
+                continue
+            parts = []
+            for k in dict.fromkeys(combo):
+                c = combo.count(k)
+                parts.append(k if c == 1 else f"{k}^{c}")
+            names.append("*".join(parts))
+            cols.append(np.prod([scaled[k] for k in combo], axis=0))
+    return names, np.stack(cols, axis=1), scales
+
+
+@dataclass(frozen=True)
+class StepwiseResult:
+    """Selected terms of :func:`stepwise` with the OLS fit of the final model.
+
+    Attributes
+    ----------
+    terms : selected term names (besides the bias); history : list of ("add"|"drop", term, R^2)
+    fit : :class:`OLSResult` of ``[1, terms]``; stop_reason : why the search ended
+    validation : :func:`fit_metrics` on validation data (empty if none)
+    """
+
+    terms: list[str]
+    history: list[tuple[str, str, float]]
+    fit: OLSResult
+    stop_reason: str
+    validation: dict[str, float]
+
+
+def _partial_f(rss_small: float, rss_big: float, n: int, p_big: int) -> float:
+    dof = n - p_big
+    return (rss_small - rss_big) / (rss_big / dof) if rss_big > 0 and dof > 0 else math.inf
+
+
+def _rss(X: np.ndarray, y: np.ndarray) -> float:
+    beta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    e = y - X @ beta
+    return float(e @ e)
+
+
+def stepwise(X: np.ndarray, y: np.ndarray, names: list[str], max_terms: int = 15,
+             f_in: float = 4.0, f_out: float = 3.9, X_val: np.ndarray | None = None,
+             y_val: np.ndarray | None = None) -> StepwiseResult:
+    """Forward-backward stepwise regression with an always-present bias (SPEC §7).
+
+    Each forward step adds the candidate with the largest RSS reduction if its partial F
+    exceeds ``f_in``; each backward step drops the selected term with the smallest partial F
+    if below ``f_out``. The search stops at ``max_terms`` terms, when no candidate passes
+    ``f_in``, or when a term removed earlier would re-enter.
+
+    Parameters
+    ----------
+    X : array, shape (N, m)
+        Candidate columns (:func:`candidate_pool`).
+    y : array, shape (N,)
+    names : list of str, length m
+    max_terms : int
+    f_in, f_out : float
+        Partial-F thresholds (``f_out < f_in`` avoids cycling).
+    X_val, y_val : arrays, optional
+        Validation data for the final model's metrics.
+    """
+    n, m = X.shape
+    ones = np.ones((n, 1))
+    selected: list[int] = []
+    removed: set[int] = set()
+    history: list[tuple[str, str, float]] = []
+    tss = float(((y - y.mean()) ** 2).sum())
+    rss = tss
+    stop = "no candidate passes f_in"
+    while True:
+        if len(selected) >= max_terms:
+            stop = f"reached {max_terms} terms"
+            break
+        Q, _ = np.linalg.qr(np.hstack([ones, X[:, selected]]))
+        e = y - Q @ (Q.T @ y)
+        R = X - Q @ (Q.T @ X)
+        rr = np.einsum("ij,ij->j", R, R)
+        gain = np.where(rr > 1e-12 * np.einsum("ij,ij->j", X, X) + 1e-300,
+                        (R.T @ e) ** 2 / np.maximum(rr, 1e-300), -np.inf)
+        gain[selected] = -np.inf
+        j = int(np.argmax(gain))
+        if not np.isfinite(gain[j]):
+            break
+        new_rss = rss - float(gain[j])
+        if _partial_f(rss, new_rss, n, len(selected) + 2) < f_in:
+            break
+        if j in removed:
+            stop = f"removed term {names[j]} would re-enter"
+            break
+        selected.append(j)
+        rss = new_rss
+        history.append(("add", names[j], 1 - rss / tss))
+        # backward: drop the weakest term while it does not help
+        while len(selected) > 1:
+            base = np.hstack([ones, X[:, selected]])
+            rss_full = _rss(base, y)
+            drops = [_rss(np.delete(base, 1 + i, axis=1), y) for i in range(len(selected))]
+            fs = [_partial_f(d, rss_full, n, len(selected) + 1) for d in drops]
+            i = int(np.argmin(fs))
+            if fs[i] >= f_out:
+                break
+            gone = selected.pop(i)
+            removed.add(gone)
+            rss = drops[i]
+            history.append(("drop", names[gone], 1 - rss / tss))
+    terms = [names[i] for i in selected]
+    A = np.hstack([ones, X[:, selected]])
+    fit = ols(A, y, ("1", *terms), has_bias=True, hac_lags=0)
+    val: dict[str, float] = {}
+    if X_val is not None and y_val is not None and len(y_val) > len(selected) + 2:
+        Av = np.hstack([np.ones((len(y_val), 1)), X_val[:, selected]])
+        val = fit_metrics(y_val, Av @ fit.theta, len(selected))
+    return StepwiseResult(terms, history, fit, stop, val)
+
+
+def stepwise_moment(prep: Prepared, max_order: int = 4, max_terms: int = 15) -> StepwiseResult:
+    """Stepwise regression of the measured ``M_y`` over the polynomial pool of
+    ``Uq_plus, Uq_minus, q`` and the collective deviation ``W = mean(w) - median(mean(w))``
+    (training segments; metrics also on the validation segments).
+
+    Parameters
+    ----------
+    prep : Prepared
+    max_order : int
+        Highest total degree of the candidate monomials.
+    max_terms : int
+        Stop at this many terms (besides the bias).
+    """
+    (w_train,) = concat(prep.train, prep.w)
+    ref = float(np.median(w_train.mean(axis=1)))
+
+    def variables(segs):
+        uq, q, w = concat(segs, prep.uq, prep.q, prep.w)
+        return {"Uq_plus": np.maximum(uq, 0.0), "Uq_minus": np.minimum(uq, 0.0), "q": q,
+                "W": w.mean(axis=1) - ref}
+
+    names, X, scales = candidate_pool(variables(prep.train), max_order)
+    (y,) = concat(prep.train, prep.moment)
+    X_val = y_val = None
+    if prep.validation:
+        _, X_val, _ = candidate_pool(variables(prep.validation), max_order, scales)
+        (y_val,) = concat(prep.validation, prep.moment)
+    return stepwise(X, y, names, max_terms=max_terms, X_val=X_val, y_val=y_val)
+
+
+# --- export -------------------------------------------------------------------------------
+def hover_trim(fit: MomentFit, prep: Prepared, limits: tuple[float, float]
+               ) -> tuple[tuple[float, float, float, float], dict]:
+    """Hover trim of the identified model: the ``Uq`` with ``M_y(Uq) = 0``.
+
+    The collective level is the median of the mean rotor signal over the training segments; the
+    front/aft split solves ``M0 + M1 Uq_plus + M2 Uq_minus = 0`` (``Uq = -M0/M1`` if ``M0 < 0``,
+    else ``-M0/M2``), so hover is an exact equilibrium of the exported model. The data's own
+    median ``Uq`` is returned for comparison.
+
+    Returns
+    -------
+    hover : 4-tuple
+        Trim of motors 1-4 (front ``c + Uq/4``, aft ``c - Uq/4``).
+    info : dict
+        ``{"uq_trim", "uq_median_data", "collective"}``.
+    """
+    m0, m1, m2 = fit.ols.theta
+    uq0 = -m0 / m1 if m0 < 0 else -m0 / m2
+    w_train, uq_train = concat(prep.train, prep.w, prep.uq)
+    coll = float(np.median(w_train.mean(axis=1)))
+    hover = tuple(float(coll + uq0 / 4 if f else coll - uq0 / 4) for f in FRONT)
+    lo, hi = limits
+    if not all(lo <= h <= hi for h in hover):
+        raise ModelError(f"hover trim {np.round(hover, 1).tolist()} (Uq = {uq0:.1f}) lies outside "
+                         f"the rotor limits [{lo:g}, {hi:g}]: the fit does not give a usable "
+                         "trimmed model")
+    return hover, {"uq_trim": float(uq0), "uq_median_data": float(np.median(uq_train)),
+                   "collective": coll}
+
+
+def rotor_limits(log: FlightLog) -> tuple[float, float]:
+    """Rotor limits for the model: the blackbox ``motorOutput`` range for motor-command proxies,
+    else the SPEC 1.2 eRPM limits [200, 2100]."""
+    mo = log.meta.get("motor_output")
+    if log.input == "motor" and isinstance(mo, list) and len(mo) == 2:
+        return float(mo[0]), float(mo[1])
+    return 200.0, 2100.0
+
+
+def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str = "identified",
+                     tau_s: tuple[float, ...] | None = None, covariance: str = "hac"
+                     ) -> tuple[PitchModel, dict]:
+    """The :class:`PitchModel` of a fit (with its covariance and hover trim, :func:`hover_trim`).
+
+    Parameters
+    ----------
+    covariance : {"hac", "ols"}
+        Which parameter covariance goes into the model file: Newey-West (robust to the
+        correlated residuals that filtering and differentiation produce) or the SPEC §7 OLS
+        formula ``eps^T eps / (N - k) (A^T A)^-1``.
+
+    Raises
+    ------
+    ModelError
+        The fitted coefficients do not make a valid model (e.g. ``M1`` or ``M2`` not > 0).
+    """
+    lo, hi = rotor_limits(log)
+    c = fit.coefficients
+    for k in ("M1", "M2"):
+        if not c[k] > 0:
+            raise ModelError(f"fitted {k} = {c[k]:.4g} is not > 0: the log does not identify a "
+                             "usable pitching-moment model (no model file written)")
+    hover, info = hover_trim(fit, prep, (lo, hi))
+    c_mat = fit.ols.cov_hac if covariance == "hac" and fit.ols.cov_hac is not None else fit.ols.cov
+    cov = tuple(tuple(float(x) for x in row) for row in c_mat)
+    model = PitchModel(name=name, I_yy=prep.config.I_yy, M0=c["M0"], M1=c["M1"], M2=c["M2"],
+                       hover_eRPM=hover, tau_s=None if tau_s is None else tuple(tau_s),
+                       rotor_min_eRPM=lo, rotor_max_eRPM=hi, covariance=cov,
+                       actuator="file" if tau_s is not None else "none")
+    return model, info
+
+
+def model_toml(model: PitchModel, provenance: dict) -> str:
+    """Model-file text: ``#`` comment lines with the provenance, then :meth:`PitchModel.to_toml`.
+    """
+    head = ["# Identified by `sfe sysid fit` (SPEC §7)."]
+    head += [f"# {k}: {v}" for k, v in provenance.items()]
+    return "\n".join(head) + "\n" + model.to_toml()
