@@ -490,9 +490,12 @@ class ShootingProblem:
         if not (self.t_max > 0 and self.naive_tf > 0):
             raise ValueError("t_max and naive_tf must be > 0 s")
         t0 = _time.perf_counter()
-        self._build()
-        self.build_s = _time.perf_counter() - t0
         self._solvers: dict[bool, ca.Function] = {}
+        self._build()
+        for warm_opts in (True, False):           # IPOPT instances: warm / naive options
+            self._solver(warm_opts)
+        #: wall time of building the NLP and both solver instances [s]
+        self.build_s = _time.perf_counter() - t0
 
     # --- construction ---------------------------------------------------------------------
     def _interval_function(self) -> ca.Function:
