@@ -1,0 +1,285 @@
+"""Dynamics for the Hamilton-Jacobi solvers.
+
+:class:`Dynamics` is what the solvers need: the Hamiltonian ``max_u p . f(x, u)`` or
+``min_u p . f(x, u)``, a bound on ``|df/dp|`` for the Lax-Friedrichs dissipation and the CFL
+step, and the flow of a fixed control for the semi-Lagrangian minimum-time solver.
+
+:class:`ControlAffineDynamics` (``f = a(x) + B(x) u``, ``u`` in a box) derives all of these from
+``a`` and ``B``; the optimal control comes from the value gradient: it maximizes or minimizes
+``(B^T p)_j u_j`` per input, i.e. ``u_j`` is a bound chosen by the sign of ``(B^T p)_j``.
+
+States are tuples of broadcastable arrays (``grid.coords`` or point arrays), never full meshes.
+"""
+
+from __future__ import annotations
+
+import itertools
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+
+import numpy as np
+
+from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
+
+ArrayTuple = tuple[np.ndarray | float, ...]
+
+
+def _is_zero(v) -> bool:
+    return np.isscalar(v) and v == 0
+
+
+class Dynamics(ABC):
+    """Minimal interface of the solvers (any Hamiltonian, not only control-affine)."""
+
+    n_states: int
+
+    @abstractmethod
+    def hamiltonian(self, x: Sequence[np.ndarray], p: Sequence[np.ndarray],
+                    maximize: bool) -> np.ndarray:
+        """``max_u p . f(x, u)`` (``maximize``) or ``min_u p . f(x, u)``.
+
+        Parameters
+        ----------
+        x : tuple of d arrays
+            States (broadcastable).
+        p : tuple of d arrays
+            Costate / value gradient (units of value per state unit).
+        """
+
+    @abstractmethod
+    def partial_max(self, x: Sequence[np.ndarray]) -> ArrayTuple:
+        """Per dimension ``k``, a bound of ``|f_k(x, u)|`` over all inputs (state units / s).
+
+        This bounds ``|dH/dp_k|``: it is the local Lax-Friedrichs coefficient and sets the CFL
+        step.
+        """
+
+    def control_vertices(self) -> np.ndarray:
+        """Candidate inputs of the minimum-time solver, shape ``(n_candidates, m)``."""
+        raise NotImplementedError(f"{type(self).__name__} has no finite input candidates")
+
+    def flow(self, x: Sequence[np.ndarray], u: np.ndarray, dt: float | np.ndarray,
+             substeps: int = 4) -> tuple[np.ndarray, ...]:
+        """State after ``dt`` seconds (may be negative) under the constant input ``u``.
+
+        The default is classical RK4 with ``substeps`` steps; subclasses with a closed form
+        override it.
+        """
+        x = tuple(np.asarray(v, float) for v in x)
+        h = np.asarray(dt, float) / substeps
+        for _ in range(substeps):
+            k1 = self.f(x, u)
+            k2 = self.f(tuple(a + 0.5 * h * b for a, b in zip(x, k1)), u)
+            k3 = self.f(tuple(a + 0.5 * h * b for a, b in zip(x, k2)), u)
+            k4 = self.f(tuple(a + h * b for a, b in zip(x, k3)), u)
+            x = tuple(a + h / 6 * (b1 + 2 * b2 + 2 * b3 + b4)
+                      for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4))
+        return x
+
+    def f(self, x: Sequence[np.ndarray], u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Vector field ``f(x, u)``, a tuple of d arrays."""
+        raise NotImplementedError
+
+
+class ControlAffineDynamics(Dynamics):
+    """``x' = a(x) + B(x) u`` with ``u_lo <= u <= u_hi`` componentwise.
+
+    Parameters
+    ----------
+    u_lo, u_hi : array, shape (m,)
+        Input bounds.
+    """
+
+    def __init__(self, u_lo: Sequence[float], u_hi: Sequence[float]):
+        self.u_lo = np.atleast_1d(np.asarray(u_lo, float))
+        self.u_hi = np.atleast_1d(np.asarray(u_hi, float))
+        if self.u_lo.shape != self.u_hi.shape or not np.all(self.u_lo <= self.u_hi):
+            raise ValueError(f"input bounds [{u_lo}, {u_hi}] are invalid: need lo <= hi")
+
+    @property
+    def n_inputs(self) -> int:
+        return self.u_lo.size
+
+    @abstractmethod
+    def drift(self, x: Sequence[np.ndarray]) -> ArrayTuple:
+        """``a(x)``: d entries (arrays or the scalar 0)."""
+
+    @abstractmethod
+    def control_matrix(self, x: Sequence[np.ndarray]) -> tuple[ArrayTuple, ...]:
+        """``B(x)``: d rows of m entries (arrays or scalars; the scalar 0 is skipped)."""
+
+    # --- derived ---------------------------------------------------------------------
+    def f(self, x, u):
+        u = np.asarray(u, float).reshape(-1)
+        a, b = self.drift(x), self.control_matrix(x)
+        out = []
+        for k in range(self.n_states):
+            v = a[k]
+            for j in range(self.n_inputs):
+                if not _is_zero(b[k][j]):
+                    v = v + b[k][j] * u[j]
+            out.append(np.asarray(v, float) + 0.0 * np.asarray(x[k]))
+        return tuple(out)
+
+    def _switching(self, x, p) -> list:
+        """``c_j = (B^T p)_j`` per input."""
+        b = self.control_matrix(x)
+        c = []
+        for j in range(self.n_inputs):
+            cj = 0.0
+            for k in range(self.n_states):
+                if not _is_zero(b[k][j]):
+                    cj = cj + b[k][j] * p[k]
+            c.append(cj)
+        return c
+
+    def optimal_control(self, x, p, maximize: bool) -> tuple[np.ndarray, ...]:
+        """Input attaining the Hamiltonian's max / min: ``u_j = hi`` or ``lo`` by ``sign(c_j)``.
+
+        Returns a tuple of m arrays (ties ``c_j = 0`` give the upper bound).
+        """
+        c = self._switching(x, p)
+        out = []
+        for j, cj in enumerate(c):
+            take_hi = (np.asarray(cj) >= 0) if maximize else (np.asarray(cj) < 0)
+            out.append(np.where(take_hi, self.u_hi[j], self.u_lo[j]))
+        return tuple(out)
+
+    def hamiltonian(self, x, p, maximize):
+        a = self.drift(x)
+        h = 0.0
+        for k in range(self.n_states):
+            if not _is_zero(a[k]):
+                h = h + a[k] * p[k]
+        pick = np.maximum if maximize else np.minimum
+        for j, cj in enumerate(self._switching(x, p)):
+            if _is_zero(cj):
+                continue
+            h = h + pick(cj * self.u_lo[j], cj * self.u_hi[j])
+        return h
+
+    def partial_max(self, x):
+        a, b = self.drift(x), self.control_matrix(x)
+        out = []
+        for k in range(self.n_states):
+            hi = a[k]
+            lo = a[k]
+            for j in range(self.n_inputs):
+                if _is_zero(b[k][j]):
+                    continue
+                e1, e2 = b[k][j] * self.u_lo[j], b[k][j] * self.u_hi[j]
+                hi = hi + np.maximum(e1, e2)
+                lo = lo + np.minimum(e1, e2)
+            out.append(np.maximum(np.abs(hi), np.abs(lo)))
+        return tuple(out)
+
+    def control_vertices(self) -> np.ndarray:
+        """The box's corners, shape ``(2^m, m)`` (optimal inputs are bang-bang)."""
+        return np.array(list(itertools.product(*zip(self.u_lo, self.u_hi))), float)
+
+
+class DoubleIntegratorDynamics(ControlAffineDynamics):
+    """``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]`` (SPEC 1.1; the no-lag quadcopter).
+
+    Parameters
+    ----------
+    model : DoubleIntegrator
+        Bounds (``x2`` units per second; rad/s^2 for the quadcopter).
+
+    Examples
+    --------
+    >>> dyn = DoubleIntegratorDynamics(DoubleIntegrator(-1.0, 2.0))
+    >>> float(dyn.hamiltonian((0.0, 0.0), (0.0, 1.0), maximize=True))
+    2.0
+    """
+
+    n_states = 2
+
+    def __init__(self, model: DoubleIntegrator | None = None):
+        model = model if model is not None else DoubleIntegrator()
+        super().__init__([model.u_lo], [model.u_hi])
+        self.model = model
+
+    def drift(self, x):
+        return (x[1], 0.0)
+
+    def control_matrix(self, x):
+        return ((0.0,), (1.0,))
+
+    def flow(self, x, u, dt, substeps: int = 1):
+        """Exact flow: ``x1 + x2 dt + u dt^2 / 2``, ``x2 + u dt``."""
+        u = float(np.asarray(u).reshape(-1)[0])
+        dt = np.asarray(dt, float)
+        x1, x2 = np.asarray(x[0], float), np.asarray(x[1], float)
+        return x1 + x2 * dt + 0.5 * u * dt * dt, x2 + u * dt
+
+
+class LumpedLagDynamics(ControlAffineDynamics):
+    """``theta' = q, q' = a, a' = (u - a) / tau`` (SPEC 1.3), states (theta, q, a).
+
+    Parameters
+    ----------
+    model : LumpedModel
+        Bounds ``u_lo, u_hi`` [rad/s^2] and lag ``tau`` [s].
+    """
+
+    n_states = 3
+
+    def __init__(self, model: LumpedModel):
+        super().__init__([model.u_lo], [model.u_hi])
+        self.model = model
+        self.tau = float(model.tau)
+
+    def drift(self, x):
+        return (x[1], x[2], -x[2] / self.tau)
+
+    def control_matrix(self, x):
+        return ((0.0,), (0.0,), (1.0 / self.tau,))
+
+    def flow(self, x, u, dt, substeps: int = 1):
+        """Exact flow of SPEC 3.2 phase 1 (``E = exp(-dt / tau)``)."""
+        u = float(np.asarray(u).reshape(-1)[0])
+        t = np.asarray(dt, float)
+        tau = self.tau
+        th, q, a = (np.asarray(v, float) for v in x)
+        e = np.exp(-t / tau)
+        d = a - u
+        return (th + q * t + 0.5 * u * t * t + d * tau * (t - tau * (1 - e)),
+                q + u * t + d * tau * (1 - e),
+                u + d * e)
+
+
+class IsotropicSpeed(Dynamics):
+    """``x' = c u`` with ``|u|_2 <= 1`` in d dimensions: fronts move at speed ``c``.
+
+    ``H = +- c |p|``. Not control-affine with a box, but a smooth-solution test case
+    (``V = |x| - r0 - c t`` expands a ball at speed ``c``).
+    """
+
+    def __init__(self, speed: float, n_states: int = 2):
+        if not speed > 0:
+            raise ValueError(f"speed = {speed!r} is invalid: must be > 0")
+        self.c = float(speed)
+        self.n_states = n_states
+
+    def hamiltonian(self, x, p, maximize):
+        norm = np.sqrt(sum(pk * pk for pk in p))
+        return self.c * norm if maximize else -self.c * norm
+
+    def partial_max(self, x):
+        return (self.c,) * self.n_states
+
+    def f(self, x, u):
+        return tuple(self.c * uk + 0.0 * np.asarray(xk) for uk, xk in zip(u, x))
+
+
+def dynamics_for_model(model: PitchModel | LumpedModel | DoubleIntegrator) -> ControlAffineDynamics:
+    """Dynamics of a model: a pitch model without lag is the double integrator with its
+    ``u_lo, u_hi`` (the no-lag quadcopter); with lag it is the 3-state lumped model."""
+    if isinstance(model, PitchModel):
+        model = model.lumped()
+    if isinstance(model, DoubleIntegrator):
+        return DoubleIntegratorDynamics(model)
+    if isinstance(model, LumpedModel):
+        return LumpedLagDynamics(model)
+    raise TypeError(f"no level-set dynamics for {type(model).__name__}")

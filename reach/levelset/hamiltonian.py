@@ -1,0 +1,70 @@
+"""Lax-Friedrichs numerical Hamiltonian with global or local dissipation.
+
+For ``V_t + H(x, grad V) = 0`` and one-sided gradients ``p-``, ``p+`` (one pair per axis)::
+
+    H_LF = H(x, (p- + p+) / 2) - sum_k alpha_k (p+_k - p-_k) / 2
+
+with ``alpha_k >= max |dH/dp_k|`` (Crandall & Lions; Osher & Shu). For ``H = max_u p . f`` the
+bound is ``max_u |f_k(x, u)|`` (:meth:`Dynamics.partial_max`):
+
+``"global"``  the maximum of that bound over the whole grid (one number per axis): the most
+              dissipative and most robust choice, as the Level-Set Toolbox's default;
+``"local"``   the state-local bound at each node, maximized over all inputs (less smearing
+              where the dynamics are slow, e.g. near ``x2 = 0`` for the double integrator).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from reach.levelset.dynamics import Dynamics
+
+DISSIPATIONS: tuple[str, ...] = ("global", "local")
+
+
+def dissipation_coefficients(dynamics: Dynamics, coords: Sequence[np.ndarray],
+                             kind: str) -> tuple[np.ndarray | float, ...]:
+    """``alpha_k`` per axis: a float (``"global"``) or a broadcastable array (``"local"``)."""
+    if kind not in DISSIPATIONS:
+        raise ValueError(f"dissipation = {kind!r} is unknown: choose global or local")
+    bounds = dynamics.partial_max(coords)
+    if kind == "global":
+        return tuple(float(np.max(b)) for b in bounds)
+    return tuple(np.asarray(b, float) for b in bounds)
+
+
+def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
+                   p_minus: Sequence[np.ndarray], p_plus: Sequence[np.ndarray],
+                   alpha: Sequence[np.ndarray | float], maximize: bool,
+                   sign: float = 1.0) -> np.ndarray:
+    """``sign * H(x, p_avg) - sum_k alpha_k (p+_k - p-_k) / 2`` with ``H`` max or min over u.
+
+    Parameters
+    ----------
+    coords : tuple of d broadcastable arrays
+        Node states.
+    p_minus, p_plus : tuples of d arrays, grid shape
+        One-sided gradients.
+    alpha : tuple of d floats or arrays
+        Dissipation coefficients (:func:`dissipation_coefficients`).
+    maximize : bool
+        Take ``max_u`` (else ``min_u``) of ``p . f``.
+    sign : float
+        ``+1`` or ``-1``; the time-reversed Hamiltonian ``-min_u p . f`` of the BRS has
+        ``sign = -1, maximize = False`` and the same ``alpha``.
+    """
+    p_avg = [0.5 * (a + b) for a, b in zip(p_minus, p_plus)]
+    h = dynamics.hamiltonian(coords, p_avg, maximize)
+    if sign != 1.0:
+        h = sign * h
+    dtype = p_minus[0].dtype
+    h = (np.array(h, dtype=dtype, copy=True) if np.ndim(h)
+         else np.full(p_minus[0].shape, h, dtype=dtype))
+    for a, pm, pp in zip(alpha, p_minus, p_plus):
+        d = pp - pm
+        d *= 0.5
+        d *= a
+        h -= d
+    return h

@@ -1,0 +1,349 @@
+"""Time-dependent Hamilton-Jacobi reachability solver (SPEC §5).
+
+The solver integrates, forward in a time variable ``t`` from 0 to ``T`` (for the BRS ``t`` is
+the time-to-go ``T_final - t_physical``)::
+
+    W_t + Hhat(x, grad W) = 0,   W(x, 0) = l(x)   (signed distance of the target / initial set)
+
+    FRS (controller maximizes, forward):    Hhat = max_u grad W . f(x, u)
+    BRS (controller minimizes, backward):   Hhat = -min_u grad W . f(x, u)
+
+which is the backward PDE ``V_t + min_u grad V . f = 0`` of the BRS with ``W(x, s) =
+V(x, T - s)``. The set at horizon ``T`` is ``{W(., T) <= 0}``. With ``tube=True`` the update is
+restricted to ``W_t <= 0`` (the ``min(V, 0)`` freeze of the Level-Set Toolbox): the set never
+shrinks and ``{W <= 0}`` is the reachable *tube* (reach / be reached at some time ``<= T``).
+
+Space: one-sided derivatives (:mod:`reach.levelset.derivatives`) in a Lax-Friedrichs numerical
+Hamiltonian (:mod:`reach.levelset.hamiltonian`); time: TVD Runge-Kutta with the CFL step
+(:mod:`reach.levelset.integration`).
+
+``active_box`` (off by default) integrates only the bounding box of ``{W <= 0}`` grown by
+``box_margin`` nodes and rebuilds it before the front can reach its edge; nodes outside keep
+their values. It changes ``W`` far from the front but not, beyond round-off-level differences
+of the scheme, its zero level; the tests check this.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from reach.levelset.derivatives import GHOST, SCHEMES, one_sided, pad
+from reach.levelset.dynamics import Dynamics
+from reach.levelset.grid import Grid
+from reach.levelset.hamiltonian import DISSIPATIONS, dissipation_coefficients, lax_friedrichs
+from reach.levelset.integration import ORDERS, cfl_step, tvd_rk_step
+from reach.levelset.sets import Target
+
+MODES: tuple[str, ...] = ("brs", "frs")
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """Numerics of :func:`solve`.
+
+    Parameters
+    ----------
+    scheme : {"first", "eno2", "weno3", "weno5"}
+        Spatial derivative scheme.
+    time_order : {1, 2, 3}
+        TVD Runge-Kutta order.
+    cfl : float
+        CFL number in (0, 1].
+    dissipation : {"global", "local"}
+        Lax-Friedrichs dissipation coefficient (see :mod:`reach.levelset.hamiltonian`).
+    active_box : bool
+        Integrate only a box around the set (see the module docstring).
+    box_margin : int
+        Nodes between the set's bounding box and the integrated box.
+    chunk_size : int
+        Nodes per slab of the right-hand side evaluation (cache blocking; results do not
+        depend on it).
+    threads : int
+        Worker threads over slabs (numpy releases the GIL); 0 = one per core (at most 8).
+    dtype : {"float64", "float32"}
+        Working precision. float32 halves memory traffic; its round-off (~1e-7 relative)
+        is far below the discretization error on any practical grid.
+
+    Examples
+    --------
+    >>> SolverSettings.preset("very_high")
+    SolverSettings(scheme='weno5', time_order=3, cfl=0.75, dissipation='global', \
+active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64')
+    """
+
+    scheme: str = "weno5"
+    time_order: int = 3
+    cfl: float = 0.75
+    dissipation: str = "global"
+    active_box: bool = False
+    box_margin: int = 24
+    chunk_size: int = 40_000
+    threads: int = 0
+    dtype: str = "float64"
+
+    def __post_init__(self) -> None:
+        if self.scheme not in SCHEMES:
+            raise ValueError(f"scheme = {self.scheme!r} is unknown: choose one of "
+                             f"{', '.join(SCHEMES)}")
+        if self.time_order not in ORDERS:
+            raise ValueError(f"time_order = {self.time_order!r} is invalid: choose 1, 2 or 3")
+        if not 0 < self.cfl <= 1:
+            raise ValueError(f"cfl = {self.cfl!r} is invalid: must lie in (0, 1]")
+        if self.dissipation not in DISSIPATIONS:
+            raise ValueError(f"dissipation = {self.dissipation!r} is unknown: choose "
+                             f"{' or '.join(DISSIPATIONS)}")
+        if self.dtype not in ("float64", "float32"):
+            raise ValueError(f"dtype = {self.dtype!r} is invalid: choose float64 or float32")
+        if self.chunk_size < 1 or self.threads < 0:
+            raise ValueError("chunk_size must be >= 1 and threads >= 0")
+        if self.box_margin < 4 * GHOST[self.scheme]:
+            raise ValueError(f"box_margin = {self.box_margin} is too small for {self.scheme}: "
+                             f"need >= {4 * GHOST[self.scheme]}")
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> SolverSettings:
+        """Named accuracy levels after the Level-Set Toolbox (ENO3 there, WENO3 here):
+
+        ``low`` first order + RK1, ``medium`` ENO2 + RK2, ``high`` WENO3 + RK3,
+        ``very_high`` WENO5 + RK3; all with global Lax-Friedrichs dissipation.
+        """
+        table = {"low": ("first", 1), "medium": ("eno2", 2), "high": ("weno3", 3),
+                 "very_high": ("weno5", 3)}
+        if name not in table:
+            raise ValueError(f"preset = {name!r} is unknown: choose one of {', '.join(table)}")
+        scheme, order = table[name]
+        return replace(cls(scheme=scheme, time_order=order), **overrides)
+
+
+PRESETS: tuple[str, ...] = ("low", "medium", "high", "very_high")
+
+
+@dataclass
+class LevelSetResult:
+    """Output of :func:`solve`.
+
+    Attributes
+    ----------
+    grid : Grid
+    values : array, grid shape
+        ``W(., T)``; the set is ``{values <= 0}``.
+    snapshots : dict float -> array
+        ``W`` at each requested time [s] (including ``T``).
+    n_steps : int
+        Time steps taken.
+    dt : float
+        CFL step bound [s] (actual steps are equal within each save interval, <= dt).
+    wall_s : float
+        Wall time [s].
+    """
+
+    grid: Grid
+    values: np.ndarray
+    snapshots: dict[float, np.ndarray]
+    n_steps: int
+    dt: float
+    wall_s: float
+    mode: str
+    tube: bool
+    settings: SolverSettings = field(default_factory=SolverSettings)
+
+
+def _axis_coords(coords: Sequence[np.ndarray], region: tuple[slice, ...]):
+    out = []
+    for k, c in enumerate(coords):
+        s = [slice(None)] * len(coords)
+        s[k] = region[k]
+        out.append(c[tuple(s)])
+    return tuple(out)
+
+
+def _chunks(region: tuple[slice, ...], size: int) -> list[tuple[slice, ...]]:
+    """Split ``region`` along axis 0 into slabs of about ``size`` nodes (cache blocking)."""
+    n0 = region[0].stop - region[0].start
+    per_row = int(np.prod([r.stop - r.start for r in region[1:]])) if len(region) > 1 else 1
+    rows = max(1, min(n0, size // max(per_row, 1)))
+    k = int(np.ceil(n0 / rows))
+    edges = np.linspace(region[0].start, region[0].stop, k + 1).round().astype(int)
+    return [(slice(int(a), int(b)), *region[1:]) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+
+
+def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic: bool
+              ) -> np.ndarray:
+    """``y`` on ``chunk`` with ``g`` ghost nodes along ``ax``: neighbours from ``y`` where they
+    exist, else the boundary condition (periodic wrap or linear extrapolation)."""
+    n = y.shape[ax]
+    a0, a1 = chunk[ax].start, chunk[ax].stop
+    ext = list(chunk)
+    if periodic:
+        ext[ax] = slice(None)
+        return np.take(y[tuple(ext)], np.arange(a0 - g, a1 + g) % n, axis=ax)
+    e0, e1 = max(a0 - g, 0), min(a1 + g, n)
+    ext[ax] = slice(e0, e1)
+    return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False)
+
+
+def _schedule(times: Sequence[float], dt_max: float) -> list[tuple[float, int, float]]:
+    """``(dt, n, t_end)`` per save interval: equal steps no longer than ``dt_max``."""
+    out, t0 = [], 0.0
+    for t in times:
+        n = max(1, int(np.ceil((t - t0) / dt_max - 1e-9)))
+        out.append(((t - t0) / n, n, t))
+        t0 = t
+    return out
+
+
+def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
+          mode: str = "brs", tube: bool = True, settings: SolverSettings | None = None,
+          save_times: Sequence[float] | None = None,
+          progress: Callable[[Iterable[int]], Iterable[int]] | None = None) -> LevelSetResult:
+    """Solve the reachability PDE on ``grid`` up to horizon ``T``.
+
+    Parameters
+    ----------
+    grid : Grid
+    dynamics : Dynamics
+    target : Target or array of grid shape
+        Target (BRS) or initial (FRS) set, or its implicit function on the grid.
+    T : float
+        Horizon [s], > 0.
+    mode : {"brs", "frs"}
+    tube : bool
+        Reachable tube (``min(V, 0)`` freeze) if True, exact-time set if False.
+    settings : SolverSettings, optional
+        Default ``SolverSettings.preset("very_high")``.
+    save_times : sequence of float, optional
+        Times in ``(0, T]`` [s] at which to keep ``W``; ``T`` is always kept.
+    progress : callable, optional
+        Wraps the iterable of step indices (e.g. a tqdm bar).
+
+    Returns
+    -------
+    LevelSetResult
+
+    Examples
+    --------
+    >>> from reach.levelset import Ball, DoubleIntegratorDynamics
+    >>> g = Grid.from_bounds(-1.0, 1.0, 41, ndim=2)
+    >>> r = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), 0.2)
+    >>> bool((r.values <= 0).sum() > (Ball((0.0, 0.0), 0.2).on_grid(g) <= 0).sum())
+    True
+    """
+    settings = settings or SolverSettings.preset("very_high")
+    if mode not in MODES:
+        raise ValueError(f"mode = {mode!r} is unknown: choose brs or frs")
+    if not (np.isfinite(T) and T > 0):
+        raise ValueError(f"T = {T!r} is invalid: the horizon must be > 0 s")
+    if dynamics.n_states != grid.ndim:
+        raise ValueError(f"dynamics have {dynamics.n_states} states, grid {grid.ndim} dims")
+    times = sorted({float(T), *(float(t) for t in (save_times or ()))})
+    if times[0] <= 0 or times[-1] > T:
+        raise ValueError(f"save_times must lie in (0, T = {T}]")
+    dtype = np.dtype(settings.dtype)
+    if isinstance(target, Target):
+        w = target.on_grid(grid).astype(dtype)
+    else:
+        w = np.array(target, dtype=dtype)
+        if w.shape != grid.shape:
+            raise ValueError(f"initial values have shape {w.shape}, grid {grid.shape}")
+        if not np.any(w <= 0):
+            raise ValueError("initial set is empty on the grid (no value <= 0)")
+
+    t_start = time.perf_counter()
+    coords = grid.coords
+    h = grid.spacing
+    g = GHOST[settings.scheme]
+    maximize, sign = (True, 1.0) if mode == "frs" else (False, -1.0)
+    full = tuple(slice(0, n) for n in grid.shape)
+    dt_max = cfl_step(settings.cfl, dynamics.partial_max(coords), h)
+    alpha_global = (dissipation_coefficients(dynamics, coords, "global")
+                    if settings.dissipation == "global" else None)
+    state: dict = {}
+    n_threads = settings.threads or min(os.cpu_count() or 1, 8)
+    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+
+    def set_region(region):
+        state["region"] = region
+        chunks = []
+        for chunk in _chunks(region, settings.chunk_size):
+            rc = tuple(c.astype(dtype) for c in _axis_coords(coords, chunk))
+            alpha = (alpha_global if alpha_global is not None
+                     else tuple(np.asarray(a, dtype)
+                                for a in dissipation_coefficients(dynamics, rc, "local")))
+            chunks.append((chunk, rc, alpha))
+        state["chunks"] = chunks
+
+    def rhs_chunk(y: np.ndarray, chunk: tuple[slice, ...], rc, alpha) -> np.ndarray:
+        dms, dps = [], []
+        for ax in range(grid.ndim):
+            up = _extended(y, chunk, ax, g, grid.periodic[ax])
+            dm, dp = one_sided(up, ax, h[ax], settings.scheme)
+            dms.append(dm)
+            dps.append(dp)
+        out = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign)
+        out *= -1.0
+        if tube:
+            np.minimum(out, 0.0, out=out)
+        return out
+
+    def rhs(y: np.ndarray) -> np.ndarray:
+        region = state["region"]
+        out = np.empty(tuple(r.stop - r.start for r in region), dtype)
+        a0 = region[0].start
+
+        def work(item):
+            chunk, rc, alpha = item
+            out[chunk[0].start - a0:chunk[0].stop - a0] = rhs_chunk(y, chunk, rc, alpha)
+
+        if pool is None:
+            for item in state["chunks"]:
+                work(item)
+        else:
+            list(pool.map(work, state["chunks"]))
+        return out
+
+    def box(y: np.ndarray) -> tuple[slice, ...]:
+        inside = y <= 0
+        if not inside.any():
+            return full
+        region = []
+        for ax in range(grid.ndim):
+            if grid.periodic[ax]:
+                region.append(slice(0, grid.n[ax]))
+                continue
+            other = tuple(k for k in range(grid.ndim) if k != ax)
+            idx = np.flatnonzero(inside.any(axis=other) if other else inside)
+            region.append(slice(max(int(idx[0]) - settings.box_margin, 0),
+                                min(int(idx[-1]) + 1 + settings.box_margin, grid.n[ax])))
+        return tuple(region)
+
+    rebuild = max(1, int((settings.box_margin - 3 * g) / settings.cfl))
+    schedule = _schedule(times, dt_max)
+    n_total = sum(n for _, n, _ in schedule)
+    steps: Iterable[int] = range(n_total)
+    if progress is not None:
+        steps = progress(steps)
+    it = iter(steps)
+    set_region(full)
+    snapshots: dict[float, np.ndarray] = {}
+    k = 0
+    for dt, n, t_end in schedule:
+        for _ in range(n):
+            next(it, None)
+            if settings.active_box and k % rebuild == 0:
+                set_region(box(w))
+            tvd_rk_step(w, state["region"], dt, rhs, settings.time_order)
+            k += 1
+        snapshots[t_end] = w.astype(float)
+    for _ in it:  # drain a progress bar
+        pass
+    if pool is not None:
+        pool.shutdown()
+    return LevelSetResult(grid=grid, values=snapshots[times[-1]], snapshots=snapshots,
+                          n_steps=n_total, dt=dt_max, wall_s=time.perf_counter() - t_start,
+                          mode=mode, tube=tube, settings=settings)
