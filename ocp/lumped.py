@@ -212,21 +212,23 @@ def min_time(model: LumpedModel | DoubleIntegrator, theta: np.ndarray, q: np.nda
     theta, q, a = theta.ravel(), q.ravel(), a.ravel()
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(a))):
         raise ValueError("states must be finite (theta, q, a)")
-    best = None
-    for k in range(-wraps, wraps + 1):
+    lag = isinstance(model, LumpedModel)
+    tau = model.tau if lag else 0.0
+    t, au, at = _solve_lag(theta, q, a, model, n_grid) if lag else _solve_nolag(theta, q, model)
+    kk = np.zeros(theta.shape, int)
+    for k in [j for i in range(1, wraps + 1) for j in (i, -i)]:
         th = theta - 2 * np.pi * k
-        if isinstance(model, LumpedModel):
-            t, au, at = _solve_lag(th, q, a, model, n_grid)
-        else:
-            t, au, at = _solve_nolag(th, q, model)
-        if best is None:
-            best = [t, au, at, np.full(t.shape, k)]
+        # the (y, p) double-integrator time is a lower bound: solve only where it can win
+        bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
+        idx = np.nonzero(bound < t)[0]
+        if idx.size == 0:
             continue
-        better = t < best[0]
-        best[0] = np.where(better, t, best[0])
-        best[1] = np.where(better[:, None], au, best[1])
-        best[2] = np.where(better[:, None], at, best[2])
-        best[3] = np.where(better, k, best[3])
-    t, au, at, kk = best
+        if lag:
+            tk, auk, atk = _solve_lag(th[idx], q[idx], a[idx], model, n_grid)
+        else:
+            tk, auk, atk = _solve_nolag(th[idx], q[idx], model)
+        better = tk < t[idx]
+        sel = idx[better]
+        t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k
     return MinTimeSolution(t.reshape(shape), au.reshape(shape + (3,)),
                            at.reshape(shape + (3,)), kk.reshape(shape))

@@ -98,12 +98,14 @@ class FrsSample:
     ----------
     theta, q : (n,) end angle [rad] and rate [rad/s] (``x1, x2`` for a double integrator)
     a : (n,) end angular acceleration [rad/s^2] (the input for a double integrator)
+    w : (n, 4) end rotor speeds [eRPM] (None for a double integrator)
     params : run parameters (model, T, dt, sampler, seed, ...)
     """
 
     theta: np.ndarray
     q: np.ndarray
     a: np.ndarray
+    w: np.ndarray | None = None
     params: dict = field(default_factory=dict)
 
     @property
@@ -125,14 +127,14 @@ def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
 
 
 def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
-               scheme: str = "euler") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(theta, q, a) at the end of bang-bang runs from hover (or the origin)."""
+               scheme: str = "euler"):
+    """(theta, q, a, w) at the end of bang-bang runs from hover (w None for the DI)."""
     if isinstance(model, DoubleIntegrator):
         x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme)
         last = signs[-1]
-        return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0))
+        return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0)), None
     r = simulate(model, signs, dt, scheme=scheme)
-    return r.theta, r.q, r.moment / model.I_yy
+    return r.theta, r.q, r.moment / model.I_yy, r.w
 
 
 def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *,
@@ -168,7 +170,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)
-    theta, q, a = end_states(model, signs, dt, scheme)
+    theta, q, a, w = end_states(model, signs, dt, scheme)
     name = getattr(model, "name", "double-integrator")
     params = {"model": name, "actuator": getattr(model, "actuator", "none"), "T_s": k * dt,
               "dt_s": dt, "n_traj": n_traj, "sampler": sampler, "scheme": scheme, "seed": seed}
@@ -176,7 +178,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
         params.update(p_c=p_c, n_switch_pct=n_switch)
     else:
         params.update(switches=switches)
-    return FrsSample(theta, q, a, params)
+    return FrsSample(theta, q, a, w, params)
 
 
 def estimate(s: FrsSample, method: str = "hull", alpha: float = 0.001):

@@ -28,7 +28,7 @@ def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: s
             ) -> dict[str, float]:
     """True extremes of the bang-bang FRS: the constant-input end states [rad, rad/s]."""
     k = n_steps(T, dt)
-    th, q, _ = end_states(model, np.column_stack([np.ones(k), -np.ones(k)]), dt, scheme)
+    th, q, _, _ = end_states(model, np.column_stack([np.ones(k), -np.ones(k)]), dt, scheme)
     return {"theta_min": float(th[1]), "theta_max": float(th[0]),
             "q_min": float(q[1]), "q_max": float(q[0])}
 
@@ -76,7 +76,7 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
     for i, (pc, ns) in enumerate(progress(settings)):
         rng = np.random.default_rng(seed + i)
         signs = make_signs("thesis", n_traj * realizations, k, rng, p_c=pc, n_switch=ns)
-        th, q, _ = end_states(model, signs, dt, scheme)
+        th, q, _, _ = end_states(model, signs, dt, scheme)
         th, q = th.reshape(realizations, n_traj), q.reshape(realizations, n_traj)
         areas = np.array([boundary(np.column_stack([th[r], q[r]]), boundary_method, alpha).area
                           for r in range(realizations)])

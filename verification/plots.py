@@ -66,3 +66,27 @@ def tuning_figure(rows: list[dict], title: str = ""):
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def return_time_figure(panels: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
+                       title: str = ""):
+    """FRS end states coloured by return time; ``panels`` = (label, theta, q, time) [rad, s]."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.6), squeeze=False)
+    finite = np.concatenate([p[3][np.isfinite(p[3])] for p in panels] or [np.zeros(1)])
+    vmax = float(finite.max()) if finite.size else 1.0
+    for ax, (label, th, q, t) in zip(axes[0], panels):
+        ok = np.isfinite(t)
+        sc = ax.scatter(np.degrees(th[ok]), np.degrees(q[ok]), c=t[ok], s=4, cmap="viridis",
+                        vmin=0, vmax=vmax)
+        if (~ok).any():
+            ax.scatter(np.degrees(th[~ok]), np.degrees(q[~ok]), c="red", s=6, marker="x",
+                       label="not recovered")
+            ax.legend(fontsize=8)
+        ax.set_title(label, fontsize=10)
+        ax.set_xlabel("theta [deg]")
+        ax.set_ylabel("q [deg/s]")
+        ax.grid(alpha=0.3)
+        fig.colorbar(sc, ax=ax, label="return time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
