@@ -42,6 +42,10 @@ def main(argv: list[str] | None = None) -> int:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         sys.stderr.write(f"sfe {args.command}: error: {msg}\n")
         return 2
+    except OSError as exc:  # unreadable input, unwritable --out
+        where = f": {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"sfe {args.command}: error: {exc.strerror or exc}{where}\n")
+        return 2
     except KeyboardInterrupt:
         sys.stderr.write(f"sfe {args.command}: interrupted\n")
         return 130

@@ -90,3 +90,52 @@ def return_time_figure(panels: list[tuple[str, np.ndarray, np.ndarray, np.ndarra
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def switching_curves_figure(models, q_max_deg: float = 2500.0):
+    """No-lag switching curves ``theta = Gamma(q)`` of several pitch models (deg, deg/s)."""
+    from ocp.double_integrator import switching_curve
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    q = np.radians(np.linspace(-q_max_deg, q_max_deg, 801))
+    for i, m in enumerate(models):
+        ax.plot(np.degrees(switching_curve(q, m.u_lo, m.u_hi)), np.degrees(q), color=f"C{i}",
+                label=f"{m.name}: u in [{m.u_lo:.0f}, {m.u_hi:.0f}] rad/s^2")
+    ax.set_xlabel("theta [deg]")
+    ax.set_ylabel("q [deg/s]")
+    ax.set_title("Time-optimal switching curves (no actuator dynamics)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
+
+def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1500.0, 1500.0),
+                          n: int = 241):
+    """Slices at fixed ``a`` of the thesis surface (line) against the exact switching surface
+    (boundary between first-arc signs of the exact solver, shaded)."""
+    from ocp.feedback import thesis_surface_q
+    from ocp.lumped import min_time
+
+    th = np.radians(np.linspace(*theta_deg, n))
+    q = np.radians(np.linspace(*q_deg_s, n))
+    TH, Q = np.meshgrid(th, q)
+    fig, axes = plt.subplots(1, len(a_values), figsize=(5.2 * len(a_values), 4.4), squeeze=False)
+    for ax, a in zip(axes[0], a_values):
+        sol = min_time(lumped, TH.ravel(), Q.ravel(), a)
+        first = (sol.first_u > 0).reshape(TH.shape).astype(float)
+        ax.contourf(np.degrees(TH), np.degrees(Q), first, levels=[-0.5, 0.5, 1.5],
+                    colors=["#f4d6d6", "#d6e4f4"])
+        ax.contour(np.degrees(TH), np.degrees(Q), first, levels=[0.5], colors="k",
+                   linewidths=1.5)
+        ax.plot(np.degrees(th), np.degrees(thesis_surface_q(lumped, th, a)), "r--", lw=1.5)
+        ax.set_ylim(*q_deg_s)
+        ax.set_title(f"a = {a:.0f} rad/s^2", fontsize=10)
+        ax.set_xlabel("theta [deg]")
+        ax.set_ylabel("q [deg/s]")
+    axes[0, 0].plot([], [], "k-", label="exact switching surface")
+    axes[0, 0].plot([], [], "r--", label="thesis surface")
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"{lumped.name}: blue = exact law starts with pitch up, red = pitch down "
+                 f"(tau = {lumped.tau * 1e3:.1f} ms)")
+    fig.tight_layout()
+    return fig
