@@ -25,7 +25,8 @@ def test_json_contract(quick):
     assert p.returncode == 0, p.stderr
     res = json.loads(p.stdout)                      # fails if anything else leaked to stdout
     for key in ("n", "success_rate", "max_rel_error", "median_rel_error", "median_solve_s",
-                "rows", "success_rate_warm", "success_rate_naive", "build_s", "per_motor"):
+                "rows", "success_rate_warm", "success_rate_naive", "success_rate_naive_direct",
+                "build_s", "per_motor"):
         assert key in res
     assert res["n"] == 6 and len(res["rows"]) == 6
     row_keys = {"theta_deg", "q_deg_s", "a_rad_s2", "t_ocp_s", "t_analytic_s", "rel_error",

@@ -137,6 +137,8 @@ def run(args) -> dict:
     for warm in ("analytic", "naive"):
         sols[warm] = [prob.solve(x, warm=warm)
                       for x in progress(X, args, desc=f"ocp {warm}")]
+    direct = [prob.solve(x, warm="naive", direct=True)
+              for x in progress(X, args, desc="ocp naive-direct")]
     primary = "naive" if args.naive else "analytic"
     rows = []
     for i, s in enumerate(sols[primary]):
@@ -167,6 +169,8 @@ def run(args) -> dict:
         "start": primary,
         "success_rate_warm": st["analytic"]["success_rate"],
         "success_rate_naive": st["naive"]["success_rate"],
+        "success_rate_naive_direct": float(np.mean([s.success for s in direct])),
+        "statuses_naive_direct": _stats(direct, exact.time)["statuses"],
         "max_rel_error_naive": st["naive"]["max_rel_error"],
         "median_solve_s_warm": st["analytic"]["median_solve_s"],
         "median_solve_s_naive": st["naive"]["median_solve_s"],
@@ -342,6 +346,13 @@ def _markdown(res: dict) -> str:
         f"{res['median_solve_s_warm']:.4f} | {res['median_iterations_warm']:.0f} |",
         f"| naive | {res['success_rate_naive']:.0%} | {f(res['max_rel_error_naive'], '.2e')} | "
         f"- | {res['median_solve_s_naive']:.4f} | {res['median_iterations_naive']:.0f} |",
+        "",
+        "The naive start is a linear state interpolation to the target, zero control and "
+        "t_f = 4 T_c, followed by a feasibility phase at fixed t_f (doubled on failure) and the "
+        "free-time solve. Without the feasibility phase (one IPOPT call from the naive guess) "
+        f"the success rate is {res['success_rate_naive_direct']:.0%} "
+        f"({res['statuses_naive_direct']}): the free final time collapses towards 0 while the "
+        "shooting gaps are still open, and IPOPT ends in local infeasibility.",
         "",
         f"Build time of the NLP: {res['build_s']:.3f} s (once; every solve reuses it). "
         f"IPOPT statuses (warm): {res['statuses_warm']}; (naive): {res['statuses_naive']}.",
