@@ -103,12 +103,17 @@ def underestimate_pct(estimate: BaseGeometry, reference: BaseGeometry) -> float:
     return float(reference.difference(estimate).area / reference.area * 100.0)
 
 
-def hausdorff(a: BaseGeometry, b: BaseGeometry, densify: float | None = 0.01) -> float:
+def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> float:
     """Hausdorff distance between the boundaries of two regions.
 
-    ``densify`` (fraction of a segment) refines shapely's vertex-based estimate.
+    Both boundaries are segmentized to ``resolution`` times the diagonal of their joint bounding
+    box before shapely's discrete (vertex-based) Hausdorff distance, so long hull edges are
+    measured along their length.
     """
-    return float(shapely.hausdorff_distance(a.boundary, b.boundary, densify=densify))
+    x0, y0, x1, y1 = a.union(b).bounds
+    step = resolution * float(np.hypot(x1 - x0, y1 - y0))
+    ba, bb = shapely.segmentize(a.boundary, step), shapely.segmentize(b.boundary, step)
+    return float(shapely.hausdorff_distance(ba, bb))
 
 
 def hausdorff_normalized(estimate: BaseGeometry, reference: BaseGeometry) -> float:

@@ -1,0 +1,60 @@
+import json
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from reach.geometry import area_error_pct, hausdorff_normalized
+from verification.cli import main
+from verification.references import brs_mask, brs_polygon, frs_polygon, misclassified
+
+
+def run_json(capsys, argv):
+    code = main(argv)
+    return code, json.loads(capsys.readouterr().out)
+
+
+def test_references_consistent():
+    for T in (1.0, 2.5):
+        p = brs_polygon(T, -2.0, 0.5, 1000)
+        x1, x2 = np.meshgrid(np.linspace(-10, 10, 801), np.linspace(-6, 6, 801))
+        mask = brs_mask(x1, x2, T, -2.0, 0.5)
+        cell = (20 / 800) * (12 / 800)
+        assert mask.sum() * cell == pytest.approx(p.area, rel=0.02)
+        # FRS is the BRS mirrored in x2
+        f = frs_polygon(T, -2.0, 0.5, 1000)
+        assert f.area == pytest.approx(p.area, rel=1e-9)
+
+
+def test_misclassified_and_metrics_on_known_sets():
+    a = np.array([[True, False], [True, True]])
+    assert misclassified(a, np.ones((2, 2), bool)) == (1, 4, 25.0)
+    sq, shifted = box(0, 0, 1, 1), box(0.5, 0, 1.5, 1)
+    assert area_error_pct(sq, shifted) == pytest.approx(100.0)
+    assert hausdorff_normalized(sq, shifted) == pytest.approx(0.5)
+
+
+def test_verify_frs_mc_quick(capsys, tmp_path):
+    code, d = run_json(capsys, ["verify", "frs-mc", "--quick", "--json", "--out",
+                                str(tmp_path)])
+    assert code == 0
+    rows = d["rows"]
+    thesis = [r for r in rows if r["sampler"] == "thesis" and r["n_traj"] == 500]
+    assert all(0.3 < r["area_error_pct_mean"] < 5 for r in thesis)   # a few percent
+    for T in {r["T_s"] for r in rows}:
+        best = min(r["area_error_pct_mean"] for r in rows
+                   if r["sampler"] == "switch" and r["T_s"] == T and r["n_traj"] <= 1000)
+        assert best <= 0.2
+    md = (tmp_path / "frs_mc.md").read_text()
+    assert "sfe verify frs-mc --quick" in md and (tmp_path / "frs_mc.png").exists()
+
+
+def test_verify_brs_grid_quick(capsys, tmp_path):
+    code, d = run_json(capsys, ["verify", "brs-grid", "--quick", "--json", "--out",
+                                str(tmp_path)])
+    assert code == 0
+    rows = d["rows"]
+    assert all(r["n_wrong"] == 0 for r in rows if r["law"] == "optimal")
+    thesis = {r["margin_dt"]: r["n_wrong"] for r in rows if r["law"] == "thesis"}
+    assert thesis[2] == min(thesis.values())
+    assert (tmp_path / "brs_grid.png").exists() and (tmp_path / "brs_grid.csv").exists()

@@ -1,0 +1,136 @@
+"""`sfe verify brs-grid`: grid BRS of the double integrator against the closed form (SPEC 3.4).
+
+The thesis protocol: on a grid over [-3, 3]^2 every state is recovered by a law; it counts as
+wrong when ``(t_sim <= T) != (t_B <= T)`` for the sets T = 1, 1.5, 2, 2.5 s.
+
+Laws:
+* ``thesis``: the switching-curve law sampled at dt with margin n dt (SPEC 3.1/3.4); a state has
+  returned when it is within ``|x1| < dt, |x2| < dt`` of the origin (one step of the unit
+  double integrator).
+* ``optimal``: the exact solver's arcs integrated event-based with the exact flow (switch times
+  not rounded to dt), so dt and margin do not enter; the integrated end state must be at the
+  origin (residual < 1e-6).
+* ``optimal-sampled``: the exact law sampled at dt (early switching), same target box as thesis.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from ocp.feedback import ExactLaw, ThesisLaw
+from reach.grid_brs import exact_map, grid_axes, law_map
+from sysid.models import DoubleIntegrator
+from verification import io
+from verification.cli_common import progress
+from verification.references import brs_mask, misclassified
+
+NAME = "brs-grid"
+HELP = "grid BRS (thesis law, exact law) vs the double-integrator closed form"
+SPACINGS = (0.1, 0.05)
+STEPS = (0.01, 0.001)
+MARGINS = (1, 2, 3, 4)
+SETS = (1.0, 1.5, 2.0, 2.5)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--domain", type=float, default=3.0, help="grid over [-D, D]^2 (3)")
+
+
+def plan(args) -> dict:
+    if args.quick:
+        return {"spacing": (0.1,), "dt": (0.01,), "margin": MARGINS}
+    return {"spacing": SPACINGS, "dt": STEPS, "margin": MARGINS}
+
+
+def _row(law, spacing, dt, margin, tmap, tb_masks):
+    by_t, wrong, total = {}, 0, 0
+    for T, ref in tb_masks.items():
+        w, n, _ = misclassified(tmap.brs(T), ref)
+        by_t[f"{T:g}"] = w
+        wrong, total = wrong + w, total + n
+    return {"law": law, "spacing": spacing, "dt_s": dt, "margin_dt": margin, "n_wrong": wrong,
+            "n_total": total, "pct_wrong": 100.0 * wrong / total, "n_wrong_by_T": by_t}
+
+
+def run(args) -> dict:
+    cfg = plan(args)
+    di = DoubleIntegrator(-1.0, 1.0)
+    D = args.domain
+    rows, maps = [], {}
+    t_all = time.perf_counter()
+    t_max = max(SETS) + 0.5        # states slower than this are outside every set
+    jobs = [(sp, dt, n) for sp in cfg["spacing"] for dt in cfg["dt"] for n in cfg["margin"]]
+    for sp in cfg["spacing"]:
+        x1, x2 = grid_axes((-D, -D), (D, D), sp)
+        X1, X2 = np.meshgrid(x1, x2)
+        refs = {T: brs_mask(X1, X2, T) for T in SETS}
+        ex = exact_map(di, x1, x2)
+        for dt in cfg["dt"]:
+            rows.append(_row("optimal", sp, dt, None, ex, refs))
+            sampled = law_map(di, ExactLaw(di, dt, wraps=0), x1, x2, dt=dt, t_max=t_max,
+                              box=(dt, dt), wrap=False)
+            rows.append(_row("optimal-sampled", sp, dt, None, sampled, refs))
+        for sp_j, dt, n in progress([j for j in jobs if j[0] == sp], args,
+                                    desc=f"brs-grid h={sp:g}"):
+            tmap = law_map(di, ThesisLaw(di, dt, n, wrap=False), x1, x2, dt=dt, t_max=t_max,
+                           box=(dt, dt), wrap=False)
+            rows.append(_row("thesis", sp_j, dt, n, tmap, refs))
+            maps[(sp_j, dt, n)] = (X1, X2, tmap, refs)
+    result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
+              "settings": {"domain": [-D, D], "sets_T_s": list(SETS),
+                           "spacing": list(cfg["spacing"]), "dt_s": list(cfg["dt"]),
+                           "margins_dt": list(cfg["margin"]), "target_box": "|x1|,|x2| < dt",
+                           "t_max_s": t_max, "bounds": [-1.0, 1.0]}}
+    if args.out:
+        write_report(Path(args.out), result, maps, args)
+    return result
+
+
+def figure(maps):
+    keys = sorted(maps)
+    cols = min(4, len(keys))
+    rows_n = int(np.ceil(len(keys) / cols))
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.9 * rows_n), squeeze=False)
+    for ax, key in zip(axes.ravel(), keys):
+        X1, X2, tmap, refs = maps[key]
+        wrong = np.zeros(X1.shape, bool)
+        for T, ref in refs.items():
+            wrong |= tmap.brs(T) != ref
+        for T in refs:
+            ax.contour(X1, X2, np.where(refs[T], 1.0, 0.0), levels=[0.5], colors="0.6",
+                       linewidths=0.6)
+        ax.plot(X1[wrong], X2[wrong], "r.", ms=3)
+        sp, dt, n = key
+        ax.set_title(f"h={sp:g}, dt={dt:g}, margin {n} dt: {int(wrong.sum())} wrong", fontsize=9)
+        ax.set_xlabel("x1")
+        ax.set_ylabel("x2")
+    for ax in axes.ravel()[len(keys):]:
+        ax.axis("off")
+    fig.suptitle("Thesis law: wrongly classified states (red) and the exact BRS(T) (grey)")
+    fig.tight_layout()
+    return fig
+
+
+def write_report(out: Path, result: dict, maps, args) -> None:
+    rows = result["rows"]
+    flat = [{k: v for k, v in r.items() if k != "n_wrong_by_T"}
+            | {f"n_wrong_T{T}": w for T, w in r["n_wrong_by_T"].items()} for r in rows]
+    io.write_csv(out / "brs_grid.csv", flat)
+    io.write_json(out / "brs_grid.json", result)
+    io.write_figure(out / "brs_grid.png", figure(maps))
+    lines = ["# Grid BRS against the double-integrator closed form", "",
+             "Rerun: `sfe verify brs-grid" + (" --quick" if args.quick else "")
+             + f" --domain {args.domain:g} --out DIR`.", "", __doc__.split("\n\n", 1)[1], "",
+             "![wrong states](brs_grid.png)", "",
+             "| law | spacing | dt [s] | margin [dt] | wrong | total | % wrong | by T |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        by = ", ".join(f"{T}: {w}" for T, w in r["n_wrong_by_T"].items())
+        lines.append(f"| {r['law']} | {r['spacing']:g} | {r['dt_s']:g} | "
+                     f"{r['margin_dt'] if r['margin_dt'] is not None else '-'} | {r['n_wrong']} "
+                     f"| {r['n_total']} | {r['pct_wrong']:.3f} | {by} |")
+    io.write_text(out / "brs_grid.md", "\n".join(lines) + "\n")
