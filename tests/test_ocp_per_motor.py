@@ -5,7 +5,9 @@ lags by one with the mean tau and treats the moment as linear in the lagging rot
 per-motor model has individual taus (0.049 .. 0.080 s), the kinked moment (slopes M1 for
 Uq > 0 and M2 for Uq < 0, which differ by up to 45 % for aft/forward), starts from the actual rotor
 speeds at the corner and must bring every rotor back to its trim speed. The neutral configuration
-(M1 ~ M2) agrees best.
+(M1 ~ M2) agrees best. With M1 > M2 (aft) the moment is convex in Uq and lies below the chord the
+lumped lag follows during a rotor transient: braking with negative moment is faster, pushing with
+positive moment slower; with M1 < M2 (forward) the reverse.
 """
 
 import numpy as np
@@ -56,6 +58,14 @@ def test_corners_solve_near_lumped_time(corner_results, name, sign):
     # the recovery is mostly bang-bang in Uq
     assert sol.at_bound_fraction > 0.8
     assert len(sol.switch_times) >= 1
+
+
+def test_kink_convexity_pattern(corner_results):
+    """aft (M1 > M2, convex moment): braking the nose-up corner beats the lumped time, the
+    nose-down corner is slower; forward (M1 < M2, concave): the reverse."""
+    ratio = {k: v[2].time / v[3] for k, v in corner_results.items()}
+    assert ratio["aft", +1] < 1 < ratio["aft", -1]
+    assert ratio["forward", -1] < 1 < ratio["forward", +1]
 
 
 @pytest.mark.parametrize("name", ["aft", "forward"])
