@@ -127,3 +127,15 @@ def test_bad_input(capsys, argv, needle):
     code = exit_code(argv)
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_recover_ocp_matches_analytic(capsys):
+    argv = ["recover", "--model", "half-aft", "--theta", "-20", "--q", "400", "--a", "50",
+            "--json"]
+    main(argv + ["--method", "analytic"])
+    ref = json.loads(capsys.readouterr().out)
+    code = main(argv + ["--method", "ocp", "--intervals", "60"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["success"] and d["status"] == "Solve_Succeeded"
+    assert d["time_s"] == pytest.approx(ref["time_s"], rel=5e-3)
+    assert len(d["switch_times_s"]) == 2

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _atomic_bytes(path: Path, data: bytes) -> Path:
+def write_bytes(path: Path, data: bytes) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -44,7 +44,7 @@ def dumps(obj) -> str:
 
 
 def write_text(path: Path, text: str) -> Path:
-    return _atomic_bytes(path, text.encode())
+    return write_bytes(path, text.encode())
 
 
 def write_json(path: Path, obj) -> Path:
@@ -67,7 +67,7 @@ def write_npz(path: Path, **arrays) -> Path:
     """Compressed NPZ; put the run's parameters in as arrays or strings."""
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
-    return _atomic_bytes(path, buf.getvalue())
+    return write_bytes(path, buf.getvalue())
 
 
 def write_figure(path: Path, fig) -> Path:
@@ -77,4 +77,4 @@ def write_figure(path: Path, fig) -> Path:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")
     plt.close(fig)
-    return _atomic_bytes(path, buf.getvalue())
+    return write_bytes(path, buf.getvalue())

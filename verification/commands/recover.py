@@ -15,6 +15,7 @@ from verification.cli_common import (
     add_output_args,
     emit,
     finite_float,
+    int_at_least,
     nonneg_float,
     positive_float,
 )
@@ -37,7 +38,8 @@ def register(sub) -> None:
     p.add_argument("--dt", type=positive_float, default=0.001, help="thesis law step [s]")
     p.add_argument("--margin", type=nonneg_float, default=2.0, help="thesis law margin [steps]")
     p.add_argument("--t-max", type=positive_float, default=3.0, help="thesis law limit [s]")
-    p.add_argument("--intervals", type=int, default=80, help="ocp: shooting intervals (80)")
+    p.add_argument("--intervals", type=int_at_least(5), default=80,
+                   help="ocp: shooting intervals (80)")
     add_output_args(p, out=False)
     p.set_defaults(func=run)
 
@@ -90,10 +92,21 @@ def run(args) -> None:
                    status="recovered to the safe box" if np.isfinite(t)
                    else f"not recovered within {args.t_max:g} s",
                    target="safe box", dt_s=args.dt, margin_steps=args.margin)
+    else:
+        from ocp.shooting import solve_recovery
+
+        sol = solve_recovery(lumped, th, q, a, N=args.intervals)
+        exact = min_time(lumped, th, q, a)
+        out.update(time_s=float(sol.time) if sol.success else None,
+                   switch_times_s=[float(s) for s in sol.switch_times],
+                   status=sol.status, success=bool(sol.success),
+                   iterations=int(sol.iterations), solve_s=float(sol.solve_s),
+                   intervals=args.intervals, analytic_time_s=float(exact.time[0]),
+                   note="target theta = 0 (no wrapping), warm start from the exact solution")
     out["wall_s"] = time.perf_counter() - t0
     sw = ", ".join(f"{s:.4f}" for s in out["switch_times_s"][:6])
-    emit(args, out, f"{model.name} ({model.actuator}) {args.method}: time "
-         f"{out['time_s'] if out['time_s'] is None else round(out['time_s'], 5)} s, "
+    shown = "-" if out["time_s"] is None else f"{out['time_s']:.5f}"
+    emit(args, out, f"{model.name} ({model.actuator}) {args.method}: time {shown} s, "
          f"switches [{sw}], {out['status']}")
 
 
