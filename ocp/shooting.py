@@ -737,7 +737,8 @@ class ShootingProblem:
         sig = f.bang_signal(U)
         rng = f.bang_hi - f.bang_lo
         at_bound = float(np.mean((sig - f.bang_lo <= 1e-3 * rng) | (f.bang_hi - sig <= 1e-3 * rng)))
-        sw = switch_times(sig, h, f.bang_lo, f.bang_hi) if ok else []
+        # no switches to report for a failed solve or a state already at the target (t_f ~ 0)
+        sw = switch_times(sig, h, f.bang_lo, f.bang_hi) if ok and tf > 1e-9 else []
         return OcpSolution(
             time=tf if ok else math.nan, t_f=tf, success=ok, status=status,
             iterations=int(stats.get("iter_count", -1)) + phase_iters,
