@@ -1,0 +1,233 @@
+"""Stationary minimum-time solver: ``t(x)`` for all horizons in one solve.
+
+The minimum time to reach the target (BRS) or to be reached from it (FRS) is the viscosity
+solution of the stationary HJ equation ``max_u (-grad t . f(x, u)) = 1`` (BRS; ``+f`` for the
+FRS), ``t = 0`` on the target; ``BRS(T) = {t <= T}`` for every ``T`` at once.
+
+We solve it with a semi-Lagrangian dynamic-programming iteration (Bardi & Capuzzo-Dolcetta,
+ch. VI; Falcone's scheme), vectorized over the whole grid::
+
+    t_{k+1}(x) = min_{u in vertices}  [ dt_u(x) + I[t_k](Phi_u(x, dt_u(x))) ]
+
+* ``Phi_u`` is the dynamics' flow under the constant input ``u`` (exact for the double
+  integrator and the lumped model), forward for the BRS and backward for the FRS. For
+  control-affine dynamics with box inputs the Hamiltonian is linear in ``u``, so its minimum is
+  at a vertex of the box: only ``2^m`` candidate inputs.
+* ``dt_u(x)`` is chosen per node so that the foot moves ``cells_per_step`` grid cells (in the
+  max norm of ``f_k / h_k``), which balances the interpolation error ``O(h^2 / dt)`` against the
+  time-step error ``O(dt)``.
+* ``I`` is multilinear interpolation; its stencils and weights are fixed, so they are computed
+  once and each iteration is a handful of gathers and multiply-adds over the grid.
+* The target is hit *inside* a step: the signed distance is evaluated at ``hit_substeps``
+  points along each step and the crossing time is interpolated linearly, so the solution has
+  no ``O(dt)`` offset at the target (important for targets of grid size).
+* The iteration starts from the clip value ``horizon * (1 + margin)`` off the target and clips
+  to it (nodes at the clip are "unreached"); it is a Jacobi value iteration, monotone from
+  above, stopped when no value changes by more than ``tol``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from reach.levelset.dynamics import Dynamics
+from reach.levelset.grid import Grid
+from reach.levelset.sets import Target
+
+
+@dataclass(frozen=True)
+class MinTimeSettings:
+    """Numerics of :func:`min_time`.
+
+    Parameters
+    ----------
+    cells_per_step : float
+        Foot displacement per step in grid cells (max norm), > 0.
+    hit_substeps : int
+        Points per step at which the target's signed distance is checked.
+    tol : float
+        Convergence tolerance on the change of ``t`` [s].
+    max_iter : int
+        Iteration limit.
+    margin : float
+        Relative extra horizon computed beyond ``horizon`` (values there are less accurate).
+    """
+
+    cells_per_step: float = 1.0
+    hit_substeps: int = 4
+    tol: float = 1e-9
+    max_iter: int = 100_000
+    margin: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not self.cells_per_step > 0:
+            raise ValueError(f"cells_per_step = {self.cells_per_step!r} is invalid: must be > 0")
+        if self.hit_substeps < 1 or self.max_iter < 1 or not self.tol > 0 or self.margin < 0:
+            raise ValueError("hit_substeps, max_iter must be >= 1, tol > 0, margin >= 0")
+
+
+@dataclass
+class MinTimeResult:
+    """Output of :func:`min_time`.
+
+    Attributes
+    ----------
+    grid : Grid
+    times : array, grid shape
+        Minimum time [s]; ``inf`` where above the computed horizon (or unreachable in the
+        domain).
+    n_iter : int
+    converged : bool
+    wall_s : float
+    """
+
+    grid: Grid
+    times: np.ndarray
+    n_iter: int
+    converged: bool
+    wall_s: float
+    mode: str
+    horizon: float
+
+    def value(self, T: float) -> np.ndarray:
+        """Implicit function of ``{t <= T}``: ``t - T`` with unreached nodes finite (> 0)."""
+        if T > self.horizon:
+            raise ValueError(f"T = {T} is beyond the computed horizon {self.horizon}")
+        finite_cap = self.horizon * 2.0 + 1.0
+        return np.where(np.isfinite(self.times), self.times, finite_cap) - T
+
+
+def _stencil(grid: Grid, foot: tuple[np.ndarray, ...]):
+    """Flat corner indices, weights and validity of multilinear interpolation at ``foot``."""
+    fidx = grid.fractional_index(foot)
+    n = grid.shape
+    strides = np.cumprod((1,) + n[::-1])[:-1][::-1]
+    valid = np.ones(fidx[0].shape, bool)
+    base, frac = [], []
+    for k, f in enumerate(fidx):
+        if grid.periodic[k]:
+            b = np.floor(f)
+        else:
+            valid &= (f >= -1e-9) & (f <= n[k] - 1 + 1e-9)
+            b = np.clip(np.floor(f), 0, n[k] - 2)
+        base.append(b.astype(np.int64))
+        frac.append(np.clip(f - b, 0.0, 1.0))
+    idx_t = np.int32 if grid.size < 2**31 else np.int64
+    corners, weights = [], []
+    for bits in range(2 ** grid.ndim):
+        flat = 0
+        w = 1.0
+        for k in range(grid.ndim):
+            on = (bits >> k) & 1
+            ik = base[k] + on
+            if grid.periodic[k]:
+                ik = ik % n[k]
+            flat = flat + ik * int(strides[k])
+            w = w * (frac[k] if on else 1.0 - frac[k])
+        corners.append(np.where(valid, flat, 0).astype(idx_t))
+        weights.append(np.where(valid, w, 0.0))
+    return corners, weights, valid
+
+
+def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
+             mode: str = "brs", settings: MinTimeSettings | None = None,
+             progress: Callable[[Iterable[int]], Iterable[int]] | None = None) -> MinTimeResult:
+    """Minimum time to reach ``target`` (BRS) or from ``target`` (FRS) on every grid node.
+
+    Parameters
+    ----------
+    grid : Grid
+    dynamics : Dynamics
+        Needs :meth:`~Dynamics.flow`, :meth:`~Dynamics.control_vertices` and ``f``.
+    target : Target
+    horizon : float
+        Largest time of interest [s], > 0.
+    mode : {"brs", "frs"}
+    settings : MinTimeSettings, optional
+    progress : callable, optional
+        Wraps the iterable of iteration indices.
+
+    Returns
+    -------
+    MinTimeResult
+
+    Examples
+    --------
+    >>> from reach.levelset import Ball, DoubleIntegratorDynamics
+    >>> g = Grid.from_bounds(-1.0, 1.0, 81, ndim=2)
+    >>> r = min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.05), 1.0)
+    >>> i = 40 + 20                       # node (0.5, 0): exact time to the origin 2 sqrt(0.5)
+    >>> bool(abs(r.times[i, 40] - 2 * 0.5**0.5) < 0.1)
+    True
+    """
+    settings = settings or MinTimeSettings()
+    if mode not in ("brs", "frs"):
+        raise ValueError(f"mode = {mode!r} is unknown: choose brs or frs")
+    if not (np.isfinite(horizon) and horizon > 0):
+        raise ValueError(f"horizon = {horizon!r} is invalid: must be > 0 s")
+    if dynamics.n_states != grid.ndim:
+        raise ValueError(f"dynamics have {dynamics.n_states} states, grid {grid.ndim} dims")
+    t_start = time.perf_counter()
+    l0 = target.on_grid(grid).ravel()
+    inside = l0 <= 0
+    x = tuple(np.broadcast_to(c, grid.shape).ravel() for c in grid.coords)
+    direction = 1.0 if mode == "brs" else -1.0
+    h = grid.spacing
+    cap = horizon * (1.0 + settings.margin)
+
+    cands = []
+    for u in dynamics.control_vertices():
+        f = dynamics.f(x, u)
+        rate = np.zeros(grid.size)
+        for fk, hk in zip(f, h):
+            rate = np.maximum(rate, np.abs(np.broadcast_to(fk, rate.shape)) / hk)
+        dt = np.minimum(settings.cells_per_step / np.maximum(rate, 1e-300), cap)
+        # target crossing within the step
+        hit = np.full(grid.size, np.inf)
+        l_prev = l0
+        m = settings.hit_substeps
+        for j in range(1, m + 1):
+            xj = dynamics.flow(x, u, direction * dt * (j / m))
+            lj = target.signed_distance(grid.wrap(xj), grid)
+            cross = np.isinf(hit) & (l_prev > 0) & (lj <= 0)
+            frac = (j - 1 + l_prev / np.where(cross, l_prev - lj, 1.0)) / m
+            hit = np.where(cross, dt * frac, hit)
+            l_prev = lj
+        foot = xj
+        corners, weights, valid = _stencil(grid, foot)
+        valid &= ~np.isfinite(hit) & ~inside
+        hit[inside] = np.inf
+        cands.append((dt, corners, weights, valid, hit))
+
+    # start from the clip value (an over-estimate below which every value is finite)
+    t = np.where(inside, 0.0, cap)
+    hit_best = np.minimum.reduce([c[4] for c in cands])
+    t = np.minimum(t, hit_best)
+    iters: Iterable[int] = range(settings.max_iter)
+    if progress is not None:
+        iters = progress(iters)
+    converged, n_iter = False, 0
+    for n_iter in iters:  # noqa: B007 - n_iter is reported
+        new = t.copy()
+        for dt, corners, weights, valid, _ in cands:
+            acc = weights[0] * np.take(t, corners[0])
+            for c, w in zip(corners[1:], weights[1:]):
+                acc += w * np.take(t, c)
+            acc += dt
+            np.minimum(new, np.where(valid, acc, cap), out=new)
+        np.minimum(new, cap, out=new)
+        change = float(np.max(t - new))          # monotone: new <= t
+        t = new
+        if change < settings.tol:
+            converged = True
+            break
+    n_iter += 1
+    if hasattr(iters, "close"):
+        iters.close()
+    times = np.where(t >= cap, np.inf, t).reshape(grid.shape)
+    return MinTimeResult(grid=grid, times=times, n_iter=n_iter, converged=converged,
+                         wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(horizon))

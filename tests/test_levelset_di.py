@@ -1,0 +1,174 @@
+"""Time-dependent and minimum-time solvers on the double integrator vs the closed form."""
+
+import numpy as np
+import pytest
+from shapely.geometry import Polygon
+
+from ocp.double_integrator import brs_boundary, time_to_origin
+from reach.levelset import (
+    Ball,
+    DoubleIntegratorDynamics,
+    Grid,
+    SolverSettings,
+    solve,
+    sublevel_polygon,
+)
+from reach.levelset.mintime import MinTimeSettings, min_time
+from sysid.models import DoubleIntegrator
+from verification.commands.levelset import compare, reference_set
+
+
+@pytest.mark.parametrize("u_lo,u_hi", [(-1.0, 1.0), (-0.6, 1.7)])
+def test_reference_construction_matches_closed_form(u_lo, u_hi):
+    """The Minkowski/shear construction with a vanishing disk is the origin's closed form."""
+    exact = Polygon(brs_boundary(1.5, u_lo, u_hi, 1000))
+    ref = reference_set("brs", 1.5, 1e-9, u_lo, u_hi)
+    assert ref.symmetric_difference(exact).area < 1e-3 * exact.area
+    # a disk target enlarges the set; the FRS is the mirror image
+    big = reference_set("brs", 1.5, 0.05, u_lo, u_hi)
+    assert big.area > exact.area * 1.02 and big.contains(exact.buffer(-1e-6))
+    frs = reference_set("frs", 1.5, 0.05, u_lo, u_hi)
+    assert frs.area == pytest.approx(big.area, rel=1e-9)
+
+
+def test_reference_tube_union_is_stable():
+    a = reference_set("brs", 2.0, 0.01, n_s=16).area
+    b = reference_set("brs", 2.0, 0.01, n_s=128).area
+    assert abs(a - b) < 1e-4 * b
+
+
+def _run(n, scheme, T=1.0, r=0.01, mode="brs", **kw):
+    g = Grid.from_bounds(-3.0, 3.0, n, ndim=2)
+    s = SolverSettings(scheme=scheme, time_order=3 if scheme != "first" else 1,
+                       dissipation="local", **kw)
+    res = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), r), T, mode=mode, settings=s)
+    return compare(sublevel_polygon(g, res.values), reference_set(mode, T, r)), res
+
+
+def test_brs_small_target_underestimates_and_converges():
+    e = {(n, s): _run(n, s)[0] for n in (101, 201) for s in ("first", "weno5")}
+    for m in e.values():                       # the level-set sets lie inside the exact set
+        assert m["underestimate_pct"] > 5 and m["overestimate_pct"] < 0.5
+    for s in ("first", "weno5"):
+        assert e[(201, s)]["area_error_pct"] < e[(101, s)]["area_error_pct"]
+    for n in (101, 201):
+        assert e[(n, "weno5")]["area_error_pct"] <= e[(n, "first")]["area_error_pct"]
+
+
+def test_brs_resolved_target_is_accurate():
+    """With a target the grid resolves, WENO5 is within a fraction of a percent."""
+    m101 = _run(101, "weno5", r=0.5)[0]
+    m201 = _run(201, "weno5", r=0.5)[0]
+    assert m201["area_error_pct"] < 0.5 and m201["area_error_pct"] < m101["area_error_pct"] / 2
+
+
+def test_frs_is_mirror_of_brs():
+    _, b = _run(101, "weno5", T=0.8, r=0.1)
+    _, f = _run(101, "weno5", T=0.8, r=0.1, mode="frs")
+    assert np.allclose(b.values[:, ::-1], f.values, atol=1e-10)
+
+
+def test_active_box_close_to_full_grid():
+    full, rf = _run(101, "weno5", r=0.3)
+    boxed, rb = _run(101, "weno5", r=0.3, active_box=True)
+    assert abs(boxed["area"] - full["area"]) < 0.2 * full["area_error_pct"] / 100 * \
+        full["area_true"] + 1e-3 * full["area_true"]
+
+
+def test_global_dissipation_more_diffusive_than_local():
+    g = Grid.from_bounds(-3.0, 3.0, 101, ndim=2)
+    areas = {}
+    for d in ("global", "local"):
+        r = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.3), 1.0,
+                  settings=SolverSettings(dissipation=d))
+        areas[d] = sublevel_polygon(g, r.values).area
+    assert areas["global"] < areas["local"] <= reference_set("brs", 1.0, 0.3).area * 1.005
+
+
+def test_tube_never_shrinks_and_set_mode_runs():
+    g = Grid.from_bounds(-2.0, 2.0, 81, ndim=2)
+    r = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), 1.0, tube=True,
+              save_times=[0.25, 0.5, 0.75], settings=SolverSettings.preset("high"))
+    ts = sorted(r.snapshots)
+    assert ts == [0.25, 0.5, 0.75, 1.0]
+    for a, b in zip(ts, ts[1:]):
+        assert np.all(r.snapshots[b] <= r.snapshots[a] + 1e-12)
+    s = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), 1.0, tube=False,
+              settings=SolverSettings.preset("high"))
+    # the origin is an equilibrium: the exact-time set is nearly the tube, never larger
+    n_set, n_tube = (s.values <= 0).sum(), (r.values <= 0).sum()
+    assert n_set <= n_tube and n_set >= 0.95 * n_tube
+
+
+def test_solver_rejects_bad_input():
+    g = Grid.from_bounds(-1.0, 1.0, 21, ndim=2)
+    dyn = DoubleIntegratorDynamics()
+    with pytest.raises(ValueError, match="horizon"):
+        solve(g, dyn, Ball((0.0, 0.0), 0.2), 0.0)
+    with pytest.raises(ValueError, match="unknown"):
+        SolverSettings(scheme="weno7")
+    with pytest.raises(ValueError, match="cfl"):
+        SolverSettings(cfl=1.5)
+    with pytest.raises(ValueError, match="empty"):
+        solve(g, dyn, np.ones(g.shape), 1.0)
+    with pytest.raises(ValueError, match="preset"):
+        SolverSettings.preset("ultra")
+    assert SolverSettings.preset("very_high").scheme == "weno5"
+
+
+def test_float32_matches_float64():
+    a, _ = _run(101, "weno5", r=0.1)
+    b, _ = _run(101, "weno5", r=0.1, dtype="float32")
+    assert abs(a["area"] - b["area"]) < 1e-4 * a["area"]
+
+
+# --- minimum-time solver ------------------------------------------------------------------
+def _mt(n, r, T=1.5, mode="brs", u=(-1.0, 1.0)):
+    g = Grid.from_bounds(-3.0, 3.0, n, ndim=2)
+    res = min_time(g, DoubleIntegratorDynamics(DoubleIntegrator(*u)), Ball((0.0, 0.0), r), T,
+                   mode=mode)
+    return g, res
+
+
+def test_min_time_against_time_to_origin():
+    """The disk contains the origin, so t_disk <= t_origin; the solver respects that (up to
+    its error) and is close to it away from the target."""
+    g, res = _mt(201, 0.1, T=2.0)
+    assert res.converged
+    x1, x2 = np.meshgrid(*g.axes, indexing="ij")
+    t0 = time_to_origin(x1, x2)[0]
+    m = (t0 > 0.8) & (t0 < 1.8)
+    d = res.times[m] - t0[m]
+    assert np.all(np.isfinite(d)) and np.percentile(d, 95) < 0.1
+    assert np.median(d) < 0.0 and np.median(d) > -0.6
+    assert np.all(res.times[(t0 < 1.5)] < np.inf)
+
+
+def test_min_time_sets_converge_to_exact():
+    errs = []
+    for n in (101, 201):
+        g, res = _mt(n, 0.3)
+        m = compare(sublevel_polygon(g, res.value(1.5)), reference_set("brs", 1.5, 0.3))
+        errs.append(m["area_error_pct"])
+    assert errs[1] < errs[0] and errs[1] < 5.0
+
+
+def test_min_time_frs_mirrors_brs_and_asymmetric_bounds():
+    _, b = _mt(101, 0.2, T=1.0, u=(-0.7, 1.3))
+    g, f = _mt(101, 0.2, T=1.0, mode="frs", u=(-0.7, 1.3))
+    assert np.allclose(np.nan_to_num(b.times[:, ::-1], posinf=9), np.nan_to_num(f.times,
+                       posinf=9), atol=1e-9)
+    m = compare(sublevel_polygon(g, f.value(1.0)),
+                reference_set("frs", 1.0, 0.2, -0.7, 1.3))
+    assert m["area_error_pct"] < 15
+
+
+def test_min_time_rejects_bad_input():
+    g = Grid.from_bounds(-1.0, 1.0, 21, ndim=2)
+    with pytest.raises(ValueError, match="horizon"):
+        min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), -1.0)
+    with pytest.raises(ValueError, match="cells_per_step"):
+        MinTimeSettings(cells_per_step=0)
+    _, res = _mt(41, 0.3, T=1.0)
+    with pytest.raises(ValueError, match="horizon"):
+        res.value(2.0)

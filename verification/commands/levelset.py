@@ -1,0 +1,226 @@
+"""`sfe levelset`: level-set (HJ) reachable sets of the double integrator vs the closed form.
+
+The reference is exact for the disk target of radius ``r`` (not the origin's set). For the
+double integrator ``x' = A x + B u`` the set reachable from ``x`` at exactly time ``s`` is
+``e^{As} x + R_s`` with ``R_s`` the (convex) set reachable from the origin, so the states that
+reach the disk ``D_r`` at time ``s`` are ``e^{-As} (D_r (+) (-R_s))`` -- a Minkowski sum with a
+disk, i.e. a buffer of the closed-form polygon ``-FRS_0(s)`` (``ocp.double_integrator``),
+mapped by the shear ``e^{-As} = [[1, -s], [0, 1]]``. The tube ``BRS(T)`` is the union over
+``s in [0, T]`` (sampled; the sets at earlier ``s`` add a sliver only). The FRS from the disk
+is its mirror image ``x2 -> -x2`` (time reversal; the disk is symmetric).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from verification.cli_common import (
+    UserError,
+    add_output_args,
+    finite_float,
+    int_at_least,
+    positive_float,
+    progress,
+)
+
+SYSTEMS = ("double-integrator", "quad-nolag")
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "levelset", help="level-set (Hamilton-Jacobi) BRS/FRS vs the closed form",
+        description="Level-set reachable set of the double integrator (or the no-lag "
+        "quadcopter) from a disk target, compared with the exact set of that disk.")
+    p.add_argument("--system", choices=SYSTEMS, default="double-integrator",
+                   help="double-integrator (u in [-1, 1]) or quad-nolag (needs --model)")
+    p.add_argument("--model", default=None, help="pitch model for --system quad-nolag")
+    p.add_argument("--set", choices=("brs", "frs"), required=True, dest="set_")
+    p.add_argument("--grid", type=int_at_least(5), required=True, help="nodes per axis (>= 5)")
+    p.add_argument("--T", type=positive_float, required=True, help="horizon [s]")
+    p.add_argument("--method", choices=("time-dependent", "min-time"),
+                   default="time-dependent")
+    p.add_argument("--scheme", choices=("first", "eno2", "weno3", "weno5"), default="weno5",
+                   help="spatial scheme of the time-dependent solver (default weno5)")
+    p.add_argument("--time-order", type=int, choices=(1, 2, 3), default=3,
+                   help="TVD Runge-Kutta order (default 3)")
+    p.add_argument("--cfl", type=positive_float, default=0.75, help="CFL number (default 0.75)")
+    p.add_argument("--dissipation", choices=("local", "global"), default="local",
+                   help="Lax-Friedrichs coefficient (default local; global is the toolbox's)")
+    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--active-box", action="store_true",
+                   help="integrate only a box around the set (faster, slightly different)")
+    p.add_argument("--cells-per-step", type=positive_float, default=1.0,
+                   help="min-time solver: foot displacement per step in cells (default 1)")
+    p.add_argument("--target-radius", type=positive_float, default=0.01,
+                   help="radius of the target / initial disk (default 0.01)")
+    p.add_argument("--domain", type=finite_float, nargs=2, default=(-3.0, 3.0),
+                   metavar=("LO", "HI"), help="square domain [LO, HI]^2 (default -3 3)")
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def reference_set(set_: str, T: float, r: float, u_lo: float = -1.0, u_hi: float = 1.0,
+                  n: int = 1000, n_s: int = 64):
+    """Exact BRS/FRS tube of the disk ``|x| <= r`` at horizon ``T`` (shapely geometry).
+
+    Parameters
+    ----------
+    set_ : {"brs", "frs"}
+    T : float
+        Horizon [s].
+    r : float
+        Disk radius (state units), >= 0 (0: the origin's closed-form set).
+    u_lo, u_hi : float
+        Input bounds.
+    n : int
+        Points per closed-form boundary arc.
+    n_s : int
+        Samples of ``s in (0, T]`` in the tube union.
+    """
+    import shapely
+    from shapely import affinity
+    from shapely.geometry import Point, Polygon
+
+    from ocp.double_integrator import brs_boundary, frs_boundary
+
+    if r <= 0:
+        geom = Polygon(brs_boundary(T, u_lo, u_hi, n))
+    else:
+        parts = [Point(0.0, 0.0).buffer(r, quad_segs=64)]
+        for s in np.linspace(0.0, T, n_s + 1)[1:]:
+            neg_frs = Polygon(-frs_boundary(float(s), u_lo, u_hi, n))
+            parts.append(affinity.affine_transform(neg_frs.buffer(r, quad_segs=64),
+                                                   [1.0, -float(s), 0.0, 1.0, 0.0, 0.0]))
+        geom = shapely.union_all(parts)
+    if set_ == "frs":
+        geom = affinity.scale(geom, 1.0, -1.0, origin=(0.0, 0.0))
+    return geom
+
+
+def compare(estimate, reference) -> dict:
+    """Area metrics of an estimated set against the reference (both shapely)."""
+    b = reference.area
+    return {"area": float(estimate.area), "area_true": float(b),
+            "area_error_pct": float(estimate.symmetric_difference(reference).area / b * 100),
+            "underestimate_pct": float(reference.difference(estimate).area / b * 100),
+            "overestimate_pct": float(estimate.difference(reference).area / b * 100)}
+
+
+def _bounds(args) -> tuple[float, float, str]:
+    if args.system == "double-integrator":
+        if args.model is not None:
+            raise UserError("--model is only used with --system quad-nolag")
+        return -1.0, 1.0, "double integrator, u in [-1, 1]"
+    if args.model is None:
+        raise UserError("--system quad-nolag needs --model (aft, half-aft, neutral, "
+                        "half-forward, forward or a model .toml)")
+    from sysid.models import load_model
+
+    m = load_model(args.model, "none")
+    return m.u_lo, m.u_hi, f"{m.name} without actuator dynamics, u in [{m.u_lo:.4g}, " \
+        f"{m.u_hi:.4g}] rad/s^2"
+
+
+def run(args) -> None:
+    from shapely.geometry import box
+
+    from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, sublevel_polygon
+    from reach.levelset.mintime import MinTimeSettings, min_time
+    from reach.levelset.solver import SolverSettings, solve
+    from sysid.models import DoubleIntegrator
+
+    lo, hi = args.domain
+    if not lo < hi:
+        raise UserError(f"--domain {lo:g} {hi:g} is invalid: need LO < HI")
+    if not (lo < -args.target_radius and hi > args.target_radius):
+        raise UserError(f"--domain [{lo:g}, {hi:g}] must contain the target disk "
+                        f"of radius {args.target_radius:g} around the origin")
+    u_lo, u_hi, label = _bounds(args)
+    grid = Grid.from_bounds(lo, hi, args.grid, ndim=2)
+    target = Ball((0.0, 0.0), args.target_radius)
+    target.on_grid(grid)                       # ValueError (status 2) if no node is inside
+    dyn = DoubleIntegratorDynamics(DoubleIntegrator(u_lo, u_hi))
+
+    def bar(it):
+        return progress(it, args, desc=f"levelset {args.method}", unit="step")
+
+    if args.method == "time-dependent":
+        settings = SolverSettings(scheme=args.scheme, time_order=args.time_order,
+                                  cfl=args.cfl if args.cfl <= 1 else _bad_cfl(args.cfl),
+                                  dissipation=args.dissipation, dtype=args.precision,
+                                  active_box=args.active_box)
+        res = solve(grid, dyn, target, args.T, mode=args.set_, tube=True, settings=settings,
+                    progress=bar)
+        values, n_steps, wall = res.values, res.n_steps, res.wall_s
+        extra = {"scheme": args.scheme, "time_order": args.time_order, "cfl": args.cfl,
+                 "dissipation": args.dissipation, "dt_s": res.dt, "precision": args.precision,
+                 "active_box": args.active_box}
+    else:
+        mres = min_time(grid, dyn, target, args.T, mode=args.set_,
+                        settings=MinTimeSettings(cells_per_step=args.cells_per_step),
+                        progress=bar)
+        values, n_steps, wall = mres.value(args.T), mres.n_iter, mres.wall_s
+        extra = {"cells_per_step": args.cells_per_step, "converged": mres.converged}
+    est = sublevel_polygon(grid, values)
+    ref = reference_set(args.set_, args.T, args.target_radius, u_lo, u_hi)
+    clipped = ref.intersection(box(lo, lo, hi, hi))
+    result = {**compare(est, clipped), "wall_s": float(wall), "n_steps": int(n_steps),
+              "system": args.system, "set": args.set_, "method": args.method,
+              "grid": args.grid, "T_s": args.T, "target_radius": args.target_radius,
+              "domain": [lo, hi], "u_lo": u_lo, "u_hi": u_hi,
+              "reference_clipped_to_domain": bool(clipped.area < ref.area * (1 - 1e-12)),
+              **extra}
+    if args.out:
+        _write_outputs(args, grid, values, est, clipped, result, label)
+    emit_text = (f"{args.set_.upper()} T = {args.T:g} s, {args.method}, N = {args.grid}: "
+                 f"area {result['area']:.5g} vs exact {result['area_true']:.5g}, error "
+                 f"{result['area_error_pct']:.3f} %, underestimate "
+                 f"{result['underestimate_pct']:.3f} %, {n_steps} steps, {wall:.2f} s")
+    from verification.cli_common import emit
+
+    emit(args, result, emit_text)
+
+
+def _bad_cfl(cfl: float) -> float:
+    raise UserError(f"--cfl {cfl:g} is invalid: must lie in (0, 1]")
+
+
+def _write_outputs(args, grid, values, est, ref, result, label) -> None:
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from verification.io import write_figure, write_json, write_npz
+
+    out = Path(args.out)
+    stem = f"levelset_{args.set_}_{args.method}_N{args.grid}_T{args.T:g}"
+    params = {k: v for k, v in result.items() if k not in ("domain",)}
+    write_npz(out / f"{stem}.npz", values=values, x1=grid.axes[0], x2=grid.axes[1],
+              params=np.array(repr(params)),
+              **{k: np.asarray(v) for k, v in params.items()
+                 if isinstance(v, int | float | bool | str)})
+    write_json(out / f"{stem}.json", result)
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    x1, x2 = grid.axes
+    ax.contour(x1, x2, values.T, levels=[0.0], colors="C0", linewidths=1.2)
+    for g in getattr(ref, "geoms", [ref]):
+        xs, ys = g.exterior.xy
+        ax.plot(xs, ys, "k--", lw=1.0)
+    ax.plot([], [], "C0", label=f"{args.method} (N = {args.grid})")
+    ax.plot([], [], "k--", label="exact (disk target)")
+    diff = ref.difference(est)
+    for g in getattr(diff, "geoms", [diff]):
+        if g.geom_type == "Polygon" and not g.is_empty:
+            ax.fill(*g.exterior.xy, color="C3", alpha=0.4, lw=0)
+    ax.fill([], [], color="C3", alpha=0.4, label="missed (underestimate)")
+    ax.set_xlabel("x1")
+    ax.set_ylabel("x2")
+    ax.set_title(f"{args.set_.upper()} T = {args.T:g} s, {label}\narea error "
+                 f"{result['area_error_pct']:.2f} %, underestimate "
+                 f"{result['underestimate_pct']:.2f} %", fontsize=9)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_aspect("auto")
+    write_figure(out / f"{stem}.png", fig)
