@@ -1,0 +1,133 @@
+"""Level-set benchmarks and the accuracy table of docs/levelset.md.
+
+Run: ``python -m bench.levelset`` (timings + peak memory), ``python -m bench.levelset --table``
+(area error / underestimation for N in {201, 401, 801}, T in {1, 1.5, 2, 2.5}, both methods).
+
+Timings of the 801^2 runs are single runs (each takes a minute or more), the min-time solve
+is a median of 3. Peak memory is ``ru_maxrss`` of a fresh child process per case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import subprocess
+import sys
+import time
+
+from bench.common import median_time
+
+T_LIST = (1.0, 1.5, 2.0, 2.5)
+
+
+def _di(n: int):
+    from reach.levelset import Ball, DoubleIntegratorDynamics, Grid
+
+    return Grid.from_bounds(-3.0, 3.0, n, ndim=2), DoubleIntegratorDynamics(), \
+        Ball((0.0, 0.0), 0.01)
+
+
+def time_dependent(n: int, T: float, save=(), **kw):
+    from reach.levelset import SolverSettings, solve
+
+    g, dyn, tgt = _di(n)
+    return g, solve(g, dyn, tgt, T, save_times=save,
+                    settings=SolverSettings(scheme="weno5", time_order=3, **kw))
+
+
+def min_time_run(n: int, T: float):
+    from reach.levelset.mintime import min_time
+
+    g, dyn, tgt = _di(n)
+    return g, min_time(g, dyn, tgt, T)
+
+
+def memory_case(case: str) -> None:
+    """Run one case in this (fresh) process and print its peak RSS."""
+    from reach.levelset import Ball, Grid, LumpedLagDynamics, SolverSettings, solve
+    from reach.levelset.mintime import min_time
+    from sysid.models import load_model
+
+    if case == "2d":
+        time_dependent(801, 0.05)
+    elif case == "2d-mintime":
+        min_time_run(801, 2.5)
+    else:
+        lump = load_model("neutral", "default").lumped()
+        g = Grid.from_bounds([-1.0, -20.0, -500.0], [1.0, 20.0, 500.0], [101, 101, 101])
+        dyn = LumpedLagDynamics(lump)
+        if case == "3d":
+            solve(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 3 * 1e-4,
+                  settings=SolverSettings(dissipation="local"))
+        else:
+            min_time(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 0.002)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"{peak:.0f}")
+
+
+def bench() -> None:
+    for label, kw in (("float64, full grid", {}),
+                      ("float32, full grid", {"dtype": "float32"}),
+                      ("float32, active box", {"dtype": "float32", "active_box": True})):
+        for diss in ("local", "global"):
+            if diss == "global" and label != "float64, full grid":
+                continue
+            t0 = time.perf_counter()
+            _, r = time_dependent(801, 2.5, dissipation=diss, **kw)
+            wall = time.perf_counter() - t0
+            print(f"time-dependent N=801 T=2.5 WENO5+RK3 LF-{diss}, {label}: {wall:7.1f} s "
+                  f"({r.n_steps} steps, single run)", flush=True)
+    t = median_time(lambda: min_time_run(801, 2.5), repeat=3, warmup=0)
+    _, m = min_time_run(801, 2.5)
+    print(f"min-time N=801 horizon 2.5: median {t:.1f} s over 3 ({m.n_iter} iterations)",
+          flush=True)
+    for case, label in (("2d", "2D 801^2 time-dependent WENO5"),
+                        ("2d-mintime", "2D 801^2 min-time"),
+                        ("3d", "3D 101^3 time-dependent WENO5 (3 steps)"),
+                        ("3d-mintime", "3D 101^3 min-time (lumped, short horizon)")):
+        out = subprocess.run([sys.executable, "-m", "bench.levelset", "--memory-case", case],
+                             capture_output=True, text=True, check=True).stdout.strip()
+        print(f"peak memory {label}: {out} MB", flush=True)
+
+
+def table() -> None:
+    from reach.levelset import sublevel_polygon
+    from verification.commands.levelset import compare, reference_set
+
+    refs = {T: reference_set("brs", T, 0.01) for T in T_LIST}
+    print("| method | N | T [s] | area | exact area | area error % | underestimate % | wall s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for n in (201, 401, 801):
+        runs = []
+        for diss in ("local", "global"):
+            t0 = time.perf_counter()
+            g, r = time_dependent(n, 2.5, save=T_LIST, dissipation=diss)
+            runs.append((f"WENO5+RK3, LF {diss}", {T: r.snapshots[T] for T in T_LIST},
+                         time.perf_counter() - t0))
+        t0 = time.perf_counter()
+        g, m = min_time_run(n, 2.5)
+        runs.append(("min-time (SL)", {T: m.value(T) for T in T_LIST},
+                     time.perf_counter() - t0))
+        for name, vals, wall in runs:
+            for T in T_LIST:
+                c = compare(sublevel_polygon(g, vals[T]), refs[T])
+                print(f"| {name} | {n} | {T:g} | {c['area']:.4f} | {c['area_true']:.4f} | "
+                      f"{c['area_error_pct']:.2f} | {c['underestimate_pct']:.2f} | "
+                      f"{wall:.1f} |", flush=True)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--table", action="store_true")
+    p.add_argument("--memory-case", choices=("2d", "2d-mintime", "3d", "3d-mintime"))
+    a = p.parse_args()
+    if a.memory_case:
+        memory_case(a.memory_case)
+    elif a.table:
+        table()
+    else:
+        bench()
+
+
+if __name__ == "__main__":
+    main()
