@@ -139,3 +139,23 @@ def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1
                  f"(tau = {lumped.tau * 1e3:.1f} ms)")
     fig.tight_layout()
     return fig
+
+
+def sweep_figure(rows: list[dict]):
+    """Area against window per model, one panel per actuator set."""
+    acts = list(dict.fromkeys(r["actuator"] for r in rows))
+    fig, axes = plt.subplots(1, len(acts), figsize=(4.5 * len(acts), 3.8), squeeze=False)
+    for ax, act in zip(axes[0], acts):
+        for i, name in enumerate(dict.fromkeys(r["model"] for r in rows)):
+            sel = sorted((r for r in rows if r["model"] == name and r["actuator"] == act),
+                         key=lambda r: r["T_s"])
+            ax.plot([r["T_s"] for r in sel], [r["area_rad2_s"] for r in sel], "o-",
+                    color=f"C{i}", label=name)
+        ax.set_title(f"actuator: {act}")
+        ax.set_xlabel("T [s]")
+        ax.set_ylabel("area [rad^2/s]")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
-
 from reach.frs_sweep import WINDOWS, sweep
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
 from verification import io
@@ -17,6 +15,7 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.frs import add_sampler_args
+from verification.plots import sweep_figure
 
 
 def register(sub) -> None:
@@ -32,26 +31,6 @@ def register(sub) -> None:
     add_sampler_args(p)
     add_output_args(p)
     p.set_defaults(func=run)
-
-
-def sweep_figure(rows: list[dict]):
-    """Area against window per model, one panel per actuator set."""
-    acts = list(dict.fromkeys(r["actuator"] for r in rows))
-    fig, axes = plt.subplots(1, len(acts), figsize=(4.5 * len(acts), 3.8), squeeze=False)
-    for ax, act in zip(axes[0], acts):
-        for i, name in enumerate(dict.fromkeys(r["model"] for r in rows)):
-            sel = sorted((r for r in rows if r["model"] == name and r["actuator"] == act),
-                         key=lambda r: r["T_s"])
-            ax.plot([r["T_s"] for r in sel], [r["area_rad2_s"] for r in sel], "o-",
-                    color=f"C{i}", label=name)
-        ax.set_title(f"actuator: {act}")
-        ax.set_xlabel("T [s]")
-        ax.set_ylabel("area [rad^2/s]")
-        ax.set_yscale("log")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.tight_layout()
-    return fig
 
 
 def run(args) -> None:

@@ -1,0 +1,45 @@
+"""`sfe study`: the complete study on the built-in configurations (the main job)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from verification.cli_common import emit, progress
+
+
+def register(sub) -> None:
+    p = sub.add_parser("study", help="run the whole study and write the report (main job)",
+                       description="FRS per configuration, time windows, actuator effect, "
+                       "MC tuning, return times (thesis vs exact law), OCP vs analytic and a "
+                       "verification summary; writes report.html, report.md, tables/*.csv "
+                       "and summary.json. Finished parts are cached and reused.")
+    p.add_argument("--out", default="sfe-study", help="output directory (sfe-study)")
+    size = p.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="small sizes, <= 60 s (default)")
+    size.add_argument("--full", action="store_true", help="the thesis' sizes")
+    p.add_argument("--config", default=None, help="study settings TOML (see README)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
+    p.set_defaults(func=run)
+
+
+def run(args) -> None:
+    from verification.study import load_config, run_study
+
+    cfg = load_config(args.config, full=args.full)
+    t0 = time.perf_counter()
+    quiet = args.quiet or args.json
+
+    def log(msg: str) -> None:
+        if not quiet:
+            sys.stderr.write(f"sfe study: {msg}\n")
+
+    summary = run_study(Path(args.out), cfg, lambda it, **kw: progress(it, args, **kw), log)
+    summary["wall_s"] = time.perf_counter() - t0
+    out = Path(args.out)
+    emit(args, summary, f"wrote {out / 'report.html'}, {out / 'report.md'}, "
+         f"{out / 'tables'}/*.csv and {out / 'summary.json'} in {summary['wall_s']:.1f} s"
+         + (f" (reused: {', '.join(summary['reused_parts'])})" if summary["reused_parts"]
+            else ""))
