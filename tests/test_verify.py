@@ -58,3 +58,14 @@ def test_verify_brs_grid_quick(capsys, tmp_path):
     thesis = {r["margin_dt"]: r["n_wrong"] for r in rows if r["law"] == "thesis"}
     assert thesis[2] == min(thesis.values())
     assert (tmp_path / "brs_grid.png").exists() and (tmp_path / "brs_grid.csv").exists()
+
+
+@pytest.mark.slow
+def test_verify_all_quick(capsys, tmp_path):
+    code, d = run_json(capsys, ["verify", "all", "--quick", "--json", "--out", str(tmp_path)])
+    assert code == 0
+    names = {r["experiment"] for r in d["experiments"]}
+    assert {"frs-mc", "brs-grid", "ocp"} <= names
+    html = (tmp_path / "index.html").read_text()
+    assert all(f"sfe verify {n}" in html for n in names)
+    assert all((tmp_path / r["report"]).exists() for r in d["experiments"])

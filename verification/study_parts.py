@@ -61,20 +61,22 @@ def part_frs(cfg: StudyConfig) -> PartResult:
     thesis_rows = []
     for m in cfg.models:
         r = by.get((m, "none"))
-        if r is None or m not in THESIS_XII or abs(cfg.T - 0.1) > 1e-12:
+        if r is None or m not in THESIS_XII or abs(cfg.T - 0.1) > 1e-12 or cfg.dt != 0.001:
             continue
         t = THESIS_XII[m]
         ours = (r["theta_min_deg"], r["theta_max_deg"], r["q_min_deg_s"], r["q_max_deg_s"],
                 r["area_rad2_s"])
-        row = {"model": m}
-        for key, o, th in zip(("theta_min", "theta_max", "q_min", "q_max", "area"), ours, t):
-            row |= {f"{key}_ours": o, f"{key}_thesis": th, f"{key}_diff_pct": _pct(o, th)}
-        thesis_rows.append(row)
+        for key, o, th in zip(("theta min [deg]", "theta max [deg]", "q min [deg/s]",
+                               "q max [deg/s]", "area [rad^2/s]"), ours, t):
+            thesis_rows.append({"model": m, "quantity": key, "ours": o, "thesis": th,
+                                "diff_pct": _pct(o, th)})
     if thesis_rows:
         rep.text("Against thesis Table XII (model without actuator dynamics; SPEC notes the "
                  "table's With/Without headers are swapped and its area unit is rad*rad/s). "
                  "M1 and M2 are printed to 2-3 significant digits, so about 1 % is expected.")
-        rep.table(thesis_rows, [(k, k) for k in thesis_rows[0]], ".4g")
+        rep.table(thesis_rows, [("model", "model"), ("quantity", "quantity"),
+                                ("ours", "ours"), ("thesis", "thesis Table XII"),
+                                ("diff_pct", "difference [%]")], ".4g")
     shrink = []
     for m in cfg.models:
         lag, nolag = by.get((m, "default")), by.get((m, "none"))

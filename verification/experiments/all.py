@@ -1,0 +1,46 @@
+"""`sfe verify all`: every verification experiment into one directory, with an index page."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from verification import io
+from verification.report import Report
+
+NAME = "all"
+HELP = "run every verification experiment into one directory with an index page"
+
+
+def add_arguments(p) -> None:
+    p.set_defaults(all_default_out="sfe-verify")
+
+
+def run(args) -> dict:
+    from verification.cli import build_parser
+    from verification.commands.verify import experiments
+
+    out = Path(args.out or args.all_default_out)
+    index = Report("Verification index")
+    index.text("Each experiment's own report is in its folder; rerun one with the command "
+               "shown.")
+    results, rows = {}, []
+    for name in [n for n in experiments() if n != NAME]:
+        argv = ["verify", name, "--seed", str(args.seed), "--out", str(out / name)]
+        argv += ["--quick"] if args.quick else []
+        argv += ["--quiet"] if args.quiet or args.json else []
+        t0 = time.perf_counter()
+        sub_args = build_parser().parse_args(argv)
+        res = experiments()[name].run(sub_args)
+        wall = time.perf_counter() - t0
+        results[name] = res
+        reports = sorted(p.name for p in (out / name).glob("*.md"))
+        rows.append({"experiment": name, "command": "sfe " + " ".join(argv), "wall_s": wall,
+                     "report": f"{name}/{reports[0]}" if reports else "-"})
+    index.table(rows, [("experiment", "experiment"), ("command", "command"),
+                       ("wall_s", "wall [s]"), ("report", "report")], ".3g")
+    paths = index.write(out, "index")
+    io.write_json(out / "index.json", {"experiments": rows})
+    return {"experiments": rows, "index": str(paths["html"]),
+            "results": {k: {kk: vv for kk, vv in v.items() if kk != "rows"}
+                        for k, v in results.items()}}
