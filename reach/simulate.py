@@ -261,15 +261,12 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
     if scheme not in SCHEMES:
         raise ValueError(f"scheme = {scheme!r} is invalid: choose one of {', '.join(SCHEMES)}")
     signs = np.asarray(signs, dtype=float)
-    n = signs.shape[1]
-    x1 = np.broadcast_to(np.asarray(x1, float), (n,)).copy()
-    x2 = np.broadcast_to(np.asarray(x2, float), (n,)).copy()
-    for s in signs:
-        u = np.where(s > 0, model.u_hi, np.where(s < 0, model.u_lo, 0.0))
-        if scheme == "euler":
-            x2 = x2 + dt * u
-            x1 = x1 + dt * x2
-        else:
-            x1 = x1 + dt * x2 + 0.5 * dt * dt * u
-            x2 = x2 + dt * u
-    return x1, x2
+    k, n = signs.shape
+    u = np.where(signs > 0, model.u_hi, np.where(signs < 0, model.u_lo, 0.0))
+    # both schemes are linear recursions: the end state is a weighted sum of the inputs
+    # (no loop over steps); step j's input acts for the remaining (k - j) steps
+    remaining = (k - np.arange(k)).astype(float)
+    w1 = dt * dt * (remaining if scheme == "euler" else remaining - 0.5)
+    x1 = np.asarray(x1, float) + np.asarray(x2, float) * k * dt + w1 @ u
+    x2 = np.asarray(x2, float) + dt * u.sum(axis=0)
+    return np.broadcast_to(x1, (n,)).copy(), np.broadcast_to(x2, (n,)).copy()

@@ -101,3 +101,25 @@ def test_explicit_commands_equal_signs():
     a, b = simulate(m, signs, 0.001), simulate(m, cmds, 0.001)
     np.testing.assert_array_equal(a.theta, b.theta)
     assert isinstance(m, PitchModel)
+
+
+def test_double_integrator_sums_equal_step_loop():
+    from reach.simulate import simulate_double_integrator
+    from sysid.models import DoubleIntegrator
+
+    di = DoubleIntegrator(-2.0, 0.5)
+    signs = np.sign(np.random.default_rng(5).standard_normal((300, 7)))
+    signs[10:20, 0] = 0.0
+    dt = 0.01
+    for scheme in ("euler", "exact"):
+        x1, x2 = np.full(7, 0.3), np.full(7, -0.2)
+        for s in signs:                       # the recursions written out step by step
+            u = np.where(s > 0, 0.5, np.where(s < 0, -2.0, 0.0))
+            if scheme == "euler":
+                x2 = x2 + dt * u
+                x1 = x1 + dt * x2
+            else:
+                x1, x2 = x1 + dt * x2 + 0.5 * dt * dt * u, x2 + dt * u
+        got = simulate_double_integrator(di, signs, dt, scheme=scheme, x1=0.3, x2=-0.2)
+        np.testing.assert_allclose(got[0], x1, atol=1e-12)
+        np.testing.assert_allclose(got[1], x2, atol=1e-12)
