@@ -31,7 +31,7 @@ SAMPLERS = ("switch", "thesis")
 
 def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
                  rng: np.random.Generator) -> np.ndarray:
-    """Thesis sampler signs, shape (k, n_traj).
+    """Thesis sampler signs, shape (k, n_traj), int8 in {-1, +1}.
 
     Parameters
     ----------
@@ -51,10 +51,11 @@ def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
     stride = max(1, int(round(100.0 / n_switch)))
     occasions = np.arange(0, k, stride)
     p_s = 1.0 - p_c ** (1.0 / occasions.size)
-    first = rng.choice([-1.0, 1.0], size=n_traj)
+    first = rng.choice(np.array([-1, 1], dtype=np.int8), size=n_traj)
     flips = rng.random((occasions.size, n_traj)) < p_s
     flips[0] = False
-    at_occasion = first * np.where(np.cumsum(flips, axis=0) % 2 == 1, -1.0, 1.0)
+    parity = np.logical_xor.accumulate(flips, axis=0)
+    at_occasion = np.where(parity, -first, first).astype(np.int8)
     step_to_occasion = np.searchsorted(occasions, np.arange(k), side="right") - 1
     return at_occasion[step_to_occasion]
 

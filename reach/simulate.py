@@ -260,9 +260,9 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
     """
     if scheme not in SCHEMES:
         raise ValueError(f"scheme = {scheme!r} is invalid: choose one of {', '.join(SCHEMES)}")
-    signs = np.asarray(signs, dtype=float)
+    signs = np.asarray(signs)
     k, n = signs.shape
-    u = np.where(signs > 0, model.u_hi, np.where(signs < 0, model.u_lo, 0.0))
+    u = np.array([model.u_lo, 0.0, model.u_hi])[np.sign(signs).astype(np.intp) + 1]
     # both schemes are linear recursions: the end state is a weighted sum of the inputs
     # (no loop over steps); step j's input acts for the remaining (k - j) steps
     remaining = (k - np.arange(k)).astype(float)

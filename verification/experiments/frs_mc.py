@@ -43,7 +43,7 @@ def plan(args) -> dict:
 def run(args) -> dict:
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
-    refs = {T: frs_polygon(T) for T in cfg["T"]}
+    refs = {T: frs_polygon(T, n=2000) for T in cfg["T"]}
     samplers = (("thesis", "euler"), ("switch", "exact"))
     combos = [(s, sch, n, T, dt) for s, sch in samplers for n in cfg["n_traj"]
               for T in cfg["T"] for dt in cfg["dt"]]
@@ -70,7 +70,7 @@ def run(args) -> dict:
               "settings": {**{k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
                            "seed": args.seed, "boundary": "convex hull",
                            "thesis_sampler": {"p_c": 0.1, "n_switch_pct": 100},
-                           "reference": "closed-form FRS polygon, 8000 vertices"},
+                           "reference": "closed-form FRS polygon, 4000 vertices"},
               "thesis_worst_area_error_pct": THESIS_WORST_PCT}
     if args.out:
         write_report(Path(args.out), result, args)
