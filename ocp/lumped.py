@@ -44,6 +44,17 @@ def flow(theta: np.ndarray, q: np.ndarray, a: np.ndarray, u: np.ndarray, t: np.n
     return th1, q1, a1
 
 
+def model_flow(model: LumpedModel | DoubleIntegrator, theta, q, a, u, t):
+    """Exact flow of either model under a held command ``u`` for ``t`` [s].
+
+    The lumped model uses :func:`flow`; the double integrator (no lag) has ``a = u``.
+    """
+    if isinstance(model, LumpedModel):
+        return flow(theta, q, a, u, t, model.tau)
+    t = np.asarray(t, float)
+    return theta + q * t + 0.5 * u * t**2, q + u * t, np.broadcast_to(u, np.shape(t)) * 1.0
+
+
 def follow_arcs(theta, q, a, arcs_u: np.ndarray, arcs_t: np.ndarray, tau: float):
     """Apply arcs ``(u_k, t_k)``, shape (n, k) each, with the exact flow; returns the end state."""
     for k in range(arcs_u.shape[-1]):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocp.lumped import follow_arcs, min_time
+from ocp.lumped import min_time, model_flow
 from sysid.models import DoubleIntegrator, LumpedModel
 
 
@@ -65,15 +65,10 @@ def exact_map(model: LumpedModel | DoubleIntegrator, x1: np.ndarray, x2: np.ndar
     """Return times of the exact law, event-based (see module docstring)."""
     X1, X2 = np.meshgrid(x1, x2)
     sol = min_time(model, X1.ravel(), X2.ravel(), a, wraps=wraps)
-    if isinstance(model, LumpedModel):
-        end = follow_arcs(X1.ravel() - 2 * np.pi * sol.wrap, X2.ravel(), np.full(X1.size, a),
-                          sol.arc_u, sol.arc_t, model.tau)
-    else:
-        th, q = X1.ravel() - 2 * np.pi * sol.wrap, X2.ravel()
-        for k in range(3):
-            u, t = sol.arc_u[:, k], sol.arc_t[:, k]
-            th, q = th + q * t + 0.5 * u * t**2, q + u * t
-        end = (th, q)
+    th, q, a_ = X1.ravel() - 2 * np.pi * sol.wrap, X2.ravel(), np.full(X1.size, float(a))
+    for k in range(3):
+        th, q, a_ = model_flow(model, th, q, a_, sol.arc_u[:, k], sol.arc_t[:, k])
+    end = (th, q) if isinstance(model, DoubleIntegrator) else (th, q, a_)
     resid = np.max(np.abs(np.stack(end)), axis=0)
     time = np.where(resid < tol * np.maximum(1.0, np.abs(sol.time)), sol.time, np.nan)
     return ReturnTimeMap(np.asarray(x1), np.asarray(x2), time.reshape(X1.shape), float(a),

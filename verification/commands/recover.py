@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from ocp.feedback import ThesisLaw
-from ocp.lumped import flow, min_time
+from ocp.lumped import min_time, model_flow
 from reach.recovery import SAFE_Q, SAFE_THETA, in_box, return_times
 from sysid.models import LumpedModel, load_model
 from verification.cli_common import (
@@ -49,19 +49,12 @@ def box_entry_time(model, theta, q, a, arc_u, arc_t, samples: int = 4000) -> flo
     total = float(np.sum(arc_t))
     ts = np.linspace(0.0, total, samples)
     ends = np.concatenate([[0.0], np.cumsum(arc_t)])
-    tau = model.tau if isinstance(model, LumpedModel) else None
     th, qq = np.empty_like(ts), np.empty_like(ts)
     x = (theta, q, a)
     for k in range(3):
         sel = (ts >= ends[k]) & (ts <= ends[k + 1])
-        dt = ts[sel] - ends[k]
-        if tau is None:
-            th[sel], qq[sel] = x[0] + x[1] * dt + 0.5 * arc_u[k] * dt**2, x[1] + arc_u[k] * dt
-            x = (x[0] + x[1] * arc_t[k] + 0.5 * arc_u[k] * arc_t[k] ** 2,
-                 x[1] + arc_u[k] * arc_t[k], 0.0)
-        else:
-            th[sel], qq[sel], _ = flow(*x, arc_u[k], dt, tau)
-            x = flow(*x, arc_u[k], arc_t[k], tau)
+        th[sel], qq[sel], _ = model_flow(model, *x, arc_u[k], ts[sel] - ends[k])
+        x = model_flow(model, *x, arc_u[k], arc_t[k])
     inside = np.nonzero(in_box(th, qq, (SAFE_THETA, SAFE_Q)))[0]
     return float(ts[inside[0]]) if inside.size else None
 
