@@ -69,3 +69,22 @@ def test_verify_all_quick(capsys, tmp_path):
     html = (tmp_path / "index.html").read_text()
     assert all(f"sfe verify {n}" in html for n in names)
     assert all((tmp_path / r["report"]).exists() for r in d["experiments"])
+
+
+def test_verify_levelset_quick(capsys, tmp_path):
+    code, d = run_json(capsys, ["verify", "levelset", "--quick", "--json", "--out",
+                                str(tmp_path)])
+    assert code == 0
+    rows = d["rows"]
+
+    def err(method, n, T):
+        (r,) = [r for r in rows if r["method"] == method and r["N"] == n and r["T_s"] == T]
+        return r
+
+    for T in (1.0, 2.5):
+        td = [err("time-dependent", n, T) for n in (101, 201)]
+        assert all(r["underestimate_pct"] > 0 for r in td)          # the toolbox's bias
+        assert td[1]["area_error_pct"] < td[0]["area_error_pct"]    # improves with N
+        assert err("exact grid BRS", 201, T)["area_error_pct"] < 1.0
+        assert err("MC switch sampler", 1000, T)["area_error_pct"] < 0.1
+    assert (tmp_path / "levelset.md").exists() and (tmp_path / "levelset.png").exists()
