@@ -139,3 +139,19 @@ def test_recover_ocp_matches_analytic(capsys):
     assert code == 0 and d["success"] and d["status"] == "Solve_Succeeded"
     assert d["time_s"] == pytest.approx(ref["time_s"], rel=5e-3)
     assert len(d["switch_times_s"]) == 2
+
+
+def test_brs_map_cli(capsys, tmp_path):
+    from verification.references import brs_polygon
+
+    code = main(["brs-map", "--model", "double-integrator", "--theta", "-3", "3", "--q", "-3",
+                 "3", "--n", "121", "--T", "1", "2", "--json", "--out", str(tmp_path)])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for row in d["brs"]:                       # cell counting against the exact polygon
+        assert row["area"] == pytest.approx(brs_polygon(row["T_s"]).area, rel=0.06)
+    assert (tmp_path / "brs_map_double-integrator_optimal.png").exists()
+    code = main(["brs-map", "--model", "forward", "--law", "thesis", "--n", "15", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert code == 0 and d["n_unrecovered"] == 0
+    assert exit_code(["brs-map", "--model", "forward", "--n", "3"]) == 2

@@ -159,3 +159,23 @@ def sweep_figure(rows: list[dict]):
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def return_time_map_figure(maps: list[tuple[str, object]], T_levels, deg: bool = True):
+    """Return-time maps (pcolormesh) with BRS(T) contours; ``maps`` = (label, ReturnTimeMap)."""
+    fig, axes = plt.subplots(1, len(maps), figsize=(5.4 * len(maps), 4.4), squeeze=False)
+    scale = np.degrees(1.0) if deg else 1.0
+    finite = [m.time[np.isfinite(m.time)] for _, m in maps]
+    vmax = max((float(f.max()) for f in finite if f.size), default=1.0)
+    for ax, (label, m) in zip(axes[0], maps):
+        X1, X2 = np.meshgrid(m.x1 * scale, m.x2 * scale)
+        pc = ax.pcolormesh(X1, X2, m.time, shading="auto", cmap="viridis", vmin=0, vmax=vmax)
+        cs = ax.contour(X1, X2, np.nan_to_num(m.time, nan=np.inf), levels=sorted(T_levels),
+                        colors="w", linewidths=0.8)
+        ax.clabel(cs, fmt=lambda v: f"{v:g} s", fontsize=7)
+        fig.colorbar(pc, ax=ax, label="return time [s]")
+        ax.set_title(label, fontsize=9)
+        ax.set_xlabel("theta [deg]" if deg else "x1")
+        ax.set_ylabel("q [deg/s]" if deg else "x2")
+    fig.tight_layout()
+    return fig
