@@ -1,6 +1,7 @@
 """Level-set benchmarks and the accuracy table of docs/levelset.md.
 
-Run: ``python -m bench.levelset`` (timings + peak memory), ``python -m bench.levelset --table``
+Run: ``python -m bench.levelset`` (timings + peak memory; ``--memory`` for memory only),
+``python -m bench.levelset --table``
 (area error / underestimation for N in {201, 401, 801}, T in {1, 1.5, 2, 2.5}, both methods).
 
 Timings of the 801^2 runs are single runs (each takes a minute or more), the min-time solve
@@ -61,8 +62,30 @@ def memory_case(case: str) -> None:
                   settings=SolverSettings(dissipation="local"))
         else:
             min_time(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 0.002)
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"{peak:.0f}")
+    print(f"{_peak_mb():.0f}")
+
+
+def _peak_mb() -> float:
+    """Peak resident memory of this process [MB]: ``VmHWM`` (reset by exec, unlike
+    ``ru_maxrss``, which a child started by fork + exec inherits from its parent)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory() -> None:
+    for case, label in (("2d", "2D 801^2 time-dependent WENO5"),
+                        ("2d-mintime", "2D 801^2 min-time"),
+                        ("3d", "3D 101^3 time-dependent WENO5 (3 steps)"),
+                        ("3d-mintime", "3D 101^3 min-time (lumped, short horizon)")):
+        out = subprocess.run([sys.executable, "-m", "bench.levelset", "--memory-case", case],
+                             capture_output=True, text=True, check=True).stdout.strip()
+        print(f"peak memory {label}: {out} MB", flush=True)
 
 
 def bench() -> None:
@@ -81,20 +104,18 @@ def bench() -> None:
     _, m = min_time_run(801, 2.5)
     print(f"min-time N=801 horizon 2.5: median {t:.1f} s over 3 ({m.n_iter} iterations)",
           flush=True)
-    for case, label in (("2d", "2D 801^2 time-dependent WENO5"),
-                        ("2d-mintime", "2D 801^2 min-time"),
-                        ("3d", "3D 101^3 time-dependent WENO5 (3 steps)"),
-                        ("3d-mintime", "3D 101^3 min-time (lumped, short horizon)")):
-        out = subprocess.run([sys.executable, "-m", "bench.levelset", "--memory-case", case],
-                             capture_output=True, text=True, check=True).stdout.strip()
-        print(f"peak memory {label}: {out} MB", flush=True)
+    memory()
 
 
 def table() -> None:
+    from shapely.geometry import box
+
     from reach.levelset import sublevel_polygon
     from verification.commands.levelset import compare, reference_set
 
-    refs = {T: reference_set("brs", T, 0.01) for T in T_LIST}
+    # the exact set is clipped to the domain (at T = 2.5 its tips reach x1 = -+3.125)
+    refs = {T: reference_set("brs", T, 0.01).intersection(box(-3.0, -3.0, 3.0, 3.0))
+            for T in T_LIST}
     print("| method | N | T [s] | area | exact area | area error % | underestimate % | wall s |")
     print("|---|---|---|---|---|---|---|---|")
     for n in (201, 401, 801):
@@ -119,12 +140,15 @@ def table() -> None:
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--table", action="store_true")
+    p.add_argument("--memory", action="store_true", help="only the peak-memory cases")
     p.add_argument("--memory-case", choices=("2d", "2d-mintime", "3d", "3d-mintime"))
     a = p.parse_args()
     if a.memory_case:
         memory_case(a.memory_case)
     elif a.table:
         table()
+    elif a.memory:
+        memory()
     else:
         bench()
 
