@@ -19,8 +19,10 @@ Hamiltonian (:mod:`reach.levelset.hamiltonian`); time: TVD Runge-Kutta with the 
 
 ``active_box`` (off by default) integrates only the bounding box of ``{W <= 0}`` grown by
 ``box_margin`` nodes and rebuilds it before the front can reach its edge; nodes outside keep
-their values. It changes ``W`` far from the front but not, beyond round-off-level differences
-of the scheme, its zero level; the tests check this.
+their values. It changes ``W`` away from the front and, through the scheme's stencils, the
+zero level by an amount of the order of the discretization error (measured: double integrator,
+disk r = 0.01, N = 801, T = 2.5: 2.8 % area error instead of 4.4 %); it is an approximation, not
+a bit-identical speed-up.
 """
 
 from __future__ import annotations
