@@ -193,6 +193,40 @@ def part_brs(cfg: StudyConfig) -> PartResult:
     return PartResult({"brs": rows}, {"brs_return_times": rows}, rep)
 
 
+def part_brs_maps(cfg: StudyConfig) -> PartResult:
+    from reach.grid_brs import exact_map, law_map
+    from reach.recovery import SAFE_Q, SAFE_THETA
+    from verification.plots import return_time_map_figure
+
+    horizons = (0.1, 0.2, 0.3)
+    th = np.radians(np.linspace(-60.0, 60.0, 61))
+    q = np.radians(np.linspace(-1200.0, 1200.0, 61))
+    rep = Report("")
+    rep.text("Grid BRS of the lumped model (default lags) over theta in [-60, 60] deg, q in "
+             "[-1200, 1200] deg/s at a = 0 (61 x 61 nodes): the exact solver's time to hover, "
+             "and the thesis law in closed loop (lumped plant, dt = 1 ms, margin 2 dt, limit "
+             "2 s) until the safe box. BRS(T) areas in rad^2/s; rerun with "
+             "`sfe brs-map --model M --law optimal|thesis`.")
+    rows, maps = [], {}
+    for m in cfg.models:
+        lm = load_model(m, "default").lumped()
+        ex = exact_map(lm, th, q, wraps=1)
+        tl = law_map(lm, ThesisLaw(lm, cfg.dt), th, q, dt=cfg.dt, t_max=2.0,
+                     box=(SAFE_THETA, SAFE_Q), wrap=True)
+        maps[m] = (ex, tl)
+        for T in horizons:
+            rows.append({"model": m, "T_s": T, "exact_area_rad2_s": ex.brs_area(T),
+                         "thesis_area_rad2_s": tl.brs_area(T),
+                         "thesis_unrecovered": int(np.sum(~np.isfinite(tl.time)))})
+    rep.table(rows, [(k, k) for k in rows[0]], ".4g")
+    show = "neutral" if "neutral" in maps else cfg.models[0]
+    ex, tl = maps[show]
+    rep.add_figure("brs_maps.png", return_time_map_figure(
+        [(f"{show}: exact time to hover", ex), (f"{show}: thesis law to the safe box", tl)],
+        horizons), f"Return-time maps and BRS(T) contours, {show}")
+    return PartResult({"brs_maps": rows}, {"brs_maps": rows}, rep)
+
+
 def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None) -> dict:
     """Run `sfe verify NAME` in-process with the study's sizes."""
     from verification.cli import build_parser
@@ -287,6 +321,7 @@ PARTS = {
                 "tune_n_traj")),
     "brs": ("Return times (the thesis' BRS): thesis law against the exact law", part_brs,
             ("models", "T", "dt", "seed", "laws", "brs_n_traj")),
+    "brs_maps": ("Grid BRS maps per configuration", part_brs_maps, ("models", "dt")),
     "ocp": ("Optimal control (CasADi) against the analytic solution", part_ocp,
             ("ocp_n", "seed", "verify_quick")),
     "verification": ("Verification against closed forms", part_verification,
