@@ -136,8 +136,11 @@ def test_real_log_fit_end_to_end(tmp_path, capsys):
         assert math.isfinite(d[k]) and d[k] <= 1
     m = load_model(model_file, None)
     assert m.M1 == d["coefficients"]["M1"] and m.covariance is not None
-    assert main(["simulate", "--model", str(model_file), "--input", "up", "--T", "0.1",
-                 "--json"]) == 0
+    capsys.readouterr()
+    for cmd in (["frs", "--n-traj", "200"], ["brs", "--n-traj", "50"],
+                ["recover", "--theta", "10", "--q", "0"]):
+        assert main([cmd[0], "--model", str(model_file), *cmd[1:], "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)
     assert (rep / "report.md").exists()
 
 

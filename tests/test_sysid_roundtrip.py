@@ -98,6 +98,10 @@ def test_cli_synth_fit_model_round_trip(tmp_path, capsys):
     assert main(["simulate", "--model", str(model_file), "--input", "up", "--T", "0.1",
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["theta_deg"] > 0
+    assert main(["frs", "--model", str(model_file), "--n-traj", "200", "--json"]) == 0
+    fitted = json.loads(capsys.readouterr().out)["area_rad2_s"]
+    assert main(["frs", "--model", "neutral", "--n-traj", "200", "--json"]) == 0
+    assert fitted == pytest.approx(json.loads(capsys.readouterr().out)["area_rad2_s"], rel=0.05)
     for sub in ("actuator", "stepwise"):
         assert main(["sysid", sub, str(csv), "--json"]) == 0
         out = json.loads(capsys.readouterr().out)
