@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from sysid.models import UQ_SIGNS, DoubleIntegrator, PitchModel
@@ -43,6 +42,8 @@ def lag_discretization(tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarr
     -------
     A, B : arrays, shape (m,)
     """
+    import control  # imported here: python-control takes ~1 s to import (CLI start-up)
+
     a, b = [], []
     for t in np.atleast_1d(tau):
         sysd = control.c2d(control.ss([[-1.0 / t]], [[1.0 / t]], [[1.0]], [[0.0]]), dt, "zoh")

@@ -19,7 +19,6 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.frs import add_sampler_args
-from verification.plots import return_time_figure
 
 LAWS = ("thesis", "optimal")
 PLANTS = ("per-motor", "lumped")
@@ -69,6 +68,7 @@ def recover_all(model, s, law_name: str, args):
 
 def run(args) -> None:
     from sysid.models import load_model
+    from verification.plots import return_time_figure
 
     model = load_model(args.model, args.actuator)
     s = sample(model, args.T, args.n_traj, sampler=args.sampler, dt=args.dt, scheme=args.scheme,

@@ -19,7 +19,6 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.brs import make_law
-from verification.plots import return_time_map_figure
 
 DEG2 = np.degrees(1.0) ** 2
 
@@ -52,6 +51,8 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
+    from verification.plots import return_time_map_figure
+
     if args.n < 5:
         raise ValueError(f"--n {args.n} is invalid: need at least 5 nodes per axis")
     di = args.model == "double-integrator"

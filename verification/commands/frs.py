@@ -22,7 +22,6 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
-from verification.plots import frs_figure
 
 
 def probability(text: str) -> float:
@@ -94,6 +93,8 @@ def _one(model, args, bar):
 
 
 def run(args) -> None:
+    from verification.plots import frs_figure
+
     models = models_from_args(args)
     sets, summaries = [], []
     for m in models:

@@ -15,7 +15,6 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.frs import add_sampler_args
-from verification.plots import sweep_figure
 
 
 def register(sub) -> None:
@@ -34,6 +33,8 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
+    from verification.plots import sweep_figure
+
     rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj, sampler=args.sampler,
                  dt=args.dt, seed=args.seed, boundary_method=args.boundary, alpha=args.alpha,
                  p_c=args.pc, n_switch=args.n_switch,

@@ -18,7 +18,6 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.frs import percent, probability
-from verification.plots import tuning_figure
 
 
 def register(sub) -> None:
@@ -43,6 +42,8 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
+    from verification.plots import tuning_figure
+
     (m,) = models_from_args(args)
     res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
                pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,

@@ -7,7 +7,6 @@ from pathlib import Path
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 from verification import io
 from verification.cli_common import add_output_args, emit
-from verification.plots import surface_slices_figure, switching_curves_figure
 
 
 def register(sub) -> None:
@@ -22,6 +21,8 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
+    from verification.plots import surface_slices_figure, switching_curves_figure
+
     out = Path(args.out or ".")
     curves = io.write_figure(out / "switching_curves.png", switching_curves_figure(
         [load_model(n, "none") for n in CONFIG_NAMES]))

@@ -18,7 +18,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from ocp.feedback import ExactLaw, ThesisLaw
@@ -91,6 +90,8 @@ def run(args) -> dict:
 
 
 def figure(maps):
+    from verification.plots import plt  # Agg backend
+
     keys = sorted(maps)
     cols = min(4, len(keys))
     rows_n = int(np.ceil(len(keys) / cols))

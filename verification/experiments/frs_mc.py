@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from reach.frs import estimate, sample
@@ -78,6 +77,8 @@ def run(args) -> dict:
 
 
 def figure(rows):
+    from verification.plots import plt  # Agg backend
+
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, smp in zip(axes, ("thesis", "switch")):
         for i, (T, dt) in enumerate(sorted({(r["T_s"], r["dt_s"]) for r in rows})):

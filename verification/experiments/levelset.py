@@ -15,7 +15,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 from shapely import affinity
 from shapely.geometry import box
 
@@ -107,6 +106,8 @@ def run(args) -> dict:
 
 
 def figure(shapes, refs, cfg):
+    from verification.plots import plt  # Agg backend
+
     n = max(cfg["grids"])
     fig, axes = plt.subplots(1, len(cfg["T"]), figsize=(4.4 * len(cfg["T"]), 4.0),
                              squeeze=False)
