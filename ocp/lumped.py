@@ -52,7 +52,8 @@ def model_flow(model: LumpedModel | DoubleIntegrator, theta, q, a, u, t):
     if isinstance(model, LumpedModel):
         return flow(theta, q, a, u, t, model.tau)
     t = np.asarray(t, float)
-    return theta + q * t + 0.5 * u * t**2, q + u * t, np.broadcast_to(u, np.shape(t)) * 1.0
+    q1 = q + u * t
+    return theta + q * t + 0.5 * u * t**2, q1, np.broadcast_to(u, np.shape(q1)).astype(float)
 
 
 def follow_arcs(theta, q, a, arcs_u: np.ndarray, arcs_t: np.ndarray, tau: float):
@@ -71,7 +72,7 @@ class MinTimeSolution:
     time : (n,) minimum time [s]; NaN where no solution was found.
     arc_u : (n, 3) arc commands [rad/s^2] (``uA, uB, uA``; no-lag: ``u1, u2, u2``).
     arc_t : (n, 3) arc durations [s] (zeros allowed).
-    wrap : (n,) integer k of the angle target ``2 pi k`` that gave the minimum.
+    wrap : (n,) integer-valued k (float) of the angle target ``2 pi k`` that gave the minimum.
     """
 
     time: np.ndarray
@@ -83,6 +84,22 @@ class MinTimeSolution:
     def switch_times(self) -> np.ndarray:
         """Switch times from the start (n, 2) [s]: ``t1`` and ``t1 + t2``."""
         return np.cumsum(self.arc_t, axis=1)[:, :2]
+
+    def switches(self, i: int = 0, min_arc: float = ARC_TOL) -> list[float]:
+        """Times [s] at which state ``i``'s command really changes.
+
+        Arcs no longer than ``min_arc`` [s] are dropped and neighbours with the same command
+        merged, so a zero-length first arc (a state on the switching surface) is no switch.
+        """
+        merged: list[list[float]] = []
+        for u, t in zip(self.arc_u[i], self.arc_t[i]):
+            if t <= min_arc:
+                continue
+            if merged and merged[-1][0] == u:
+                merged[-1][1] += t
+            else:
+                merged.append([float(u), float(t)])
+        return [float(e) for e in np.cumsum([t for _, t in merged])[:-1]]
 
     @property
     def first_u(self) -> np.ndarray:
@@ -203,7 +220,8 @@ def min_time(model: LumpedModel | DoubleIntegrator, theta: np.ndarray, q: np.nda
     theta, q, a : arrays (n,) or scalars
         Pitch angle [rad], rate [rad/s], angular acceleration [rad/s^2].
     wraps : int
-        Minimize over the targets ``theta = 2 pi k``, ``k in [-wraps, wraps]``.
+        0: the target is ``theta = 0``. Otherwise minimize over the targets ``2 pi (k0 + k)``,
+        ``|k| <= wraps``, with ``2 pi k0`` the multiple nearest to ``theta``.
     n_grid : int
         Points of the root-bracketing grid in ``T`` per widening step.
 
@@ -225,21 +243,27 @@ def min_time(model: LumpedModel | DoubleIntegrator, theta: np.ndarray, q: np.nda
         raise ValueError("states must be finite (theta, q, a)")
     lag = isinstance(model, LumpedModel)
     tau = model.tau if lag else 0.0
-    t, au, at = _solve_lag(theta, q, a, model, n_grid) if lag else _solve_nolag(theta, q, model)
-    kk = np.zeros(theta.shape, int)
-    for k in [j for i in range(1, wraps + 1) for j in (i, -i)]:
-        th = theta - 2 * np.pi * k
-        # the (y, p) double-integrator time is a lower bound: solve only where it can win
-        bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
-        idx = np.nonzero(bound < t)[0]
-        if idx.size == 0:
-            continue
-        if lag:
-            tk, auk, atk = _solve_lag(th[idx], q[idx], a[idx], model, n_grid)
-        else:
-            tk, auk, atk = _solve_nolag(th[idx], q[idx], model)
-        better = tk < t[idx]
-        sel = idx[better]
-        t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k
+    # with wraps, search the targets nearest the attitude: 2 pi (k0 + k), |k| <= wraps
+    k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
+    base = theta - 2 * np.pi * k0
+    with np.errstate(over="ignore", invalid="ignore"):
+        t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag
+                     else _solve_nolag(base, q, model))
+        kk = k0.copy()
+        for k in [j for i in range(1, wraps + 1) for j in (i, -i)]:
+            th = base - 2 * np.pi * k
+            if not lag:              # the closed form is cheap and exact
+                tk, auk, atk = _solve_nolag(th, q, model)
+                idx = np.arange(th.size)
+            else:
+                # the (y, p) double-integrator time is a lower bound: solve where it can win
+                bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
+                idx = np.nonzero(~(bound >= t))[0]
+                if idx.size == 0:
+                    continue
+                tk, auk, atk = _solve_lag(th[idx], q[idx], a[idx], model, n_grid)
+            better = tk < t[idx]
+            sel = idx[better]
+            t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k0[sel] + k
     return MinTimeSolution(t.reshape(shape), au.reshape(shape + (3,)),
                            at.reshape(shape + (3,)), kk.reshape(shape))

@@ -61,7 +61,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from ocp.lumped import MinTimeSolution, follow_arcs, min_time
+from ocp.lumped import follow_arcs, min_time
 from sysid.models import UQ_SIGNS, DoubleIntegrator, LumpedModel, PitchModel
 
 #: default width of the smoothed max(Uq, 0) [eRPM]
@@ -382,20 +382,6 @@ def switch_times(signal: np.ndarray, h: float, lo: float, hi: float,
         else:
             merged.append([b, d])
     ends = np.cumsum([d for _, d in merged])
-    return [float(e) for e in ends[:-1]]
-
-
-def analytic_switch_times(sol: MinTimeSolution, i: int = 0, min_arc: float = 0.0
-                          ) -> list[float]:
-    """Switch times [s] of state ``i`` of an exact solution, dropping arcs ``<= min_arc`` [s]."""
-    arcs = [(float(u), float(t)) for u, t in zip(sol.arc_u[i], sol.arc_t[i]) if t > min_arc]
-    merged: list[list] = []
-    for u, t in arcs:
-        if merged and merged[-1][0] == u:
-            merged[-1][1] += t
-        else:
-            merged.append([u, t])
-    ends = np.cumsum([t for _, t in merged])
     return [float(e) for e in ends[:-1]]
 
 

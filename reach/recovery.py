@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.feedback import wrap_angle
-from ocp.lumped import flow
+from ocp.lumped import model_flow
 from reach.simulate import Plant
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 
@@ -158,10 +158,7 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
             u = law(theta, q, acc)
         if isinstance(plant, PitchModel):
             theta, q, w = stepper.step(theta, q, w, stepper.commands(np.sign(u)))
-        elif isinstance(plant, LumpedModel):
-            theta, q, a = flow(theta, q, a, u, dt, plant.tau)
         else:
-            theta, q = theta + dt * q + 0.5 * dt * dt * u, q + dt * u
-            a = u
+            theta, q, a = model_flow(plant, theta, q, a, u, dt)
     return Recovery(time, plant_name(plant), law_name or getattr(law, "name", "law"), dt,
                     t_max)

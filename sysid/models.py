@@ -156,11 +156,9 @@ class PitchModel:
             for i, t in enumerate(self.tau_s):
                 t = _finite(f"tau_s[{i}]", t)
                 _check(t > 0, f"tau_s[{i}]", t, "must be > 0 s")
-        u_lo = (self.M0 - self.M2 * self.uq_max) / self.I_yy
-        u_hi = (self.M0 + self.M1 * self.uq_max) / self.I_yy
-        _check(u_lo < 0 < u_hi, "M0", self.M0,
-               f"too large for the moment model: bang accelerations [{u_lo:.3g}, {u_hi:.3g}] "
-               "rad/s^2 must bracket 0")
+        _check(self.u_lo < 0 < self.u_hi, "M0", self.M0,
+               f"too large for the moment model: bang accelerations [{self.u_lo:.3g}, "
+               f"{self.u_hi:.3g}] rad/s^2 must bracket 0")
 
     # --- derived quantities -----------------------------------------------------------
     @property
@@ -282,7 +280,11 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
     tau = d.get("tau_s")
     if tau is not None and (not isinstance(tau, list) or len(tau) != 4):
         raise ModelError(f"{origin}: tau_s = {tau!r} is invalid: needs a list of 4 values")
-    cov = d.get("covariance", {}).get("matrix")
+    cov_table = d.get("covariance", {})
+    if not isinstance(cov_table, dict):
+        raise ModelError(f"{origin}: covariance = {cov_table!r} is invalid: needs a table "
+                         "[covariance] with matrix = [[...], [...], [...]]")
+    cov = cov_table.get("matrix")
     if cov is not None:
         c = np.asarray(cov, dtype=float)
         if c.shape != (3, 3) or not np.all(np.isfinite(c)):

@@ -10,7 +10,6 @@ from ocp.lumped import min_time
 from ocp.shooting import (
     IpoptSettings,
     ShootingProblem,
-    analytic_switch_times,
     shooting_problem,
     solve_recovery,
     switch_times,
@@ -29,7 +28,7 @@ def frs_states(name: str, n: int, seed: int = 0, actuator: str = "default"):
 
 def check_switches(sol, exact, i, h):
     """OCP switch times agree with the exact ones within one interval (arcs < h/100 dropped)."""
-    ref = analytic_switch_times(exact, i, min_arc=0.01 * h)
+    ref = exact.switches(i, min_arc=0.01 * h)
     assert len(sol.switch_times) == len(ref), (sol.switch_times, ref)
     if ref:
         assert np.max(np.abs(np.array(sol.switch_times) - ref)) <= h

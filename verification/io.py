@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -28,19 +29,26 @@ def write_bytes(path: Path, data: bytes) -> Path:
     return path
 
 
-def _jsonable(obj):
+def _plain(obj):
+    """JSON-ready copy: numpy to Python, non-finite floats to None (JSON has no NaN)."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return obj.tolist()
+        return _plain(obj.tolist())
     if isinstance(obj, np.generic):
-        return obj.item()
+        return _plain(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
     if isinstance(obj, Path):
         return str(obj)
-    raise TypeError(f"not JSON serializable: {type(obj).__name__}")
+    return obj
 
 
 def dumps(obj) -> str:
-    """JSON text of ``obj``; numpy arrays and scalars become lists and numbers."""
-    return json.dumps(obj, default=_jsonable, indent=2)
+    """Strict JSON text of ``obj``; arrays become lists and NaN/inf become null."""
+    return json.dumps(_plain(obj), indent=2, allow_nan=False)
 
 
 def write_text(path: Path, text: str) -> Path:
@@ -59,7 +67,7 @@ def write_csv(path: Path, rows: Iterable[Mapping], columns: list[str] | None = N
     writer = csv.DictWriter(buf, fieldnames=cols, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for r in rows:
-        writer.writerow({k: _jsonable(v) if isinstance(v, np.generic) else v for k, v in r.items()})
+        writer.writerow({k: v.item() if isinstance(v, np.generic) else v for k, v in r.items()})
     return write_text(path, buf.getvalue())
 
 

@@ -107,11 +107,38 @@ def load_config(path: str | Path | None, full: bool = False) -> StudyConfig:
         if key not in known or key == "mode":
             raise ValueError(f"study file {path}: unknown key {key!r} (allowed: "
                              f"{', '.join(k for k in known if k != 'mode')}, methods)")
-        kw[key] = tuple(value) if isinstance(value, list) else value
-    try:
-        return replace(cfg, **kw).validate()
-    except TypeError as exc:
-        raise ValueError(f"study file {path}: {exc}") from None
+        kw[key] = _typed(path, key, value, getattr(cfg, key))
+    return replace(cfg, **kw).validate()
+
+
+def _typed(path, key: str, value, default):
+    """``value`` checked against the type of the field's default (lists become tuples)."""
+    def bad(what: str):
+        return ValueError(f"study file {path}: {key} = {value!r} is invalid: must be {what}")
+
+    if isinstance(default, tuple):
+        if not isinstance(value, list):
+            raise bad("a list")
+        item = type(default[0]) if default else str
+        if item is float and not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                     for v in value):
+            raise bad("a list of numbers")
+        if item is str and not all(isinstance(v, str) for v in value):
+            raise bad("a list of strings")
+        return tuple(float(v) if item is float else v for v in value)
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if isinstance(default, int):
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise bad("an integer")
+        return value
+    if isinstance(default, float):
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise bad("a number")
+        return float(value)
+    return value
 
 
 def code_hash() -> str:

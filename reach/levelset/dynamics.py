@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ocp.lumped import flow, model_flow
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 
 ArrayTuple = tuple[np.ndarray | float, ...]
@@ -209,9 +210,9 @@ class DoubleIntegratorDynamics(ControlAffineDynamics):
     def flow(self, x, u, dt, substeps: int = 1):
         """Exact flow: ``x1 + x2 dt + u dt^2 / 2``, ``x2 + u dt``."""
         u = float(np.asarray(u).reshape(-1)[0])
-        dt = np.asarray(dt, float)
-        x1, x2 = np.asarray(x[0], float), np.asarray(x[1], float)
-        return x1 + x2 * dt + 0.5 * u * dt * dt, x2 + u * dt
+        x1, x2, _ = model_flow(self.model, np.asarray(x[0], float), np.asarray(x[1], float),
+                               0.0, u, np.asarray(dt, float))
+        return x1, x2
 
 
 class LumpedLagDynamics(ControlAffineDynamics):
@@ -237,16 +238,10 @@ class LumpedLagDynamics(ControlAffineDynamics):
         return ((0.0,), (0.0,), (1.0 / self.tau,))
 
     def flow(self, x, u, dt, substeps: int = 1):
-        """Exact flow of SPEC 3.2 phase 1 (``E = exp(-dt / tau)``)."""
+        """Exact flow of SPEC 3.2 phase 1 (:func:`ocp.lumped.flow`)."""
         u = float(np.asarray(u).reshape(-1)[0])
-        t = np.asarray(dt, float)
-        tau = self.tau
         th, q, a = (np.asarray(v, float) for v in x)
-        e = np.exp(-t / tau)
-        d = a - u
-        return (th + q * t + 0.5 * u * t * t + d * tau * (t - tau * (1 - e)),
-                q + u * t + d * tau * (1 - e),
-                u + d * e)
+        return flow(th, q, a, u, np.asarray(dt, float), self.tau)
 
 
 class IsotropicSpeed(Dynamics):

@@ -11,6 +11,7 @@ from ocp.lumped import min_time, model_flow
 from reach.recovery import SAFE_Q, SAFE_THETA, in_box, return_times
 from sysid.models import LumpedModel, load_model
 from verification.cli_common import (
+    UserError,
     add_model_args,
     add_output_args,
     emit,
@@ -62,17 +63,23 @@ def box_entry_time(model, theta, q, a, arc_u, arc_t, samples: int = 4000) -> flo
 def run(args) -> None:
     model = load_model(args.model, args.actuator)
     lumped = model.lumped()
+    for name, value, limit in (("--theta", args.theta, 1e6), ("--q", args.q, 1e6),
+                               ("--a", args.a, 1e6)):
+        if abs(value) > limit:
+            raise UserError(f"{name} {value:g} is out of range: |{name[2:]}| <= {limit:g}")
     th, q, a = np.radians(args.theta), np.radians(args.q), args.a
     t0 = time.perf_counter()
     out = {"method": args.method, "model": model.name, "actuator": model.actuator,
            "law_model": "lumped" if isinstance(lumped, LumpedModel) else "double integrator"}
     if args.method == "analytic":
         sol = min_time(lumped, th, q, a, wraps=1)
+        if not np.isfinite(sol.time[0]):
+            raise UserError(f"no finite minimum time for theta = {args.theta:g} deg, q = "
+                            f"{args.q:g} deg/s, a = {args.a:g} rad/s^2 (state out of range)")
         arc_u, arc_t = sol.arc_u[0], sol.arc_t[0]
         k = int(sol.wrap[0])
-        out.update(time_s=float(sol.time[0]),
-                   switch_times_s=[float(s) for s in sol.switch_times[0] if s < sol.time[0]],
-                   status="exact" if np.isfinite(sol.time[0]) else "no solution",
+        out.update(time_s=float(sol.time[0]), switch_times_s=sol.switches(0),
+                   status="exact",
                    arcs=[{"u_rad_s2": float(u), "duration_s": float(d)}
                          for u, d in zip(arc_u, arc_t)],
                    target_theta_deg=360.0 * k,

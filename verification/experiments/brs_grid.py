@@ -24,7 +24,7 @@ from ocp.feedback import ExactLaw, ThesisLaw
 from reach.grid_brs import exact_map, grid_axes, law_map
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import progress
+from verification.cli_common import positive_float, progress
 from verification.references import brs_mask, misclassified
 
 NAME = "brs-grid"
@@ -36,7 +36,8 @@ SETS = (1.0, 1.5, 2.0, 2.5)
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--domain", type=float, default=3.0, help="grid over [-D, D]^2 (3)")
+    p.add_argument("--domain", type=positive_float, default=3.0,
+                   help="grid over [-D, D]^2 (3)")
 
 
 def plan(args) -> dict:

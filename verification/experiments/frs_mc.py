@@ -16,7 +16,7 @@ from reach.frs import estimate, sample
 from reach.geometry import area_error_pct, hausdorff_normalized
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import progress
+from verification.cli_common import int_at_least, progress
 from verification.references import frs_polygon
 
 NAME = "frs-mc"
@@ -29,7 +29,8 @@ THESIS_WORST_PCT = 3.84
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--realizations", type=int, default=10, help="sets per row (10)")
+    p.add_argument("--realizations", type=int_at_least(2), default=10,
+                   help="sets per row, >= 2 for a spread (10)")
 
 
 def plan(args) -> dict:

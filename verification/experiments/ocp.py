@@ -58,12 +58,10 @@ def _num(v) -> float | None:
 
 def _switch_error(sol: OcpSolution, exact: MinTimeSolution, i: int) -> float | None:
     """Largest switch-time difference in intervals; None if the counts differ or failed."""
-    from ocp.shooting import analytic_switch_times
-
     if not sol.success:
         return None
     h = sol.time / sol.N
-    ref = analytic_switch_times(exact, i, min_arc=0.01 * h)
+    ref = exact.switches(i, min_arc=0.01 * h)
     if len(ref) != len(sol.switch_times):
         return None
     if not ref:
@@ -120,7 +118,7 @@ def _per_motor(actuator: str | None, N: int, args) -> list[dict]:
 
 
 def run(args) -> dict:
-    from ocp.shooting import ShootingProblem, analytic_switch_times
+    from ocp.shooting import ShootingProblem
 
     n = args.n if args.n is not None else (8 if args.quick else 50)
     N = args.N_intervals
@@ -152,7 +150,7 @@ def run(args) -> dict:
             "status": s.status, "success": s.success, "solve_s": s.solve_s,
             "iterations": s.iterations, "warm": s.warm,
             "switch_times_s": s.switch_times,
-            "switch_times_analytic_s": analytic_switch_times(exact, i),
+            "switch_times_analytic_s": exact.switches(i, min_arc=0.0),
             "switch_error_intervals": _switch_error(s, exact, i),
             "at_bound_fraction": s.at_bound_fraction,
             "t_other_start_s": _num(sn.time), "status_other_start": sn.status,
@@ -227,8 +225,6 @@ def _report(out: Path, res: dict, prob: ShootingProblem, X, exact, sols, lm, no_
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ocp.shooting import analytic_switch_times
-
     rows = res["rows"]
     io.write_json(out / "ocp.json", res)
     io.write_csv(out / "ocp_rows.csv", rows, [k for k in rows[0] if not k.startswith("switch")]
@@ -283,7 +279,7 @@ def _report(out: Path, res: dict, prob: ShootingProblem, X, exact, sols, lm, no_
                      label=f"state {i}: exact" if k == 0 else None)
             for ts in s.switch_times:
                 axk.axvline(ts, color=col, ls="--", lw=0.7)
-            for ts in analytic_switch_times(exact, i):
+            for ts in exact.switches(i, min_arc=0.0):
                 axk.axvline(ts, color=col, ls=":", lw=0.9)
     for k, axk in enumerate(axes.flat):
         axk.set_ylabel(names[k] if not (no_lag and k == 3) else "a = u [rad/s^2]")
@@ -296,7 +292,7 @@ def _report(out: Path, res: dict, prob: ShootingProblem, X, exact, sols, lm, no_
     # 3. bang-bang structure
     fig, ax = plt.subplots(figsize=(6.4, 4))
     frac = np.array([s.at_bound_fraction for s in warm])
-    n_sw = np.array([len(analytic_switch_times(exact, i)) for i in range(len(warm))])
+    n_sw = np.array([len(exact.switches(i, min_arc=0.0)) for i in range(len(warm))])
     ideal = 1 - n_sw / res["N_intervals"]
     ax.plot(ideal, frac, "o", mfc="none")
     lo = min(ideal.min(), frac.min()) - 0.005
