@@ -111,10 +111,11 @@ def table() -> None:
     from shapely.geometry import box
 
     from reach.levelset import sublevel_polygon
-    from verification.commands.levelset import compare, reference_set
+    from verification.commands.levelset import compare
+    from verification.references import disk_reachable_set
 
     # the exact set is clipped to the domain (at T = 2.5 its tips reach x1 = -+3.125)
-    refs = {T: reference_set("brs", T, 0.01).intersection(box(-3.0, -3.0, 3.0, 3.0))
+    refs = {T: disk_reachable_set("brs", T, 0.01).intersection(box(-3.0, -3.0, 3.0, 3.0))
             for T in T_LIST}
     print("| method | N | T [s] | area | exact area | area error % | underestimate % | wall s |")
     print("|---|---|---|---|---|---|---|---|")

@@ -15,25 +15,26 @@ from reach.levelset import (
 )
 from reach.levelset.mintime import MinTimeSettings, min_time
 from sysid.models import DoubleIntegrator
-from verification.commands.levelset import compare, reference_set
+from verification.commands.levelset import compare
+from verification.references import disk_reachable_set
 
 
 @pytest.mark.parametrize("u_lo,u_hi", [(-1.0, 1.0), (-0.6, 1.7)])
 def test_reference_construction_matches_closed_form(u_lo, u_hi):
     """The Minkowski/shear construction with a vanishing disk is the origin's closed form."""
     exact = Polygon(brs_boundary(1.5, u_lo, u_hi, 1000))
-    ref = reference_set("brs", 1.5, 1e-9, u_lo, u_hi)
+    ref = disk_reachable_set("brs", 1.5, 1e-9, u_lo, u_hi)
     assert ref.symmetric_difference(exact).area < 1e-3 * exact.area
     # a disk target enlarges the set; the FRS is the mirror image
-    big = reference_set("brs", 1.5, 0.05, u_lo, u_hi)
+    big = disk_reachable_set("brs", 1.5, 0.05, u_lo, u_hi)
     assert big.area > exact.area * 1.02 and big.contains(exact.buffer(-1e-6))
-    frs = reference_set("frs", 1.5, 0.05, u_lo, u_hi)
+    frs = disk_reachable_set("frs", 1.5, 0.05, u_lo, u_hi)
     assert frs.area == pytest.approx(big.area, rel=1e-9)
 
 
 def test_reference_tube_union_is_stable():
-    a = reference_set("brs", 2.0, 0.01, n_s=16).area
-    b = reference_set("brs", 2.0, 0.01, n_s=128).area
+    a = disk_reachable_set("brs", 2.0, 0.01, n_s=16).area
+    b = disk_reachable_set("brs", 2.0, 0.01, n_s=128).area
     assert abs(a - b) < 1e-4 * b
 
 
@@ -42,7 +43,7 @@ def _run(n, scheme, T=1.0, r=0.01, mode="brs", **kw):
     s = SolverSettings(scheme=scheme, time_order=3 if scheme != "first" else 1,
                        dissipation="local", **kw)
     res = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), r), T, mode=mode, settings=s)
-    return compare(sublevel_polygon(g, res.values), reference_set(mode, T, r)), res
+    return compare(sublevel_polygon(g, res.values), disk_reachable_set(mode, T, r)), res
 
 
 def test_brs_small_target_underestimates_and_converges():
@@ -82,7 +83,7 @@ def test_global_dissipation_more_diffusive_than_local():
         r = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.3), 1.0,
                   settings=SolverSettings(dissipation=d))
         areas[d] = sublevel_polygon(g, r.values).area
-    assert areas["global"] < areas["local"] <= reference_set("brs", 1.0, 0.3).area * 1.005
+    assert areas["global"] < areas["local"] <= disk_reachable_set("brs", 1.0, 0.3).area * 1.005
 
 
 def test_tube_never_shrinks_and_set_mode_runs():
@@ -148,7 +149,7 @@ def test_min_time_sets_converge_to_exact():
     errs = []
     for n in (101, 201):
         g, res = _mt(n, 0.3)
-        m = compare(sublevel_polygon(g, res.value(1.5)), reference_set("brs", 1.5, 0.3))
+        m = compare(sublevel_polygon(g, res.value(1.5)), disk_reachable_set("brs", 1.5, 0.3))
         errs.append(m["area_error_pct"])
     assert errs[1] < errs[0] and errs[1] < 5.0
 
@@ -159,7 +160,7 @@ def test_min_time_frs_mirrors_brs_and_asymmetric_bounds():
     assert np.allclose(np.nan_to_num(b.times[:, ::-1], posinf=9), np.nan_to_num(f.times,
                        posinf=9), atol=1e-9)
     m = compare(sublevel_polygon(g, f.value(1.0)),
-                reference_set("frs", 1.0, 0.2, -0.7, 1.3))
+                disk_reachable_set("frs", 1.0, 0.2, -0.7, 1.3))
     assert m["area_error_pct"] < 15
 
 

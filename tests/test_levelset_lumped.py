@@ -13,7 +13,7 @@ from reach.levelset import Ball, Grid, LumpedLagDynamics, SolverSettings, solve,
 from reach.levelset.dynamics import dynamics_for_model
 from reach.levelset.mintime import min_time
 from sysid.models import LumpedModel, load_model
-from verification.commands.levelset import reference_set
+from verification.references import disk_reachable_set
 
 G3 = Grid.from_bounds([-1.0, -1.5, -1.2], [1.0, 1.5, 1.2], [31, 31, 25])
 G2 = Grid.from_bounds([-1.0, -1.5], [1.0, 1.5], [31, 31])
@@ -26,7 +26,7 @@ def _slice_area(values):
 
 @pytest.fixture(scope="module")
 def exact():
-    return reference_set("brs", T, R)
+    return disk_reachable_set("brs", T, R)
 
 
 def test_lumped_brs_inside_no_lag_set_and_grows_as_tau_shrinks(exact):

@@ -40,3 +40,39 @@ def misclassified(estimate: np.ndarray, reference: np.ndarray) -> tuple[int, int
     wrong = int(np.sum(np.asarray(estimate) != np.asarray(reference)))
     total = int(np.asarray(reference).size)
     return wrong, total, 100.0 * wrong / total
+
+
+def disk_reachable_set(set_: str, T: float, r: float, u_lo: float = -1.0, u_hi: float = 1.0,
+                  n: int = 1000, n_s: int = 64):
+    """Exact BRS/FRS tube of the disk ``|x| <= r`` at horizon ``T`` (shapely geometry).
+
+    Parameters
+    ----------
+    set_ : {"brs", "frs"}
+    T : float
+        Horizon [s].
+    r : float
+        Disk radius (state units), >= 0 (0: the origin's closed-form set).
+    u_lo, u_hi : float
+        Input bounds.
+    n : int
+        Points per closed-form boundary arc.
+    n_s : int
+        Samples of ``s in (0, T]`` in the tube union.
+    """
+    import shapely
+    from shapely import affinity
+    from shapely.geometry import Point
+
+    if r <= 0:
+        geom = brs_polygon(T, u_lo, u_hi, n)
+    else:
+        parts = [Point(0.0, 0.0).buffer(r, quad_segs=64)]
+        for s in np.linspace(0.0, T, n_s + 1)[1:]:
+            neg_frs = Polygon(-frs_boundary(float(s), u_lo, u_hi, n))
+            parts.append(affinity.affine_transform(neg_frs.buffer(r, quad_segs=64),
+                                                   [1.0, -float(s), 0.0, 1.0, 0.0, 0.0]))
+        geom = shapely.union_all(parts)
+    if set_ == "frs":
+        geom = affinity.scale(geom, 1.0, -1.0, origin=(0.0, 0.0))
+    return geom

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from reach.geometry import area_error_pct, underestimate_pct
 from verification.cli_common import (
     UserError,
     add_output_args,
@@ -22,6 +23,7 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
+from verification.references import disk_reachable_set
 
 SYSTEMS = ("double-integrator", "quad-nolag")
 
@@ -59,51 +61,12 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def reference_set(set_: str, T: float, r: float, u_lo: float = -1.0, u_hi: float = 1.0,
-                  n: int = 1000, n_s: int = 64):
-    """Exact BRS/FRS tube of the disk ``|x| <= r`` at horizon ``T`` (shapely geometry).
-
-    Parameters
-    ----------
-    set_ : {"brs", "frs"}
-    T : float
-        Horizon [s].
-    r : float
-        Disk radius (state units), >= 0 (0: the origin's closed-form set).
-    u_lo, u_hi : float
-        Input bounds.
-    n : int
-        Points per closed-form boundary arc.
-    n_s : int
-        Samples of ``s in (0, T]`` in the tube union.
-    """
-    import shapely
-    from shapely import affinity
-    from shapely.geometry import Point, Polygon
-
-    from ocp.double_integrator import brs_boundary, frs_boundary
-
-    if r <= 0:
-        geom = Polygon(brs_boundary(T, u_lo, u_hi, n))
-    else:
-        parts = [Point(0.0, 0.0).buffer(r, quad_segs=64)]
-        for s in np.linspace(0.0, T, n_s + 1)[1:]:
-            neg_frs = Polygon(-frs_boundary(float(s), u_lo, u_hi, n))
-            parts.append(affinity.affine_transform(neg_frs.buffer(r, quad_segs=64),
-                                                   [1.0, -float(s), 0.0, 1.0, 0.0, 0.0]))
-        geom = shapely.union_all(parts)
-    if set_ == "frs":
-        geom = affinity.scale(geom, 1.0, -1.0, origin=(0.0, 0.0))
-    return geom
-
-
 def compare(estimate, reference) -> dict:
     """Area metrics of an estimated set against the reference (both shapely)."""
-    b = reference.area
-    return {"area": float(estimate.area), "area_true": float(b),
-            "area_error_pct": float(estimate.symmetric_difference(reference).area / b * 100),
-            "underestimate_pct": float(reference.difference(estimate).area / b * 100),
-            "overestimate_pct": float(estimate.difference(reference).area / b * 100)}
+    return {"area": float(estimate.area), "area_true": float(reference.area),
+            "area_error_pct": area_error_pct(estimate, reference),
+            "underestimate_pct": underestimate_pct(estimate, reference),
+            "overestimate_pct": underestimate_pct(reference, estimate)}
 
 
 def _bounds(args) -> tuple[float, float, str]:
@@ -162,7 +125,7 @@ def run(args) -> None:
         values, n_steps, wall = mres.value(args.T), mres.n_iter, mres.wall_s
         extra = {"cells_per_step": args.cells_per_step, "converged": mres.converged}
     est = sublevel_polygon(grid, values)
-    ref = reference_set(args.set_, args.T, args.target_radius, u_lo, u_hi)
+    ref = disk_reachable_set(args.set_, args.T, args.target_radius, u_lo, u_hi)
     clipped = ref.intersection(box(lo, lo, hi, hi))
     result = {**compare(est, clipped), "wall_s": float(wall), "n_steps": int(n_steps),
               "system": args.system, "set": args.set_, "method": args.method,

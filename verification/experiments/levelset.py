@@ -27,8 +27,8 @@ from reach.levelset.solver import SolverSettings, solve
 from sysid.models import DoubleIntegrator
 from verification import io
 from verification.cli_common import progress
-from verification.commands.levelset import compare, reference_set
-from verification.references import brs_polygon
+from verification.commands.levelset import compare
+from verification.references import brs_polygon, disk_reachable_set
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
@@ -58,7 +58,7 @@ def run(args) -> dict:
     di = DoubleIntegrator(-1.0, 1.0)
     dyn = DoubleIntegratorDynamics(di)
     window = box(-DOMAIN, -DOMAIN, DOMAIN, DOMAIN)
-    refs = {T: reference_set("brs", T, RADIUS).intersection(window) for T in cfg["T"]}
+    refs = {T: disk_reachable_set("brs", T, RADIUS).intersection(window) for T in cfg["T"]}
     origin = {T: brs_polygon(T).intersection(window) for T in cfg["T"]}
     t_max = max(cfg["T"])
     rows, shapes = [], {}
