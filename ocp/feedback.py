@@ -166,3 +166,17 @@ class ExactLaw:
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
     """Angle wrapped to [-pi, pi) [rad]."""
     return (np.asarray(theta, float) + np.pi) % (2 * np.pi) - np.pi
+
+
+#: recovery laws by CLI name
+LAWS = ("thesis", "optimal")
+
+
+def make_law(name: str, model: LumpedModel | DoubleIntegrator, dt: float, margin: float = 2.0,
+             wraps: int = 1) -> ThesisLaw | ExactLaw:
+    """The law ``"thesis"`` (margin in steps) or ``"optimal"`` (angle wraps) on ``model``."""
+    if name == "thesis":
+        return ThesisLaw(model, dt, margin)
+    if name == "optimal":
+        return ExactLaw(model, dt, wraps=wraps)
+    raise ValueError(f"law = {name!r} is invalid: choose one of {', '.join(LAWS)}")

@@ -16,11 +16,11 @@ import sys
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
+from ocp.feedback import LAWS
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 from verification import io
 from verification.report import Report
 
-LAWS = ("thesis", "optimal")
 PACKAGES = ("sysid", "ocp", "reach", "verification")
 
 if sys.version_info >= (3, 11):

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocp.feedback import ExactLaw, ThesisLaw
+from ocp.feedback import ThesisLaw, make_law
 from reach.frs import estimate, sample
-from reach.frs_sweep import sweep
+from reach.frs_sweep import pct_change, sweep
 from reach.frs_tuning import tune
 from reach.recovery import return_times
 from sysid.models import load_model
@@ -18,7 +18,6 @@ from verification.plots import frs_figure, return_time_figure, sweep_figure, tun
 from verification.report import Report
 from verification.study import PartResult, StudyConfig
 
-DEG2 = np.degrees(1.0) ** 2
 #: SPEC 1.4, thesis Table XII (model without actuator dynamics), T = 0.1 s
 THESIS_XII = {
     "aft": (-64.23, 120.91, -1271.92, 2394.18, 68.11),
@@ -38,8 +37,9 @@ FRS_KEYS = ("model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg")
 
 
-def _pct(ours: float, ref: float) -> float:
-    return 100.0 * (ours - ref) / abs(ref)
+def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
+    """How much smaller [%] the range ``[lo, hi]`` is with actuator dynamics."""
+    return -pct_change(lag[hi] - lag[lo], nolag[hi] - nolag[lo])
 
 
 def part_frs(cfg: StudyConfig) -> PartResult:
@@ -69,7 +69,7 @@ def part_frs(cfg: StudyConfig) -> PartResult:
         for key, o, th in zip(("theta min [deg]", "theta max [deg]", "q min [deg/s]",
                                "q max [deg/s]", "area [rad^2/s]"), ours, t):
             thesis_rows.append({"model": m, "quantity": key, "ours": o, "thesis": th,
-                                "diff_pct": _pct(o, th)})
+                                "diff_pct": pct_change(o, th)})
     if thesis_rows:
         rep.text("Against thesis Table XII (model without actuator dynamics; SPEC notes the "
                  "table's With/Without headers are swapped and its area unit is rad*rad/s). "
@@ -82,11 +82,10 @@ def part_frs(cfg: StudyConfig) -> PartResult:
         lag, nolag = by.get((m, "default")), by.get((m, "none"))
         if lag and nolag:
             shrink.append({
-                "model": m, "area_shrink_pct": -_pct(lag["area_rad2_s"], nolag["area_rad2_s"]),
-                "theta_shrink_pct": -_pct(lag["theta_max_deg"] - lag["theta_min_deg"],
-                                          nolag["theta_max_deg"] - nolag["theta_min_deg"]),
-                "q_shrink_pct": -_pct(lag["q_max_deg_s"] - lag["q_min_deg_s"],
-                                      nolag["q_max_deg_s"] - nolag["q_min_deg_s"]),
+                "model": m,
+                "area_shrink_pct": -pct_change(lag["area_rad2_s"], nolag["area_rad2_s"]),
+                "theta_shrink_pct": _range_shrink(lag, nolag, "theta_min_deg", "theta_max_deg"),
+                "q_shrink_pct": _range_shrink(lag, nolag, "q_min_deg_s", "q_max_deg_s"),
                 "thesis_area_pct": THESIS_SHRINK["area"],
                 "thesis_theta_pct": THESIS_SHRINK["theta"], "thesis_q_pct": THESIS_SHRINK["q"]})
     if shrink:
@@ -97,7 +96,7 @@ def part_frs(cfg: StudyConfig) -> PartResult:
     if neutral and abs(cfg.T - 0.1) < 1e-12:
         rep.text(f"Neutral with default actuator dynamics: area {neutral['area_rad2_s']:.3f} "
                  f"rad^2/s against the thesis' {THESIS_NEUTRAL_AREA} "
-                 f"({_pct(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
+                 f"({pct_change(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
     for act in [a for a in ("none", "default") if a in cfg.actuators]:
         sets = []
         for m in cfg.models:
@@ -174,8 +173,7 @@ def part_brs(cfg: StudyConfig) -> PartResult:
         s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, seed=cfg.seed)
         panels = []
         for law_name in cfg.laws:
-            law = (ThesisLaw(model.lumped(), cfg.dt) if law_name == "thesis"
-                   else ExactLaw(model.lumped(), cfg.dt))
+            law = make_law(law_name, model.lumped(), cfg.dt)
             rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=3.0)
             st = rec.stats()
             rows.append({"model": m, "law": law_name, "min_s": st["min"],

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ocp.feedback import ExactLaw, ThesisLaw
+from ocp.feedback import LAWS, make_law
 from reach.frs import sample
 from reach.recovery import return_times
 from verification import io
@@ -20,17 +20,7 @@ from verification.cli_common import (
 )
 from verification.commands.frs import add_sampler_args
 
-LAWS = ("thesis", "optimal")
 PLANTS = ("per-motor", "lumped")
-
-
-def make_law(name: str, lumped, dt: float, margin: float = 2.0, wraps: int = 1):
-    """The recovery law by CLI name, acting on the lumped model (or the DI without lag)."""
-    if name == "thesis":
-        return ThesisLaw(lumped, dt, margin)
-    if name == "optimal":
-        return ExactLaw(lumped, dt, wraps=wraps)
-    raise ValueError(f"law = {name!r} is invalid: choose one of {', '.join(LAWS)}")
 
 
 def register(sub) -> None:

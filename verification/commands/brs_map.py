@@ -6,21 +6,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ocp.feedback import make_law
+from reach.geometry import DEG2
 from reach.grid_brs import exact_map, law_map
 from reach.recovery import SAFE_Q, SAFE_THETA
-from sysid.models import DoubleIntegrator, load_model
+from sysid.models import ACTUATOR_SETS, DoubleIntegrator, load_model
 from verification import io
 from verification.cli_common import (
     add_output_args,
     emit,
     finite_float,
+    int_at_least,
     nonneg_float,
     positive_float,
     progress,
 )
-from verification.commands.brs import make_law
-
-DEG2 = np.degrees(1.0) ** 2
 
 
 def register(sub) -> None:
@@ -32,14 +32,15 @@ def register(sub) -> None:
                        "BRS(T) = {t <= T}.")
     p.add_argument("--model", required=True,
                    help="a configuration, a model .toml, or double-integrator (u in [-1, 1])")
-    p.add_argument("--actuator", choices=("default", "updated", "none"), default=None)
+    p.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
+                   help="rotor lag set (default: the model file's own, else default)")
     p.add_argument("--law", choices=("optimal", "thesis"), default="optimal",
                    help="optimal: exact solver, event-based (default); thesis: closed loop")
     p.add_argument("--theta", type=finite_float, nargs=2, default=(-60.0, 60.0),
                    metavar=("LO", "HI"), help="angle range [deg] (x1 for the DI)")
     p.add_argument("--q", type=finite_float, nargs=2, default=(-1200.0, 1200.0),
                    metavar=("LO", "HI"), help="rate range [deg/s] (x2 for the DI)")
-    p.add_argument("--n", type=int, default=81, help="grid nodes per axis (81)")
+    p.add_argument("--n", type=int_at_least(5), default=81, help="grid nodes per axis (81)")
     p.add_argument("--a", type=finite_float, default=0.0, help="slice acceleration [rad/s^2]")
     p.add_argument("--T", type=positive_float, nargs="+", default=[0.1, 0.2, 0.3],
                    help="horizons of the BRS(T) sets [s] (0.1 0.2 0.3)")
@@ -53,20 +54,19 @@ def register(sub) -> None:
 def run(args) -> None:
     from verification.plots import return_time_map_figure
 
-    if args.n < 5:
-        raise ValueError(f"--n {args.n} is invalid: need at least 5 nodes per axis")
     di = args.model == "double-integrator"
     if di:
         model = plant = DoubleIntegrator(-1.0, 1.0)
         scale, name = 1.0, "double-integrator"
     else:
         pm = load_model(args.model, args.actuator)
-        model, plant, scale, name = pm.lumped(), pm.lumped(), np.radians(1.0), pm.name
+        model = plant = pm.lumped()
+        scale, name = np.radians(1.0), pm.name
     (lo1, hi1), (lo2, hi2) = args.theta, args.q
-    x1 = np.linspace(lo1, hi1, args.n) * scale
-    x2 = np.linspace(lo2, hi2, args.n) * scale
     if not (lo1 < hi1 and lo2 < hi2):
         raise ValueError("--theta and --q ranges need LO < HI")
+    x1 = np.linspace(lo1, hi1, args.n) * scale
+    x2 = np.linspace(lo2, hi2, args.n) * scale
     if args.law == "optimal":
         tmap = exact_map(model, x1, x2, a=args.a, wraps=0 if di else 1)
     else:
