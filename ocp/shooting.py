@@ -132,7 +132,6 @@ class _Formulation:
     x_lo: np.ndarray
     x_hi: np.ndarray
     target: np.ndarray                 # terminal state for "origin"
-    free_at_end: np.ndarray            # bool (nx,): not fixed by the "origin" terminal
     bang_lo: float                     # bounds of the scalar bang signal (see bang_signal)
     bang_hi: float
     bang_signal: Callable[[np.ndarray], np.ndarray]   # (N, nu) controls -> (N,) scalar
@@ -165,7 +164,7 @@ def _no_lag(model: DoubleIntegrator) -> _Formulation:
         u_scale=np.array([s]), u_offset=np.zeros(1),
         u_lo=np.array([model.u_lo]), u_hi=np.array([model.u_hi]),
         x_lo=np.array([-inf, -inf]), x_hi=np.array([inf, inf]),
-        target=np.zeros(2), free_at_end=np.zeros(2, bool),
+        target=np.zeros(2),
         bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc)
 
 
@@ -180,7 +179,7 @@ def _lumped(model: LumpedModel) -> _Formulation:
         u_scale=np.array([s]), u_offset=np.zeros(1),
         u_lo=np.array([model.u_lo]), u_hi=np.array([model.u_hi]),
         x_lo=np.full(3, -inf), x_hi=np.full(3, inf),
-        target=np.zeros(3), free_at_end=np.zeros(3, bool),
+        target=np.zeros(3),
         bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc)
 
 
@@ -220,7 +219,7 @@ def _per_motor(model: PitchModel, kink_width: float) -> _Formulation:
             u_scale=np.full(4, half), u_offset=np.full(4, mid),
             u_lo=np.full(4, lo), u_hi=np.full(4, hi),
             x_lo=np.full(2, -np.inf), x_hi=np.full(2, np.inf),
-            target=np.zeros(2), free_at_end=np.zeros(2, bool),
+            target=np.zeros(2),
             bang_lo=-model.uq_max, bang_hi=model.uq_max, bang_signal=bang, t_char=tc)
     tau = [float(t) for t in model.tau_s]
 
@@ -238,7 +237,7 @@ def _per_motor(model: PitchModel, kink_width: float) -> _Formulation:
         u_lo=np.full(4, lo), u_hi=np.full(4, hi),
         x_lo=np.array([-np.inf, -np.inf, lo, lo, lo, lo]),
         x_hi=np.array([np.inf, np.inf, hi, hi, hi, hi]),
-        target=np.concatenate([[0.0, 0.0], model.hover]), free_at_end=np.zeros(6, bool),
+        target=np.concatenate([[0.0, 0.0], model.hover]),
         bang_lo=-model.uq_max, bang_hi=model.uq_max, bang_signal=bang, t_char=tc,
         terminal_g=lambda x: smooth_moment(model, uq_of([x[2 + i] for i in range(4)]),
                                            kink_width) / inertia / s,
@@ -528,10 +527,8 @@ class ShootingProblem:
         g = [(X[:, 0] - p) / xsc, ca.vec(gaps)]
         if f.terminal_g is not None:
             g.append(f.terminal_g(X[:, N]))
-        self._ng_eq = nx * (N + 1)
         nlp = {"x": z, "p": p, "f": z[0], "g": ca.vertcat(*g)}
         self._nlp = nlp
-        self._nz = nz
         self._ng = nlp["g"].shape[0]
         self._expand = self.integrator == "rk4"
 
@@ -556,7 +553,7 @@ class ShootingProblem:
         U = z[1 + nx * (N + 1):].reshape(N, nu) * f.u_scale + f.u_offset
         return tf, X, U
 
-    def _bounds(self, x0: np.ndarray, terminal: str, box: tuple[float, float]):
+    def _bounds(self, terminal: str, box: tuple[float, float]):
         f, N = self.form, self.N
         xl = np.tile(f.x_lo, (N + 1, 1))
         xh = np.tile(f.x_hi, (N + 1, 1))
@@ -691,7 +688,7 @@ class ShootingProblem:
                              f"{', '.join(TERMINALS)}")
         used = "given"
         phase_iters, phase_s = 0, 0.0
-        lbz, ubz, lbg, ubg = self._bounds(x0, terminal, box)
+        lbz, ubz, lbg, ubg = self._bounds(terminal, box)
         if guess is None:
             guess = self.analytic_guess(x0) if warm == "analytic" else None
             used = "analytic" if guess is not None else "naive"

@@ -29,6 +29,14 @@ from sysid.models import DoubleIntegrator, PitchModel
 SAMPLERS = ("switch", "thesis")
 
 
+def check_thesis_settings(p_c: float, n_switch: float) -> None:
+    """Raise ValueError unless ``p_c`` is in (0, 1] and ``n_switch`` in (0, 100] [%]."""
+    if not 0 < p_c <= 1:
+        raise ValueError(f"p_c = {p_c!r} is invalid: must be in (0, 1]")
+    if not 0 < n_switch <= 100:
+        raise ValueError(f"n_switch = {n_switch!r} is invalid: must be in (0, 100] percent")
+
+
 def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
                  rng: np.random.Generator) -> np.ndarray:
     """Thesis sampler signs, shape (k, n_traj), int8 in {-1, +1}.
@@ -44,10 +52,7 @@ def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
         Sampling percentage in (0, 100]: stride ``round(100 / n_switch)`` steps.
     rng : numpy Generator
     """
-    if not 0 < p_c <= 1:
-        raise ValueError(f"p_c = {p_c!r} is invalid: must be in (0, 1]")
-    if not 0 < n_switch <= 100:
-        raise ValueError(f"n_switch = {n_switch!r} is invalid: must be in (0, 100] percent")
+    check_thesis_settings(p_c, n_switch)
     stride = max(1, int(round(100.0 / n_switch)))
     occasions = np.arange(0, k, stride)
     p_s = 1.0 - p_c ** (1.0 / occasions.size)

@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from reach.frs import end_states, make_signs
+from reach.frs import check_thesis_settings, end_states, make_signs
 from reach.geometry import boundary
 from reach.simulate import n_steps
 from sysid.models import DoubleIntegrator, PitchModel
@@ -64,12 +64,9 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
     """
     k = n_steps(T, dt)
     pcs, nss = list(pc_grid), list(nswitch_grid)
-    for pc in pcs:
-        if not 0 < pc <= 1:
-            raise ValueError(f"p_c = {pc!r} is invalid: must be in (0, 1]")
-    for ns in nss:
-        if not 0 < ns <= 100:
-            raise ValueError(f"n_switch = {ns!r} is invalid: must be in (0, 100] percent")
+    for pc in pcs:                     # fail before the long loop, not in its middle
+        for ns in nss:
+            check_thesis_settings(pc, ns)
     ref = corners(model, T, dt, scheme)
     settings = [(pc, ns) for pc in pcs for ns in nss]
     rows = []
