@@ -41,22 +41,26 @@ def test_arcs_reach_origin(name):
     assert np.all(sol.arc_u[:, 0] == sol.arc_u[:, 2]) and np.all(sol.arc_u[:, 0] != sol.arc_u[:, 1])
 
 
-def lp_min_time(x0, m, t_guess, n=300):
-    """Independent check: bisection on T of LP feasibility over piecewise-constant inputs."""
+def lp_feasible(x0, m, T, n=300):
+    """Independent check: can any piecewise-constant input on n steps reach the origin in T?"""
     A, B = A_B(m.tau)
+    h = T / n
+    M = expm(np.block([[A, B[:, None]], [np.zeros((1, 4))]]) * h)
+    Ad, Bd = M[:3, :3], M[:3, 3]
+    cols, P = [], np.eye(3)
+    for _ in range(n):
+        cols.append(P @ Bd)
+        P = Ad @ P
+    G = np.column_stack(cols[::-1])           # x_N = Ad^n x0 + G u
+    r = linprog(np.zeros(n), A_eq=G, b_eq=-P @ x0, bounds=[(m.u_lo, m.u_hi)] * n,
+                method="highs")
+    return r.status == 0
 
+
+def lp_min_time(x0, m, t_guess, n=300):
+    """Bisection on T of :func:`lp_feasible`."""
     def feasible(T):
-        h = T / n
-        M = expm(np.block([[A, B[:, None]], [np.zeros((1, 4))]]) * h)
-        Ad, Bd = M[:3, :3], M[:3, 3]
-        cols, P = [], np.eye(3)
-        for _ in range(n):
-            cols.append(P @ Bd)
-            P = Ad @ P
-        G = np.column_stack(cols[::-1])           # x_N = Ad^n x0 + G u
-        r = linprog(np.zeros(n), A_eq=G, b_eq=-P @ x0, bounds=[(m.u_lo, m.u_hi)] * n,
-                    method="highs")
-        return r.status == 0
+        return lp_feasible(x0, m, T, n)
 
     lo, hi = 0.8 * t_guess, 1.1 * t_guess
     assert not feasible(lo) and feasible(hi)
@@ -76,6 +80,19 @@ def test_no_faster_control_exists():
         # and only slower by the grid resolution
         assert t_lp >= sol.time[i] * (1 - 1e-4)
         assert t_lp <= sol.time[i] * (1 + 0.02)
+
+
+def test_no_faster_control_on_1000_states():
+    """>= 1000 random states: no input on a dense 200-step grid is faster than the solver
+    (LP infeasible at 0.1 % less time) and the grid reaches it within its resolution."""
+    for name, n in (("neutral", 500), ("forward", 500)):
+        m = load_model(name, "default").lumped()
+        th, q, a = random_states(m, n, 23)
+        sol = min_time(m, th, q, a)
+        for i in range(n):
+            x0 = np.array([th[i], q[i], a[i]])
+            assert not lp_feasible(x0, m, sol.time[i] * (1 - 1e-3), 200)
+            assert lp_feasible(x0, m, sol.time[i] * 1.03, 200)
 
 
 def test_converges_to_double_integrator_as_tau_vanishes():
