@@ -18,9 +18,17 @@ ch. VI; Falcone's scheme), vectorized over the whole grid::
   time-step error ``O(dt)``.
 * ``I`` is multilinear interpolation; its stencils and weights are fixed, so they are computed
   once and each iteration is a handful of gathers and multiply-adds over the grid.
-* The target is hit *inside* a step: the signed distance is evaluated at ``hit_substeps``
-  points along each step and the crossing time is interpolated linearly, so the solution has
-  no ``O(dt)`` offset at the target (important for targets of grid size).
+* Exact arrival times: for every node and candidate input the first time the constant-input
+  flow enters the target is found by sphere tracing along the exact flow (steps of the signed
+  distance over a speed bound, at least a quarter cell; the crossing is located by linear
+  interpolation of the signed distance, and a chord shallower than that may be missed). These
+  nodes get that time directly, and a step that would pass the target is not used. This is
+  what makes grid-scale targets work: the states that reach a target of radius ``r`` with one
+  constant input (for the double integrator the switching curve, a band ``2 r`` wide) get
+  their exact time instead of one interpolated, step after step, from neighbours across the
+  band whose times are larger by ``~ sqrt(h)`` (r = 0.01 on [-3, 3]^2, T = 2.5: 46 / 40 / 19 %
+  area error at N = 201 / 401 / 801 without, 1.7 / 0.7 / 0.4 % with). With
+  ``exact_hits=False`` only the step itself is checked, at ``hit_substeps`` points.
 * The iteration starts from the clip value ``horizon * (1 + margin)`` off the target and clips
   to it (nodes at the clip are "unreached"); it is a Jacobi value iteration, monotone from
   above, stopped when no value changes by more than ``tol``.
@@ -48,13 +56,17 @@ class MinTimeSettings:
     cells_per_step : float
         Foot displacement per step in grid cells (max norm), > 0.
     hit_substeps : int
-        Points per step at which the target's signed distance is checked.
+        Points per step at which the target's signed distance is checked (only with
+        ``exact_hits=False``).
     tol : float
         Convergence tolerance on the change of ``t`` [s].
     max_iter : int
         Iteration limit.
     margin : float
         Relative extra horizon computed beyond ``horizon`` (values there are less accurate).
+    exact_hits : bool
+        Exact first arrival time of every node's constant-input flow in the target, up to the
+        horizon (sphere tracing); ``False``: only within one step.
     """
 
     cells_per_step: float = 1.0
@@ -62,6 +74,7 @@ class MinTimeSettings:
     tol: float = 1e-9
     max_iter: int = 100_000
     margin: float = 0.1
+    exact_hits: bool = True
 
     def __post_init__(self) -> None:
         if not self.cells_per_step > 0:
@@ -133,6 +146,66 @@ def _stencil(grid: Grid, foot: tuple[np.ndarray, ...]):
     return corners, weights, valid
 
 
+def _first_hit(grid: Grid, dynamics: Dynamics, target: Target, x, u, direction: float,
+               t_max: float, l0: np.ndarray) -> np.ndarray:
+    """First time at which the constant-input flow from each node enters the target.
+
+    Sphere tracing: a step of ``l / v_max`` (``l`` the signed distance, ``v_max`` a bound of
+    ``|f|`` on the grid) cannot enter the target; where that is less than a quarter cell of
+    motion at the local speed the step is a quarter cell, and a crossing is located by linear
+    interpolation of ``l`` (so a chord shallower than about a quarter cell may be missed).
+    Trajectories that leave a non-periodic side of the domain or exceed ``t_max`` are dropped
+    (``inf``); a point at rest is dropped at once.
+    """
+    speed = np.sqrt(sum(np.broadcast_to(np.asarray(fk, float), l0.shape) ** 2
+                        for fk in dynamics.f(x, u)))
+    v_max = 1.25 * float(np.max(speed)) + 1e-300
+    quarter = 0.25 * min(grid.spacing)
+    hit = np.full(l0.shape, np.inf)
+    idx = np.flatnonzero(l0 > 0)
+    x0 = tuple(np.broadcast_to(xk, l0.shape)[idx] for xk in x)
+    xc = x0
+    s = np.zeros(idx.size)
+    lc = l0[idx]
+    while idx.size:
+        v = np.sqrt(sum(np.broadcast_to(np.asarray(fk, float), lc.shape) ** 2
+                        for fk in dynamics.f(xc, u)))
+        with np.errstate(divide="ignore"):
+            ds = np.maximum(lc / v_max, quarter / (1.25 * v))
+        s_new = s + ds
+        keep = s_new <= t_max
+        idx, s, s_new, lc, ds = idx[keep], s[keep], s_new[keep], lc[keep], ds[keep]
+        x0 = tuple(xk[keep] for xk in x0)
+        xn = dynamics.flow(x0, u, direction * s_new)
+        ln = np.broadcast_to(target.signed_distance(grid.wrap(xn), grid), lc.shape)
+        cross = ln <= 0
+        hit[idx[cross]] = s[cross] + ds[cross] * lc[cross] / (lc[cross] - ln[cross])
+        keep = ~cross
+        for k in range(grid.ndim):
+            if not grid.periodic[k]:
+                keep &= (xn[k] >= grid.lo[k]) & (xn[k] <= grid.hi[k])
+        idx, s, lc = idx[keep], s_new[keep], ln[keep]
+        x0 = tuple(xk[keep] for xk in x0)
+        xc = tuple(xk[keep] for xk in xn)
+    return hit
+
+
+def _hit_within(grid: Grid, dynamics: Dynamics, target: Target, x, u, direction: float,
+                l0: np.ndarray, dt: np.ndarray, substeps: int) -> np.ndarray:
+    """Crossing time of the target within ``[0, dt]`` from ``substeps`` samples of the signed
+    distance along the step (``inf`` if no sample lies in the target)."""
+    hit = np.full(l0.shape, np.inf)
+    l_prev = l0
+    for j in range(1, substeps + 1):
+        xj = dynamics.flow(x, u, direction * dt * (j / substeps))
+        lj = target.signed_distance(grid.wrap(xj), grid)
+        cross = np.isinf(hit) & (l_prev > 0) & (lj <= 0)
+        frac = (j - 1 + l_prev / np.where(cross, l_prev - lj, 1.0)) / substeps
+        hit = np.where(cross, dt * frac, hit)
+        l_prev = lj
+    return hit
+
+
 def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
              mode: str = "brs", settings: MinTimeSettings | None = None,
              progress: Callable[[Iterable[int]], Iterable[int]] | None = None) -> MinTimeResult:
@@ -180,32 +253,29 @@ def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
     cap = horizon * (1.0 + settings.margin)
 
     cands = []
+    hits = []
     for u in dynamics.control_vertices():
         f = dynamics.f(x, u)
         rate = np.zeros(grid.size)
         for fk, hk in zip(f, h):
             rate = np.maximum(rate, np.abs(np.broadcast_to(fk, rate.shape)) / hk)
-        dt = np.minimum(settings.cells_per_step / np.maximum(rate, 1e-300), cap)
-        # target crossing within the step
-        hit = np.full(grid.size, np.inf)
-        l_prev = l0
-        m = settings.hit_substeps
-        for j in range(1, m + 1):
-            xj = dynamics.flow(x, u, direction * dt * (j / m))
-            lj = target.signed_distance(grid.wrap(xj), grid)
-            cross = np.isinf(hit) & (l_prev > 0) & (lj <= 0)
-            frac = (j - 1 + l_prev / np.where(cross, l_prev - lj, 1.0)) / m
-            hit = np.where(cross, dt * frac, hit)
-            l_prev = lj
-        foot = xj
+        dt1 = settings.cells_per_step / np.maximum(rate, 1e-300)
+        if settings.exact_hits:
+            hit_u = _first_hit(grid, dynamics, target, x, u, direction, cap, l0)
+        else:
+            hit_u = _hit_within(grid, dynamics, target, x, u, direction, l0,
+                                np.minimum(dt1, cap), settings.hit_substeps)
+        hit_u[inside] = np.inf
+        hits.append(hit_u)
+        dt = np.minimum(dt1, cap)
+        foot = dynamics.flow(x, u, direction * dt)
         corners, weights, valid = _stencil(grid, foot)
-        valid &= ~np.isfinite(hit) & ~inside
-        hit[inside] = np.inf
-        cands.append((dt, corners, weights, valid, hit))
+        valid &= (hit_u > dt) & ~inside
+        cands.append((dt, corners, weights, valid))
 
     # start from the clip value (an over-estimate below which every value is finite)
     t = np.where(inside, 0.0, cap)
-    hit_best = np.minimum.reduce([c[4] for c in cands])
+    hit_best = np.minimum.reduce(hits)
     t = np.minimum(t, hit_best)
     iters: Iterable[int] = range(settings.max_iter)
     if progress is not None:
@@ -213,7 +283,7 @@ def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
     converged, n_iter = False, 0
     for n_iter in iters:  # noqa: B007 - n_iter is reported
         new = t.copy()
-        for dt, corners, weights, valid, _ in cands:
+        for dt, corners, weights, valid in cands:
             acc = weights[0] * np.take(t, corners[0])
             for c, w in zip(corners[1:], weights[1:]):
                 acc += w * np.take(t, c)
