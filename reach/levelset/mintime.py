@@ -233,8 +233,8 @@ def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
     >>> from reach.levelset import Ball, DoubleIntegratorDynamics
     >>> g = Grid.from_bounds(-1.0, 1.0, 81, ndim=2)
     >>> r = min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.05), 2.0)
-    >>> i = 40 + 20                       # node (0.5, 0): exact time to the origin 2 sqrt(0.5)
-    >>> bool(abs(r.times[i, 40] - 2 * 0.5**0.5) < 0.05)
+    >>> i = 40 + 20        # node (0.5, 0): exact time to the disk 1.3269 (origin: 2 sqrt(0.5))
+    >>> bool(abs(r.times[i, 40] - 1.3269) < 0.005)
     True
     """
     settings = settings or MinTimeSettings()
