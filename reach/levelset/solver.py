@@ -28,6 +28,7 @@ a bit-identical speed-up.
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -268,6 +269,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     state: dict = {}
     n_threads = settings.threads or min(os.cpu_count() or 1, 8)
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    local = threading.local()                 # per-thread scratch buffers of one_sided
 
     def set_region(region):
         state["region"] = region
@@ -281,10 +283,13 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         state["chunks"] = chunks
 
     def rhs_chunk(y: np.ndarray, chunk: tuple[slice, ...], rc, alpha) -> np.ndarray:
+        work = getattr(local, "work", None)
+        if work is None:
+            work = local.work = {}
         dms, dps = [], []
         for ax in range(grid.ndim):
             up = _extended(y, chunk, ax, g, grid.periodic[ax])
-            dm, dp = one_sided(up, ax, h[ax], settings.scheme)
+            dm, dp = one_sided(up, ax, h[ax], settings.scheme, work)
             dms.append(dm)
             dps.append(dp)
         out = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign)
