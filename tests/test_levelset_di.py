@@ -123,6 +123,21 @@ def test_float32_matches_float64():
     assert abs(a["area"] - b["area"]) < 1e-4 * a["area"]
 
 
+@pytest.mark.parametrize("active_box", [False, True])
+def test_process_thread_and_serial_workers_agree_exactly(active_box):
+    g = Grid.from_bounds(-1.0, 1.0, 61, ndim=2)
+    runs = [solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.1), 0.3,
+                  save_times=[0.15],
+                  settings=SolverSettings(dissipation="local", chunk_size=500, threads=t,
+                                          workers=wk, active_box=active_box))
+            for t, wk in ((1, "process"), (2, "process"), (3, "process"), (2, "thread"))]
+    for r in runs[1:]:
+        for t in (0.15, 0.3):
+            assert np.array_equal(r.snapshots[t], runs[0].snapshots[t])
+    with pytest.raises(ValueError):
+        SolverSettings(workers="mpi")
+
+
 # --- minimum-time solver ------------------------------------------------------------------
 def _mt(n, r, T=1.5, mode="brs", u=(-1.0, 1.0)):
     g = Grid.from_bounds(-3.0, 3.0, n, ndim=2)

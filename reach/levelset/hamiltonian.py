@@ -38,7 +38,7 @@ def dissipation_coefficients(dynamics: Dynamics, coords: Sequence[np.ndarray],
 def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
                    p_minus: Sequence[np.ndarray], p_plus: Sequence[np.ndarray],
                    alpha: Sequence[np.ndarray | float], maximize: bool,
-                   sign: float = 1.0) -> np.ndarray:
+                   sign: float = 1.0, work: dict | None = None) -> np.ndarray:
     """``sign * H(x, p_avg) - sum_k alpha_k (p+_k - p-_k) / 2`` with ``H`` max or min over u.
 
     Parameters
@@ -54,17 +54,36 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
     sign : float
         ``+1`` or ``-1``; the time-reversed Hamiltonian ``-min_u p . f`` of the BRS has
         ``sign = -1, maximize = False`` and the same ``alpha``.
+    work : dict, optional
+        Scratch buffers reused between calls (one dict per thread); the result is then a view
+        into it, valid until the next call with the same ``work``. Same values either way.
     """
-    p_avg = [0.5 * (a + b) for a, b in zip(p_minus, p_plus)]
+    dtype, shape = p_minus[0].dtype, p_minus[0].shape
+
+    def buf(key):
+        if work is None:
+            return np.empty(shape, dtype)
+        k = ("lf", key, shape, dtype)
+        a = work.get(k)
+        if a is None:
+            a = work[k] = np.empty(shape, dtype)
+        return a
+
+    p_avg = []
+    for k, (a, b) in enumerate(zip(p_minus, p_plus)):
+        q = np.add(a, b, out=buf(("avg", k)))
+        q *= 0.5
+        p_avg.append(q)
     h = dynamics.hamiltonian(coords, p_avg, maximize)
+    out = buf("h")
     if sign != 1.0:
-        h = sign * h
-    dtype = p_minus[0].dtype
-    h = (np.array(h, dtype=dtype, copy=True) if np.ndim(h)
-         else np.full(p_minus[0].shape, h, dtype=dtype))
+        np.multiply(sign, h, out=out)
+    else:
+        out[...] = h
+    d = buf("d")
     for a, pm, pp in zip(alpha, p_minus, p_plus):
-        d = pp - pm
+        np.subtract(pp, pm, out=d)
         d *= 0.5
         d *= a
-        h -= d
-    return h
+        out -= d
+    return out

@@ -27,6 +27,8 @@ a bit-identical speed-up.
 
 from __future__ import annotations
 
+import mmap
+import multiprocessing
 import os
 import threading
 import time
@@ -68,7 +70,12 @@ class SolverSettings:
         Nodes per slab of the right-hand side evaluation (cache blocking; results do not
         depend on it).
     threads : int
-        Worker threads over slabs (numpy releases the GIL); 0 = one per core (at most 8).
+        Workers over slabs; 0 = one per core (at most 8).
+    workers : {"process", "thread"}
+        ``"process"``: the calling process and ``threads - 1`` forked processes share the
+        grid arrays (anonymous shared memory) and each evaluates a fixed band of slabs (no
+        GIL: threads overlap poorly on many short ufuncs); falls back to threads where
+        ``fork`` is unavailable. ``"thread"``: a thread pool. Results are identical.
     dtype : {"float64", "float32"}
         Working precision. float32 halves memory traffic; its round-off (~1e-7 relative)
         is far below the discretization error on any practical grid.
@@ -77,7 +84,8 @@ class SolverSettings:
     --------
     >>> SolverSettings.preset("very_high")
     SolverSettings(scheme='weno5', time_order=3, cfl=0.75, dissipation='global', \
-active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64')
+active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64', \
+workers='process')
     """
 
     scheme: str = "weno5"
@@ -89,6 +97,7 @@ active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64')
     chunk_size: int = 40_000
     threads: int = 0
     dtype: str = "float64"
+    workers: str = "process"
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
@@ -103,6 +112,8 @@ active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64')
                              f"{' or '.join(DISSIPATIONS)}")
         if self.dtype not in ("float64", "float32"):
             raise ValueError(f"dtype = {self.dtype!r} is invalid: choose float64 or float32")
+        if self.workers not in ("process", "thread"):
+            raise ValueError(f"workers = {self.workers!r} is invalid: choose process or thread")
         if self.chunk_size < 1 or self.threads < 0:
             raise ValueError("chunk_size must be >= 1 and threads >= 0")
         if self.box_margin < 4 * GHOST[self.scheme]:
@@ -191,6 +202,14 @@ def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic
     return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False)
 
 
+def _shared_copy(a: np.ndarray) -> np.ndarray:
+    """``a`` copied into anonymous shared memory (visible to processes forked afterwards)."""
+    buf = mmap.mmap(-1, max(a.nbytes, 1))
+    out = np.frombuffer(buf, a.dtype, a.size).reshape(a.shape)
+    out[...] = a
+    return out
+
+
 def _schedule(times: Sequence[float], dt_max: float) -> list[tuple[float, int, float]]:
     """``(dt, n, t_end)`` per save interval: equal steps no longer than ``dt_max``."""
     out, t0 = [], 0.0
@@ -268,8 +287,14 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
                     if settings.dissipation == "global" else None)
     state: dict = {}
     n_threads = settings.threads or min(os.cpu_count() or 1, 8)
-    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
+    use_procs = (settings.workers == "process" and n_threads > 1
+                 and "fork" in multiprocessing.get_all_start_methods())
+    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 and not use_procs else None
     local = threading.local()                 # per-thread scratch buffers of one_sided
+    out_full = np.empty(grid.shape, dtype)
+    if use_procs:                             # w and the right-hand side in shared memory
+        w = _shared_copy(w)
+        out_full = _shared_copy(out_full)
 
     def set_region(region):
         state["region"] = region
@@ -281,6 +306,8 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
                                 for a in dissipation_coefficients(dynamics, rc, "local")))
             chunks.append((chunk, rc, alpha))
         state["chunks"] = chunks
+        edges = np.linspace(0, len(chunks), n_threads + 1).round().astype(int)
+        state["bands"] = [chunks[a:b] for a, b in zip(edges[:-1], edges[1:])]
 
     def rhs_chunk(y: np.ndarray, chunk: tuple[slice, ...], rc, alpha) -> np.ndarray:
         work = getattr(local, "work", None)
@@ -292,27 +319,63 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
             dm, dp = one_sided(up, ax, h[ax], settings.scheme, work)
             dms.append(dm)
             dps.append(dp)
-        out = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign)
+        out = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign, work)
         out *= -1.0
         if tube:
             np.minimum(out, 0.0, out=out)
         return out
 
+    def region_out(region):
+        return out_full[tuple(slice(0, r.stop - r.start) for r in region)]
+
+    def work(item):
+        chunk, rc, alpha = item
+        a0 = state["region"][0].start
+        region_out(state["region"])[chunk[0].start - a0:chunk[0].stop - a0] = \
+            rhs_chunk(w, chunk, rc, alpha)
+
+    def serve(conn, j):                       # forked worker: band j of every evaluation
+        while True:
+            region = conn.recv()
+            if region is None:
+                return
+            try:
+                if state.get("region") != region:
+                    set_region(region)
+                for item in state["bands"][j]:
+                    work(item)
+                conn.send(None)
+            except BaseException as exc:  # report, keep serving until told to stop
+                conn.send(repr(exc))
+
+    procs = []
+    if use_procs:
+        ctx = multiprocessing.get_context("fork")
+        set_region(full)
+        for j in range(1, n_threads):
+            parent, child = ctx.Pipe()
+            proc = ctx.Process(target=serve, args=(child, j), daemon=True)
+            proc.start()
+            procs.append((proc, parent))
+
     def rhs(y: np.ndarray) -> np.ndarray:
+        if y is not w:
+            raise ValueError("rhs evaluates the solver's own work array only")
         region = state["region"]
-        out = np.empty(tuple(r.stop - r.start for r in region), dtype)
-        a0 = region[0].start
-
-        def work(item):
-            chunk, rc, alpha = item
-            out[chunk[0].start - a0:chunk[0].stop - a0] = rhs_chunk(y, chunk, rc, alpha)
-
-        if pool is None:
+        if procs:
+            for _, conn in procs:
+                conn.send(region)
+            for item in state["bands"][0]:
+                work(item)
+            errors = [conn.recv() for _, conn in procs]
+            if any(errors):
+                raise RuntimeError(f"level-set worker failed: {[e for e in errors if e]}")
+        elif pool is None:
             for item in state["chunks"]:
                 work(item)
         else:
             list(pool.map(work, state["chunks"]))
-        return out
+        return region_out(region)
 
     def box(y: np.ndarray) -> tuple[slice, ...]:
         inside = y <= 0
@@ -339,18 +402,25 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     set_region(full)
     snapshots: dict[float, np.ndarray] = {}
     k = 0
-    for dt, n, t_end in schedule:
-        for _ in range(n):
-            next(it, None)
-            if settings.active_box and k % rebuild == 0:
-                set_region(box(w))
-            tvd_rk_step(w, state["region"], dt, rhs, settings.time_order)
-            k += 1
-        snapshots[t_end] = w.astype(float)
-    for _ in it:  # drain a progress bar
-        pass
-    if pool is not None:
-        pool.shutdown()
+    try:
+        for dt, n, t_end in schedule:
+            for _ in range(n):
+                next(it, None)
+                if settings.active_box and k % rebuild == 0:
+                    set_region(box(w))
+                tvd_rk_step(w, state["region"], dt, rhs, settings.time_order)
+                k += 1
+            snapshots[t_end] = w.astype(float)
+        for _ in it:  # drain a progress bar
+            pass
+    finally:
+        if pool is not None:
+            pool.shutdown()
+        for proc, conn in procs:
+            conn.send(None)
+            proc.join(5.0)
+            if proc.is_alive():
+                proc.terminate()
     return LevelSetResult(grid=grid, values=snapshots[times[-1]], snapshots=snapshots,
                           n_steps=n_total, dt=dt_max, wall_s=time.perf_counter() - t_start,
                           mode=mode, tube=tube, settings=settings)
