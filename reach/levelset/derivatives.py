@@ -131,10 +131,8 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
         m = np.where(np.abs(a) <= np.abs(b), a, b)  # n + 1
         m *= 0.5
         return d1[s(1, n + 1)] + m[s(0, n)], d1[s(2, n + 2)] - m[s(1, n + 1)]
-    sq = buf("sq", d1.shape)
-    np.multiply(d1, d1, out=sq)
-    eps = 1e-6 * float(np.max(sq)) + 1e-99
-    del sq
+    big = max(-float(np.min(d1)), float(np.max(d1)))
+    eps = 1e-6 * (big * big) + 1e-99               # 1e-6 max(D1^2) + 1e-99
     if scheme == "weno3":
         e = np.diff(d1, axis=axis)                  # e[k] = D1[k+1] - D1[k], n + 2
         b = e * e
@@ -163,9 +161,12 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
 def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarray, np.ndarray]:
     """WENO5 ``D-``, ``D+`` from the first differences ``d1`` (length ``n + 5`` along ``axis``).
 
-    Every intermediate goes into a buffer from ``buf(key, shape)`` with ``out=`` (no
-    temporaries); the arithmetic (operands, order) is the textbook sequence, so the result
-    does not depend on whether the buffers are reused.
+    Jiang & Peng's form (Osher & Fedkiw eq. 3.28-3.34): ``D-+ = C -+ Phi``, with ``C`` the
+    fourth-order central difference (shared by both sides) and ``Phi`` built from the second
+    differences ``e`` of ``u`` (shared smoothness-indicator pairs, third differences ``f``).
+    The indicators are kept as ``IS / 3 = 4 S`` of the candidate-stencil form and ``eps`` is
+    scaled alike (``4 eps``), so the weights are those of the textbook form up to round-off.
+    Every intermediate goes into a buffer from ``buf(key, shape)`` (no temporaries).
     """
     nd = d1.ndim
     mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
@@ -173,79 +174,75 @@ def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarr
     def s(a, b):
         return _sl(nd, axis, a, b)
 
-    # triples centred at k = 1 .. n + 2g - 3 of D1 (D1[k-1], D1[k], D1[k+1]); index j = k - 1
-    lft, mid, rgt = d1[s(0, n + 3)], d1[s(1, n + 4)], d1[s(2, n + 5)]
-    shape = lft.shape
-    t1, t2 = buf("t1", shape), buf("t2", shape)
-    l2, r2, m5, m7 = buf("l2", shape), buf("r2", shape), buf("m5", shape), buf("m7", shape)
-    mul(lft, 2.0, out=l2)
-    mul(rgt, 2.0, out=r2)
-    mul(mid, 5.0, out=m5)
-    mul(mid, 7.0, out=m7)
-    a13 = buf("a13", shape)
-    mul(mid, 2.0, out=t1)
-    sub(lft, t1, out=a13)
-    add(a13, rgt, out=a13)                           # dd = lft - 2 mid + rgt
-    mul(a13, a13, out=a13)
-    mul(a13, 13.0 / 12.0, out=a13)
-    sl_, sr_, sc_ = buf("sl", shape), buf("sr", shape), buf("sc", shape)
-    mul(mid, 4.0, out=t1)
-    sub(lft, t1, out=t2)
-    mul(rgt, 3.0, out=sl_)
-    add(t2, sl_, out=t2)                             # lft - 4 mid + 3 rgt
-    mul(t2, t2, out=sl_)
-    mul(sl_, 0.25, out=sl_)
-    add(sl_, a13, out=sl_)                           # S of pattern (v1 - 4 v2 + 3 v3)
-    mul(lft, 3.0, out=t2)
-    sub(t2, t1, out=t2)
-    add(t2, rgt, out=t2)                             # 3 lft - 4 mid + rgt
-    mul(t2, t2, out=sr_)
-    mul(sr_, 0.25, out=sr_)
-    add(sr_, a13, out=sr_)                           # S of pattern (3 v3 - 4 v4 + v5)
-    sub(lft, rgt, out=t2)
-    mul(t2, t2, out=sc_)
-    mul(sc_, 0.25, out=sc_)
-    add(sc_, a13, out=sc_)                           # S of pattern (v2 - v4)
-    for arr in (sl_, sr_, sc_):
-        add(arr, eps, out=arr)
-        mul(arr, arr, out=arr)
-        div(1.0, arr, out=arr)                       # alpha / d = 1 / (S + eps)^2
-    # candidate stencils per triple (x 6)
-    pl, pc, pr, px = a13, buf("pc", shape), buf("pr", shape), t2
-    sub(l2, m7, out=pl)
-    mul(rgt, 11.0, out=t1)
-    add(pl, t1, out=pl)                              # D- phi1: 2 lft - 7 mid + 11 rgt
-    sub(m5, lft, out=pc)
-    add(pc, r2, out=pc)                              # D- phi2 and D+ phi3: 5 mid - lft + 2 rgt
-    add(l2, m5, out=pr)
-    sub(pr, rgt, out=pr)                             # D- phi3 and D+ phi2: 2 lft + 5 mid - rgt
-    mul(lft, 11.0, out=t1)
-    sub(t1, m7, out=px)
-    add(px, r2, out=px)                              # D+ phi1: 11 lft - 7 mid + 2 rgt
-    # D- at i: (0.1 aL, pl)[i+1-1], (0.6 aC, pc)[i+2-1], (0.3 aR, pr)[i+3-1]   (j = k - 1)
-    # D+ at i: (0.1 aR, px)[i+4-1], (0.6 aC, pr)[i+3-1], (0.3 aL, pc)[i+2-1]
-    oshape = sl_[s(0, n)].shape
-    w1, w2, w3, tmp = (buf(k, oshape) for k in ("w1", "w2", "w3", "tmp"))
+    def sh(key, like):
+        return buf(key, like.shape)
+
+    # e[k] = D1[k+1] - D1[k], k = 0 .. n + 3
+    e = buf("e", d1[s(1, None)].shape)
+    sub(d1[s(1, None)], d1[s(0, n + 4)], out=e)
+    e0, e1 = e[s(0, n + 3)], e[s(1, n + 4)]         # pairs k = 0 .. n + 2
+    e3 = sh("e3", e)
+    mul(e, 3.0, out=e3)
+    q = sh("q", e0)
+    sub(e0, e1, out=q)
+    mul(q, q, out=q)
+    mul(q, 13.0 / 3.0, out=q)                        # 13/3 (e_k - e_k+1)^2
+    t = sh("t", e0)
+    ra, rb, rc = sh("ra", e0), sh("rb", e0), sh("rc", e0)
+    sub(e0, e3[s(1, n + 4)], out=t)                  # e_k - 3 e_k+1
+    mul(t, t, out=ra)
+    sub(e3[s(0, n + 3)], e1, out=t)                  # 3 e_k - e_k+1
+    mul(t, t, out=rb)
+    add(e0, e1, out=t)
+    mul(t, t, out=rc)
+    eps4 = 4.0 * eps
+    for r in (ra, rb, rc):
+        add(r, q, out=r)                             # IS / 3
+        add(r, eps4, out=r)
+        mul(r, r, out=r)
+        div(1.0, r, out=r)                           # 1 / (IS/3 + eps')^2
+    mul(rc, 6.0, out=rc)                             # alpha1 (ideal 0.6 : 0.1 : 0.3)
+    ra3, ra6, rb3, rb6 = sh("ra3", e0), sh("ra6", e0), sh("rb3", e0), sh("rb6", e0)
+    mul(ra, 3.0, out=ra3)
+    mul(ra, 6.0, out=ra6)
+    mul(rb, 3.0, out=rb3)
+    mul(rb, 6.0, out=rb6)
+    # f[k] = e[k] - 2 e[k+1] + e[k+2], k = 0 .. n + 1; f / 3 and f / 12
+    f3 = buf("f3", e[s(0, n + 2)].shape)
+    f12 = sh("f12", f3)
+    add(e[s(0, n + 2)], e[s(2, n + 4)], out=f3)
+    mul(e[s(1, n + 3)], 2.0, out=f12)
+    sub(f3, f12, out=f3)
+    mul(f3, 1.0 / 12.0, out=f12)
+    mul(f3, 1.0 / 3.0, out=f3)
+    # central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12, s1[k] = D1[k] + D1[k+1]
+    s1 = buf("s1", d1[s(1, None)].shape)
+    add(d1[s(0, n + 4)], d1[s(1, None)], out=s1)
+    cen = buf("cen", d1[s(0, n)].shape)
+    tmp, num, den = sh("tmp", cen), sh("num", cen), sh("den", cen)
+    add(s1[s(1, n + 1)], s1[s(3, n + 3)], out=tmp)
+    mul(s1[s(2, n + 2)], 8.0, out=cen)
+    sub(cen, tmp, out=cen)
+    mul(cen, 1.0 / 12.0, out=cen)
+    # D- at i: alpha0 = ra[i], alpha1 = rc[i+1], alpha2 = 3 rb[i+2]; f0 = f[i], f1 = f[i+1]
+    # D+ at i: alpha0 = rb[i+3], alpha1 = rc[i+2], alpha2 = 3 ra[i+1]; f0 = f[i+2], f1 = f[i+1]
+    # Phi = (alpha0 f0 / 3 + (2 alpha2 - S) f1 / 12) / S, S = alpha0 + alpha1 + alpha2
     outs = []
-    for key, (a1, a2, a3), (q1, q2, q3) in (
-            ("dm", (sl_[s(0, n)], sc_[s(1, n + 1)], sr_[s(2, n + 2)]),
-             (pl[s(0, n)], pc[s(1, n + 1)], pr[s(2, n + 2)])),
-            ("dp", (sr_[s(3, n + 3)], sc_[s(2, n + 2)], sl_[s(1, n + 1)]),
-             (px[s(3, n + 3)], pr[s(2, n + 2)], pc[s(1, n + 1)]))):
-        mul(a1, 0.1, out=w1)
-        mul(a2, 0.6, out=w2)
-        mul(a3, 0.3, out=w3)
-        num = buf(key, oshape)
-        mul(w1, q1, out=num)
-        mul(w2, q2, out=tmp)
+    for key, r0, r1, r23, r26, f0, sgn in (
+            ("dm", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], rb6[s(2, n + 2)],
+             f3[s(0, n)], sub),
+            ("dp", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], ra6[s(1, n + 1)],
+             f3[s(2, n + 2)], add)):
+        add(r0, r1, out=den)
+        add(den, r23, out=den)                       # S
+        sub(r26, den, out=num)
+        mul(num, f12[s(1, n + 1)], out=num)
+        mul(r0, f0, out=tmp)
         add(num, tmp, out=num)
-        mul(w3, q3, out=tmp)
-        add(num, tmp, out=num)
-        add(w1, w2, out=w1)
-        add(w1, w3, out=w1)
-        mul(w1, 6.0, out=w1)
-        div(num, w1, out=num)
-        outs.append(num)
+        div(num, den, out=num)                       # Phi
+        d = buf(key, cen.shape)
+        sgn(cen, num, out=d)
+        outs.append(d)
     return outs[0], outs[1]
 
 
