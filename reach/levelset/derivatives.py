@@ -11,8 +11,9 @@ All schemes work on first divided differences ``D1[k] = (u[k+1] - u[k]) / h`` of
 array. The WENO smoothness indicators, weights and candidate stencils of ``D-`` at node ``i``
 and ``D+`` at node ``i - 1`` share their 3-point difference triples; each triple quantity is
 computed once per axis and used by both sides. The WENO ``epsilon`` is
-``1e-6 * max(D1^2) + 1e-99`` over the axis sweep (scale invariant; Osher & Fedkiw use the
-pointwise max of the stencil's five ``D1^2``).
+``1e-6 * max(D1^2) + 1e-99`` with the maximum over the whole grid along the axis, the
+Level-Set Toolbox's choice (``maxOverGrid`` in ``upwindFirstWENO5a``; Osher & Fedkiw's
+eq. 3.38 takes it over the stencil's five ``D1`` instead).
 
 Boundary handling is by padding: :func:`pad` adds ghost nodes by periodic wrap or by linear
 extrapolation (a signed distance keeps its slope, so the zero level is not disturbed).
@@ -77,8 +78,15 @@ def _allocator(work: dict | None, axis: int, dtype):
     return buf
 
 
+def weno_epsilon(lo: float, hi: float) -> float:
+    """WENO ``epsilon = 1e-6 max(D1^2) + 1e-99`` from the extremes ``lo <= D1 <= hi``."""
+    big = max(-lo, hi)
+    return 1e-6 * (big * big) + 1e-99
+
+
 def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
-              work: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+              work: dict | None = None, eps: float | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Left and right derivatives along ``axis`` of an array padded with ``GHOST[scheme]``.
 
     Parameters
@@ -94,6 +102,11 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
         Scratch buffers reused between calls (one dict per thread; WENO5 only). The returned
         arrays are then views into it, valid until the next call with the same ``work`` and
         ``axis``. Without it every call allocates; the values are the same either way.
+    eps : float, optional
+        WENO ``epsilon`` in units of the *undivided* differences ``u[k+1] - u[k]`` squared
+        (:func:`weno_epsilon` of their extremes). Default: from ``up`` itself, i.e. ``up`` is
+        the whole padded grid line set. A caller that passes pieces of a grid passes the
+        whole grid's value so that the pieces agree with one whole-grid call.
 
     Returns
     -------
@@ -122,6 +135,10 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
     buf = _allocator(work, axis, up.dtype)
     d1 = buf("d1", up[s(1, None)].shape)
     np.subtract(up[s(1, None)], up[s(0, -1)], out=d1)
+    if scheme in ("weno3", "weno5") and eps is None:
+        eps = weno_epsilon(float(np.min(d1)), float(np.max(d1)))
+    if scheme == "weno5":                           # divided by h inside
+        return _weno5(d1, axis, n, eps, 1.0 / h, buf)
     d1 *= 1.0 / h                                   # D1[k] = (u[k+1] - u[k]) / h, n + 2g - 1
     if scheme == "first":
         return d1[s(0, n)], d1[s(1, n + 1)]
@@ -131,42 +148,43 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
         m = np.where(np.abs(a) <= np.abs(b), a, b)  # n + 1
         m *= 0.5
         return d1[s(1, n + 1)] + m[s(0, n)], d1[s(2, n + 2)] - m[s(1, n + 1)]
-    big = max(-float(np.min(d1)), float(np.max(d1)))
-    eps = 1e-6 * (big * big) + 1e-99               # 1e-6 max(D1^2) + 1e-99
-    if scheme == "weno3":
-        e = np.diff(d1, axis=axis)                  # e[k] = D1[k+1] - D1[k], n + 2
-        b = e * e
-        b += eps
-        np.square(b, out=b)
-        np.reciprocal(b, out=b)                     # 1 / (beta + eps)^2
-        avg = d1[s(0, n + 2)] + d1[s(1, n + 3)]
-        avg *= 0.5                                  # (D1[k] + D1[k+1]) / 2, n + 2
-        # D- at i: p0 = D1[i+1] + e[i]/2 (w 1/3 b[i]), p1 = avg[i+1] (w 2/3 b[i+1])
-        # D+ at i: p0 = D1[i+2] - e[i+2]/2 (w 1/3 b[i+2]), p1 = avg[i+1] (w 2/3 b[i+1])
-        w1 = (2.0 / 3.0) * b[s(1, n + 1)]
-        p1w = w1 * avg[s(1, n + 1)]
-        out = []
-        for c0, c1, sign in ((0, 1, 0.5), (2, 2, -0.5)):
-            w0 = (1.0 / 3.0) * b[s(c0, c0 + n)]
-            p0 = d1[s(c1, c1 + n)] + sign * e[s(c0, c0 + n)]
-            num = w0 * p0
-            num += p1w
-            num /= w0 + w1
-            out.append(num)
-        return out[0], out[1]
-    # --- WENO5 --------------------------------------------------------------------------
-    return _weno5(d1, axis, n, eps, buf)
+    # --- WENO3 --------------------------------------------------------------------------
+    eps *= 1.0 / (h * h)                            # of the divided differences
+    e = np.diff(d1, axis=axis)                  # e[k] = D1[k+1] - D1[k], n + 2
+    b = e * e
+    b += eps
+    np.square(b, out=b)
+    np.reciprocal(b, out=b)                     # 1 / (beta + eps)^2
+    avg = d1[s(0, n + 2)] + d1[s(1, n + 3)]
+    avg *= 0.5                                  # (D1[k] + D1[k+1]) / 2, n + 2
+    # D- at i: p0 = D1[i+1] + e[i]/2 (w 1/3 b[i]), p1 = avg[i+1] (w 2/3 b[i+1])
+    # D+ at i: p0 = D1[i+2] - e[i+2]/2 (w 1/3 b[i+2]), p1 = avg[i+1] (w 2/3 b[i+1])
+    w1 = (2.0 / 3.0) * b[s(1, n + 1)]
+    p1w = w1 * avg[s(1, n + 1)]
+    out = []
+    for c0, c1, sign in ((0, 1, 0.5), (2, 2, -0.5)):
+        w0 = (1.0 / 3.0) * b[s(c0, c0 + n)]
+        p0 = d1[s(c1, c1 + n)] + sign * e[s(c0, c0 + n)]
+        num = w0 * p0
+        num += p1w
+        num /= w0 + w1
+        out.append(num)
+    return out[0], out[1]
 
 
-def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarray, np.ndarray]:
-    """WENO5 ``D-``, ``D+`` from the first differences ``d1`` (length ``n + 5`` along ``axis``).
+def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, inv_h: float, buf
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """WENO5 ``D-``, ``D+`` from the undivided first differences ``d1`` (length ``n + 5`` along
+    ``axis``; ``eps`` in the same units), divided by the spacing through ``inv_h = 1 / h``.
 
     Jiang & Peng's form (Osher & Fedkiw eq. 3.28-3.34): ``D-+ = C -+ Phi``, with ``C`` the
     fourth-order central difference (shared by both sides) and ``Phi`` built from the second
-    differences ``e`` of ``u`` (shared smoothness-indicator pairs, third differences ``f``).
-    The indicators are kept as ``IS / 3 = 4 S`` of the candidate-stencil form and ``eps`` is
-    scaled alike (``4 eps``), so the weights are those of the textbook form up to round-off.
-    Every intermediate goes into a buffer from ``buf(key, shape)`` (no temporaries).
+    differences ``e`` of ``u`` (shared smoothness-indicator pairs), their differences
+    ``delta`` and the fourth differences ``f = delta_k - delta_k+1``. The indicators are kept
+    as ``IS / 3 = 4 S`` of the candidate-stencil form and ``eps`` is scaled alike (``4 eps``),
+    so the weights are those of the textbook form up to round-off. ``1 / h`` enters only the
+    linear terms ``C`` and ``f``. Every intermediate goes into a buffer from
+    ``buf(key, shape)`` (no temporaries).
     """
     nd = d1.ndim
     mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
@@ -177,16 +195,18 @@ def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarr
     def sh(key, like):
         return buf(key, like.shape)
 
-    # e[k] = D1[k+1] - D1[k], k = 0 .. n + 3
+    # e[k] = D1[k+1] - D1[k], k = 0 .. n + 3; pairs (e[k], e[k+1]), k = 0 .. n + 2
     e = buf("e", d1[s(1, None)].shape)
     sub(d1[s(1, None)], d1[s(0, n + 4)], out=e)
-    e0, e1 = e[s(0, n + 3)], e[s(1, n + 4)]         # pairs k = 0 .. n + 2
+    e0, e1 = e[s(0, n + 3)], e[s(1, n + 4)]
+    dl = sh("dl", e0)
+    sub(e0, e1, out=dl)                              # delta_k = e_k - e_k+1
+    q = sh("q", e0)
+    mul(dl, dl, out=q)
+    mul(q, 13.0 / 3.0, out=q)
+    add(q, 4.0 * eps, out=q)                         # 13/3 delta^2 + 4 eps
     e3 = sh("e3", e)
     mul(e, 3.0, out=e3)
-    q = sh("q", e0)
-    sub(e0, e1, out=q)
-    mul(q, q, out=q)
-    mul(q, 13.0 / 3.0, out=q)                        # 13/3 (e_k - e_k+1)^2
     t = sh("t", e0)
     ra, rb, rc = sh("ra", e0), sh("rb", e0), sh("rc", e0)
     sub(e0, e3[s(1, n + 4)], out=t)                  # e_k - 3 e_k+1
@@ -195,27 +215,21 @@ def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarr
     mul(t, t, out=rb)
     add(e0, e1, out=t)
     mul(t, t, out=rc)
-    eps4 = 4.0 * eps
     for r in (ra, rb, rc):
-        add(r, q, out=r)                             # IS / 3
-        add(r, eps4, out=r)
+        add(r, q, out=r)                             # IS / 3 + 4 eps
         mul(r, r, out=r)
-        div(1.0, r, out=r)                           # 1 / (IS/3 + eps')^2
-    mul(rc, 6.0, out=rc)                             # alpha1 (ideal 0.6 : 0.1 : 0.3)
-    ra3, ra6, rb3, rb6 = sh("ra3", e0), sh("ra6", e0), sh("rb3", e0), sh("rb6", e0)
-    mul(ra, 3.0, out=ra3)
-    mul(ra, 6.0, out=ra6)
-    mul(rb, 3.0, out=rb3)
-    mul(rb, 6.0, out=rb6)
-    # f[k] = e[k] - 2 e[k+1] + e[k+2], k = 0 .. n + 1; f / 3 and f / 12
+    div(6.0, rc, out=rc)                             # alpha1 (ideal 0.6 : 0.1 : 0.3)
+    ra3, rb3 = sh("ra3", e0), sh("rb3", e0)
+    for r, r3 in ((ra, ra3), (rb, rb3)):
+        div(1.0, r, out=r)                           # 1 / (IS/3 + 4 eps)^2
+        mul(r, 3.0, out=r3)
+    # f[k] = e[k] - 2 e[k+1] + e[k+2], k = 0 .. n + 1, kept as f / 3h and f / 12h
     f3 = buf("f3", e[s(0, n + 2)].shape)
     f12 = sh("f12", f3)
-    add(e[s(0, n + 2)], e[s(2, n + 4)], out=f3)
-    mul(e[s(1, n + 3)], 2.0, out=f12)
-    sub(f3, f12, out=f3)
-    mul(f3, 1.0 / 12.0, out=f12)
-    mul(f3, 1.0 / 3.0, out=f3)
-    # central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12, s1[k] = D1[k] + D1[k+1]
+    sub(dl[s(0, n + 2)], dl[s(1, n + 3)], out=f3)
+    mul(f3, inv_h / 12.0, out=f12)
+    mul(f3, inv_h / 3.0, out=f3)
+    # central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12h, s1[k] = D1[k] + D1[k+1]
     s1 = buf("s1", d1[s(1, None)].shape)
     add(d1[s(0, n + 4)], d1[s(1, None)], out=s1)
     cen = buf("cen", d1[s(0, n)].shape)
@@ -223,19 +237,17 @@ def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, buf) -> tuple[np.ndarr
     add(s1[s(1, n + 1)], s1[s(3, n + 3)], out=tmp)
     mul(s1[s(2, n + 2)], 8.0, out=cen)
     sub(cen, tmp, out=cen)
-    mul(cen, 1.0 / 12.0, out=cen)
+    mul(cen, inv_h / 12.0, out=cen)
     # D- at i: alpha0 = ra[i], alpha1 = rc[i+1], alpha2 = 3 rb[i+2]; f0 = f[i], f1 = f[i+1]
     # D+ at i: alpha0 = rb[i+3], alpha1 = rc[i+2], alpha2 = 3 ra[i+1]; f0 = f[i+2], f1 = f[i+1]
-    # Phi = (alpha0 f0 / 3 + (2 alpha2 - S) f1 / 12) / S, S = alpha0 + alpha1 + alpha2
+    # Phi = (alpha0 f0 / 3 + (alpha2 - alpha0 - alpha1) f1 / 12) / S, S = sum of the alphas
     outs = []
-    for key, r0, r1, r23, r26, f0, sgn in (
-            ("dm", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], rb6[s(2, n + 2)],
-             f3[s(0, n)], sub),
-            ("dp", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], ra6[s(1, n + 1)],
-             f3[s(2, n + 2)], add)):
+    for key, r0, r1, r23, f0, sgn in (
+            ("dm", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], f3[s(0, n)], sub),
+            ("dp", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], f3[s(2, n + 2)], add)):
         add(r0, r1, out=den)
+        sub(r23, den, out=num)
         add(den, r23, out=den)                       # S
-        sub(r26, den, out=num)
         mul(num, f12[s(1, n + 1)], out=num)
         mul(r0, f0, out=tmp)
         add(num, tmp, out=num)

@@ -8,17 +8,15 @@ order 3  ``y1 = y + dt L(y)``, ``y2 = 3/4 y + 1/4 (y1 + dt L(y1))``,
          ``y_new = 1/3 y + 2/3 (y2 + dt L(y2))``
 
 Each is a convex combination of forward-Euler steps, so it is TVD under the Euler CFL limit.
-The stage values are written into one work array in place; ``L`` may update only a part of it
-(a box), the rest stays as it is.
+:data:`TVD_STAGES` holds the stage coefficients and :func:`stage_update` applies one stage, so a
+caller can evaluate ``L`` and update the stage block by block (the solver does so per slab).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 import numpy as np
-
-ORDERS: tuple[int, ...] = (1, 2, 3)
 
 
 def cfl_step(cfl: float, bounds: Sequence[np.ndarray | float], spacing: Sequence[float]
@@ -45,46 +43,34 @@ def cfl_step(cfl: float, bounds: Sequence[np.ndarray | float], spacing: Sequence
     return cfl / rmax
 
 
-def tvd_rk_step(y: np.ndarray, region: tuple[slice, ...], dt: float,
-                rhs: Callable[[np.ndarray], np.ndarray], order: int = 3) -> None:
-    """Advance ``y[region]`` by one step of ``y' = rhs(y)`` in place.
+TVD_STAGES: dict[int, tuple[tuple[float, float], ...]] = {
+    1: ((0.0, 1.0),),
+    2: ((0.0, 1.0), (0.5, 0.5)),
+    3: ((0.0, 1.0), (0.75, 0.25), (1.0 / 3.0, 2.0 / 3.0)),
+}
+"""Per order, the stages ``(a, b)`` of ``y_s = a y_0 + b (y_{s-1} + dt L(y_{s-1}))``."""
+ORDERS: tuple[int, ...] = tuple(TVD_STAGES)
 
-    Parameters
-    ----------
-    y : array
-        Full work array; only ``y[region]`` changes.
-    region : tuple of slices
-        Part of ``y`` that is integrated; ``rhs(y)`` returns the time derivative there.
-    dt : float
-        Step [s].
-    rhs : callable
-        ``rhs(y) -> array`` of shape ``y[region].shape``.
-    order : {1, 2, 3}
+
+def stage_update(out: np.ndarray, y0: np.ndarray, y_prev: np.ndarray, dl: np.ndarray,
+                 a: float, b: float) -> np.ndarray:
+    """One TVD Runge-Kutta stage: ``out = a y0 + b (y_prev + dl)`` with ``dl = dt L(y_prev)``.
+
+    ``dl`` is overwritten; ``out`` may be the same array as ``y0`` or ``y_prev``.
+
+    Examples
+    --------
+    >>> y, dt = np.array([1.0]), 0.1          # y' = -y, one RK3 step
+    >>> y0, s = y.copy(), y.copy()
+    >>> for a, b in TVD_STAGES[3]:
+    ...     s = stage_update(s, y0, s, -dt * s, a, b)
+    >>> bool(abs(s[0] - np.exp(-dt)) < dt ** 4)
+    True
     """
-    if order not in ORDERS:
-        raise ValueError(f"time order = {order!r} is invalid: choose 1, 2 or 3")
-    y0 = y[region].copy()
-    k = rhs(y)
-    k *= dt
-    k += y0
-    y[region] = k                          # y1
-    if order == 1:
-        return
-    k = rhs(y)
-    k *= dt
-    k += y[region]
-    if order == 2:
-        k += y0
-        k *= 0.5
-        y[region] = k
-        return
-    k *= 0.25
-    k += 0.75 * y0
-    y[region] = k                          # y2
-    k = rhs(y)
-    k *= dt
-    k += y[region]
-    k *= 2.0 / 3.0
-    y0 *= 1.0 / 3.0
-    k += y0
-    y[region] = k
+    if a == 0.0 and b == 1.0:
+        return np.add(y_prev, dl, out=out)
+    dl += y_prev
+    np.multiply(y0, a / b, out=out)          # b > 0 in every stage
+    out += dl
+    out *= b
+    return out

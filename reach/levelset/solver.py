@@ -38,11 +38,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from reach.levelset.derivatives import GHOST, SCHEMES, one_sided, pad
+from reach.levelset.derivatives import GHOST, SCHEMES, one_sided, pad, weno_epsilon
 from reach.levelset.dynamics import Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.hamiltonian import DISSIPATIONS, dissipation_coefficients, lax_friedrichs
-from reach.levelset.integration import ORDERS, cfl_step, tvd_rk_step
+from reach.levelset.integration import ORDERS, TVD_STAGES, cfl_step, stage_update
 from reach.levelset.sets import Target
 
 MODES: tuple[str, ...] = ("brs", "frs")
@@ -177,12 +177,13 @@ def _axis_coords(coords: Sequence[np.ndarray], region: tuple[slice, ...]):
     return tuple(out)
 
 
-def _chunks(region: tuple[slice, ...], size: int) -> list[tuple[slice, ...]]:
-    """Split ``region`` along axis 0 into slabs of about ``size`` nodes (cache blocking)."""
+def _chunks(region: tuple[slice, ...], size: int, parts: int = 1) -> list[tuple[slice, ...]]:
+    """Split ``region`` along axis 0 into slabs of about ``size`` nodes (cache blocking), their
+    number a multiple of ``parts`` where the rows allow (equal bands for ``parts`` workers)."""
     n0 = region[0].stop - region[0].start
     per_row = int(np.prod([r.stop - r.start for r in region[1:]])) if len(region) > 1 else 1
     rows = max(1, min(n0, size // max(per_row, 1)))
-    k = int(np.ceil(n0 / rows))
+    k = min(n0, parts * int(np.ceil(n0 / rows / parts)))
     edges = np.linspace(region[0].start, region[0].stop, k + 1).round().astype(int)
     return [(slice(int(a), int(b)), *region[1:]) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
@@ -200,6 +201,36 @@ def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic
     e0, e1 = max(a0 - g, 0), min(a1 + g, n)
     ext[ax] = slice(e0, e1)
     return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False)
+
+
+def _diff_extremes(y: np.ndarray, chunk: tuple[slice, ...], rows: slice, work: dict | None
+                   ) -> list[tuple[float, float]]:
+    """Per axis ``(min, max)`` of the first differences of ``y`` on ``chunk``; along axis 0
+    over ``rows`` (which may start one row before the chunk, to join its neighbour)."""
+    out = []
+    for ax in range(y.ndim):
+        v = y[(rows, *chunk[1:])] if ax == 0 else y[chunk]
+        if v.shape[ax] < 2:
+            out.append((np.inf, -np.inf))
+            continue
+        hi = [slice(None)] * y.ndim
+        lo = [slice(None)] * y.ndim
+        hi[ax], lo[ax] = slice(1, None), slice(0, -1)
+        a, b = v[tuple(hi)], v[tuple(lo)]
+        key = ("diff", ax, a.shape)
+        d = None if work is None else work.get(key)
+        if d is None:
+            d = np.empty(a.shape, y.dtype)
+            if work is not None:
+                work[key] = d
+        np.subtract(a, b, out=d)
+        out.append((float(d.min()), float(d.max())))
+    return out
+
+
+def _merge(*extremes: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Combine per-axis ``(min, max)`` lists."""
+    return [(min(e[0] for e in col), max(e[1] for e in col)) for col in zip(*extremes)]
 
 
 def _shared_copy(a: np.ndarray) -> np.ndarray:
@@ -285,21 +316,24 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     dt_max = cfl_step(settings.cfl, dynamics.partial_max(coords), h)
     alpha_global = (dissipation_coefficients(dynamics, coords, "global")
                     if settings.dissipation == "global" else None)
+    stages = TVD_STAGES[settings.time_order]
     state: dict = {}
     n_threads = settings.threads or min(os.cpu_count() or 1, 8)
     use_procs = (settings.workers == "process" and n_threads > 1
                  and "fork" in multiprocessing.get_all_start_methods())
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 and not use_procs else None
     local = threading.local()                 # per-thread scratch buffers of one_sided
-    out_full = np.empty(grid.shape, dtype)
-    if use_procs:                             # w and the right-hand side in shared memory
-        w = _shared_copy(w)
-        out_full = _shared_copy(out_full)
+    # Step-start and stage values: a stage reads one buffer and writes another, so each slab
+    # is updated as soon as its right-hand side is known while its neighbours are still read.
+    # Nodes outside the integrated region agree in all buffers.
+    bufs = [w] + [w.copy() for _ in range(max(2, len(stages)) - 1)]
+    if use_procs:                             # visible to the forked workers
+        bufs = [_shared_copy(b) for b in bufs]
 
     def set_region(region):
         state["region"] = region
         chunks = []
-        for chunk in _chunks(region, settings.chunk_size):
+        for chunk in _chunks(region, settings.chunk_size, n_threads):
             rc = tuple(c.astype(dtype) for c in _axis_coords(coords, chunk))
             alpha = (alpha_global if alpha_global is not None
                      else tuple(np.asarray(a, dtype)
@@ -309,42 +343,44 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         edges = np.linspace(0, len(chunks), n_threads + 1).round().astype(int)
         state["bands"] = [chunks[a:b] for a, b in zip(edges[:-1], edges[1:])]
 
-    def rhs_chunk(y: np.ndarray, chunk: tuple[slice, ...], rc, alpha) -> np.ndarray:
+    def run_band(j: int, job) -> list[tuple[float, float]]:
+        """One TVD-RK stage on the slabs of band ``j``: ``job = (src, dst, y0, a, b, dt,
+        eps)`` (buffer indices, stage coefficients of :func:`stage_update`, WENO epsilon per
+        axis). Returns per axis the extremes of the new values' first differences inside the
+        band (for the next stage's epsilon; the pairs across band edges are left out)."""
+        src, dst, y0, a, b, dt, eps = job
         work = getattr(local, "work", None)
         if work is None:
             work = local.work = {}
-        dms, dps = [], []
-        for ax in range(grid.ndim):
-            up = _extended(y, chunk, ax, g, grid.periodic[ax])
-            dm, dp = one_sided(up, ax, h[ax], settings.scheme, work)
-            dms.append(dm)
-            dps.append(dp)
-        out = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign, work)
-        out *= -1.0
-        if tube:
-            np.minimum(out, 0.0, out=out)
-        return out
+        y, new = bufs[src], bufs[dst]
+        ext = [(np.inf, -np.inf)] * grid.ndim
+        band = state["bands"][j]
+        for c, (chunk, rc, alpha) in enumerate(band):
+            dms, dps = [], []
+            for ax in range(grid.ndim):
+                up = _extended(y, chunk, ax, g, grid.periodic[ax])
+                dm, dp = one_sided(up, ax, h[ax], settings.scheme, work, eps[ax])
+                dms.append(dm)
+                dps.append(dp)
+            dl = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign, work)  # Hhat
+            if tube:
+                np.maximum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
+            dl *= -dt
+            stage_update(new[chunk], bufs[y0][chunk], y[chunk], dl, a, b)
+            rows = slice(chunk[0].start - (1 if c else 0), chunk[0].stop)  # + previous slab
+            ext = _merge(ext, _diff_extremes(new, chunk, rows, work))
+        return ext
 
-    def region_out(region):
-        return out_full[tuple(slice(0, r.stop - r.start) for r in region)]
-
-    def work(item):
-        chunk, rc, alpha = item
-        a0 = state["region"][0].start
-        region_out(state["region"])[chunk[0].start - a0:chunk[0].stop - a0] = \
-            rhs_chunk(w, chunk, rc, alpha)
-
-    def serve(conn, j):                       # forked worker: band j of every evaluation
+    def serve(conn, j):                       # forked worker: band j of every stage
         while True:
-            region = conn.recv()
-            if region is None:
+            msg = conn.recv()
+            if msg is None:
                 return
+            region, job = msg
             try:
                 if state.get("region") != region:
                     set_region(region)
-                for item in state["bands"][j]:
-                    work(item)
-                conn.send(None)
+                conn.send(run_band(j, job))
             except BaseException as exc:  # report, keep serving until told to stop
                 conn.send(repr(exc))
 
@@ -358,24 +394,45 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
             proc.start()
             procs.append((proc, parent))
 
-    def rhs(y: np.ndarray) -> np.ndarray:
-        if y is not w:
-            raise ValueError("rhs evaluates the solver's own work array only")
-        region = state["region"]
+    def run_stage(job) -> list[float]:
+        """Run a stage on all bands; the WENO epsilon per axis of the values it wrote."""
+        bands = range(len(state["bands"]))
         if procs:
             for _, conn in procs:
-                conn.send(region)
-            for item in state["bands"][0]:
-                work(item)
-            errors = [conn.recv() for _, conn in procs]
-            if any(errors):
-                raise RuntimeError(f"level-set worker failed: {[e for e in errors if e]}")
+                conn.send((state["region"], job))
+            results = [run_band(0, job)] + [conn.recv() for _, conn in procs]
+            errors = [r for r in results if isinstance(r, str)]
+            if errors:
+                raise RuntimeError(f"level-set worker failed: {errors}")
         elif pool is None:
-            for item in state["chunks"]:
-                work(item)
+            results = [run_band(j, job) for j in bands]
         else:
-            list(pool.map(work, state["chunks"]))
-        return region_out(region)
+            results = list(pool.map(lambda j: run_band(j, job), bands))
+        ext = _merge(*results)
+        new = bufs[job[1]]
+        for band in state["bands"][1:]:       # pairs across band edges
+            r = band[0][0][0].start if band else state["region"][0].start
+            if r > state["region"][0].start:
+                chunk = (slice(r, r + 1), *state["region"][1:])
+                ext = _merge(ext, _diff_extremes(new, chunk, slice(r - 1, r + 1), None))
+        return epsilons(new, ext)
+
+    def epsilons(y: np.ndarray, ext) -> list[float]:
+        """Per axis WENO epsilon of ``y`` on the region from the extremes ``ext`` found
+        inside it, adding the wrap-around pairs of periodic axes."""
+        region = state["region"]
+        for ax in range(grid.ndim):
+            if grid.periodic[ax]:
+                last = list(region)
+                first = list(region)
+                last[ax], first[ax] = slice(grid.n[ax] - 1, grid.n[ax]), slice(0, 1)
+                d = y[tuple(first)] - y[tuple(last)]
+                ext[ax] = (min(ext[ax][0], float(d.min())), max(ext[ax][1], float(d.max())))
+        return [weno_epsilon(lo, hi) for lo, hi in ext]
+
+    def gridepsilons(y: np.ndarray) -> list[float]:
+        region = state["region"]
+        return epsilons(y, _diff_extremes(y, region, region[0], None))
 
     def box(y: np.ndarray) -> tuple[slice, ...]:
         inside = y <= 0
@@ -400,17 +457,31 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         steps = progress(steps)
     it = iter(steps)
     set_region(full)
+    eps = gridepsilons(bufs[0])
     snapshots: dict[float, np.ndarray] = {}
-    k = 0
+    k, cur = 0, 0                             # cur: buffer with the step-start values
     try:
         for dt, n, t_end in schedule:
             for _ in range(n):
                 next(it, None)
                 if settings.active_box and k % rebuild == 0:
-                    set_region(box(w))
-                tvd_rk_step(w, state["region"], dt, rhs, settings.time_order)
+                    region = box(bufs[cur])
+                    if region != state["region"]:
+                        set_region(region)
+                        eps = gridepsilons(bufs[cur])
+                        for i, b in enumerate(bufs):
+                            if i != cur:
+                                b[...] = bufs[cur]
+                src = cur
+                for s, (a, b) in enumerate(stages):
+                    last = s == len(stages) - 1
+                    dst = (cur if last and src != cur
+                           else next(i for i in range(len(bufs)) if i not in (cur, src)))
+                    eps = run_stage((src, dst, cur, a, b, dt, eps))
+                    src = dst
+                cur = src
                 k += 1
-            snapshots[t_end] = w.astype(float)
+            snapshots[t_end] = bufs[cur].astype(float)
         for _ in it:  # drain a progress bar
             pass
     finally:
