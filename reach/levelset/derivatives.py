@@ -133,12 +133,12 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
         return _sl(nd, axis, a, b)
 
     buf = _allocator(work, axis, up.dtype)
+    if scheme == "weno5":
+        return _weno5(up, axis, n, h, eps, buf, work)
     d1 = buf("d1", up[s(1, None)].shape)
     np.subtract(up[s(1, None)], up[s(0, -1)], out=d1)
-    if scheme in ("weno3", "weno5") and eps is None:
+    if scheme == "weno3" and eps is None:
         eps = weno_epsilon(float(np.min(d1)), float(np.max(d1)))
-    if scheme == "weno5":                           # divided by h inside
-        return _weno5(d1, axis, n, eps, 1.0 / h, buf)
     d1 *= 1.0 / h                                   # D1[k] = (u[k+1] - u[k]) / h, n + 2g - 1
     if scheme == "first":
         return d1[s(0, n)], d1[s(1, n + 1)]
@@ -172,90 +172,129 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
     return out[0], out[1]
 
 
-def _weno5(d1: np.ndarray, axis: int, n: int, eps: float, inv_h: float, buf
-           ) -> tuple[np.ndarray, np.ndarray]:
-    """WENO5 ``D-``, ``D+`` from the undivided first differences ``d1`` (length ``n + 5`` along
-    ``axis``; ``eps`` in the same units), divided by the spacing through ``inv_h = 1 / h``.
+def _weno5(up: np.ndarray, axis: int, n: int, h: float, eps: float | None, buf,
+           work: dict | None) -> tuple[np.ndarray, np.ndarray]:
+    """WENO5 ``D-``, ``D+`` along ``axis`` of ``up`` (``n + 6`` nodes along it).
 
     Jiang & Peng's form (Osher & Fedkiw eq. 3.28-3.34): ``D-+ = C -+ Phi``, with ``C`` the
-    fourth-order central difference (shared by both sides) and ``Phi`` built from the second
-    differences ``e`` of ``u`` (shared smoothness-indicator pairs), their differences
-    ``delta`` and the fourth differences ``f = delta_k - delta_k+1``. The indicators are kept
-    as ``IS / 3 = 4 S`` of the candidate-stencil form and ``eps`` is scaled alike (``4 eps``),
-    so the weights are those of the textbook form up to round-off. ``1 / h`` enters only the
-    linear terms ``C`` and ``f``. Every intermediate goes into a buffer from
-    ``buf(key, shape)`` (no temporaries).
+    fourth-order central difference (shared by both sides) and ``Phi`` built from the
+    undivided second differences ``e`` of ``u`` (shared smoothness-indicator pairs), their
+    differences ``delta`` and the fourth differences ``f = delta_k - delta_k+1``. The
+    indicators are kept as ``IS / 3 = 4 S`` of the candidate-stencil form and ``eps`` is
+    scaled alike (``4 eps``), so the weights are those of the textbook form up to round-off;
+    ``1 / h`` enters only the linear terms ``C`` and ``f``.
+
+    Every array is worked on flat: a shift by ``k`` nodes along ``axis`` is a shift by
+    ``k * inner`` in memory (``inner`` = nodes per step along the axis), so each operation is
+    one contiguous loop whatever the axis. Entries that straddle two lines of the axis are
+    computed and never read. Intermediates go into flat buffers in ``work`` shared by all axes
+    (a smaller working set); the results into per-axis buffers from ``buf(key, shape)``.
     """
-    nd = d1.ndim
+    shape = up.shape
+    key = ("weno5-plan", axis, shape, up.dtype, h)
+    plan = None if work is None else work.get(key)
+    if plan is None:
+        plan = _weno5_plan(shape, axis, n, h, up.dtype, buf, work)
+        if work is not None:
+            work[key] = plan
+    hi, lo, d1, d1_lines, q, head, tail, outs = plan
+    u = up.reshape(-1)                               # a view when up is contiguous
+    np.subtract(u[hi], u[lo], out=d1)                # D1[k] = u[k+1] - u[k] (undivided)
+    if eps is None:
+        eps = weno_epsilon(float(d1_lines.min()), float(d1_lines.max()))
+    for f, x, y, o in head:
+        f(x, y, out=o)
+    np.add(q, 4.0 * eps, out=q)                      # 13/3 delta^2 + 4 eps
+    for f, x, y, o in tail:
+        f(x, y, out=o)
+    return outs
+
+
+def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
+                work: dict | None) -> tuple:
+    """The buffers, views and operations of :func:`_weno5` for one input shape (built once
+    per shape and reused: slicing costs as much as a short operation)."""
+    big = shape[axis]                                # n + 6
+    inner = int(np.prod(shape[axis + 1:], dtype=int))
+    outer = int(np.prod(shape, dtype=int)) // (big * inner)
+    total = outer * big * inner
     mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
 
-    def s(a, b):
-        return _sl(nd, axis, a, b)
+    def flat(length):                                # flat size of a line length
+        return total - (big - length) * inner
 
-    def sh(key, like):
-        return buf(key, like.shape)
+    def s(a, b):                                     # nodes a .. b - 1 along the axis
+        return slice(a * inner, a * inner + flat(b - a))
 
+    full: dict[str, np.ndarray] = {}
+
+    def whole(key):                                  # full-size buffer, shared by the axes
+        if key not in full:
+            k = ("weno5", key, dtype)
+            a = None if work is None else work.get(k)
+            if a is None or a.size < total:
+                a = np.empty(total, dtype)
+                if work is not None:
+                    work[k] = a
+            full[key] = a[:total]
+        return full[key]
+
+    def new(key, length):                            # ... used up to flat(length)
+        return whole(key)[:flat(length)]
+
+    out_shape = shape[:axis] + (n,) + shape[axis + 1:]
+
+    def lines(key, length):                          # the first nodes of every line
+        return whole(key).reshape(outer, big, inner)[:, :length].reshape(
+            shape[:axis] + (length,) + shape[axis + 1:])
+
+    head, tail = [], []
+    d1 = new("d1", n + 5)
     # e[k] = D1[k+1] - D1[k], k = 0 .. n + 3; pairs (e[k], e[k+1]), k = 0 .. n + 2
-    e = buf("e", d1[s(1, None)].shape)
-    sub(d1[s(1, None)], d1[s(0, n + 4)], out=e)
+    e = new("e", n + 4)
+    head.append((sub, d1[s(1, n + 5)], d1[s(0, n + 4)], e))
     e0, e1 = e[s(0, n + 3)], e[s(1, n + 4)]
-    dl = sh("dl", e0)
-    sub(e0, e1, out=dl)                              # delta_k = e_k - e_k+1
-    q = sh("q", e0)
-    mul(dl, dl, out=q)
-    mul(q, 13.0 / 3.0, out=q)
-    add(q, 4.0 * eps, out=q)                         # 13/3 delta^2 + 4 eps
-    e3 = sh("e3", e)
-    mul(e, 3.0, out=e3)
-    t = sh("t", e0)
-    ra, rb, rc = sh("ra", e0), sh("rb", e0), sh("rc", e0)
-    sub(e0, e3[s(1, n + 4)], out=t)                  # e_k - 3 e_k+1
-    mul(t, t, out=ra)
-    sub(e3[s(0, n + 3)], e1, out=t)                  # 3 e_k - e_k+1
-    mul(t, t, out=rb)
-    add(e0, e1, out=t)
-    mul(t, t, out=rc)
+    dl, q = new("dl", n + 3), new("q", n + 3)
+    head += [(sub, e0, e1, dl),                      # delta_k = e_k - e_k+1
+             (mul, dl, dl, q), (mul, q, 13.0 / 3.0, q)]
+    e3, t = new("e3", n + 4), new("t", n + 3)
+    ra, rb, rc = new("ra", n + 3), new("rb", n + 3), new("rc", n + 3)
+    tail += [(mul, e, 3.0, e3),
+             (sub, e0, e3[s(1, n + 4)], t), (mul, t, t, ra),     # (e_k - 3 e_k+1)^2
+             (sub, e3[s(0, n + 3)], e1, t), (mul, t, t, rb),     # (3 e_k - e_k+1)^2
+             (add, e0, e1, t), (mul, t, t, rc)]                  # (e_k + e_k+1)^2
     for r in (ra, rb, rc):
-        add(r, q, out=r)                             # IS / 3 + 4 eps
-        mul(r, r, out=r)
-    div(6.0, rc, out=rc)                             # alpha1 (ideal 0.6 : 0.1 : 0.3)
-    ra3, rb3 = sh("ra3", e0), sh("rb3", e0)
-    for r, r3 in ((ra, ra3), (rb, rb3)):
-        div(1.0, r, out=r)                           # 1 / (IS/3 + 4 eps)^2
-        mul(r, 3.0, out=r3)
+        tail += [(add, r, q, r), (mul, r, r, r)]                 # (IS / 3 + 4 eps)^2
+    ra3, rb3 = new("ra3", n + 3), new("rb3", n + 3)
+    tail += [(div, 6.0, rc, rc),                     # alpha1 (ideal 0.6 : 0.1 : 0.3)
+             (div, 1.0, ra, ra), (mul, ra, 3.0, ra3),
+             (div, 1.0, rb, rb), (mul, rb, 3.0, rb3)]
     # f[k] = e[k] - 2 e[k+1] + e[k+2], k = 0 .. n + 1, kept as f / 3h and f / 12h
-    f3 = buf("f3", e[s(0, n + 2)].shape)
-    f12 = sh("f12", f3)
-    sub(dl[s(0, n + 2)], dl[s(1, n + 3)], out=f3)
-    mul(f3, inv_h / 12.0, out=f12)
-    mul(f3, inv_h / 3.0, out=f3)
+    f3, f12 = new("f3", n + 2), new("f12", n + 2)
+    tail += [(sub, dl[s(0, n + 2)], dl[s(1, n + 3)], f3),
+             (mul, f3, 1.0 / (12.0 * h), f12), (mul, f3, 1.0 / (3.0 * h), f3)]
     # central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12h, s1[k] = D1[k] + D1[k+1]
-    s1 = buf("s1", d1[s(1, None)].shape)
-    add(d1[s(0, n + 4)], d1[s(1, None)], out=s1)
-    cen = buf("cen", d1[s(0, n)].shape)
-    tmp, num, den = sh("tmp", cen), sh("num", cen), sh("den", cen)
-    add(s1[s(1, n + 1)], s1[s(3, n + 3)], out=tmp)
-    mul(s1[s(2, n + 2)], 8.0, out=cen)
-    sub(cen, tmp, out=cen)
-    mul(cen, inv_h / 12.0, out=cen)
+    s1 = new("s1", n + 4)
+    cen, tmp, den = new("cen", n), new("tmp", n), new("den", n)
+    tail += [(add, d1[s(0, n + 4)], d1[s(1, n + 5)], s1),
+             (add, s1[s(1, n + 1)], s1[s(3, n + 3)], tmp),
+             (mul, s1[s(2, n + 2)], 8.0, cen), (sub, cen, tmp, cen),
+             (mul, cen, 1.0 / (12.0 * h), cen)]
     # D- at i: alpha0 = ra[i], alpha1 = rc[i+1], alpha2 = 3 rb[i+2]; f0 = f[i], f1 = f[i+1]
     # D+ at i: alpha0 = rb[i+3], alpha1 = rc[i+2], alpha2 = 3 ra[i+1]; f0 = f[i+2], f1 = f[i+1]
     # Phi = (alpha0 f0 / 3 + (alpha2 - alpha0 - alpha1) f1 / 12) / S, S = sum of the alphas
     outs = []
     for key, r0, r1, r23, f0, sgn in (
-            ("dm", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], f3[s(0, n)], sub),
-            ("dp", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], f3[s(2, n + 2)], add)):
-        add(r0, r1, out=den)
-        sub(r23, den, out=num)
-        add(den, r23, out=den)                       # S
-        mul(num, f12[s(1, n + 1)], out=num)
-        mul(r0, f0, out=tmp)
-        add(num, tmp, out=num)
-        div(num, den, out=num)                       # Phi
-        d = buf(key, cen.shape)
-        sgn(cen, num, out=d)
+            ("num_m", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], f3[s(0, n)], sub),
+            ("num_p", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], f3[s(2, n + 2)], add)):
+        num = new(key, n)
+        d = buf("d" + key[-1], out_shape)            # contiguous result
+        tail += [(add, r0, r1, den), (sub, r23, den, num), (add, den, r23, den),   # S
+                 (mul, num, f12[s(1, n + 1)], num), (mul, r0, f0, tmp), (add, num, tmp, num),
+                 (div, num, den, num),                                          # Phi
+                 (sgn, lines("cen", n), lines(key, n), d)]
         outs.append(d)
-    return outs[0], outs[1]
+    return (s(1, n + 6), s(0, n + 5), d1, lines("d1", n + 5), q, head, tail, tuple(outs))
 
 
 def gradients(u: np.ndarray, spacing: tuple[float, ...], periodic: tuple[bool, ...],

@@ -36,8 +36,11 @@ class Dynamics(ABC):
 
     @abstractmethod
     def hamiltonian(self, x: Sequence[np.ndarray], p: Sequence[np.ndarray],
-                    maximize: bool) -> np.ndarray:
+                    maximize: bool, out: np.ndarray | None = None) -> np.ndarray:
         """``max_u p . f(x, u)`` (``maximize``) or ``min_u p . f(x, u)``.
+
+        Either is positively homogeneous of degree 1 in ``p`` (a max or min of linear
+        functions), which the Lax-Friedrichs Hamiltonian uses.
 
         Parameters
         ----------
@@ -45,6 +48,8 @@ class Dynamics(ABC):
             States (broadcastable).
         p : tuple of d arrays
             Costate / value gradient (units of value per state unit).
+        out : array, optional
+            Where to write the result (shape of the broadcast ``x`` and ``p``); returned.
         """
 
     @abstractmethod
@@ -129,8 +134,10 @@ class ControlAffineDynamics(Dynamics):
         for j in range(self.n_inputs):
             cj = 0.0
             for k in range(self.n_states):
-                if not _is_zero(b[k][j]):
-                    cj = cj + b[k][j] * p[k]
+                if _is_zero(b[k][j]):
+                    continue
+                term = p[k] if np.isscalar(b[k][j]) and b[k][j] == 1.0 else b[k][j] * p[k]
+                cj = term if _is_zero(cj) else cj + term
             c.append(cj)
         return c
 
@@ -146,17 +153,29 @@ class ControlAffineDynamics(Dynamics):
             out.append(np.where(take_hi, self.u_hi[j], self.u_lo[j]))
         return tuple(out)
 
-    def hamiltonian(self, x, p, maximize):
-        a = self.drift(x)
-        h = 0.0
-        for k in range(self.n_states):
-            if not _is_zero(a[k]):
-                h = h + a[k] * p[k]
-        pick = np.maximum if maximize else np.minimum
-        for j, cj in enumerate(self._switching(x, p)):
-            if _is_zero(cj):
+    def hamiltonian(self, x, p, maximize, out=None):
+        # max_u / min_u of c_j u_j over [lo, hi] is c_j mid_j +- |c_j| rad_j
+        terms = [(a_k, p_k) for a_k, p_k in zip(self.drift(x), p) if not _is_zero(a_k)]
+        for j, c in enumerate(self._switching(x, p)):
+            if _is_zero(c):
                 continue
-            h = h + pick(cj * self.u_lo[j], cj * self.u_hi[j])
+            mid, rad = 0.5 * (self.u_lo[j] + self.u_hi[j]), 0.5 * (self.u_hi[j] - self.u_lo[j])
+            if mid != 0:
+                terms.append((mid, c))
+            if rad != 0:
+                terms.append((rad if maximize else -rad, np.abs(c)))
+        shape = np.broadcast_shapes(*(np.shape(v) for v in (*x, *p)))
+        h = np.zeros(shape) if out is None else out
+        if not terms:
+            h[...] = 0.0
+            return h
+        for i, (w, v) in enumerate(terms):
+            if i == 0:
+                np.multiply(w, v, out=h)
+            elif np.isscalar(w) and w in (1.0, -1.0):
+                (np.add if w > 0 else np.subtract)(h, v, out=h)
+            else:
+                h += np.multiply(w, v)
         return h
 
     def partial_max(self, x):
@@ -257,9 +276,9 @@ class IsotropicSpeed(Dynamics):
         self.c = float(speed)
         self.n_states = n_states
 
-    def hamiltonian(self, x, p, maximize):
+    def hamiltonian(self, x, p, maximize, out=None):
         norm = np.sqrt(sum(pk * pk for pk in p))
-        return self.c * norm if maximize else -self.c * norm
+        return np.multiply(norm, self.c if maximize else -self.c, out=out)
 
     def partial_max(self, x):
         return (self.c,) * self.n_states

@@ -51,13 +51,15 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
         Dissipation coefficients (:func:`dissipation_coefficients`).
     maximize : bool
         Take ``max_u`` (else ``min_u``) of ``p . f``.
-    sign : float
-        ``+1`` or ``-1``; the time-reversed Hamiltonian ``-min_u p . f`` of the BRS has
-        ``sign = -1, maximize = False`` and the same ``alpha``.
+    sign : {1.0, -1.0}
+        The time-reversed Hamiltonian ``-min_u p . f`` of the BRS has ``sign = -1,
+        maximize = False`` and the same ``alpha``.
     work : dict, optional
         Scratch buffers reused between calls (one dict per thread); the result is then a view
         into it, valid until the next call with the same ``work``. Same values either way.
     """
+    if sign not in (1.0, -1.0):
+        raise ValueError(f"sign = {sign!r} is invalid: must be 1 or -1")
     dtype, shape = p_minus[0].dtype, p_minus[0].shape
 
     def buf(key):
@@ -69,21 +71,15 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
             a = work[k] = np.empty(shape, dtype)
         return a
 
-    p_avg = []
-    for k, (a, b) in enumerate(zip(p_minus, p_plus)):
-        q = np.add(a, b, out=buf(("avg", k)))
-        q *= 0.5
-        p_avg.append(q)
-    h = dynamics.hamiltonian(coords, p_avg, maximize)
-    out = buf("h")
-    if sign != 1.0:
-        np.multiply(sign, h, out=out)
-    else:
-        out[...] = h
+    # H(x, (p- + p+) / 2) = H(x, p- + p+) / 2 (degree-1 homogeneity): the halving joins
+    # the dissipation's in one final scaling, out = sign/2 (H(x, p-+p+) -+ sum alpha (p+ - p-))
+    p_sum = [np.add(a, b, out=buf(("sum", k))) for k, (a, b) in enumerate(zip(p_minus, p_plus))]
+    out = dynamics.hamiltonian(coords, p_sum, maximize, out=buf("h"))
     d = buf("d")
+    acc = np.add if sign < 0 else np.subtract
     for a, pm, pp in zip(alpha, p_minus, p_plus):
         np.subtract(pp, pm, out=d)
-        d *= 0.5
         d *= a
-        out -= d
+        acc(out, d, out=out)
+    out *= 0.5 * sign
     return out

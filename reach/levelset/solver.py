@@ -334,10 +334,14 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         state["region"] = region
         chunks = []
         for chunk in _chunks(region, settings.chunk_size, n_threads):
-            rc = tuple(c.astype(dtype) for c in _axis_coords(coords, chunk))
+            rc = _axis_coords(coords, chunk)
             alpha = (alpha_global if alpha_global is not None
-                     else tuple(np.asarray(a, dtype)
-                                for a in dissipation_coefficients(dynamics, rc, "local")))
+                     else dissipation_coefficients(dynamics, rc, "local"))
+            # full-size copies: broadcasting a row across a slab runs as many short loops
+            shape = tuple(c.stop - c.start for c in chunk)
+            rc, alpha = (tuple(v if np.ndim(v) == 0
+                               else np.ascontiguousarray(np.broadcast_to(v, shape), dtype)
+                               for v in vs) for vs in (rc, alpha))
             chunks.append((chunk, rc, alpha))
         state["chunks"] = chunks
         edges = np.linspace(0, len(chunks), n_threads + 1).round().astype(int)
