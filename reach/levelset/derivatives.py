@@ -84,9 +84,18 @@ def weno_epsilon(lo: float, hi: float) -> float:
     return 1e-6 * (big * big) + 1e-99
 
 
+def _lines(up: np.ndarray, axis: int, scheme: str) -> int:
+    """Validate ``scheme`` and the padding; the number of interior nodes along ``axis``."""
+    if scheme not in GHOST:
+        raise ValueError(f"scheme = {scheme!r} is unknown: choose one of {', '.join(SCHEMES)}")
+    n = up.shape[axis] - 2 * GHOST[scheme]
+    if n < 1:
+        raise ValueError("one_sided: array shorter than its ghost layers")
+    return n
+
+
 def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
-              work: dict | None = None, eps: float | None = None
-              ) -> tuple[np.ndarray, np.ndarray]:
+              eps: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Left and right derivatives along ``axis`` of an array padded with ``GHOST[scheme]``.
 
     Parameters
@@ -98,15 +107,11 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
     h : float
         Node spacing along ``axis`` (state units).
     scheme : {"first", "eno2", "weno3", "weno5"}
-    work : dict, optional
-        Scratch buffers reused between calls (one dict per thread; WENO5 only). The returned
-        arrays are then views into it, valid until the next call with the same ``work`` and
-        ``axis``. Without it every call allocates; the values are the same either way.
     eps : float, optional
         WENO ``epsilon`` in units of the *undivided* differences ``u[k+1] - u[k]`` squared
         (:func:`weno_epsilon` of their extremes). Default: from ``up`` itself, i.e. ``up`` is
-        the whole padded grid line set. A caller that passes pieces of a grid passes the
-        whole grid's value so that the pieces agree with one whole-grid call.
+        the whole padded grid. A caller that passes pieces of a grid passes the whole grid's
+        value so that the pieces agree with one whole-grid call.
 
     Returns
     -------
@@ -121,20 +126,41 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
     >>> bool(np.allclose(dm[3:-3], 2 * x[3:-3]) and np.allclose(dp[3:-3], 2 * x[3:-3]))
     True
     """
-    if scheme not in GHOST:
-        raise ValueError(f"scheme = {scheme!r} is unknown: choose one of {', '.join(SCHEMES)}")
+    n = _lines(up, axis, scheme)
+    buf = _allocator(None, axis, up.dtype)
+    if scheme == "weno5":
+        p_sum, p_diff = _weno5(up, axis, n, h, eps, buf, None)
+        return 0.5 * (p_sum - p_diff), 0.5 * (p_sum + p_diff)
+    return _low_order(up, axis, n, h, scheme, eps, buf)
+
+
+def sum_and_difference(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
+                       work: dict | None = None, eps: float | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """``D- + D+`` and ``D+ - D-`` of :func:`one_sided` (what the Lax-Friedrichs Hamiltonian
+    takes), WENO5 forms them without ``D-`` and ``D+``.
+
+    ``work`` : dict, optional
+        Scratch buffers reused between calls (one dict per thread or process); the results
+        are then views into it, valid until the next call with the same ``work`` and
+        ``axis``. Same values either way.
+    """
+    n = _lines(up, axis, scheme)
+    buf = _allocator(work, axis, up.dtype)
+    if scheme == "weno5":
+        return _weno5(up, axis, n, h, eps, buf, work)
+    dm, dp = _low_order(up, axis, n, h, scheme, eps, buf)
+    return dm + dp, dp - dm
+
+
+def _low_order(up: np.ndarray, axis: int, n: int, h: float, scheme: str, eps: float | None,
+               buf) -> tuple[np.ndarray, np.ndarray]:
+    """``D-``, ``D+`` of the first-order, ENO2 and WENO3 schemes."""
     nd = up.ndim
-    g = GHOST[scheme]
-    n = up.shape[axis] - 2 * g
-    if n < 1:
-        raise ValueError("one_sided: array shorter than its ghost layers")
 
     def s(a, b):
         return _sl(nd, axis, a, b)
 
-    buf = _allocator(work, axis, up.dtype)
-    if scheme == "weno5":
-        return _weno5(up, axis, n, h, eps, buf, work)
     d1 = buf("d1", up[s(1, None)].shape)
     np.subtract(up[s(1, None)], up[s(0, -1)], out=d1)
     if scheme == "weno3" and eps is None:
@@ -149,14 +175,14 @@ def one_sided(up: np.ndarray, axis: int, h: float, scheme: str = "weno5",
         m *= 0.5
         return d1[s(1, n + 1)] + m[s(0, n)], d1[s(2, n + 2)] - m[s(1, n + 1)]
     # --- WENO3 --------------------------------------------------------------------------
-    eps *= 1.0 / (h * h)                            # of the divided differences
-    e = np.diff(d1, axis=axis)                  # e[k] = D1[k+1] - D1[k], n + 2
+    eps = eps / (h * h)                             # of the divided differences
+    e = np.diff(d1, axis=axis)                      # e[k] = D1[k+1] - D1[k], n + 2
     b = e * e
     b += eps
     np.square(b, out=b)
-    np.reciprocal(b, out=b)                     # 1 / (beta + eps)^2
+    np.reciprocal(b, out=b)                         # 1 / (beta + eps)^2
     avg = d1[s(0, n + 2)] + d1[s(1, n + 3)]
-    avg *= 0.5                                  # (D1[k] + D1[k+1]) / 2, n + 2
+    avg *= 0.5                                      # (D1[k] + D1[k+1]) / 2, n + 2
     # D- at i: p0 = D1[i+1] + e[i]/2 (w 1/3 b[i]), p1 = avg[i+1] (w 2/3 b[i+1])
     # D+ at i: p0 = D1[i+2] - e[i+2]/2 (w 1/3 b[i+2]), p1 = avg[i+1] (w 2/3 b[i+1])
     w1 = (2.0 / 3.0) * b[s(1, n + 1)]
@@ -273,28 +299,29 @@ def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
     f3, f12 = new("f3", n + 2), new("f12", n + 2)
     tail += [(sub, dl[s(0, n + 2)], dl[s(1, n + 3)], f3),
              (mul, f3, 1.0 / (12.0 * h), f12), (mul, f3, 1.0 / (3.0 * h), f3)]
-    # central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12h, s1[k] = D1[k] + D1[k+1]
+    # twice the central C_i = (8 s1[i+2] - s1[i+1] - s1[i+3]) / 12h, s1[k] = D1[k] + D1[k+1]
     s1 = new("s1", n + 4)
     cen, tmp, den = new("cen", n), new("tmp", n), new("den", n)
     tail += [(add, d1[s(0, n + 4)], d1[s(1, n + 5)], s1),
              (add, s1[s(1, n + 1)], s1[s(3, n + 3)], tmp),
              (mul, s1[s(2, n + 2)], 8.0, cen), (sub, cen, tmp, cen),
-             (mul, cen, 1.0 / (12.0 * h), cen)]
+             (mul, cen, 1.0 / (6.0 * h), cen)]
     # D- at i: alpha0 = ra[i], alpha1 = rc[i+1], alpha2 = 3 rb[i+2]; f0 = f[i], f1 = f[i+1]
     # D+ at i: alpha0 = rb[i+3], alpha1 = rc[i+2], alpha2 = 3 ra[i+1]; f0 = f[i+2], f1 = f[i+1]
     # Phi = (alpha0 f0 / 3 + (alpha2 - alpha0 - alpha1) f1 / 12) / S, S = sum of the alphas
-    outs = []
-    for key, r0, r1, r23, f0, sgn in (
-            ("num_m", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], f3[s(0, n)], sub),
-            ("num_p", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], f3[s(2, n + 2)], add)):
+    for key, r0, r1, r23, f0 in (
+            ("phi_m", ra[s(0, n)], rc[s(1, n + 1)], rb3[s(2, n + 2)], f3[s(0, n)]),
+            ("phi_p", rb[s(3, n + 3)], rc[s(2, n + 2)], ra3[s(1, n + 1)], f3[s(2, n + 2)])):
         num = new(key, n)
-        d = buf("d" + key[-1], out_shape)            # contiguous result
         tail += [(add, r0, r1, den), (sub, r23, den, num), (add, den, r23, den),   # S
                  (mul, num, f12[s(1, n + 1)], num), (mul, r0, f0, tmp), (add, num, tmp, num),
-                 (div, num, den, num),                                          # Phi
-                 (sgn, lines("cen", n), lines(key, n), d)]
-        outs.append(d)
-    return (s(1, n + 6), s(0, n + 5), d1, lines("d1", n + 5), q, head, tail, tuple(outs))
+                 (div, num, den, num)]                                          # Phi
+    # D- + D+ = 2 C + Phi+ - Phi-, D+ - D- = Phi+ + Phi- into contiguous results
+    p_sum, p_diff = buf("p_sum", out_shape), buf("p_diff", out_shape)
+    tail += [(sub, new("phi_p", n), new("phi_m", n), tmp),
+             (add, lines("cen", n), lines("tmp", n), p_sum),
+             (add, lines("phi_p", n), lines("phi_m", n), p_diff)]
+    return (s(1, n + 6), s(0, n + 5), d1, lines("d1", n + 5), q, head, tail, (p_sum, p_diff))
 
 
 def gradients(u: np.ndarray, spacing: tuple[float, ...], periodic: tuple[bool, ...],

@@ -36,17 +36,20 @@ def dissipation_coefficients(dynamics: Dynamics, coords: Sequence[np.ndarray],
 
 
 def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
-                   p_minus: Sequence[np.ndarray], p_plus: Sequence[np.ndarray],
+                   p_sum: Sequence[np.ndarray], p_diff: Sequence[np.ndarray],
                    alpha: Sequence[np.ndarray | float], maximize: bool,
-                   sign: float = 1.0, work: dict | None = None) -> np.ndarray:
-    """``sign * H(x, p_avg) - sum_k alpha_k (p+_k - p-_k) / 2`` with ``H`` max or min over u.
+                   sign: float = 1.0, work: dict | None = None, scale: float = 1.0
+                   ) -> np.ndarray:
+    """``scale * (sign * H(x, p_avg) - sum_k alpha_k (p+_k - p-_k) / 2)``, ``H`` max or min
+    over u.
 
     Parameters
     ----------
     coords : tuple of d broadcastable arrays
         Node states.
-    p_minus, p_plus : tuples of d arrays, grid shape
-        One-sided gradients.
+    p_sum, p_diff : tuples of d arrays, grid shape
+        ``p- + p+`` and ``p+ - p-`` of the one-sided gradients
+        (:func:`reach.levelset.derivatives.sum_and_difference`).
     alpha : tuple of d floats or arrays
         Dissipation coefficients (:func:`dissipation_coefficients`).
     maximize : bool
@@ -57,10 +60,12 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
     work : dict, optional
         Scratch buffers reused between calls (one dict per thread); the result is then a view
         into it, valid until the next call with the same ``work``. Same values either way.
+    scale : float
+        Factor applied in the final scaling (the solver passes ``-dt``).
     """
     if sign not in (1.0, -1.0):
         raise ValueError(f"sign = {sign!r} is invalid: must be 1 or -1")
-    dtype, shape = p_minus[0].dtype, p_minus[0].shape
+    dtype, shape = p_sum[0].dtype, p_sum[0].shape
 
     def buf(key):
         if work is None:
@@ -71,15 +76,13 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
             a = work[k] = np.empty(shape, dtype)
         return a
 
-    # H(x, (p- + p+) / 2) = H(x, p- + p+) / 2 (degree-1 homogeneity): the halving joins
-    # the dissipation's in one final scaling, out = sign/2 (H(x, p-+p+) -+ sum alpha (p+ - p-))
-    p_sum = [np.add(a, b, out=buf(("sum", k))) for k, (a, b) in enumerate(zip(p_minus, p_plus))]
+    # H(x, p_avg) = H(x, p- + p+) / 2 (degree-1 homogeneity): the halving joins the
+    # dissipation's in one final scaling, out = sign/2 (H(x, p- + p+) -+ sum alpha (p+ - p-))
     out = dynamics.hamiltonian(coords, p_sum, maximize, out=buf("h"))
     d = buf("d")
     acc = np.add if sign < 0 else np.subtract
-    for a, pm, pp in zip(alpha, p_minus, p_plus):
-        np.subtract(pp, pm, out=d)
-        d *= a
+    for a, pd in zip(alpha, p_diff):
+        np.multiply(pd, a, out=d)
         acc(out, d, out=out)
-    out *= 0.5 * sign
+    out *= 0.5 * sign * scale
     return out

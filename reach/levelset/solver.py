@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from reach.levelset.derivatives import GHOST, SCHEMES, one_sided, pad, weno_epsilon
+from reach.levelset.derivatives import GHOST, SCHEMES, pad, sum_and_difference, weno_epsilon
 from reach.levelset.dynamics import Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.hamiltonian import DISSIPATIONS, dissipation_coefficients, lax_friedrichs
@@ -322,7 +322,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     use_procs = (settings.workers == "process" and n_threads > 1
                  and "fork" in multiprocessing.get_all_start_methods())
     pool = ThreadPoolExecutor(n_threads) if n_threads > 1 and not use_procs else None
-    local = threading.local()                 # per-thread scratch buffers of one_sided
+    local = threading.local()                 # per-thread scratch buffers
     # Step-start and stage values: a stage reads one buffer and writes another, so each slab
     # is updated as soon as its right-hand side is known while its neighbours are still read.
     # Nodes outside the integrated region agree in all buffers.
@@ -360,16 +360,16 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         ext = [(np.inf, -np.inf)] * grid.ndim
         band = state["bands"][j]
         for c, (chunk, rc, alpha) in enumerate(band):
-            dms, dps = [], []
+            sums, diffs = [], []
             for ax in range(grid.ndim):
                 up = _extended(y, chunk, ax, g, grid.periodic[ax])
-                dm, dp = one_sided(up, ax, h[ax], settings.scheme, work, eps[ax])
-                dms.append(dm)
-                dps.append(dp)
-            dl = lax_friedrichs(dynamics, rc, dms, dps, alpha, maximize, sign, work)  # Hhat
+                p_sum, p_diff = sum_and_difference(up, ax, h[ax], settings.scheme, work, eps[ax])
+                sums.append(p_sum)
+                diffs.append(p_diff)
+            dl = lax_friedrichs(dynamics, rc, sums, diffs, alpha, maximize, sign, work,
+                                scale=-dt)     # -dt Hhat
             if tube:
-                np.maximum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
-            dl *= -dt
+                np.minimum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
             stage_update(new[chunk], bufs[y0][chunk], y[chunk], dl, a, b)
             rows = slice(chunk[0].start - (1 if c else 0), chunk[0].stop)  # + previous slab
             ext = _merge(ext, _diff_extremes(new, chunk, rows, work))
