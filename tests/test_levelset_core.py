@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from reach.levelset import Ball, Box, Grid, one_sided, pad, sublevel_polygon
-from reach.levelset.derivatives import GHOST, SCHEMES
+from reach.levelset.derivatives import GHOST, SCHEMES, sum_and_difference, weno_epsilon
+from reach.levelset.integration import ORDERS, TVD_STAGES, stage_update
 
 
 def test_grid_spacing_and_periodic():
@@ -83,3 +84,50 @@ def test_derivatives_along_axis1_and_periodic():
         assert np.abs(dm - np.cos(x)).max() < tol and np.abs(dp - np.cos(x)).max() < tol
     with pytest.raises(ValueError, match="unknown"):
         one_sided(u, 0, 1.0, "weno7")
+
+
+@pytest.mark.parametrize("shape,axis", [((40,), 0), ((13, 29), 0), ((13, 29), 1),
+                                        ((7, 9, 11), 1), ((7, 9, 11), 2)])
+def test_sum_and_difference_match_one_sided(shape, axis):
+    """The solver's ``D- + D+``, ``D+ - D-`` (WENO5 forms them directly, on flat buffers
+    reused between calls) agree with ``D-``, ``D+`` of ``one_sided`` for every scheme."""
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal(shape).cumsum(axis=axis)
+    work: dict = {}
+    for s in SCHEMES:
+        up = pad(u, axis, GHOST[s], GHOST[s], False)
+        dm, dp = one_sided(up, axis, 0.1, s)
+        for _ in range(2):                       # the second call runs on the cached plan
+            ps, pd = sum_and_difference(up, axis, 0.1, s, work)
+            scale = np.abs(dm).max()
+            assert np.abs(ps - (dm + dp)).max() < 1e-13 * scale
+            assert np.abs(pd - (dp - dm)).max() < 1e-13 * scale
+
+
+def test_weno_epsilon_of_pieces_reproduces_whole_grid():
+    """Passing the whole grid's epsilon makes a slab's WENO5 derivatives those of the whole."""
+    x = np.linspace(-1.0, 1.0, 60)
+    u = np.abs(np.sin(3 * x))[:, None] * np.linspace(1.0, 4.0, 50)[None, :]   # kinks
+    up = pad(u, 0, 3, 3, False)
+    dm, dp = one_sided(up, 0, x[1] - x[0], "weno5")
+    d1 = np.diff(up, axis=0)
+    eps = weno_epsilon(float(d1.min()), float(d1.max()))
+    piece = up[17:46]                            # nodes 17 .. 39 of u with their ghosts
+    pm, pp = one_sided(piece, 0, x[1] - x[0], "weno5", eps)
+    assert np.abs(pm - dm[17:40]).max() < 1e-12
+    assert np.abs(pp - dp[17:40]).max() < 1e-12
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_tvd_stages_have_their_order(order):
+    """``TVD_STAGES`` + ``stage_update`` on ``y' = -y``: the error at t = 1 falls as dt^order."""
+    errs = []
+    for n in (20, 40):
+        y, dt = np.array([1.0]), 1.0 / n
+        for _ in range(n):
+            y0, s = y.copy(), y.copy()
+            for a, b in TVD_STAGES[order]:
+                s = stage_update(s, y0, s, -dt * s, a, b)
+            y = s
+        errs.append(abs(y[0] - np.exp(-1.0)))
+    assert np.log2(errs[0] / errs[1]) == pytest.approx(order, abs=0.15)

@@ -9,10 +9,12 @@ from reach.levelset import (
     Ball,
     DoubleIntegratorDynamics,
     Grid,
+    IsotropicSpeed,
     SolverSettings,
     solve,
     sublevel_polygon,
 )
+from reach.levelset.derivatives import gradients
 from reach.levelset.mintime import MinTimeSettings, min_time
 from sysid.models import DoubleIntegrator
 from verification.commands.levelset import compare
@@ -124,18 +126,50 @@ def test_float32_matches_float64():
 
 
 @pytest.mark.parametrize("active_box", [False, True])
-def test_process_thread_and_serial_workers_agree_exactly(active_box):
+def test_workers_and_slabs_do_not_change_the_result(active_box):
+    """Serial, process and thread workers over slabs of any size give identical values (the
+    WENO epsilon is the whole grid's, not a slab's)."""
     g = Grid.from_bounds(-1.0, 1.0, 61, ndim=2)
     runs = [solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.1), 0.3,
                   save_times=[0.15],
-                  settings=SolverSettings(dissipation="local", chunk_size=500, threads=t,
+                  settings=SolverSettings(dissipation="local", chunk_size=c, threads=t,
                                           workers=wk, active_box=active_box))
-            for t, wk in ((1, "process"), (2, "process"), (3, "process"), (2, "thread"))]
+            for t, wk, c in ((1, "process", 10**6), (2, "process", 500), (3, "process", 300),
+                             (2, "thread", 1000), (1, "process", 200))]
     for r in runs[1:]:
         for t in (0.15, 0.3):
             assert np.array_equal(r.snapshots[t], runs[0].snapshots[t])
     with pytest.raises(ValueError):
         SolverSettings(workers="mpi")
+
+
+def test_periodic_axis_across_slabs():
+    """A front crossing the periodic seam: slabs and workers agree with one whole-grid slab."""
+    g = Grid.from_bounds([-1.0, -1.0], [1.0, 1.0], [48, 41], periodic=[True, False])
+    runs = [solve(g, IsotropicSpeed(0.5), Ball((0.9, 0.0), 0.25), 0.4, mode="frs",
+                  settings=SolverSettings(chunk_size=c, threads=t))
+            for t, c in ((1, 10**6), (2, 300), (3, 150))]
+    for r in runs[1:]:
+        assert np.array_equal(r.values, runs[0].values)
+    assert (runs[0].values[0] <= 0).any() and (runs[0].values[-1] <= 0).any()   # wraps
+
+
+def test_one_step_is_the_whole_grid_formula():
+    """One forward-Euler step over many slabs and two workers equals the textbook update on
+    the whole grid: W - dt max(Hhat, 0) with the local Lax-Friedrichs Hamiltonian of the
+    double integrator, Hhat = -(p1 x2 - |p2|) - sum_k alpha_k (p+_k - p-_k) / 2."""
+    g = Grid.from_bounds([-2.0, -1.5], [2.0, 1.5], [53, 47])
+    w0 = Ball((0.3, -0.2), 0.4).on_grid(g) + 0.05 * np.sin(3 * g.coords[0]) * g.coords[1]
+    s = SolverSettings(time_order=1, dissipation="local", chunk_size=200, threads=2)
+    res = solve(g, DoubleIntegratorDynamics(), w0, 0.004, settings=s)
+    assert res.n_steps == 1
+    dms, dps = gradients(w0, g.spacing, g.periodic, "weno5")
+    x2 = g.coords[1]
+    p1, p2 = [(a + b) / 2 for a, b in zip(dms, dps)]
+    hhat = -(p1 * x2 - np.abs(p2)) - (np.abs(x2) * (dps[0] - dms[0])
+                                      + 1.0 * (dps[1] - dms[1])) / 2
+    expected = w0 - 0.004 * np.maximum(hhat, 0.0)
+    assert np.abs(res.values - expected).max() < 1e-12
 
 
 # --- minimum-time solver ------------------------------------------------------------------
