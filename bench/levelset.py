@@ -2,7 +2,8 @@
 
 Run: ``python -m bench.levelset`` (timings + peak memory; ``--memory`` for memory only),
 ``python -m bench.levelset --table``
-(area error / underestimation for N in {201, 401, 801}, T in {1, 1.5, 2, 2.5}, both methods).
+(area error / underestimation for N in {201, 401, 801}, T in {1, 1.5, 2, 2.5}: WENO5 with local
+and global Lax-Friedrichs, first order, and the min-time solver).
 
 Timings of the 801^2 runs are single runs (each takes a minute or more), the min-time solve
 is a median of 3. Peak memory is ``ru_maxrss`` of a fresh child process per case.
@@ -28,12 +29,13 @@ def _di(n: int):
         Ball((0.0, 0.0), 0.01)
 
 
-def time_dependent(n: int, T: float, save=(), **kw):
+def time_dependent(n: int, T: float, save=(), scheme: str = "weno5", time_order: int = 3,
+                   **kw):
     from reach.levelset import SolverSettings, solve
 
     g, dyn, tgt = _di(n)
     return g, solve(g, dyn, tgt, T, save_times=save,
-                    settings=SolverSettings(scheme="weno5", time_order=3, **kw))
+                    settings=SolverSettings(scheme=scheme, time_order=time_order, **kw))
 
 
 def min_time_run(n: int, T: float):
@@ -90,16 +92,18 @@ def memory() -> None:
 
 def bench() -> None:
     for label, kw in (("float64, full grid", {}),
+                      ("float64, active box", {"active_box": True}),
                       ("float32, full grid", {"dtype": "float32"}),
                       ("float32, active box", {"dtype": "float32", "active_box": True})):
         for diss in ("local", "global"):
             if diss == "global" and label != "float64, full grid":
                 continue
             t0 = time.perf_counter()
-            _, r = time_dependent(801, 2.5, dissipation=diss, **kw)
+            g, r = time_dependent(801, 2.5, dissipation=diss, **kw)
             wall = time.perf_counter() - t0
+            err = _area_error(g, r.values, 2.5)
             print(f"time-dependent N=801 T=2.5 WENO5+RK3 LF-{diss}, {label}: {wall:7.1f} s "
-                  f"({r.n_steps} steps, single run)", flush=True)
+                  f"({r.n_steps} steps, single run), area error {err:.2f} %", flush=True)
     t = median_time(lambda: min_time_run(801, 2.5), repeat=3, warmup=0)
     _, m = min_time_run(801, 2.5)
     print(f"min-time N=801 horizon 2.5: median {t:.1f} s over 3 ({m.n_iter} iterations)",
@@ -107,25 +111,39 @@ def bench() -> None:
     memory()
 
 
-def table() -> None:
+def _reference(T: float):
+    """The exact BRS of the r = 0.01 disk clipped to the domain (at T = 2.5 its tips reach
+    x1 = -+3.125)."""
     from shapely.geometry import box
 
-    from reach.levelset import sublevel_polygon
-    from verification.commands.levelset import compare
     from verification.references import disk_reachable_set
 
-    # the exact set is clipped to the domain (at T = 2.5 its tips reach x1 = -+3.125)
-    refs = {T: disk_reachable_set("brs", T, 0.01).intersection(box(-3.0, -3.0, 3.0, 3.0))
-            for T in T_LIST}
+    return disk_reachable_set("brs", T, 0.01).intersection(box(-3.0, -3.0, 3.0, 3.0))
+
+
+def _area_error(g, values, T: float) -> float:
+    from reach.levelset import sublevel_polygon
+    from verification.commands.levelset import compare
+
+    return compare(sublevel_polygon(g, values), _reference(T))["area_error_pct"]
+
+
+def table() -> None:
+    from reach.levelset import sublevel_polygon
+    from verification.commands.levelset import compare
+
+    refs = {T: _reference(T) for T in T_LIST}
     print("| method | N | T [s] | area | exact area | area error % | underestimate % | wall s |")
     print("|---|---|---|---|---|---|---|---|")
     for n in (201, 401, 801):
         runs = []
-        for diss in ("local", "global"):
+        for name, kw in (("WENO5+RK3, LF local", {"dissipation": "local"}),
+                         ("WENO5+RK3, LF global", {"dissipation": "global"}),
+                         ("first order+RK1, LF local",
+                          {"dissipation": "local", "scheme": "first", "time_order": 1})):
             t0 = time.perf_counter()
-            g, r = time_dependent(n, 2.5, save=T_LIST, dissipation=diss)
-            runs.append((f"WENO5+RK3, LF {diss}", {T: r.snapshots[T] for T in T_LIST},
-                         time.perf_counter() - t0))
+            g, r = time_dependent(n, 2.5, save=T_LIST, **kw)
+            runs.append((name, {T: r.snapshots[T] for T in T_LIST}, time.perf_counter() - t0))
         t0 = time.perf_counter()
         g, m = min_time_run(n, 2.5)
         runs.append(("min-time (SL)", {T: m.value(T) for T in T_LIST},

@@ -33,17 +33,20 @@ def _sl(ndim: int, axis: int, start: int, stop: int | None) -> tuple[slice, ...]
     return tuple(s)
 
 
-def pad(u: np.ndarray, axis: int, lo: int, hi: int, periodic: bool) -> np.ndarray:
+def pad(u: np.ndarray, axis: int, lo: int, hi: int, periodic: bool,
+        out: np.ndarray | None = None) -> np.ndarray:
     """Add ``lo`` ghost nodes before and ``hi`` after along ``axis``.
 
-    Periodic axes wrap; others extrapolate linearly from the two outermost nodes.
+    Periodic axes wrap; others extrapolate linearly from the two outermost nodes. ``out``
+    (optional) receives the result. Without ghost nodes ``u`` itself is returned.
     """
     if lo == 0 and hi == 0:
         return u
     nd, n = u.ndim, u.shape[axis]
     shape = list(u.shape)
     shape[axis] = n + lo + hi
-    out = np.empty(shape, u.dtype)
+    if out is None:
+        out = np.empty(shape, u.dtype)
     out[_sl(nd, axis, lo, lo + n)] = u
     if periodic:
         if lo:
@@ -230,7 +233,7 @@ def _weno5(up: np.ndarray, axis: int, n: int, h: float, eps: float | None, buf,
         eps = weno_epsilon(float(d1_lines.min()), float(d1_lines.max()))
     for f, x, y, o in head:
         f(x, y, out=o)
-    np.add(q, 4.0 * eps, out=q)                      # 13/3 delta^2 + 4 eps
+    np.add(q, 4.0 * eps, out=q)                      # base + 4 eps
     for f, x, y, o in tail:
         f(x, y, out=o)
     return outs
@@ -280,17 +283,18 @@ def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
     e = new("e", n + 4)
     head.append((sub, d1[s(1, n + 5)], d1[s(0, n + 4)], e))
     e0, e1 = e[s(0, n + 3)], e[s(1, n + 4)]
-    dl, q = new("dl", n + 3), new("q", n + 3)
-    head += [(sub, e0, e1, dl),                      # delta_k = e_k - e_k+1
-             (mul, dl, dl, q), (mul, q, 13.0 / 3.0, q)]
-    e3, t = new("e3", n + 4), new("t", n + 3)
+    # with M = e_k - e_k+1 and P = e_k + e_k+1 the three indicators (as IS / 3) are
+    # 13/3 M^2 + (2M - P)^2, 13/3 M^2 + (2M + P)^2 and 13/3 M^2 + P^2, i.e.
+    # base - 4MP, base + 4MP and base - 4M^2 with base = 25/3 M^2 + P^2
+    dl, pp, m4 = new("dl", n + 3), new("pp", n + 3), new("m4", n + 3)
+    a4, b4, t, q = new("a4", n + 3), new("b4", n + 3), new("t", n + 3), new("q", n + 3)
+    head += [(sub, e0, e1, dl), (add, e0, e1, pp),   # M (delta, kept for f) and P
+             (mul, dl, 4.0, m4), (mul, m4, dl, a4), (mul, m4, pp, b4),     # 4M^2, 4MP
+             (mul, a4, 25.0 / 12.0, q), (mul, pp, pp, t), (add, q, t, q)]  # base
     ra, rb, rc = new("ra", n + 3), new("rb", n + 3), new("rc", n + 3)
-    tail += [(mul, e, 3.0, e3),
-             (sub, e0, e3[s(1, n + 4)], t), (mul, t, t, ra),     # (e_k - 3 e_k+1)^2
-             (sub, e3[s(0, n + 3)], e1, t), (mul, t, t, rb),     # (3 e_k - e_k+1)^2
-             (add, e0, e1, t), (mul, t, t, rc)]                  # (e_k + e_k+1)^2
+    tail += [(sub, q, b4, ra), (add, q, b4, rb), (sub, q, a4, rc)]
     for r in (ra, rb, rc):
-        tail += [(add, r, q, r), (mul, r, r, r)]                 # (IS / 3 + 4 eps)^2
+        tail.append((mul, r, r, r))                  # (IS / 3 + 4 eps)^2
     ra3, rb3 = new("ra3", n + 3), new("rb3", n + 3)
     tail += [(div, 6.0, rc, rc),                     # alpha1 (ideal 0.6 : 0.1 : 0.3)
              (div, 1.0, ra, ra), (mul, ra, 3.0, ra3),

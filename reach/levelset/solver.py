@@ -46,6 +46,7 @@ from reach.levelset.integration import ORDERS, TVD_STAGES, cfl_step, stage_updat
 from reach.levelset.sets import Target
 
 MODES: tuple[str, ...] = ("brs", "frs")
+MIN_ROWS = 8
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,7 @@ class SolverSettings:
     --------
     >>> SolverSettings.preset("very_high")
     SolverSettings(scheme='weno5', time_order=3, cfl=0.75, dissipation='global', \
-active_box=False, box_margin=24, chunk_size=40000, threads=0, dtype='float64', \
+active_box=False, box_margin=24, chunk_size=16000, threads=0, dtype='float64', \
 workers='process')
     """
 
@@ -94,7 +95,7 @@ workers='process')
     dissipation: str = "global"
     active_box: bool = False
     box_margin: int = 24
-    chunk_size: int = 40_000
+    chunk_size: int = 16_000
     threads: int = 0
     dtype: str = "float64"
     workers: str = "process"
@@ -179,28 +180,39 @@ def _axis_coords(coords: Sequence[np.ndarray], region: tuple[slice, ...]):
 
 def _chunks(region: tuple[slice, ...], size: int, parts: int = 1) -> list[tuple[slice, ...]]:
     """Split ``region`` along axis 0 into slabs of about ``size`` nodes (cache blocking), their
-    number a multiple of ``parts`` where the rows allow (equal bands for ``parts`` workers)."""
+    number a multiple of ``parts`` where the rows allow (equal bands for ``parts`` workers).
+
+    A slab has at least ``MIN_ROWS`` rows where the region does: the axis-0 derivatives of a
+    slab also run over its ghost rows, which thin slabs would multiply."""
     n0 = region[0].stop - region[0].start
     per_row = int(np.prod([r.stop - r.start for r in region[1:]])) if len(region) > 1 else 1
-    rows = max(1, min(n0, size // max(per_row, 1)))
+    rows = max(min(MIN_ROWS, size), min(n0, size // max(per_row, 1)))
+    rows = min(rows, n0)
     k = min(n0, parts * int(np.ceil(n0 / rows / parts)))
     edges = np.linspace(region[0].start, region[0].stop, k + 1).round().astype(int)
     return [(slice(int(a), int(b)), *region[1:]) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
-def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic: bool
-              ) -> np.ndarray:
+def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic: bool,
+              work: dict | None = None) -> np.ndarray:
     """``y`` on ``chunk`` with ``g`` ghost nodes along ``ax``: neighbours from ``y`` where they
-    exist, else the boundary condition (periodic wrap or linear extrapolation)."""
+    exist, else the boundary condition (periodic wrap or linear extrapolation). The result is
+    a view of ``y`` when no ghost node is needed, else a buffer from ``work``."""
     n = y.shape[ax]
     a0, a1 = chunk[ax].start, chunk[ax].stop
+    shape = tuple(c.stop - c.start if k != ax else a1 - a0 + 2 * g
+                  for k, c in enumerate(chunk))
+    key = ("extended", ax, shape, y.dtype)
+    out = None if work is None else work.get(key)
+    if out is None and work is not None:
+        out = work[key] = np.empty(shape, y.dtype)
     ext = list(chunk)
     if periodic:
         ext[ax] = slice(None)
-        return np.take(y[tuple(ext)], np.arange(a0 - g, a1 + g) % n, axis=ax)
+        return np.take(y[tuple(ext)], np.arange(a0 - g, a1 + g) % n, axis=ax, out=out)
     e0, e1 = max(a0 - g, 0), min(a1 + g, n)
     ext[ax] = slice(e0, e1)
-    return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False)
+    return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False, out)
 
 
 def _diff_extremes(y: np.ndarray, chunk: tuple[slice, ...], rows: slice, work: dict | None
@@ -362,7 +374,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         for c, (chunk, rc, alpha) in enumerate(band):
             sums, diffs = [], []
             for ax in range(grid.ndim):
-                up = _extended(y, chunk, ax, g, grid.periodic[ax])
+                up = _extended(y, chunk, ax, g, grid.periodic[ax], work)
                 p_sum, p_diff = sum_and_difference(up, ax, h[ax], settings.scheme, work, eps[ax])
                 sums.append(p_sum)
                 diffs.append(p_diff)
