@@ -21,7 +21,7 @@ Hamiltonian (:mod:`reach.levelset.hamiltonian`); time: TVD Runge-Kutta with the 
 ``box_margin`` nodes and rebuilds it before the front can reach its edge; nodes outside keep
 their values. It changes ``W`` away from the front and, through the scheme's stencils, the
 zero level by an amount of the order of the discretization error (measured: double integrator,
-disk r = 0.01, N = 801, T = 2.5: 2.8 % area error instead of 4.4 %); it is an approximation, not
+disk r = 0.01, N = 801, T = 2.5: 2.84 % area error instead of 4.44 %); it is an approximation, not
 a bit-identical speed-up.
 """
 
