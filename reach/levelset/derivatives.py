@@ -17,6 +17,10 @@ eq. 3.38 takes it over the stencil's five ``D1`` instead).
 
 Boundary handling is by padding: :func:`pad` adds ghost nodes by periodic wrap or by linear
 extrapolation (a signed distance keeps its slope, so the zero level is not disturbed).
+
+:func:`one_sided` returns ``D-`` and ``D+``; :func:`sum_and_difference` returns ``D- + D+`` and
+``D+ - D-``, all the Lax-Friedrichs Hamiltonian needs, which WENO5 forms directly, in scratch
+buffers reused between calls (the solver's hot path).
 """
 
 from __future__ import annotations
@@ -203,7 +207,7 @@ def _low_order(up: np.ndarray, axis: int, n: int, h: float, scheme: str, eps: fl
 
 def _weno5(up: np.ndarray, axis: int, n: int, h: float, eps: float | None, buf,
            work: dict | None) -> tuple[np.ndarray, np.ndarray]:
-    """WENO5 ``D-``, ``D+`` along ``axis`` of ``up`` (``n + 6`` nodes along it).
+    """WENO5 ``D- + D+`` and ``D+ - D-`` along ``axis`` of ``up`` (``n + 6`` nodes along it).
 
     Jiang & Peng's form (Osher & Fedkiw eq. 3.28-3.34): ``D-+ = C -+ Phi``, with ``C`` the
     fourth-order central difference (shared by both sides) and ``Phi`` built from the

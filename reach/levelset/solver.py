@@ -446,7 +446,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
                 ext[ax] = (min(ext[ax][0], float(d.min())), max(ext[ax][1], float(d.max())))
         return [weno_epsilon(lo, hi) for lo, hi in ext]
 
-    def gridepsilons(y: np.ndarray) -> list[float]:
+    def grid_epsilons(y: np.ndarray) -> list[float]:
         region = state["region"]
         return epsilons(y, _diff_extremes(y, region, region[0], None))
 
@@ -473,7 +473,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
         steps = progress(steps)
     it = iter(steps)
     set_region(full)
-    eps = gridepsilons(bufs[0])
+    eps = grid_epsilons(bufs[0])
     snapshots: dict[float, np.ndarray] = {}
     k, cur = 0, 0                             # cur: buffer with the step-start values
     try:
@@ -484,10 +484,10 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
                     region = box(bufs[cur])
                     if region != state["region"]:
                         set_region(region)
-                        eps = gridepsilons(bufs[cur])
-                        for i, b in enumerate(bufs):
+                        eps = grid_epsilons(bufs[cur])
+                        for i, other in enumerate(bufs):
                             if i != cur:
-                                b[...] = bufs[cur]
+                                other[...] = bufs[cur]
                 src = cur
                 for s, (a, b) in enumerate(stages):
                     last = s == len(stages) - 1
