@@ -82,7 +82,9 @@ def lax_friedrichs(dynamics: Dynamics, coords: Sequence[np.ndarray],
     d = buf("d")
     acc = np.add if sign < 0 else np.subtract
     for a, pd in zip(alpha, p_diff):
-        np.multiply(pd, a, out=d)
-        acc(out, d, out=out)
+        if np.ndim(a) == 0 and a == 1.0:
+            acc(out, pd, out=out)
+        else:
+            acc(out, np.multiply(pd, a, out=d), out=out)
     out *= 0.5 * sign * scale
     return out
