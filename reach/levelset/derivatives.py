@@ -145,9 +145,11 @@ def sum_and_difference(up: np.ndarray, axis: int, h: float, scheme: str = "weno5
                        work: dict | None = None, eps: float | None = None
                        ) -> tuple[np.ndarray, np.ndarray]:
     """``D- + D+`` and ``D+ - D-`` of :func:`one_sided` (what the Lax-Friedrichs Hamiltonian
-    takes), WENO5 forms them without ``D-`` and ``D+``.
+    takes); WENO5 forms them without ``D-`` and ``D+``.
 
-    ``work`` : dict, optional
+    Parameters are those of :func:`one_sided`, plus
+
+    work : dict, optional
         Scratch buffers reused between calls (one dict per thread or process); the results
         are then views into it, valid until the next call with the same ``work`` and
         ``axis``. Same values either way.

@@ -164,8 +164,8 @@ class ControlAffineDynamics(Dynamics):
                 terms.append((mid, c))
             if rad != 0:
                 terms.append((rad if maximize else -rad, np.abs(c)))
-        shape = np.broadcast_shapes(*(np.shape(v) for v in (*x, *p)))
-        h = np.zeros(shape) if out is None else out
+        h = out if out is not None else np.zeros(
+            np.broadcast_shapes(*(np.shape(v) for v in (*x, *p))))
         if not terms:
             h[...] = 0.0
             return h
