@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import lfilter
 
+from sysid.errors import ModelError
 from sysid.logs import FlightLog, LogError
-from sysid.models import FRONT, ModelError, PitchModel
+from sysid.models import FRONT, PitchModel
 from sysid.preprocess import Prepared, concat, derivative, lowpass, resample
 
 COEFFS: tuple[str, ...] = ("M0", "M1", "M2")

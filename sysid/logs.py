@@ -32,16 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from sysid.errors import LogError
 from sysid.models import UQ_SIGNS
 
 INPUTS: tuple[str, ...] = ("rpm", "motor")
 FORMATS: tuple[str, ...] = ("csv", "blackbox")
 BLACKBOX_SUFFIXES: tuple[str, ...] = (".bbl", ".bfl", ".txt")
 CSV_REQUIRED: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4")
-
-
-class LogError(ValueError):
-    """A flight log cannot be used: unreadable, truncated, missing fields, bad time or NaNs."""
 
 
 @dataclass(frozen=True)

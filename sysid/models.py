@@ -17,11 +17,15 @@ from __future__ import annotations
 
 import math
 import sys
+import warnings
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+from sysid.errors import ModelError
+from sysid.files import regular_input
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -36,8 +40,19 @@ UQ_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 FRONT = np.array([False, True, False, True])
 
 
-class ModelError(ValueError):
-    """A model file or model parameter is invalid; the message names field, value and rule."""
+#: plausible ranges of model parameters (SI); values outside are refused as typos or unit errors
+PLAUSIBLE = {
+    "I_yy": (1e-7, 100.0),            # kg m^2 (1 = per-unit-inertia convention)
+    "tau_s": (1e-4, 10.0),            # s
+    "rotor_max_eRPM": (1.0, 1e6),     # eRPM
+    "accel": (1e-2, 1e6),             # |bang angular acceleration| [rad/s^2]
+}
+#: an untrimmed hover: |M_y(hover)| above this fraction of the smaller bang moment warns
+TRIM_TOLERANCE = 0.01
+
+
+class UntrimmedHoverWarning(UserWarning):
+    """The hover speeds of a model leave a pitching moment: hover is not an equilibrium."""
 
 
 def _check(cond: bool, name: str, value: object, rule: str) -> None:
@@ -46,6 +61,8 @@ def _check(cond: bool, name: str, value: object, rule: str) -> None:
 
 
 def _finite(name: str, value: float) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise ModelError(f"{name} = {value!r} is invalid: must be a number, not a boolean")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -97,11 +114,6 @@ class LumpedModel:
         tau = _finite("tau", self.tau)
         _check(tau > 0.0, "tau", tau, "must be > 0 s (use the no-lag double integrator instead)")
 
-    @property
-    def no_lag(self) -> DoubleIntegrator:
-        """The same bounds without the lag (tau -> 0)."""
-        return DoubleIntegrator(self.u_lo, self.u_hi)
-
 
 @dataclass(frozen=True)
 class PitchModel:
@@ -121,9 +133,23 @@ class PitchModel:
     rotor_min_eRPM, rotor_max_eRPM : float
         Rotor speed and command limits [eRPM].
     covariance : 3x3 tuple or None
-        Parameter covariance of (M0, M1, M2), if known.
-    actuator : str
-        Label of the tau set ("default", "updated", "none" or "file").
+        Parameter covariance of (M0, M1, M2) [N^2 m^2, ...], if known; symmetric positive
+        semidefinite.
+    actuator : str or None
+        Provenance of ``tau_s``: ``"default"`` or ``"updated"`` (the thesis sets), ``"file"``
+        (a model file's own), ``"none"`` (no lag) or ``"custom"`` (given in code). ``None``
+        (the default) derives it: ``"none"`` without ``tau_s``, else ``"custom"``.
+
+    Sequences are stored as tuples (the model is hashable). A hover whose moment exceeds
+    :data:`TRIM_TOLERANCE` of the smaller bang moment warns with :class:`UntrimmedHoverWarning`.
+    Values outside :data:`PLAUSIBLE` raise :class:`ModelError`.
+
+    Examples
+    --------
+    >>> m = PitchModel("demo", I_yy=0.001, M0=0.0, M1=1e-4, M2=1e-4,
+    ...                hover_eRPM=[1000, 1000, 1000, 1000], tau_s=[0.03] * 4)
+    >>> m.actuator, m.hover_eRPM
+    ('custom', (1000.0, 1000.0, 1000.0, 1000.0))
     """
 
     name: str
@@ -136,12 +162,30 @@ class PitchModel:
     rotor_min_eRPM: float = 200.0
     rotor_max_eRPM: float = 2100.0
     covariance: tuple[tuple[float, ...], ...] | None = field(default=None, compare=False)
-    actuator: str = "none"
+    actuator: str | None = None
 
     def __post_init__(self) -> None:
-        _check(self.I_yy > 0 and math.isfinite(self.I_yy), "I_yy", self.I_yy, "must be > 0 kg m^2")
-        for k in ("M0", "M1", "M2"):
-            _finite(k, getattr(self, k))
+        for k in ("I_yy", "M0", "M1", "M2", "rotor_min_eRPM", "rotor_max_eRPM"):
+            object.__setattr__(self, k, _finite(k, getattr(self, k)))
+        _check(self.I_yy > 0, "I_yy", self.I_yy, "must be > 0 kg m^2")
+        lo_i, hi_i = PLAUSIBLE["I_yy"]
+        _check(lo_i <= self.I_yy <= hi_i, "I_yy", self.I_yy,
+               f"implausible: expected {lo_i:g} to {hi_i:g} kg m^2")
+        _check(isinstance(self.hover_eRPM, (list, tuple, np.ndarray)), "hover_eRPM",
+               self.hover_eRPM, "needs a sequence of 4 values")
+        object.__setattr__(self, "hover_eRPM", tuple(
+            _finite(f"hover_eRPM[{i}]", w) for i, w in enumerate(self.hover_eRPM)))
+        if self.tau_s is not None:
+            _check(isinstance(self.tau_s, (list, tuple, np.ndarray)), "tau_s", self.tau_s,
+                   "needs a sequence of 4 values (motors 1-4)")
+            object.__setattr__(self, "tau_s", tuple(
+                _finite(f"tau_s[{i}]", t) for i, t in enumerate(self.tau_s)))
+        if self.actuator is None:
+            object.__setattr__(self, "actuator", "none" if self.tau_s is None else "custom")
+        _check((self.actuator == "none") == (self.tau_s is None), "actuator", self.actuator,
+               "must be 'none' exactly when tau_s is None")
+        if self.covariance is not None:
+            object.__setattr__(self, "covariance", _covariance(self.covariance, "covariance"))
         _check(self.M1 > 0, "M1", self.M1, "must be > 0 N m/eRPM (pitch up must raise the moment)")
         _check(self.M2 > 0, "M2", self.M2, "must be > 0 N m/eRPM (Uq_minus is signed, <= 0)")
         lo = _finite("rotor_min_eRPM", self.rotor_min_eRPM)
@@ -151,14 +195,29 @@ class PitchModel:
         for i, w in enumerate(self.hover_eRPM):
             w = _finite(f"hover_eRPM[{i}]", w)
             _check(lo <= w <= hi, f"hover_eRPM[{i}]", w, f"must lie in [{lo}, {hi}] eRPM")
+        _check(hi <= PLAUSIBLE["rotor_max_eRPM"][1], "rotor_max_eRPM", hi,
+               f"implausible: expected at most {PLAUSIBLE['rotor_max_eRPM'][1]:g} eRPM")
         if self.tau_s is not None:
             _check(len(self.tau_s) == 4, "tau_s", self.tau_s, "needs 4 values (motors 1-4)")
+            t_lo, t_hi = PLAUSIBLE["tau_s"]
             for i, t in enumerate(self.tau_s):
-                t = _finite(f"tau_s[{i}]", t)
                 _check(t > 0, f"tau_s[{i}]", t, "must be > 0 s")
+                _check(t_lo <= t <= t_hi, f"tau_s[{i}]", t,
+                       f"implausible: expected {t_lo:g} to {t_hi:g} s")
         _check(self.u_lo < 0 < self.u_hi, "M0", self.M0,
                f"too large for the moment model: bang accelerations [{self.u_lo:.3g}, "
                f"{self.u_hi:.3g}] rad/s^2 must bracket 0")
+        a_lo, a_hi = PLAUSIBLE["accel"]
+        for k in ("u_lo", "u_hi"):
+            v = abs(getattr(self, k))
+            _check(a_lo <= v <= a_hi, k, getattr(self, k),
+                   f"implausible bang angular acceleration: expected |{k}| in {a_lo:g} to "
+                   f"{a_hi:g} rad/s^2 (check the units of I_yy, M0, M1, M2)")
+        bang = min(self.M0 + self.M1 * self.uq_max, self.M2 * self.uq_max - self.M0)
+        if abs(self.hover_moment) > TRIM_TOLERANCE * bang:
+            warnings.warn(f"model {self.name!r}: hover_eRPM leaves M_y = {self.hover_moment:.3g} "
+                          f"N m, above {TRIM_TOLERANCE:g} of the bang moment {bang:.3g} N m: "
+                          "hover is not an equilibrium", UntrimmedHoverWarning, stacklevel=3)
 
     # --- derived quantities -----------------------------------------------------------
     @property
@@ -268,8 +327,38 @@ def load_tau_set(actuator: str) -> tuple[float, float, float, float] | None:
     return tuple(float(t) for t in _read_toml(text, actuator)["tau_s"])
 
 
+#: keys a model file may hold (``x_c_cm`` and ``[variance]`` are informational)
+MODEL_KEYS = ("name", "I_yy", "M0", "M1", "M2", "hover_eRPM", "tau_s", "rotor_min_eRPM",
+              "rotor_max_eRPM", "covariance", "variance", "x_c_cm", "inertia_convention")
+
+
+def _covariance(cov, origin: str) -> tuple[tuple[float, ...], ...]:
+    """A 3x3 symmetric positive semidefinite covariance as nested tuples, else ModelError."""
+    try:
+        c = np.asarray(cov, dtype=float)
+    except (TypeError, ValueError):
+        raise ModelError(f"{origin}: covariance matrix is invalid: needs a 3x3 matrix of "
+                         "numbers") from None
+    if c.shape != (3, 3) or not np.all(np.isfinite(c)):
+        raise ModelError(f"{origin}: covariance matrix is invalid: needs a finite 3x3 matrix "
+                         f"(order M0, M1, M2), got shape {c.shape}")
+    scale = np.max(np.abs(c)) or 1.0
+    if not np.allclose(c, c.T, rtol=1e-9, atol=1e-12 * scale):
+        raise ModelError(f"{origin}: covariance matrix is invalid: not symmetric")
+    if np.linalg.eigvalsh(0.5 * (c + c.T)).min() < -1e-9 * scale:
+        raise ModelError(f"{origin}: covariance matrix is invalid: not positive semidefinite")
+    return tuple(tuple(float(x) for x in row) for row in c)
+
+
 def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
-    """Build a :class:`PitchModel` from a parsed model file (see the shipped TOML files)."""
+    """Build a :class:`PitchModel` from a parsed model file (see the shipped TOML files).
+
+    Unknown keys raise :class:`ModelError` naming the allowed ones (:data:`MODEL_KEYS`).
+    """
+    unknown = sorted(set(d) - set(MODEL_KEYS))
+    if unknown:
+        raise ModelError(f"{origin}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
+                         f"{', '.join(MODEL_KEYS)}")
     required = ("I_yy", "M0", "M1", "M2", "hover_eRPM")
     for k in required:
         if k not in d:
@@ -281,15 +370,12 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
     if tau is not None and (not isinstance(tau, list) or len(tau) != 4):
         raise ModelError(f"{origin}: tau_s = {tau!r} is invalid: needs a list of 4 values")
     cov_table = d.get("covariance", {})
-    if not isinstance(cov_table, dict):
+    if not isinstance(cov_table, dict) or set(cov_table) - {"matrix"}:
         raise ModelError(f"{origin}: covariance = {cov_table!r} is invalid: needs a table "
-                         "[covariance] with matrix = [[...], [...], [...]]")
+                         "[covariance] with only matrix = [[...], [...], [...]]")
     cov = cov_table.get("matrix")
     if cov is not None:
-        c = np.asarray(cov, dtype=float)
-        if c.shape != (3, 3) or not np.all(np.isfinite(c)):
-            raise ModelError(f"{origin}: covariance.matrix is invalid: needs a finite 3x3 matrix")
-        cov = tuple(tuple(float(x) for x in row) for row in c)
+        cov = _covariance(cov, origin)
     try:
         return PitchModel(
             name=str(d.get("name", origin)),
@@ -309,7 +395,7 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
         raise ModelError(f"{origin}: {exc}") from None
 
 
-def load_model(spec: str | Path, actuator: str | None = "default") -> PitchModel:
+def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
     """Load a thesis configuration by name or a model TOML file by path.
 
     Parameters
@@ -317,8 +403,13 @@ def load_model(spec: str | Path, actuator: str | None = "default") -> PitchModel
     spec : str or Path
         One of :data:`CONFIG_NAMES`, or a path to a model file in the same schema.
     actuator : {"default", "updated", "none"} or None
-        Tau set to use. ``None`` keeps the file's own ``tau_s`` (or ``"default"`` when the file
-        has none).
+        Tau set to use. ``None`` (the default, as in the CLI) keeps the file's own ``tau_s``
+        (provenance ``"file"``), or uses ``"default"`` when the file has none.
+
+    Raises
+    ------
+    ModelError
+        Unknown name, unreadable or invalid file (the message names the field and the rule).
 
     Examples
     --------
@@ -336,6 +427,10 @@ def load_model(spec: str | Path, actuator: str | None = "default") -> PitchModel
             raise ModelError(f"unknown model {spec_s!r}: use one of {', '.join(CONFIG_NAMES)} "
                              "or a path to a model .toml file")
         try:
+            regular_input(path, "model file")
+        except ValueError as exc:
+            raise ModelError(str(exc)) from None
+        try:
             text = path.read_text()
         except OSError as exc:
             raise ModelError(f"cannot read model file {spec_s}: {exc.strerror}") from None
@@ -346,5 +441,25 @@ def load_model(spec: str | Path, actuator: str | None = "default") -> PitchModel
 
 
 def builtin_models(actuator: str = "default") -> list[PitchModel]:
-    """The five thesis configurations, aft to forward."""
+    """The five thesis configurations, aft to forward, with the tau set ``actuator``."""
     return [load_model(n, actuator) for n in CONFIG_NAMES]
+
+
+def as_lumped(model: PitchModel | LumpedModel | DoubleIntegrator) -> LumpedModel | DoubleIntegrator:
+    """The model as the solvers of SPEC 1.3 take it, converting a :class:`PitchModel`.
+
+    A pitch model becomes its lumped model with its mean lag (:meth:`PitchModel.lumped`), or
+    the asymmetric double integrator without a lag; a lumped model or double integrator is
+    returned as it is.
+
+    Raises
+    ------
+    TypeError
+        For anything else, naming the accepted types.
+    """
+    if isinstance(model, PitchModel):
+        return model.lumped()
+    if isinstance(model, (LumpedModel, DoubleIntegrator)):
+        return model
+    raise TypeError(f"expected a PitchModel, LumpedModel or DoubleIntegrator, got "
+                    f"{type(model).__name__}")

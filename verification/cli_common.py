@@ -1,4 +1,5 @@
-"""Shared pieces of the `sfe` subcommands: argument types, model options, output, progress."""
+"""Shared pieces of the `sfe` subcommands: argument types, model options, work limits, output,
+progress."""
 
 from __future__ import annotations
 
@@ -7,14 +8,15 @@ import math
 import sys
 from collections.abc import Iterable
 
+from sysid.errors import InputError, WorkSizeError
 from sysid.models import ACTUATOR_SETS, PitchModel, load_model
 from verification.io import dumps
 
+__all__ = ["InputError", "WorkSizeError", "Parser", "add_limit_args", "check_work"]
 
-class UserError(ValueError):
-    """A mistake in the user's input; the CLI prints it as one line and exits with status 2."""
-
-
+#: default work limits; ``--max-memory-gb`` and ``--max-steps`` raise them
+MAX_MEMORY_GB = 4.0
+MAX_STEPS = 5e9
 class Parser(argparse.ArgumentParser):
     """ArgumentParser whose errors are one line on stderr and status 2."""
 
@@ -34,6 +36,7 @@ def _number(text: str) -> float:
 
 
 def finite_float(text: str) -> float:
+    """A finite float (argparse type)."""
     return _number(text)
 
 
@@ -71,6 +74,47 @@ def add_model_args(p: argparse.ArgumentParser, multiple: bool = False) -> None:
     p.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
                    help="rotor lag set; none = no actuator dynamics (default: the model file's "
                    "own tau_s, else default)")
+
+
+def add_limit_args(p: argparse.ArgumentParser) -> None:
+    """``--max-memory-gb`` and ``--max-steps``: the limits :func:`check_work` enforces."""
+    g = p.add_argument_group("work limits")
+    g.add_argument("--max-memory-gb", type=positive_float, default=MAX_MEMORY_GB,
+                   help=f"refuse work whose arrays need more memory [GB] ({MAX_MEMORY_GB:g})")
+    g.add_argument("--max-steps", type=positive_float, default=MAX_STEPS,
+                   help="refuse work of more elementary steps (state updates, grid-node "
+                   f"updates, solver evaluations) than this ({MAX_STEPS:.0e})")
+
+
+def check_work(args, what: str, *, memory_bytes: float = 0.0, steps: float = 0.0) -> None:
+    """Refuse work beyond the limits of ``args`` before any of it is allocated or run.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments carrying ``max_memory_gb`` and ``max_steps`` (see
+        :func:`add_limit_args`; every ``sfe`` command has them).
+    what : str
+        What the work is, for the message, e.g. ``"1000 trajectories x 1e7 steps"``.
+    memory_bytes : float
+        Peak memory the work's arrays need [bytes].
+    steps : float
+        Elementary steps it runs (trajectory-steps, grid-node updates, ...).
+
+    Raises
+    ------
+    WorkSizeError
+        With one line giving the size, the limit and the option that raises it.
+    """
+    mem_gb = float(memory_bytes) / 1e9
+    limit_gb = getattr(args, "max_memory_gb", MAX_MEMORY_GB)
+    if not math.isfinite(mem_gb) or mem_gb > limit_gb:
+        raise WorkSizeError(f"{what} needs about {mem_gb:.3g} GB of memory, above the limit "
+                            f"{limit_gb:g} GB (raise it with --max-memory-gb)")
+    limit_steps = getattr(args, "max_steps", MAX_STEPS)
+    if not math.isfinite(float(steps)) or steps > limit_steps:
+        raise WorkSizeError(f"{what} is {float(steps):.3g} steps, above the limit "
+                            f"{limit_steps:.3g} (raise it with --max-steps)")
 
 
 def add_output_args(p: argparse.ArgumentParser, out: bool = True) -> None:

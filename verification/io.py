@@ -1,24 +1,60 @@
-"""Atomic result writers: a file appears complete or not at all (temp file + rename)."""
+"""Result writers: a file appears complete or not at all, and a command's set of files appears
+together with its manifest.
+
+* ``write_*`` write one file atomically (temp file + rename), with the permissions the umask
+  gives, and refuse to replace anything that is not a regular file (a device, FIFO, directory).
+* :func:`staged` collects a command's outputs in a hidden staging directory inside ``--out`` and
+  moves them in only when all were written; ``sfe-manifest.json`` is removed first and written
+  last, so a reader that finds the manifest finds the complete set it lists.
+* :func:`safe_name` turns user data (model names) into file names that stay inside ``--out``.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import math
 import os
+import re
+import shutil
+import sys
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 import numpy as np
 
+from sysid.errors import InputError
+from sysid.files import check_output_target
+
+MANIFEST = "sfe-manifest.json"
+_STAGING_PREFIX = ".sfe-staging-"
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_FILE_MODE = 0o666 & ~_umask()
+
 
 def write_bytes(path: Path, data: bytes) -> Path:
-    path = Path(path)
+    """Write ``data`` to ``path`` atomically; returns ``path``.
+
+    Raises
+    ------
+    InputError
+        If ``path`` exists and is not a regular file.
+    """
+    path = check_output_target(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, _FILE_MODE)
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
         os.replace(tmp, path)
@@ -27,6 +63,71 @@ def write_bytes(path: Path, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def safe_name(text: str) -> str:
+    """``text`` as one file-name component: only letters, digits, ``.``, ``_``, ``-``.
+
+    >>> safe_name("x/../../../escaped")
+    'x_.._.._.._escaped'
+    """
+    name = re.sub(r"[^A-Za-z0-9._-]", "_", str(text)).lstrip(".")
+    return name or "_"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def staged(out: str | Path) -> Iterator[Path]:
+    """Stage a command's outputs and move them into ``out`` together.
+
+    Yields a staging directory (inside ``out``, so the moves are renames); write every output
+    there with the ``write_*`` functions, under the relative names it should have in ``out``.
+    On success the old manifest is removed, every staged file is renamed into ``out``, and the
+    new manifest is written last. On any exception (Ctrl-C included) the staging directory is
+    removed and ``out`` keeps what it had. Staging directories left by killed runs are removed.
+
+    Raises
+    ------
+    InputError
+        If ``out`` is empty, or a target name exists as something other than a regular file
+        (checked for every file before any is moved).
+    """
+    if str(out).strip() == "":
+        raise InputError("--out is empty: give a directory")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    for old in out.glob(_STAGING_PREFIX + "*"):
+        pid = old.name[len(_STAGING_PREFIX):].split("-")[0]
+        if pid.isdigit() and not _pid_alive(int(pid)):
+            shutil.rmtree(old, ignore_errors=True)
+    stage = Path(tempfile.mkdtemp(prefix=f"{_STAGING_PREFIX}{os.getpid()}-", dir=out))
+    try:
+        yield stage
+        files = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
+        for rel in files:
+            check_output_target(out / rel)
+            if (out / rel).parent.exists() and not (out / rel).parent.is_dir():
+                raise InputError(f"output {out / rel.parent} exists and is not a directory")
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(out / MANIFEST)
+        for rel in files:
+            (out / rel).parent.mkdir(parents=True, exist_ok=True)
+            os.replace(stage / rel, out / rel)
+        write_json(out / MANIFEST, {"complete": True, "command": sys.argv,
+                                    "files": [str(r) for r in files]})
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _plain(obj):

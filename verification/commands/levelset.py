@@ -16,7 +16,7 @@ import numpy as np
 
 from reach.geometry import area_error_pct, underestimate_pct
 from verification.cli_common import (
-    UserError,
+    InputError,
     add_output_args,
     finite_float,
     int_at_least,
@@ -72,10 +72,10 @@ def compare(estimate, reference) -> dict:
 def _bounds(args) -> tuple[float, float, str]:
     if args.system == "double-integrator":
         if args.model is not None:
-            raise UserError("--model is only used with --system quad-nolag")
+            raise InputError("--model is only used with --system quad-nolag")
         return -1.0, 1.0, "double integrator, u in [-1, 1]"
     if args.model is None:
-        raise UserError("--system quad-nolag needs --model (aft, half-aft, neutral, "
+        raise InputError("--system quad-nolag needs --model (aft, half-aft, neutral, "
                         "half-forward, forward or a model .toml)")
     from sysid.models import load_model
 
@@ -94,9 +94,9 @@ def run(args) -> None:
 
     lo, hi = args.domain
     if not lo < hi:
-        raise UserError(f"--domain {lo:g} {hi:g} is invalid: need LO < HI")
+        raise InputError(f"--domain {lo:g} {hi:g} is invalid: need LO < HI")
     if not (lo < -args.target_radius and hi > args.target_radius):
-        raise UserError(f"--domain [{lo:g}, {hi:g}] must contain the target disk "
+        raise InputError(f"--domain [{lo:g}, {hi:g}] must contain the target disk "
                         f"of radius {args.target_radius:g} around the origin")
     u_lo, u_hi, label = _bounds(args)
     grid = Grid.from_bounds(lo, hi, args.grid, ndim=2)
@@ -145,7 +145,7 @@ def run(args) -> None:
 
 
 def _bad_cfl(cfl: float) -> float:
-    raise UserError(f"--cfl {cfl:g} is invalid: must lie in (0, 1]")
+    raise InputError(f"--cfl {cfl:g} is invalid: must lie in (0, 1]")
 
 
 def _write_outputs(args, grid, values, est, ref, result, label) -> None:

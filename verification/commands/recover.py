@@ -11,7 +11,7 @@ from ocp.lumped import min_time, model_flow
 from reach.recovery import SAFE_Q, SAFE_THETA, in_box, return_times
 from sysid.models import LumpedModel, load_model
 from verification.cli_common import (
-    UserError,
+    InputError,
     add_model_args,
     add_output_args,
     emit,
@@ -66,7 +66,7 @@ def run(args) -> None:
     for name, value, limit in (("--theta", args.theta, 1e6), ("--q", args.q, 1e6),
                                ("--a", args.a, 1e6)):
         if abs(value) > limit:
-            raise UserError(f"{name} {value:g} is out of range: |{name[2:]}| <= {limit:g}")
+            raise InputError(f"{name} {value:g} is out of range: |{name[2:]}| <= {limit:g}")
     th, q, a = np.radians(args.theta), np.radians(args.q), args.a
     t0 = time.perf_counter()
     out = {"method": args.method, "model": model.name, "actuator": model.actuator,
@@ -74,7 +74,7 @@ def run(args) -> None:
     if args.method == "analytic":
         sol = min_time(lumped, th, q, a, wraps=1)
         if not np.isfinite(sol.time[0]):
-            raise UserError(f"no finite minimum time for theta = {args.theta:g} deg, q = "
+            raise InputError(f"no finite minimum time for theta = {args.theta:g} deg, q = "
                             f"{args.q:g} deg/s, a = {args.a:g} rad/s^2 (state out of range)")
         arc_u, arc_t = sol.arc_u[0], sol.arc_t[0]
         k = int(sol.wrap[0])

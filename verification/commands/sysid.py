@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from verification.cli_common import (
-    UserError,
+    InputError,
     add_output_args,
     emit,
     int_at_least,
@@ -429,7 +429,7 @@ def run_stepwise(args) -> None:
     log = _read(args)
     prep = prepare(log, _prep_config(args))
     if prep.train and sum(hi - lo for lo, hi in prep.train) < 20:
-        raise UserError("too few training samples for stepwise regression")
+        raise InputError("too few training samples for stepwise regression")
     res = stepwise_moment(prep, args.max_order, args.max_terms)
     m = res.fit.metrics
     out = {"terms": res.terms, "n_terms": len(res.terms), "stop_reason": res.stop_reason,

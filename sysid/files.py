@@ -1,0 +1,56 @@
+"""Checks on files named by the user: inputs must be regular files, never devices or FIFOs."""
+
+from __future__ import annotations
+
+import os
+import stat
+from pathlib import Path
+
+from sysid.errors import InputError
+
+__all__ = ["regular_input", "check_output_target"]
+
+
+def regular_input(path: str | Path, what: str = "file") -> Path:
+    """``path`` as a :class:`~pathlib.Path` if it is an existing regular file.
+
+    Uses ``stat`` only (never opens), so a FIFO is refused instead of blocking the reader.
+
+    Raises
+    ------
+    InputError
+        If the path does not exist, cannot be inspected or is not a regular file.
+    """
+    p = Path(path)
+    try:
+        mode = os.stat(p).st_mode
+    except FileNotFoundError:
+        raise InputError(f"{what} {p} does not exist") from None
+    except OSError as exc:
+        raise InputError(f"cannot read {what} {p}: {exc.strerror}") from None
+    if not stat.S_ISREG(mode):
+        raise InputError(f"{what} {p} is not a regular file")
+    return p
+
+
+def check_output_target(path: str | Path) -> Path:
+    """``path`` as a Path if it may be (re)written: absent, or an existing regular file.
+
+    Raises
+    ------
+    InputError
+        If something that is not a regular file (directory, device, FIFO, socket) is there.
+    """
+    p = Path(path)
+    try:
+        mode = os.lstat(p).st_mode
+    except FileNotFoundError:
+        return p
+    if stat.S_ISLNK(mode):
+        try:
+            mode = os.stat(p).st_mode
+        except FileNotFoundError:
+            return p
+    if not stat.S_ISREG(mode):
+        raise InputError(f"output {p} exists and is not a regular file; refusing to replace it")
+    return p
