@@ -25,7 +25,8 @@ class Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
-def _number(text: str) -> float:
+def finite_float(text: str) -> float:
+    """A finite float (argparse type)."""
     try:
         v = float(text)
     except ValueError:
@@ -35,20 +36,15 @@ def _number(text: str) -> float:
     return v
 
 
-def finite_float(text: str) -> float:
-    """A finite float (argparse type)."""
-    return _number(text)
-
-
 def positive_float(text: str) -> float:
-    v = _number(text)
+    v = finite_float(text)
     if v <= 0:
         raise argparse.ArgumentTypeError(f"{text} must be > 0")
     return v
 
 
 def nonneg_float(text: str) -> float:
-    v = _number(text)
+    v = finite_float(text)
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text} must be >= 0")
     return v
