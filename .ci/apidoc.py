@@ -24,8 +24,9 @@ import pdoc.extract
 import pdoc.render
 
 PACKAGES = ("sysid", "ocp", "reach", "verification")
-ROLE = re.compile(r":(?:py:)?(?:mod|func|class|meth|attr|data|obj|exc|const):`~?([^`<>]+?)(?:\(\))?`")
-LITERAL = re.compile(r"``?((?:%s)(?:\.\w+)+)(?:\(\))?``?" % "|".join(PACKAGES))
+ROLES = "mod|func|class|meth|attr|data|obj|exc|const"
+ROLE = re.compile(rf":(?:py:)?(?:{ROLES}):`~?([^`<>]+?)(?:\(\))?`")
+LITERAL = re.compile(rf"``?((?:{'|'.join(PACKAGES)})(?:\.\w+)+)(?:\(\))?``?")
 
 
 def _lookup(name: str, scopes: list) -> bool:
