@@ -22,10 +22,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from sysid.errors import InputError
+
+__all__ = ["brs_boundary", "feedback", "frs_boundary", "switching_curve", "switching_function",
+           "time_from_origin", "time_to_origin"]
+
 
 def _bounds(u_lo: float, u_hi: float) -> tuple[float, float]:
     if not (u_lo < 0 < u_hi):
-        raise ValueError(f"bounds [{u_lo}, {u_hi}] are invalid: need u_lo < 0 < u_hi")
+        raise InputError(f"bounds [{u_lo}, {u_hi}] are invalid: need u_lo < 0 < u_hi")
     return float(u_lo), float(u_hi)
 
 
@@ -117,7 +122,7 @@ def brs_boundary(T: float, u_lo: float = -1.0, u_hi: float = 1.0, n: int = 200) 
     """
     u_lo, u_hi = _bounds(u_lo, u_hi)
     if not T > 0:
-        raise ValueError(f"T = {T!r} is invalid: must be > 0")
+        raise InputError(f"T = {T!r} is invalid: must be > 0")
     t2 = np.linspace(0.0, T, n, endpoint=False)
     pts = []
     for u_first, u_last in ((u_lo, u_hi), (u_hi, u_lo)):

@@ -28,20 +28,31 @@ from __future__ import annotations
 import numpy as np
 
 from ocp.lumped import min_time
-from sysid.models import DoubleIntegrator, LumpedModel
+from ocp.solution import wrap_angle
+from ocp.target import DEFAULT_WRAPS
+from sysid.errors import InputError
+from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
+
+__all__ = ["ExactLaw", "LAWS", "ThesisLaw", "make_law", "thesis_surface_points",
+           "thesis_surface_q", "wrap_angle"]
+
+#: a model as the laws take it: converted with :func:`sysid.models.as_lumped`
+Model = LumpedModel | DoubleIntegrator | PitchModel
 
 
 def _tau(model: LumpedModel | DoubleIntegrator) -> float:
     return model.tau if isinstance(model, LumpedModel) else 0.0
 
 
-def thesis_surface_q(model: LumpedModel | DoubleIntegrator, theta: np.ndarray,
+def thesis_surface_q(model: Model, theta: np.ndarray,
                      a: np.ndarray | float = 0.0) -> np.ndarray:
     """Rate ``q`` [rad/s] on the thesis surface at angle ``theta`` [rad] and ``a`` [rad/s^2].
 
     Solves ``Gamma(p) - tau p = theta - tau^2 a`` for ``p = q + tau a`` (one root: the left
-    side is strictly decreasing); ``tau = 0`` gives the double-integrator curve.
+    side is strictly decreasing); ``tau = 0`` gives the double-integrator curve. A pitch
+    model is taken as its lumped model (:func:`sysid.models.as_lumped`).
     """
+    model = as_lumped(model)
     tau = _tau(model)
     lo, hi = -model.u_lo, model.u_hi
     c = np.asarray(theta, float) - tau**2 * np.asarray(a, float)
@@ -50,11 +61,12 @@ def thesis_surface_q(model: LumpedModel | DoubleIntegrator, theta: np.ndarray,
     return np.where(c <= 0, p_pos, p_neg) - tau * np.asarray(a, float)
 
 
-def thesis_surface_points(model: LumpedModel | DoubleIntegrator, a0: np.ndarray,
+def thesis_surface_points(model: Model, a0: np.ndarray,
                           t_s: np.ndarray, u: float) -> tuple[np.ndarray, np.ndarray]:
-    """Parametric thesis surface: ``(theta0, q0)`` [rad, rad/s] from which the bang ``u`` for
-    ``t_s`` [s] followed by trim ends at rest at the origin, for initial ``a0`` [rad/s^2]."""
-    tau = _tau(model)
+    """Parametric thesis surface: ``(theta0, q0)`` [rad, rad/s] from which the bang ``u``
+    [rad/s^2] for ``t_s`` [s] followed by trim ends at rest at the origin, for initial ``a0``
+    [rad/s^2]. A pitch model is taken as its lumped model."""
+    tau = _tau(as_lumped(model))
     t_s = np.asarray(t_s, float)
     p0 = -u * t_s
     y0 = 0.5 * u * t_s**2
@@ -67,7 +79,8 @@ class ThesisLaw:
 
     Parameters
     ----------
-    model : LumpedModel or DoubleIntegrator
+    model : LumpedModel, DoubleIntegrator or PitchModel
+        A pitch model is taken as its lumped model (:func:`sysid.models.as_lumped`).
     dt : float
         Control step [s] (sets the margin).
     margin : float
@@ -79,14 +92,19 @@ class ThesisLaw:
 
     name = "thesis"
 
-    def __init__(self, model: LumpedModel | DoubleIntegrator, dt: float, margin: float = 2.0,
+    def __init__(self, model: Model, dt: float, margin: float = 2.0,
                  wrap: bool = True) -> None:
         if not margin >= 0:
-            raise ValueError(f"margin = {margin!r} is invalid: must be >= 0 (steps)")
-        self.model, self.dt, self.margin, self.wrap = model, float(dt), float(margin), wrap
+            raise InputError(f"margin = {margin!r} is invalid: must be >= 0 (steps)")
+        if not dt > 0:
+            raise InputError(f"dt = {dt!r} is invalid: must be > 0 s")
+        self.model, self.dt, self.margin, self.wrap = as_lumped(model), float(dt), \
+            float(margin), wrap
 
     def classify(self, theta, q, a=0.0) -> np.ndarray:
-        """+1 above the surface (pitch down), -1 below (pitch up), 0 within the margin."""
+        """+1 above the surface (pitch down), -1 below (pitch up), 0 within the margin.
+
+        ``theta`` [rad], ``q`` [rad/s], ``a`` [rad/s^2], arrays (n,)."""
         m = self.model
         if self.wrap:
             theta = wrap_angle(theta)
@@ -97,6 +115,7 @@ class ThesisLaw:
         return np.where(d > band, 1, np.where(d < -band, -1, 0))
 
     def __call__(self, theta, q, a=0.0) -> np.ndarray:
+        """Commanded acceleration (n,) [rad/s^2] at states ``theta, q, a`` (n,) [SI]."""
         m = self.model
         side = self.classify(theta, q, a)
         bang = np.where(side > 0, m.u_lo, m.u_hi)
@@ -122,11 +141,13 @@ class ExactLaw:
 
     Parameters
     ----------
-    model : LumpedModel or DoubleIntegrator
+    model : LumpedModel, DoubleIntegrator or PitchModel
+        A pitch model is taken as its lumped model (:func:`sysid.models.as_lumped`).
     dt : float
         Control step [s].
     wraps : int
-        Angle wraps ``2 pi k``, ``|k| <= wraps``, considered by the solver.
+        Angle wraps ``2 pi k``, ``|k| <= wraps``, considered by the solver (default
+        :data:`ocp.target.DEFAULT_WRAPS`).
     replan : float, optional
         Re-plan period [s] used by the closed-loop simulation (>= dt). Default: every step for
         the double integrator (closed form, cheap), 5 ms for the lumped model (measured: the
@@ -135,12 +156,15 @@ class ExactLaw:
 
     name = "optimal"
 
-    def __init__(self, model: LumpedModel | DoubleIntegrator, dt: float, wraps: int = 1,
+    def __init__(self, model: Model, dt: float, wraps: int = DEFAULT_WRAPS,
                  replan: float | None = None) -> None:
+        model = as_lumped(model)
         if replan is None:
             replan = max(dt, 0.005) if isinstance(model, LumpedModel) else dt
         if not replan >= dt > 0:
-            raise ValueError(f"replan = {replan!r} is invalid: need replan >= dt > 0")
+            raise InputError(f"replan = {replan!r} is invalid: need replan >= dt > 0")
+        if isinstance(wraps, bool) or int(wraps) != wraps or wraps < 0:
+            raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
         self.model, self.dt, self.wraps, self.replan = model, float(dt), wraps, float(replan)
 
     def plan(self, theta, q, a=0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -159,24 +183,21 @@ class ExactLaw:
         return np.where(idx > 2, 0.0, u)
 
     def __call__(self, theta, q, a=0.0) -> np.ndarray:
+        """Commanded acceleration (n,) [rad/s^2] for the coming step from states (n,) [SI]."""
         arc_u, arc_end = self.plan(theta, q, a)
         return self.command(arc_u, arc_end, np.full(arc_u.shape[0], self.dt))
-
-
-def wrap_angle(theta: np.ndarray) -> np.ndarray:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return (np.asarray(theta, float) + np.pi) % (2 * np.pi) - np.pi
 
 
 #: recovery laws by CLI name
 LAWS = ("thesis", "optimal")
 
 
-def make_law(name: str, model: LumpedModel | DoubleIntegrator, dt: float, margin: float = 2.0,
-             wraps: int = 1) -> ThesisLaw | ExactLaw:
-    """The law ``"thesis"`` (margin in steps) or ``"optimal"`` (angle wraps) on ``model``."""
+def make_law(name: str, model: Model, dt: float, margin: float = 2.0,
+             wraps: int = DEFAULT_WRAPS) -> ThesisLaw | ExactLaw:
+    """The law ``"thesis"`` (margin in steps) or ``"optimal"`` (angle wraps, default
+    :data:`ocp.target.DEFAULT_WRAPS`) on ``model`` at the control step ``dt`` [s]."""
     if name == "thesis":
         return ThesisLaw(model, dt, margin)
     if name == "optimal":
         return ExactLaw(model, dt, wraps=wraps)
-    raise ValueError(f"law = {name!r} is invalid: choose one of {', '.join(LAWS)}")
+    raise InputError(f"law = {name!r} is invalid: choose one of {', '.join(LAWS)}")

@@ -23,7 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.double_integrator import time_to_origin
-from sysid.models import DoubleIntegrator, LumpedModel
+from ocp.solution import check_times, merge_arcs, solution_summary, switch_times_of
+from ocp.target import DEFAULT_WRAPS
+from sysid.errors import InputError
+from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
+from sysid.units import warn_if_not_si
+
+__all__ = ["ExactRecovery", "MinTimeSolution", "arc_flow", "flow", "follow_arcs", "min_time",
+           "model_flow"]
 
 #: tolerance on arc durations [s] when deciding feasibility of a root
 ARC_TOL = 1e-9
@@ -44,11 +51,14 @@ def flow(theta: np.ndarray, q: np.ndarray, a: np.ndarray, u: np.ndarray, t: np.n
     return th1, q1, a1
 
 
-def model_flow(model: LumpedModel | DoubleIntegrator, theta, q, a, u, t):
-    """Exact flow of either model under a held command ``u`` for ``t`` [s].
+def model_flow(model: LumpedModel | DoubleIntegrator | PitchModel, theta, q, a, u, t):
+    """Exact flow of either model under a held command ``u`` [rad/s^2] for ``t`` [s].
 
-    The lumped model uses :func:`flow`; the double integrator (no lag) has ``a = u``.
+    Returns ``(theta [rad], q [rad/s], a [rad/s^2])``. The lumped model uses :func:`flow`; the
+    double integrator (no lag) has ``a = u``. A :class:`~sysid.models.PitchModel` is taken as
+    its lumped model (:func:`sysid.models.as_lumped`).
     """
+    model = as_lumped(model)
     if isinstance(model, LumpedModel):
         return flow(theta, q, a, u, t, model.tau)
     t = np.asarray(t, float)
@@ -57,15 +67,137 @@ def model_flow(model: LumpedModel | DoubleIntegrator, theta, q, a, u, t):
 
 
 def follow_arcs(theta, q, a, arcs_u: np.ndarray, arcs_t: np.ndarray, tau: float):
-    """Apply arcs ``(u_k, t_k)``, shape (n, k) each, with the exact flow; returns the end state."""
+    """Apply arcs ``(u_k [rad/s^2], t_k [s])``, shape (n, k) each, with the exact lumped flow
+    of lag ``tau`` [s]; returns the end state ``(theta, q, a)`` (n,) [rad, rad/s, rad/s^2]."""
     for k in range(arcs_u.shape[-1]):
         theta, q, a = flow(theta, q, a, arcs_u[..., k], arcs_t[..., k], tau)
     return theta, q, a
 
 
+def arc_flow(model: LumpedModel | DoubleIntegrator, theta: float, q: float, a: float,
+             arc_u: np.ndarray, arc_t: np.ndarray, t: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """States and commands at times ``t`` along held arcs, by the exact flow.
+
+    Parameters
+    ----------
+    model : LumpedModel or DoubleIntegrator
+    theta, q, a : float
+        Start state [rad, rad/s, rad/s^2] (``a`` is ignored without a lag).
+    arc_u, arc_t : arrays (k,)
+        Arc commands [rad/s^2] and durations [s] (zeros allowed).
+    t : array (m,)
+        Times from the start [s], in ``[0, sum(arc_t)]``.
+
+    Returns
+    -------
+    theta, q, a, u : arrays (m,)
+        State [rad, rad/s, rad/s^2] at ``t`` and the command [rad/s^2] held from ``t`` on
+        (at the end: the last arc of positive length). Without a lag ``a = u``.
+    """
+    arc_u, arc_t = np.asarray(arc_u, float), np.asarray(arc_t, float)
+    t = np.asarray(t, float)
+    ends = np.cumsum(arc_t)
+    dur = np.clip(t[:, None] - (ends - arc_t)[None, :], 0.0, arc_t[None, :])   # (m, k)
+    th, qq, aa = (np.full(t.shape, float(v)) for v in (theta, q, a))
+    for k in range(arc_u.size):
+        th, qq, aa = model_flow(model, th, qq, aa, arc_u[k], dur[:, k])
+    positive = np.nonzero(arc_t > 0)[0]
+    last = int(positive[-1]) if positive.size else 0
+    k = np.minimum(np.searchsorted(ends, t, side="right"), last)
+    u = arc_u[k]
+    if isinstance(model, DoubleIntegrator):
+        aa = u.copy()
+    return th, qq, aa, u
+
+
+@dataclass(frozen=True)
+class ExactRecovery:
+    """The exact minimum-time recovery of one state (a :class:`ocp.RecoverySolution`).
+
+    Attributes
+    ----------
+    model : LumpedModel or DoubleIntegrator
+        The model solved.
+    x0 : tuple of float
+        Start state ``(theta [rad], q [rad/s], a [rad/s^2])``.
+    time : float
+        Minimum time [s]; NaN if no solution was found.
+    arc_u, arc_t : arrays (3,)
+        Arc commands [rad/s^2] and durations [s] (zeros allowed).
+    target_theta : float
+        Attitude reached, ``2 pi k`` [rad].
+    """
+
+    model: LumpedModel | DoubleIntegrator
+    x0: tuple[float, float, float]
+    time: float
+    arc_u: np.ndarray
+    arc_t: np.ndarray
+    target_theta: float
+
+    @property
+    def success(self) -> bool:
+        """A finite minimum time was found."""
+        return bool(np.isfinite(self.time))
+
+    @property
+    def status(self) -> str:
+        """``"exact"``, or ``"no solution"`` when the solver found none."""
+        return "exact" if self.success else "no solution"
+
+    @property
+    def arcs(self) -> tuple[tuple[float, float], ...]:
+        """Bang arcs ``(u [rad/s^2], duration [s])``, arcs <= :data:`ARC_TOL` dropped, merged."""
+        return merge_arcs(self.arc_u, self.arc_t, ARC_TOL) if self.success else ()
+
+    @property
+    def switch_times(self) -> tuple[float, ...]:
+        """Times [s] at which the command really changes."""
+        return switch_times_of(self.arcs)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """``("theta", "q", "a")``, or ``("theta", "q")`` without a lag."""
+        return ("theta", "q") if isinstance(self.model, DoubleIntegrator) else ("theta", "q", "a")
+
+    def trajectory(self, t=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The optimal trajectory by the exact flow of the arcs.
+
+        Parameters
+        ----------
+        t : array (m,), optional
+            Times from the start [s] within ``[0, time]``; default 201 uniform times.
+
+        Returns
+        -------
+        times : (m,) [s]
+        states : (m, nx) in the order of :attr:`state_names` [rad, rad/s, rad/s^2]
+        inputs : (m, 1) commanded acceleration held from each time on [rad/s^2]
+
+        Examples
+        --------
+        >>> from sysid import load_model
+        >>> sol = min_time(load_model("neutral"), np.radians(30.0), np.radians(500.0))[0]
+        >>> t, x, u = sol.trajectory()
+        >>> x.shape, bool(np.allclose(x[-1], [sol.target_theta, 0.0, 0.0], atol=1e-6))
+        ((201, 3), True)
+        """
+        if not self.success:
+            raise InputError("no trajectory: the exact solver found no solution for this state")
+        t = np.linspace(0.0, self.time, 201) if t is None else check_times(t, self.time)
+        th, q, a, u = arc_flow(self.model, *self.x0, self.arc_u, self.arc_t, t)
+        states = np.column_stack([th, q] if len(self.state_names) == 2 else [th, q, a])
+        return t, states, u[:, None]
+
+    def summary(self) -> dict:
+        """JSON-ready fields shared with :meth:`ocp.shooting.OcpSolution.summary`."""
+        return solution_summary(self)
+
+
 @dataclass(frozen=True)
 class MinTimeSolution:
-    """Minimum-time solutions for ``n`` states.
+    """Minimum-time solutions for ``n`` states (flat); ``sol[i]`` is one :class:`ExactRecovery`.
 
     Attributes
     ----------
@@ -73,17 +205,39 @@ class MinTimeSolution:
     arc_u : (n, 3) arc commands [rad/s^2] (``uA, uB, uA``; no-lag: ``u1, u2, u2``).
     arc_t : (n, 3) arc durations [s] (zeros allowed).
     wrap : (n,) integer-valued k (float) of the angle target ``2 pi k`` that gave the minimum.
+    model : LumpedModel or DoubleIntegrator
+        The model solved.
+    x0 : (n, 3) start states ``(theta, q, a)`` [rad, rad/s, rad/s^2].
     """
 
     time: np.ndarray
     arc_u: np.ndarray
     arc_t: np.ndarray
     wrap: np.ndarray
+    model: LumpedModel | DoubleIntegrator
+    x0: np.ndarray
 
     @property
-    def switch_times(self) -> np.ndarray:
-        """Switch times from the start (n, 2) [s]: ``t1`` and ``t1 + t2``."""
-        return np.cumsum(self.arc_t, axis=1)[:, :2]
+    def target_theta(self) -> np.ndarray:
+        """Attitude reached by each state, ``2 pi k`` [rad] (same shape as :attr:`time`)."""
+        return 2 * np.pi * self.wrap
+
+    def __len__(self) -> int:
+        return int(np.size(self.time))
+
+    def __getitem__(self, i: int) -> ExactRecovery:
+        """The solution of state ``i`` (flat index) as an :class:`ExactRecovery`."""
+        n = len(self)
+        if not -n <= int(i) < n:
+            raise IndexError(f"state {i} out of range for {n} states")
+        i = int(i) % n
+        return ExactRecovery(self.model, tuple(float(v) for v in self.x0[i]),
+                             float(np.ravel(self.time)[i]), self.arc_u.reshape(-1, 3)[i],
+                             self.arc_t.reshape(-1, 3)[i], float(np.ravel(self.target_theta)[i]))
+
+    def trajectory(self, t=None, i: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Trajectory of state ``i``: see :meth:`ExactRecovery.trajectory`."""
+        return self[i].trajectory(t)
 
     def switches(self, i: int = 0, min_arc: float = ARC_TOL) -> list[float]:
         """Times [s] at which state ``i``'s command really changes.
@@ -91,22 +245,15 @@ class MinTimeSolution:
         Arcs no longer than ``min_arc`` [s] are dropped and neighbours with the same command
         merged, so a zero-length first arc (a state on the switching surface) is no switch.
         """
-        merged: list[list[float]] = []
-        for u, t in zip(self.arc_u[i], self.arc_t[i]):
-            if t <= min_arc:
-                continue
-            if merged and merged[-1][0] == u:
-                merged[-1][1] += t
-            else:
-                merged.append([float(u), float(t)])
-        return [float(e) for e in np.cumsum([t for _, t in merged])[:-1]]
+        arcs = merge_arcs(self.arc_u.reshape(-1, 3)[i], self.arc_t.reshape(-1, 3)[i], min_arc)
+        return list(switch_times_of(arcs))
 
     @property
     def first_u(self) -> np.ndarray:
         """Command of the first arc of positive length (n,) [rad/s^2]."""
         pos = self.arc_t > ARC_TOL
-        idx = np.where(pos.any(axis=1), np.argmax(pos, axis=1), 0)
-        return np.take_along_axis(self.arc_u, idx[:, None], axis=1)[:, 0]
+        idx = np.where(pos.any(axis=-1), np.argmax(pos, axis=-1), 0)
+        return np.take_along_axis(self.arc_u, idx[..., None], axis=-1)[..., 0]
 
 
 def _pattern_terms(T, y0, p0, a0, uA, uB, tau):
@@ -209,39 +356,55 @@ def _solve_nolag(theta, q, model: DoubleIntegrator):
     return t, arc_u, arc_t
 
 
-def min_time(model: LumpedModel | DoubleIntegrator, theta: np.ndarray, q: np.ndarray,
-             a: np.ndarray | float = 0.0, wraps: int = 0, n_grid: int = 16) -> MinTimeSolution:
-    """Exact minimum time to the origin (hover) for many states.
+def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarray,
+             q: np.ndarray, a: np.ndarray | float = 0.0, wraps: int = DEFAULT_WRAPS,
+             n_grid: int = 16) -> MinTimeSolution:
+    """Exact minimum time to hover for many states (SI units throughout).
 
     Parameters
     ----------
-    model : LumpedModel or DoubleIntegrator
-        Lagged model, or the no-lag double integrator (``a`` is then ignored).
+    model : LumpedModel, DoubleIntegrator or PitchModel
+        Lagged model, or the no-lag double integrator (``a`` is then ignored). A
+        :class:`~sysid.models.PitchModel` is solved as its lumped model with its mean lag
+        (:func:`sysid.models.as_lumped`); anything else raises TypeError.
     theta, q, a : arrays (n,) or scalars
-        Pitch angle [rad], rate [rad/s], angular acceleration [rad/s^2].
+        Pitch angle [rad], rate [rad/s], angular acceleration [rad/s^2] (broadcast).
     wraps : int
-        0: the target is ``theta = 0``. Otherwise minimize over the targets ``2 pi (k0 + k)``,
-        ``|k| <= wraps``, with ``2 pi k0`` the multiple nearest to ``theta``.
+        Angle wraps searched (default :data:`ocp.target.DEFAULT_WRAPS`): the target attitude
+        is the fastest of ``2 pi (k0 + k)``, ``|k| <= wraps``, with ``2 pi k0`` the multiple
+        nearest to ``theta``; 0 targets ``theta = 0`` itself.
     n_grid : int
         Points of the root-bracketing grid in ``T`` per widening step.
 
     Returns
     -------
     MinTimeSolution
+        ``time`` [s], arcs, the wrap ``k`` of each target; ``sol[i]`` is state ``i``'s
+        :class:`ExactRecovery` with its ``trajectory()``.
+
+    Raises
+    ------
+    InputError
+        If a state is not finite or ``wraps`` is not an integer >= 0.
 
     Examples
     --------
     >>> from sysid import load_model
-    >>> sol = min_time(load_model("neutral").lumped(), np.radians([30.0]), np.radians([-200.0]))
-    >>> bool(0.1 < sol.time[0] < 0.5)
-    True
+    >>> sol = min_time(load_model("neutral"), np.radians(30.0), np.radians(500.0), wraps=0)
+    >>> round(float(sol.time[0]), 3)                 # with the mean rotor lag
+    0.193
     """
+    model = as_lumped(model)
+    if isinstance(wraps, bool) or int(wraps) != wraps or wraps < 0:
+        raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
+    wraps = int(wraps)
     theta, q, a = (np.atleast_1d(np.asarray(v, float)) for v in np.broadcast_arrays(theta, q, a))
     shape = theta.shape
     theta, q, a = theta.ravel(), q.ravel(), a.ravel()
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(a))):
-        raise ValueError("states must be finite (theta, q, a)")
+        raise InputError("states must be finite (theta, q, a)")
     lag = isinstance(model, LumpedModel)
+    warn_if_not_si("min_time", theta=theta, q=q, a=a if lag else None)
     tau = model.tau if lag else 0.0
     # with wraps, search the targets nearest the attitude: 2 pi (k0 + k), |k| <= wraps
     k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
@@ -265,5 +428,6 @@ def min_time(model: LumpedModel | DoubleIntegrator, theta: np.ndarray, q: np.nda
             better = tk < t[idx]
             sel = idx[better]
             t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k0[sel] + k
+    x0 = np.column_stack([theta, q, a if lag else np.zeros_like(a)])
     return MinTimeSolution(t.reshape(shape), au.reshape(shape + (3,)),
-                           at.reshape(shape + (3,)), kk.reshape(shape))
+                           at.reshape(shape + (3,)), kk.reshape(shape), model, x0)

@@ -5,6 +5,7 @@ from scipy.optimize import linprog
 
 from ocp.double_integrator import time_to_origin
 from ocp.lumped import flow, follow_arcs, min_time
+from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, LumpedModel, load_model
 
 
@@ -36,6 +37,7 @@ def test_arcs_reach_origin(name):
     assert np.all(sol.arc_t >= 0)
     np.testing.assert_allclose(sol.arc_t.sum(axis=1), sol.time, rtol=1e-12)
     end = np.stack(follow_arcs(th, q, a, sol.arc_u, sol.arc_t, m.tau))
+    end[0] -= sol.target_theta                      # default wraps: hover at 2 pi k
     assert np.max(np.abs(end)) < 1e-6
     # arcs alternate bounds: uA, uB, uA
     assert np.all(sol.arc_u[:, 0] == sol.arc_u[:, 2]) and np.all(sol.arc_u[:, 0] != sol.arc_u[:, 1])
@@ -73,7 +75,7 @@ def lp_min_time(x0, m, t_guess, n=300):
 def test_no_faster_control_exists():
     m = load_model("half-aft", "default").lumped()
     th, q, a = random_states(m, 12, 11)
-    sol = min_time(m, th, q, a)
+    sol = min_time(m, th, q, a, wraps=0)              # the LP targets theta = 0
     for i in range(th.size):
         t_lp = lp_min_time(np.array([th[i], q[i], a[i]]), m, sol.time[i])
         # the LP searches every piecewise-constant input on a 300-step grid: never faster,
@@ -88,7 +90,7 @@ def test_no_faster_control_on_1000_states():
     for name, n in (("neutral", 500), ("forward", 500)):
         m = load_model(name, "default").lumped()
         th, q, a = random_states(m, n, 23)
-        sol = min_time(m, th, q, a)
+        sol = min_time(m, th, q, a, wraps=0)          # the LP targets theta = 0
         for i in range(n):
             x0 = np.array([th[i], q[i], a[i]])
             assert not lp_feasible(x0, m, sol.time[i] * (1 - 1e-3), 200)
@@ -102,7 +104,7 @@ def test_converges_to_double_integrator_as_tau_vanishes():
     t_di = time_to_origin(th, q, base.u_lo, base.u_hi)[0]
     errs = []
     for tau in (1e-2, 1e-3, 1e-4):
-        sol = min_time(LumpedModel(base.u_lo, base.u_hi, tau), th, q, 0.0)
+        sol = min_time(LumpedModel(base.u_lo, base.u_hi, tau), th, q, 0.0, wraps=0)
         errs.append(np.max(np.abs(sol.time - t_di)))
     # near the switching curve the lag makes the vehicle brake ~tau late; correcting the
     # O(tau) overshoot costs O(sqrt(tau)), so the worst case converges like sqrt(tau)
@@ -113,12 +115,12 @@ def test_converges_to_double_integrator_as_tau_vanishes():
 def test_wraps_reduce_time():
     m = load_model("neutral").lumped()
     th = np.radians([190.0, -185.0, 10.0])
-    plain, wrapped = min_time(m, th, 0.0, 0.0), min_time(m, th, 0.0, 0.0, wraps=1)
+    plain, wrapped = min_time(m, th, 0.0, 0.0, wraps=0), min_time(m, th, 0.0, 0.0, wraps=1)
     assert np.all(wrapped.time <= plain.time + 1e-12)
     assert wrapped.time[0] < plain.time[0] and wrapped.wrap[0] == 1 and wrapped.wrap[1] == -1
     assert wrapped.time[2] == plain.time[2]
 
 
 def test_nonfinite_rejected():
-    with pytest.raises(ValueError, match="finite"):
+    with pytest.raises(InputError, match="finite"):
         min_time(load_model("aft").lumped(), [np.nan], [0.0])
