@@ -1,14 +1,45 @@
-"""Figures shared by the commands (matplotlib, Agg backend; degrees at the edge)."""
+"""Figures shared by the commands (matplotlib; degrees at the edge).
+
+Importing this module does not touch matplotlib's backend: pyplot is imported inside the figure
+functions, and only the CLI selects the non-interactive Agg backend (:func:`use_agg`), so a
+user's interactive session keeps its own backend.
+"""
 
 from __future__ import annotations
 
-import matplotlib
+import os
+import sys
+from typing import TYPE_CHECKING
 
-matplotlib.use("Agg")
+import numpy as np
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from shapely.geometry.base import BaseGeometry  # noqa: E402
+if TYPE_CHECKING:
+    from shapely.geometry.base import BaseGeometry
+
+__all__ = ["use_agg", "region_outline", "frs_figure", "tuning_figure", "return_time_figure",
+           "switching_curves_figure", "surface_slices_figure", "sweep_figure",
+           "return_time_map_figure"]
+
+
+def use_agg() -> None:
+    """Select matplotlib's non-interactive Agg backend (called by the ``sfe`` CLI only).
+
+    Cheap when matplotlib is not imported yet: it sets ``MPLBACKEND`` so the first import picks
+    Agg (and child processes inherit it); otherwise it switches the loaded matplotlib.
+    """
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        os.environ["MPLBACKEND"] = "Agg"
+
+
+def __getattr__(name: str):
+    # ``from verification.plots import plt`` (used by experiment modules) imports pyplot lazily
+    if name == "plt":
+        import matplotlib.pyplot as plt
+
+        return plt
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def region_outline(region: BaseGeometry) -> list[np.ndarray]:
@@ -19,6 +50,8 @@ def region_outline(region: BaseGeometry) -> list[np.ndarray]:
 
 def frs_figure(sets: list[tuple[str, np.ndarray, BaseGeometry]], title: str = ""):
     """End states and boundaries in (theta [deg], q [deg/s]); ``sets`` = (label, points, region)."""
+    import matplotlib.pyplot as plt
+
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     for i, (label, pts, region) in enumerate(sets):
         color = f"C{i}"
@@ -38,6 +71,8 @@ def frs_figure(sets: list[tuple[str, np.ndarray, BaseGeometry]], title: str = ""
 
 def tuning_figure(rows: list[dict], title: str = ""):
     """Area and extremes (mean +- std bands) against p_c (top) and N_switch (bottom)."""
+    import matplotlib.pyplot as plt
+
     keys = [("area_mean", "area_std", "area [rad^2/s]", 1.0),
             ("theta_min_mean", "theta_min_std", "theta min [deg]", np.degrees(1.0)),
             ("theta_max_mean", "theta_max_std", "theta max [deg]", np.degrees(1.0)),
@@ -71,6 +106,8 @@ def tuning_figure(rows: list[dict], title: str = ""):
 def return_time_figure(panels: list[tuple[str, np.ndarray, np.ndarray, np.ndarray]],
                        title: str = ""):
     """FRS end states coloured by return time; ``panels`` = (label, theta, q, time) [rad, s]."""
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(panels), figsize=(5.6 * len(panels), 4.6), squeeze=False)
     finite = np.concatenate([p[3][np.isfinite(p[3])] for p in panels] or [np.zeros(1)])
     vmax = float(finite.max()) if finite.size else 1.0
@@ -94,6 +131,8 @@ def return_time_figure(panels: list[tuple[str, np.ndarray, np.ndarray, np.ndarra
 
 def switching_curves_figure(models, q_max_deg: float = 2500.0):
     """No-lag switching curves ``theta = Gamma(q)`` of several pitch models (deg, deg/s)."""
+    import matplotlib.pyplot as plt
+
     from ocp.double_integrator import switching_curve
 
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
@@ -113,6 +152,8 @@ def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1
                           n: int = 241):
     """Slices at fixed ``a`` of the thesis surface (line) against the exact switching surface
     (boundary between first-arc signs of the exact solver, shaded)."""
+    import matplotlib.pyplot as plt
+
     from ocp.feedback import thesis_surface_q
     from ocp.lumped import min_time
 
@@ -143,6 +184,8 @@ def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1
 
 def sweep_figure(rows: list[dict]):
     """Area against window per model, one panel per actuator set."""
+    import matplotlib.pyplot as plt
+
     acts = list(dict.fromkeys(r["actuator"] for r in rows))
     fig, axes = plt.subplots(1, len(acts), figsize=(4.5 * len(acts), 3.8), squeeze=False)
     for ax, act in zip(axes[0], acts):
@@ -162,13 +205,19 @@ def sweep_figure(rows: list[dict]):
 
 
 def return_time_map_figure(maps: list[tuple[str, object]], T_levels, deg: bool = True):
-    """Return-time maps (pcolormesh) with BRS(T) contours; ``maps`` = (label, ReturnTimeMap)."""
+    """Return-time maps (pcolormesh) with BRS(T) contours.
+
+    ``maps`` = (label, :class:`reach.grid_brs.ReturnTimeMap`) with ``time`` (n1, n2), axis 0
+    along ``x1`` (theta); ``T_levels`` [s]; ``deg`` shows rad as degrees.
+    """
+    import matplotlib.pyplot as plt
+
     fig, axes = plt.subplots(1, len(maps), figsize=(5.4 * len(maps), 4.4), squeeze=False)
     scale = np.degrees(1.0) if deg else 1.0
     finite = [m.time[np.isfinite(m.time)] for _, m in maps]
     vmax = max((float(f.max()) for f in finite if f.size), default=1.0)
     for ax, (label, m) in zip(axes[0], maps):
-        X1, X2 = np.meshgrid(m.x1 * scale, m.x2 * scale)
+        X1, X2 = np.meshgrid(m.x1 * scale, m.x2 * scale, indexing="ij")   # time[i1, i2]
         pc = ax.pcolormesh(X1, X2, m.time, shading="auto", cmap="viridis", vmin=0, vmax=vmax)
         cs = ax.contour(X1, X2, np.nan_to_num(m.time, nan=np.inf), levels=sorted(T_levels),
                         colors="w", linewidths=0.8)

@@ -7,16 +7,18 @@ independent sets (seeds seed..seed+R-1) compared with the closed-form FRS polygo
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
 import numpy as np
 
-from reach.frs import estimate, sample
+from reach.frs import estimate, sample, sample_work
+from reach.frs_sweep import pct_change
 from reach.geometry import area_error_pct, hausdorff_normalized
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import int_at_least, progress
+from verification.cli_common import check_work, int_at_least, progress
 from verification.references import frs_polygon
 
 NAME = "frs-mc"
@@ -24,8 +26,13 @@ HELP = "MC FRS (thesis and switch samplers) vs the double-integrator closed form
 N_TRAJ = (100, 250, 500, 1000, 2000, 4000)
 WINDOWS = (1.0, 1.5, 2.0, 2.5)
 STEPS = (0.01, 0.001)
-#: the thesis' worst average area error (N_traj = 500, dt = 0.01), SPEC §6
+#: the thesis' worst average area error of its sampler (N_traj = 500, dt = 0.01 s) [%]
 THESIS_WORST_PCT = 3.84
+THESIS_WORST_AT = {"n_traj": 500, "dt_s": 0.01}
+#: vertices per arc of the closed-form reference polygon
+N_REF = 2000
+#: the thesis sampler's settings (its Table IX default)
+THESIS_PC, THESIS_NSWITCH = 0.1, 100.0
 
 
 def add_arguments(p) -> None:
@@ -41,12 +48,16 @@ def plan(args) -> dict:
 
 
 def run(args) -> dict:
+    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``."""
     cfg = plan(args)
-    di = DoubleIntegrator(-1.0, 1.0)
-    refs = {T: frs_polygon(T, n=2000) for T in cfg["T"]}
     samplers = (("thesis", "euler"), ("switch", "exact"))
     combos = [(s, sch, n, T, dt) for s, sch in samplers for n in cfg["n_traj"]
               for T in cfg["T"] for dt in cfg["dt"]]
+    sizes = [sample_work(n, T, dt, cfg["realizations"]) for _, _, n, T, dt in combos]
+    check_work(args, f"{len(combos)} sample sets x {cfg['realizations']} realizations",
+               memory_bytes=max(m for m, _ in sizes), steps=sum(st for _, st in sizes))
+    di = DoubleIntegrator(-1.0, 1.0)
+    refs = {T: frs_polygon(T, n=N_REF) for T in cfg["T"]}
     rows = []
     t_all = time.perf_counter()
     for smp, scheme, n, T, dt in progress(combos, args, desc="verify frs-mc"):
@@ -54,7 +65,7 @@ def run(args) -> dict:
         for r in range(cfg["realizations"]):
             t0 = time.perf_counter()
             s = sample(di, T, n, sampler=smp, dt=dt, scheme=scheme, seed=args.seed + r,
-                       p_c=0.1, n_switch=100.0)
+                       p_c=THESIS_PC, n_switch=THESIS_NSWITCH)
             region, _ = estimate(s, "hull")
             walls.append(time.perf_counter() - t0)
             errs.append(area_error_pct(region, refs[T]))
@@ -69,16 +80,62 @@ def run(args) -> dict:
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {**{k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
                            "seed": args.seed, "boundary": "convex hull",
-                           "thesis_sampler": {"p_c": 0.1, "n_switch_pct": 100},
-                           "reference": "closed-form FRS polygon, 4000 vertices"},
+                           "thesis_sampler": {"p_c": THESIS_PC, "n_switch_pct": THESIS_NSWITCH},
+                           "reference": f"closed-form FRS polygon, {2 * N_REF} vertices"},
               "thesis_worst_area_error_pct": THESIS_WORST_PCT}
+    result["findings"] = findings(result)
     if args.out:
         write_report(Path(args.out), result, args)
     return result
 
 
+def findings(result: dict) -> list[str]:
+    """Sentences on a result of :func:`run`, each computed from its rows.
+
+    Compares the thesis sampler with the thesis' published worst error (where this run has
+    its setting), the two samplers on equal settings, and each sampler's trend in ``n_traj``.
+    """
+    rows = result["rows"]
+    out = []
+    at = [r for r in rows if r["sampler"] == "thesis" and r["n_traj"] == THESIS_WORST_AT[
+        "n_traj"] and math.isclose(r["dt_s"], THESIS_WORST_AT["dt_s"])]
+    if at:
+        worst = max(at, key=lambda r: r["area_error_pct_mean"])
+        out.append(f"The thesis reports a worst average area error of {THESIS_WORST_PCT} % "
+                   f"for its sampler at n_traj = {THESIS_WORST_AT['n_traj']}, dt = "
+                   f"{THESIS_WORST_AT['dt_s']:g} s; this run's thesis sampler gives at most "
+                   f"{worst['area_error_pct_mean']:.3f} % there (T = {worst['T_s']:g} s), "
+                   f"{pct_change(worst['area_error_pct_mean'], THESIS_WORST_PCT):+.0f} % against "
+                   "the thesis. The thesis does not state its boundary fit or reference set.")
+    else:
+        out.append("This run has no thesis-sampler row at the thesis' setting (n_traj = "
+                   f"{THESIS_WORST_AT['n_traj']}, dt = {THESIS_WORST_AT['dt_s']:g} s), so it is "
+                   f"not compared with the thesis' {THESIS_WORST_PCT} %.")
+    key = lambda r: (r["n_traj"], r["T_s"], r["dt_s"])  # noqa: E731
+    switch = {key(r): r for r in rows if r["sampler"] == "switch"}
+    ratios = [r["area_error_pct_mean"] / switch[key(r)]["area_error_pct_mean"]
+              for r in rows if r["sampler"] == "thesis" and key(r) in switch
+              and switch[key(r)]["area_error_pct_mean"] > 0]
+    if ratios:
+        out.append(f"On the {len(ratios)} equal settings the thesis sampler's mean error is "
+                   f"{min(ratios):.3g} to {max(ratios):.3g} times the switch sampler's "
+                   f"(the switch sampler is smaller on {sum(x > 1 for x in ratios)} of them).")
+    for smp in dict.fromkeys(r["sampler"] for r in rows):
+        pairs = 0
+        down = 0
+        for T, dt in dict.fromkeys((r["T_s"], r["dt_s"]) for r in rows):
+            e = [r["area_error_pct_mean"] for r in sorted(rows, key=lambda r: r["n_traj"])
+                 if r["sampler"] == smp and r["T_s"] == T and r["dt_s"] == dt]
+            pairs += len(e) - 1
+            down += sum(b < a for a, b in zip(e, e[1:]))
+        if pairs:
+            out.append(f"{smp} sampler: the error falls with more trajectories in {down} of "
+                       f"{pairs} steps of n_traj.")
+    return out
+
+
 def figure(rows):
-    from verification.plots import plt  # Agg backend
+    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, smp in zip(axes, ("thesis", "switch")):
@@ -111,14 +168,13 @@ def write_report(out: Path, result: dict, args) -> None:
     lines = ["# MC FRS against the double-integrator closed form", "",
              "Rerun: `sfe verify frs-mc" + (" --quick" if args.quick else "")
              + f" --seed {args.seed} --out DIR`.", "",
-             "Thesis sampler: p_c = 0.1, N_switch = 100 %, semi-implicit Euler at dt (as the "
-             "thesis). Switch sampler: one switch per trajectory, exact integration. Boundary: "
-             "convex hull. Reference: the closed-form FRS polygon. Area error = "
+             f"Thesis sampler: p_c = {THESIS_PC:g}, N_switch = {THESIS_NSWITCH:g} %, "
+             "semi-implicit Euler at dt (as the thesis). Switch sampler: one switch per "
+             "trajectory, exact integration. Boundary: convex hull. Reference: the closed-form "
+             f"FRS polygon ({2 * N_REF} vertices). Seeds {args.seed} to "
+             f"{args.seed + result['settings']['realizations'] - 1}. Area error = "
              "area(A xor B) / area(B) * 100; Hausdorff distance normalized by area(B).", "",
-             f"The thesis reports a worst average area error of {THESIS_WORST_PCT} % "
-             "(N_traj = 500, dt = 0.01). Our faithful reading of its sampler gives the values "
-             "below; the thesis does not state its boundary fit or reference set, which is "
-             "the likely source of the difference. Nothing here is tuned to match it.", "",
+             *[line for f in result["findings"] for line in (f, "")],
              "![errors](frs_mc.png)", "",
              "| sampler | scheme | n_traj | T [s] | dt [s] | area error [%] | std | "
              "Hausdorff/area | wall [s] |", "|---|---|---|---|---|---|---|---|---|"]
