@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reach.levelset import Ball, Box, Grid, one_sided, pad, sublevel_polygon
-from reach.levelset.derivatives import GHOST, SCHEMES, sum_and_difference, weno_epsilon
+from reach.levelset.derivatives import FD_SCHEMES, GHOST, sum_and_difference, weno_epsilon
 from reach.levelset.integration import ORDERS, TVD_STAGES, stage_update
 
 
@@ -77,7 +77,7 @@ def test_derivatives_along_axis1_and_periodic():
     n = 64
     x = np.arange(n) * 2 * np.pi / n
     u = np.tile(np.sin(x), (5, 1))
-    for s in SCHEMES:
+    for s in FD_SCHEMES:
         g = GHOST[s]
         dm, dp = one_sided(pad(u, 1, g, g, True), 1, x[1], s)
         tol = {"first": 0.06, "eno2": 5e-3, "weno3": 5e-3, "weno5": 2e-6}[s]
@@ -94,7 +94,7 @@ def test_sum_and_difference_match_one_sided(shape, axis):
     rng = np.random.default_rng(3)
     u = rng.standard_normal(shape).cumsum(axis=axis)
     work: dict = {}
-    for s in SCHEMES:
+    for s in FD_SCHEMES:
         up = pad(u, axis, GHOST[s], GHOST[s], False)
         dm, dp = one_sided(up, axis, 0.1, s)
         for _ in range(2):                       # the second call runs on the cached plan

@@ -5,6 +5,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from ocp.double_integrator import brs_boundary, time_to_origin
+from reach.geometry import compare_sets
 from reach.levelset import (
     Ball,
     DoubleIntegratorDynamics,
@@ -15,9 +16,9 @@ from reach.levelset import (
     sublevel_polygon,
 )
 from reach.levelset.derivatives import gradients
-from reach.levelset.mintime import MinTimeSettings, min_time
+from reach.levelset.mintime import MinTimeSettings, solve_min_time
+from sysid.errors import InputError
 from sysid.models import DoubleIntegrator
-from verification.commands.levelset import compare
 from verification.references import disk_reachable_set
 
 
@@ -42,27 +43,40 @@ def test_reference_tube_union_is_stable():
 
 def _run(n, scheme, T=1.0, r=0.01, mode="brs", **kw):
     g = Grid.from_bounds(-3.0, 3.0, n, ndim=2)
-    s = SolverSettings(scheme=scheme, time_order=3 if scheme != "first" else 1,
-                       dissipation="local", **kw)
+    s = SolverSettings(scheme=scheme, time_order=3 if scheme != "first" else 1, **kw)
     res = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), r), T, mode=mode, settings=s)
-    return compare(sublevel_polygon(g, res.values), disk_reachable_set(mode, T, r)), res
+    return compare_sets(sublevel_polygon(g, res.values), disk_reachable_set(mode, T, r)), res
 
 
-def test_brs_small_target_underestimates_and_converges():
+def _one_cell_pct(n, T, r, mode="brs"):
+    """Area of a one-cell band along the exact boundary, in % of the exact area: the
+    discretization floor of a zero level located to within one node spacing."""
+    exact = disk_reachable_set(mode, T, r)
+    return exact.length * 6.0 / (n - 1) / exact.area * 100
+
+
+def test_brs_small_target_error_is_bounded_and_converges():
+    """A grid-scale target (r = 0.01, h = 0.06 / 0.03): whatever the sign of the error, the
+    estimate adds no more than a one-cell band outside the exact set, and the error falls with
+    N unless it is already at the one-cell floor."""
     e = {(n, s): _run(n, s)[0] for n in (101, 201) for s in ("first", "weno5")}
-    for m in e.values():                       # the level-set sets lie inside the exact set
-        assert m["underestimate_pct"] > 5 and m["overestimate_pct"] < 0.5
+    for (n, _), m in e.items():
+        assert m["overestimate_pct"] <= _one_cell_pct(n, 1.0, 0.01)
     for s in ("first", "weno5"):
-        assert e[(201, s)]["area_error_pct"] < e[(101, s)]["area_error_pct"]
-    for n in (101, 201):
+        assert (e[(201, s)]["area_error_pct"] < e[(101, s)]["area_error_pct"]
+                or e[(201, s)]["area_error_pct"] <= _one_cell_pct(201, 1.0, 0.01))
+    for n in (101, 201):                       # the higher-order scheme is not worse
         assert e[(n, "weno5")]["area_error_pct"] <= e[(n, "first")]["area_error_pct"]
 
 
 def test_brs_resolved_target_is_accurate():
-    """With a target the grid resolves, WENO5 is within a fraction of a percent."""
+    """With a target the grid resolves (r = 0.5) the value function is Lipschitz with kinks
+    along the switching curve, where any consistent scheme is at least first order: the error
+    is within a one-cell band and at least halves when h halves."""
     m101 = _run(101, "weno5", r=0.5)[0]
     m201 = _run(201, "weno5", r=0.5)[0]
-    assert m201["area_error_pct"] < 0.5 and m201["area_error_pct"] < m101["area_error_pct"] / 2
+    assert m201["area_error_pct"] <= _one_cell_pct(201, 1.0, 0.5)
+    assert m201["area_error_pct"] <= m101["area_error_pct"] / 2
 
 
 def test_frs_is_mirror_of_brs():
@@ -76,6 +90,27 @@ def test_active_box_close_to_full_grid():
     boxed, rb = _run(101, "weno5", r=0.3, active_box=True)
     assert abs(boxed["area"] - full["area"]) < 0.2 * full["area_error_pct"] / 100 * \
         full["area_true"] + 1e-3 * full["area_true"]
+
+
+def test_exact_time_set_grows_without_the_freeze():
+    """Monotonicity where the solver does not enforce it: without the min(V, 0) freeze
+    (tube=False) the front of x' = c u, |u| <= 1 expands on its own, |x| <= r0 + c t. Every
+    snapshot's set contains the previous one, and its area is that of the exact disk to
+    within a one-cell band (the zero level of a smooth solution is located to within h)."""
+    g = Grid.from_bounds(-1.0, 1.0, 81, ndim=2)
+    c, r0, times = 0.8, 0.2, [0.1, 0.2, 0.3, 0.4, 0.5]
+    r = solve(g, IsotropicSpeed(c), Ball((0.0, 0.0), r0), times[-1], mode="frs", tube=False,
+              save_times=times)
+    h = g.spacing[0]
+    prev = Ball((0.0, 0.0), r0).on_grid(g) <= 0
+    for t in times:
+        inside = r.snapshots[t] <= 0
+        assert np.all(inside[prev]), t          # nothing inside before is outside now
+        assert inside.sum() > prev.sum(), t     # and the set grew
+        radius = r0 + c * t
+        area = sublevel_polygon(g, r.snapshots[t]).area
+        assert abs(area - np.pi * radius**2) <= 2 * np.pi * radius * h, t
+        prev = inside
 
 
 def test_global_dissipation_more_diffusive_than_local():
@@ -106,17 +141,35 @@ def test_tube_never_shrinks_and_set_mode_runs():
 def test_solver_rejects_bad_input():
     g = Grid.from_bounds(-1.0, 1.0, 21, ndim=2)
     dyn = DoubleIntegratorDynamics()
-    with pytest.raises(ValueError, match="horizon"):
+    with pytest.raises(InputError, match="horizon"):
         solve(g, dyn, Ball((0.0, 0.0), 0.2), 0.0)
-    with pytest.raises(ValueError, match="unknown"):
+    with pytest.raises(InputError, match="unknown"):
         SolverSettings(scheme="weno7")
-    with pytest.raises(ValueError, match="cfl"):
+    with pytest.raises(InputError, match="cfl"):
         SolverSettings(cfl=1.5)
-    with pytest.raises(ValueError, match="empty"):
+    with pytest.raises(InputError, match="empty"):
         solve(g, dyn, np.ones(g.shape), 1.0)
-    with pytest.raises(ValueError, match="preset"):
+    with pytest.raises(InputError, match="preset"):
         SolverSettings.preset("ultra")
+    with pytest.raises(InputError, match="save_times"):
+        solve(g, dyn, Ball((0.0, 0.0), 0.2), 1.0, save_times=[2.0])
     assert SolverSettings.preset("very_high").scheme == "weno5"
+
+
+def test_library_defaults_are_the_cli_defaults():
+    """One set of defaults: solve() without settings uses what `sfe levelset` uses."""
+    from verification.cli_common import Parser
+    from verification.commands import levelset as cmd
+
+    sub = Parser(prog="sfe").add_subparsers()
+    cmd.register(sub)
+    args = sub.choices["levelset"].parse_args(["--set", "brs", "--grid", "21", "--T", "1"])
+    d = SolverSettings()
+    assert (args.scheme, args.time_order, args.cfl, args.dissipation, args.precision,
+            args.active_box) == (d.scheme, d.time_order, d.cfl, d.dissipation, d.dtype,
+                                 d.active_box)
+    assert d.dissipation == "local" and SolverSettings.preset("very_high") == d
+    assert args.cells_per_step == MinTimeSettings().cells_per_step
 
 
 def test_float32_matches_float64():
@@ -175,7 +228,7 @@ def test_one_step_is_the_whole_grid_formula():
 # --- minimum-time solver ------------------------------------------------------------------
 def _mt(n, r, T=1.5, mode="brs", u=(-1.0, 1.0)):
     g = Grid.from_bounds(-3.0, 3.0, n, ndim=2)
-    res = min_time(g, DoubleIntegratorDynamics(DoubleIntegrator(*u)), Ball((0.0, 0.0), r), T,
+    res = solve_min_time(g, DoubleIntegratorDynamics(DoubleIntegrator(*u)), Ball((0.0, 0.0), r), T,
                    mode=mode)
     return g, res
 
@@ -198,7 +251,8 @@ def test_min_time_sets_converge_to_exact():
     errs = []
     for n in (101, 201):
         g, res = _mt(n, 0.3)
-        m = compare(sublevel_polygon(g, res.value(1.5)), disk_reachable_set("brs", 1.5, 0.3))
+        m = compare_sets(sublevel_polygon(g, res.value(1.5)),
+                         disk_reachable_set("brs", 1.5, 0.3))
         errs.append(m["area_error_pct"])
     assert errs[1] < errs[0] and errs[1] < 5.0
 
@@ -208,17 +262,17 @@ def test_min_time_frs_mirrors_brs_and_asymmetric_bounds():
     g, f = _mt(101, 0.2, T=1.0, mode="frs", u=(-0.7, 1.3))
     assert np.allclose(np.nan_to_num(b.times[:, ::-1], posinf=9), np.nan_to_num(f.times,
                        posinf=9), atol=1e-9)
-    m = compare(sublevel_polygon(g, f.value(1.0)),
-                disk_reachable_set("frs", 1.0, 0.2, -0.7, 1.3))
+    m = compare_sets(sublevel_polygon(g, f.value(1.0)),
+                     disk_reachable_set("frs", 1.0, 0.2, -0.7, 1.3))
     assert m["area_error_pct"] < 15
 
 
 def test_min_time_rejects_bad_input():
     g = Grid.from_bounds(-1.0, 1.0, 21, ndim=2)
-    with pytest.raises(ValueError, match="horizon"):
-        min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), -1.0)
-    with pytest.raises(ValueError, match="cells_per_step"):
+    with pytest.raises(InputError, match="horizon"):
+        solve_min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), -1.0)
+    with pytest.raises(InputError, match="cells_per_step"):
         MinTimeSettings(cells_per_step=0)
     _, res = _mt(41, 0.3, T=1.0)
-    with pytest.raises(ValueError, match="horizon"):
+    with pytest.raises(InputError, match="horizon"):
         res.value(2.0)

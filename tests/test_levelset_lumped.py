@@ -11,7 +11,7 @@ import pytest
 
 from reach.levelset import Ball, Grid, LumpedLagDynamics, SolverSettings, solve, sublevel_polygon
 from reach.levelset.dynamics import dynamics_for_model
-from reach.levelset.mintime import min_time
+from reach.levelset.mintime import solve_min_time
 from sysid.models import LumpedModel, load_model
 from verification.references import disk_reachable_set
 
@@ -43,7 +43,7 @@ def test_lumped_brs_inside_no_lag_set_and_grows_as_tau_shrinks(exact):
 
 def test_lumped_min_time_consistent_with_time_dependent(exact):
     dyn = LumpedLagDynamics(LumpedModel(-1.0, 1.0, 0.1))
-    m = min_time(G3, dyn, Ball((0.0, 0.0, 0.0), R), T)
+    m = solve_min_time(G3, dyn, Ball((0.0, 0.0, 0.0), R), T)
     a = _slice_area(m.value(T))
     assert m.converged and 0 < a.area < exact.area
     assert a.difference(exact).area < 0.01 * exact.area

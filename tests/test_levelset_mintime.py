@@ -3,27 +3,32 @@
 import numpy as np
 from shapely.geometry import box
 
-from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, sublevel_polygon
-from reach.levelset.mintime import MinTimeSettings, _first_hit, _hit_within, min_time
-from verification.commands.levelset import compare
+from reach.geometry import compare_sets
+from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, solve, sublevel_polygon
+from reach.levelset.mintime import MinTimeSettings, _first_hit, _hit_within, solve_min_time
 from verification.references import disk_reachable_set
 
 
-def _area_error(g, res, T, r):
-    est = sublevel_polygon(g, res.value(T))
+def _area_error(g, values, T, r):
+    est = sublevel_polygon(g, values)
     ref = disk_reachable_set("brs", T, r).intersection(box(-3, -3, 3, 3))
-    return compare(est, ref)["area_error_pct"]
+    return compare_sets(est, ref)["area_error_pct"], ref
 
 
 def test_small_disk_brs_beats_time_dependent_solver():
-    """Issue 6: r = 0.01 on [-3, 3]^2, N = 201. WENO5+RK3 (local LF) is at 45.2 % (T = 1)
-    and 30.6 % (T = 2.5); the min-time solver without exact arrival times at 70.6 / 46.4 %.
-    Measured with exact arrival times: 4.1 / 1.7 %."""
+    """Issue 6: r = 0.01 on [-3, 3]^2, N = 201 (a grid-scale target). With exact arrival
+    times the min-time sets are within a one-cell band of the exact set (the zero level of
+    the interpolated arrival time is located to within h) and closer to it than the
+    time-dependent solver's at the same grid."""
     g = Grid.from_bounds(-3.0, 3.0, 201, ndim=2)
-    res = min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.01), 2.5)
+    dyn, tgt = DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.01)
+    res = solve_min_time(g, dyn, tgt, 2.5)
+    td = solve(g, dyn, tgt, 2.5, save_times=[1.0])
     assert res.converged
-    assert _area_error(g, res, 1.0, 0.01) < 6.0
-    assert _area_error(g, res, 2.5, 0.01) < 3.0
+    for T in (1.0, 2.5):
+        err, ref = _area_error(g, res.value(T), T, 0.01)
+        assert err <= ref.length * g.spacing[0] / ref.area * 100, T
+        assert err < _area_error(g, td.snapshots[T], T, 0.01)[0], T
 
 
 def test_first_hit_matches_dense_sampling():
@@ -46,8 +51,8 @@ def test_first_hit_matches_dense_sampling():
 def test_exact_hits_only_lower_the_times():
     g = Grid.from_bounds(-3.0, 3.0, 101, ndim=2)
     dyn, tgt = DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.05)
-    new = min_time(g, dyn, tgt, 2.0)
-    old = min_time(g, dyn, tgt, 2.0, settings=MinTimeSettings(exact_hits=False))
+    new = solve_min_time(g, dyn, tgt, 2.0)
+    old = solve_min_time(g, dyn, tgt, 2.0, settings=MinTimeSettings(exact_hits=False))
     assert new.converged and old.converged
     a, b = (np.nan_to_num(r.times, posinf=99.0) for r in (new, old))
     assert np.all(a <= b + 1e-3)

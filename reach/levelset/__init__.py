@@ -4,9 +4,20 @@ Modules, one per concept: :mod:`~reach.levelset.grid`, :mod:`~reach.levelset.dyn
 :mod:`~reach.levelset.sets`, :mod:`~reach.levelset.derivatives`,
 :mod:`~reach.levelset.hamiltonian`, :mod:`~reach.levelset.integration`,
 :mod:`~reach.levelset.solver`, :mod:`~reach.levelset.mintime`, :mod:`~reach.levelset.extract`.
+
+States are SI (for the pitch axis theta [rad], q [rad/s], a [rad/s^2]); every array on a grid
+is indexed ``[i0, i1, ...]`` with axis ``k`` along state ``k`` (axis 0 = theta / ``x1``).
+
+Examples
+--------
+>>> from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, solve_min_time
+>>> g = Grid.from_bounds(-1.0, 1.0, 41, ndim=2)
+>>> r = solve_min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.1), 1.0)
+>>> r.times.shape, bool(r.converged)
+((41, 41), True)
 """
 
-from reach.levelset.derivatives import SCHEMES, one_sided, pad
+from reach.levelset.derivatives import FD_SCHEMES, one_sided, pad
 from reach.levelset.dynamics import (
     ControlAffineDynamics,
     DoubleIntegratorDynamics,
@@ -17,12 +28,19 @@ from reach.levelset.dynamics import (
 )
 from reach.levelset.extract import sublevel_polygon
 from reach.levelset.grid import Grid
+from reach.levelset.mintime import (
+    MinTimeResult,
+    MinTimeSettings,
+    estimate_min_time_work,
+    solve_min_time,
+)
 from reach.levelset.sets import Ball, Box, Intersection, Target, Union
-from reach.levelset.solver import PRESETS, LevelSetResult, SolverSettings, solve
+from reach.levelset.solver import PRESETS, LevelSetResult, SolverSettings, estimate_work, solve
 
 __all__ = [
-    "SCHEMES", "PRESETS", "Grid", "Dynamics", "ControlAffineDynamics", "DoubleIntegratorDynamics",
-    "LumpedLagDynamics", "IsotropicSpeed", "dynamics_for_model", "Target", "Ball", "Box",
-    "Union", "Intersection", "one_sided", "pad", "SolverSettings", "LevelSetResult", "solve",
-    "sublevel_polygon",
+    "FD_SCHEMES", "PRESETS", "Grid", "Dynamics", "ControlAffineDynamics",
+    "DoubleIntegratorDynamics", "LumpedLagDynamics", "IsotropicSpeed", "dynamics_for_model",
+    "Target", "Ball", "Box", "Union", "Intersection", "one_sided", "pad", "SolverSettings",
+    "LevelSetResult", "solve", "estimate_work", "MinTimeSettings", "MinTimeResult",
+    "solve_min_time", "estimate_min_time_work", "sublevel_polygon",
 ]

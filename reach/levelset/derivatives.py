@@ -27,7 +27,10 @@ from __future__ import annotations
 
 import numpy as np
 
-SCHEMES: tuple[str, ...] = ("first", "eno2", "weno3", "weno5")
+from sysid.errors import InputError
+
+FD_SCHEMES: tuple[str, ...] = ("first", "eno2", "weno3", "weno5")
+"""The finite-difference schemes of :func:`one_sided`, lowest order first."""
 GHOST: dict[str, int] = {"first": 1, "eno2": 2, "weno3": 2, "weno5": 3}
 
 
@@ -94,10 +97,12 @@ def weno_epsilon(lo: float, hi: float) -> float:
 def _lines(up: np.ndarray, axis: int, scheme: str) -> int:
     """Validate ``scheme`` and the padding; the number of interior nodes along ``axis``."""
     if scheme not in GHOST:
-        raise ValueError(f"scheme = {scheme!r} is unknown: choose one of {', '.join(SCHEMES)}")
+        raise InputError(f"scheme = {scheme!r} is unknown: choose one of "
+                         f"{', '.join(FD_SCHEMES)}")
     n = up.shape[axis] - 2 * GHOST[scheme]
     if n < 1:
-        raise ValueError("one_sided: array shorter than its ghost layers")
+        raise InputError(f"one_sided: array of {up.shape[axis]} nodes along axis {axis} is "
+                         f"shorter than its {2 * GHOST[scheme]} ghost nodes plus one")
     return n
 
 

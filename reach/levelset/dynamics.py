@@ -20,7 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ocp.lumped import flow, model_flow
-from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
+from sysid.errors import InputError
+from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 
 ArrayTuple = tuple[np.ndarray | float, ...]
 
@@ -100,7 +101,7 @@ class ControlAffineDynamics(Dynamics):
         self.u_lo = np.atleast_1d(np.asarray(u_lo, float))
         self.u_hi = np.atleast_1d(np.asarray(u_hi, float))
         if self.u_lo.shape != self.u_hi.shape or not np.all(self.u_lo <= self.u_hi):
-            raise ValueError(f"input bounds [{u_lo}, {u_hi}] are invalid: need lo <= hi")
+            raise InputError(f"input bounds [{u_lo}, {u_hi}] are invalid: need lo <= hi")
 
     @property
     def n_inputs(self) -> int:
@@ -272,7 +273,7 @@ class IsotropicSpeed(Dynamics):
 
     def __init__(self, speed: float, n_states: int = 2):
         if not speed > 0:
-            raise ValueError(f"speed = {speed!r} is invalid: must be > 0")
+            raise InputError(f"speed = {speed!r} is invalid: must be > 0")
         self.c = float(speed)
         self.n_states = n_states
 
@@ -289,11 +290,15 @@ class IsotropicSpeed(Dynamics):
 
 def dynamics_for_model(model: PitchModel | LumpedModel | DoubleIntegrator) -> ControlAffineDynamics:
     """Dynamics of a model: a pitch model without lag is the double integrator with its
-    ``u_lo, u_hi`` (the no-lag quadcopter); with lag it is the 3-state lumped model."""
-    if isinstance(model, PitchModel):
-        model = model.lumped()
+    ``u_lo, u_hi`` (the no-lag quadcopter); with lag it is the 3-state lumped model with its
+    mean lag (:func:`sysid.models.as_lumped`).
+
+    Raises
+    ------
+    TypeError
+        For anything but a PitchModel, LumpedModel or DoubleIntegrator.
+    """
+    model = as_lumped(model)
     if isinstance(model, DoubleIntegrator):
         return DoubleIntegratorDynamics(model)
-    if isinstance(model, LumpedModel):
-        return LumpedLagDynamics(model)
-    raise TypeError(f"no level-set dynamics for {type(model).__name__}")
+    return LumpedLagDynamics(model)

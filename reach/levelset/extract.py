@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import shapely
-from contourpy import FillType, contour_generator
-from shapely.geometry import MultiPolygon, Polygon
 
 from reach.levelset.grid import Grid
+from sysid.errors import InputError
 
 
 def sublevel_polygon(grid: Grid, values: np.ndarray, level: float = 0.0):
@@ -21,7 +19,7 @@ def sublevel_polygon(grid: Grid, values: np.ndarray, level: float = 0.0):
     grid : Grid
         2-D grid.
     values : array, shape grid.shape
-        Implicit function (``values[i, j]`` at ``(x1[i], x2[j])``).
+        Implicit function (``values[i, j]`` at ``(x1[i], x2[j])``: axis 0 = theta / x1).
     level : float
 
     Returns
@@ -35,11 +33,15 @@ def sublevel_polygon(grid: Grid, values: np.ndarray, level: float = 0.0):
     >>> round(sublevel_polygon(g, np.hypot(x, y) - 0.5).area, 3)
     0.785
     """
+    import shapely  # imported here: `sfe` builds its parser from reach.levelset without it
+    from contourpy import FillType, contour_generator
+    from shapely.geometry import MultiPolygon, Polygon
+
     if grid.ndim != 2:
-        raise ValueError("sublevel_polygon needs a 2-D grid")
+        raise InputError(f"sublevel_polygon needs a 2-D grid, got {grid.ndim} dimensions")
     v = np.asarray(values, float)
     if v.shape != grid.shape:
-        raise ValueError(f"values have shape {v.shape}, grid {grid.shape}")
+        raise InputError(f"values have shape {v.shape}, grid {grid.shape}")
     if not np.any(v <= level):
         return Polygon()
     x1, x2 = grid.axes

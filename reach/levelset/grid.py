@@ -4,7 +4,7 @@ A non-periodic dimension with ``n`` nodes spans ``[lo, hi]`` including both ends
 ``(hi - lo) / (n - 1)``. A periodic dimension of period ``hi - lo`` has ``n`` nodes
 ``lo + k h``, ``k = 0 .. n - 1``, ``h = (hi - lo) / n`` (``hi`` is the same point as ``lo``).
 Arrays on the grid are indexed ``values[i0, i1, ...]`` with axis ``k`` along dimension ``k``
-(``indexing="ij"``).
+(``indexing="ij"``): for the pitch axis axis 0 = theta [rad], axis 1 = q [rad/s].
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+
+from sysid.errors import InputError
 
 #: smallest number of nodes per dimension accepted by the solvers
 MIN_NODES = 5
@@ -32,6 +34,12 @@ class Grid:
     periodic : tuple of bool, shape (d,)
         Which dimensions wrap around (period ``hi - lo``).
 
+    Raises
+    ------
+    InputError
+        For mismatched lengths, a domain that is not finite with ``lo < hi``, or fewer than
+        5 nodes.
+
     Examples
     --------
     >>> g = Grid.from_bounds(-3.0, 3.0, 801, ndim=2)
@@ -47,14 +55,14 @@ class Grid:
     def __post_init__(self) -> None:
         d = len(self.lo)
         if not (len(self.hi) == len(self.n) == len(self.periodic) == d) or d == 0:
-            raise ValueError("grid: lo, hi, n and periodic need one entry per dimension")
+            raise InputError("grid: lo, hi, n and periodic need one entry per dimension")
         for k in range(d):
             lo, hi, n = self.lo[k], self.hi[k], self.n[k]
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-                raise ValueError(f"grid: domain [{lo}, {hi}] of dimension {k} is invalid: "
+                raise InputError(f"grid: domain [{lo}, {hi}] of dimension {k} is invalid: "
                                  "need finite lo < hi")
             if int(n) != n or n < MIN_NODES:
-                raise ValueError(f"grid: n = {n} nodes in dimension {k} is invalid: "
+                raise InputError(f"grid: n = {n} nodes in dimension {k} is invalid: "
                                  f"need an integer >= {MIN_NODES}")
 
     @classmethod
@@ -68,7 +76,7 @@ class Grid:
         def rep(v, typ):
             if isinstance(v, Sequence | np.ndarray):
                 if len(v) != d:
-                    raise ValueError(f"grid: expected {d} values, got {len(v)}")
+                    raise InputError(f"grid: expected {d} values, got {len(v)}")
                 return tuple(typ(x) for x in v)
             return (typ(v),) * d
 
@@ -77,14 +85,17 @@ class Grid:
     # --- geometry ------------------------------------------------------------------------
     @property
     def ndim(self) -> int:
+        """Number of dimensions ``d``."""
         return len(self.n)
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Array shape of grid functions, ``n`` (axis ``k`` along dimension ``k``)."""
         return tuple(self.n)
 
     @property
     def size(self) -> int:
+        """Number of nodes."""
         return int(np.prod(self.n))
 
     @property
@@ -92,10 +103,6 @@ class Grid:
         """Node spacing ``h`` per dimension (state units)."""
         return tuple((hi - lo) / (n if p else n - 1)
                      for lo, hi, n, p in zip(self.lo, self.hi, self.n, self.periodic))
-
-    @property
-    def cell_volume(self) -> float:
-        return float(np.prod(self.spacing))
 
     @property
     def axes(self) -> tuple[np.ndarray, ...]:
@@ -109,10 +116,6 @@ class Grid:
         Dynamics and targets are evaluated on these without materialising full meshes.
         """
         return tuple(np.meshgrid(*self.axes, indexing="ij", sparse=True))
-
-    def states(self) -> np.ndarray:
-        """All nodes as a dense array, shape ``(*shape, d)``."""
-        return np.stack(np.meshgrid(*self.axes, indexing="ij"), axis=-1)
 
     def wrap(self, x: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
         """Map points into the periodic dimensions' base interval (others unchanged)."""
@@ -128,29 +131,3 @@ class Grid:
         """Fractional node index of points ``x`` (tuple of d arrays), periodic dims wrapped."""
         x = self.wrap(x)
         return tuple((np.asarray(xk) - lo) / h for xk, lo, h in zip(x, self.lo, self.spacing))
-
-    def interpolate(self, values: np.ndarray, x: Sequence[np.ndarray],
-                    fill: float = np.nan) -> np.ndarray:
-        """Multilinear interpolation of grid ``values`` at points ``x`` (tuple of d arrays).
-
-        Points outside a non-periodic dimension's range get ``fill``.
-        """
-        from scipy.ndimage import map_coordinates
-
-        idx = np.broadcast_arrays(*self.fractional_index(x))
-        shape = idx[0].shape
-        flat = np.stack([i.ravel() for i in idx])
-        if any(self.periodic):
-            out = map_coordinates(values, flat, order=1, mode="grid-wrap")
-            bad = np.zeros(flat.shape[1], bool)
-            for k in range(self.ndim):
-                if not self.periodic[k]:
-                    bad |= (flat[k] < 0) | (flat[k] > self.n[k] - 1)
-            out[bad] = fill
-        else:
-            out = map_coordinates(values, flat, order=1, mode="constant", cval=fill)
-            bad = np.zeros(flat.shape[1], bool)
-            for k in range(self.ndim):
-                bad |= (flat[k] < -1e-9) | (flat[k] > self.n[k] - 1 + 1e-9)
-            out[bad] = fill
-        return out.reshape(shape)

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from reach.levelset.dynamics import Dynamics
+from sysid.errors import InputError
 
 DISSIPATIONS: tuple[str, ...] = ("global", "local")
 
@@ -28,7 +29,7 @@ def dissipation_coefficients(dynamics: Dynamics, coords: Sequence[np.ndarray],
                              kind: str) -> tuple[np.ndarray | float, ...]:
     """``alpha_k`` per axis: a float (``"global"``) or a broadcastable array (``"local"``)."""
     if kind not in DISSIPATIONS:
-        raise ValueError(f"dissipation = {kind!r} is unknown: choose global or local")
+        raise InputError(f"dissipation = {kind!r} is unknown: choose global or local")
     bounds = dynamics.partial_max(coords)
     if kind == "global":
         return tuple(float(np.max(b)) for b in bounds)

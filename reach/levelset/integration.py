@@ -18,6 +18,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sysid.errors import InputError
+
 
 def cfl_step(cfl: float, bounds: Sequence[np.ndarray | float], spacing: Sequence[float]
              ) -> float:
@@ -33,13 +35,13 @@ def cfl_step(cfl: float, bounds: Sequence[np.ndarray | float], spacing: Sequence
         Grid spacing per axis.
     """
     if not 0 < cfl <= 1.0:
-        raise ValueError(f"cfl = {cfl!r} is invalid: must lie in (0, 1]")
+        raise InputError(f"cfl = {cfl!r} is invalid: must lie in (0, 1]")
     rate = 0.0
     for b, h in zip(bounds, spacing):
         rate = rate + np.asarray(b, float) / h
     rmax = float(np.max(rate))
     if not rmax > 0:
-        raise ValueError("dynamics are identically zero: nothing to integrate")
+        raise InputError("dynamics are identically zero: nothing to integrate")
     return cfl / rmax
 
 

@@ -45,11 +45,12 @@ import numpy as np
 from reach.levelset.dynamics import Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.sets import Target
+from sysid.errors import InputError
 
 
 @dataclass(frozen=True)
 class MinTimeSettings:
-    """Numerics of :func:`min_time`.
+    """Numerics of :func:`solve_min_time`.
 
     Parameters
     ----------
@@ -78,24 +79,32 @@ class MinTimeSettings:
 
     def __post_init__(self) -> None:
         if not self.cells_per_step > 0:
-            raise ValueError(f"cells_per_step = {self.cells_per_step!r} is invalid: must be > 0")
+            raise InputError(f"cells_per_step = {self.cells_per_step!r} is invalid: must be > 0")
         if self.hit_substeps < 1 or self.max_iter < 1 or not self.tol > 0 or self.margin < 0:
-            raise ValueError("hit_substeps, max_iter must be >= 1, tol > 0, margin >= 0")
+            raise InputError(f"hit_substeps = {self.hit_substeps!r}, max_iter = "
+                             f"{self.max_iter!r}, tol = {self.tol!r}, margin = {self.margin!r}: "
+                             "need hit_substeps, max_iter >= 1, tol > 0, margin >= 0")
 
 
 @dataclass
 class MinTimeResult:
-    """Output of :func:`min_time`.
+    """Output of :func:`solve_min_time`.
 
     Attributes
     ----------
     grid : Grid
-    times : array, grid shape
+    times : array, shape grid.shape (axis 0 = theta / x1, axis 1 = q / x2)
         Minimum time [s]; ``inf`` where above the computed horizon (or unreachable in the
         domain).
     n_iter : int
+        Value iterations run.
     converged : bool
+        Whether the last iteration changed no value by more than ``tol``.
     wall_s : float
+        Wall time [s].
+    mode : {"brs", "frs"}
+    horizon : float
+        Largest time computed [s].
     """
 
     grid: Grid
@@ -107,11 +116,74 @@ class MinTimeResult:
     horizon: float
 
     def value(self, T: float) -> np.ndarray:
-        """Implicit function of ``{t <= T}``: ``t - T`` with unreached nodes finite (> 0)."""
+        """Implicit function of ``{t <= T}``: ``t - T`` with unreached nodes finite (> 0).
+
+        Returns an array of shape ``grid.shape`` (axis 0 = theta / x1).
+
+        Raises
+        ------
+        InputError
+            If ``T`` is beyond the computed horizon.
+        """
         if T > self.horizon:
-            raise ValueError(f"T = {T} is beyond the computed horizon {self.horizon}")
+            raise InputError(f"T = {T} is beyond the computed horizon {self.horizon}")
         finite_cap = self.horizon * 2.0 + 1.0
         return np.where(np.isfinite(self.times), self.times, finite_cap) - T
+
+
+def _check_problem(grid: Grid, dynamics: Dynamics, horizon: float, mode: str) -> None:
+    if mode not in ("brs", "frs"):
+        raise InputError(f"mode = {mode!r} is unknown: choose brs or frs")
+    if not (np.isfinite(horizon) and horizon > 0):
+        raise InputError(f"horizon = {horizon!r} is invalid: must be > 0 s")
+    if dynamics.n_states != grid.ndim:
+        raise InputError(f"dynamics have {dynamics.n_states} states, grid {grid.ndim} dims")
+
+
+def estimate_min_time_work(grid: Grid, dynamics: Dynamics, horizon: float,
+                           settings: MinTimeSettings | None = None) -> tuple[float, float]:
+    """Memory and node updates of :func:`solve_min_time`, before running it.
+
+    Nothing of grid size is allocated here, so it is safe to call for any grid.
+
+    Parameters
+    ----------
+    grid, dynamics, horizon, settings
+        As for :func:`solve_min_time`.
+
+    Returns
+    -------
+    memory_bytes : float
+        Peak memory of its arrays [bytes]: per input vertex the step, the interpolation
+        corners (``2^d`` indices and weights) and the arrival times; the iterates; the
+        temporaries of the arrival-time search.
+    node_steps : float
+        ``grid.size`` times the iterations: the steps of an optimal path crossing the
+        computed horizon at the fastest rate of cells per second (``horizon (1 + margin)
+        max_x max_k |f_k| / h_k / cells_per_step``), at most ``max_iter``; the value
+        iteration usually stops earlier, when values stop changing.
+
+    Examples
+    --------
+    >>> from reach.levelset import DoubleIntegratorDynamics
+    >>> g = Grid.from_bounds(-3.0, 3.0, 801, ndim=2)
+    >>> mem, steps = estimate_min_time_work(g, DoubleIntegratorDynamics(), 2.5)
+    >>> round(steps / g.size)       # 2.75 s at 400 cells/s (|x2| <= 3 over h = 0.0075)
+    1100
+    """
+    settings = settings or MinTimeSettings()
+    _check_problem(grid, dynamics, horizon, "brs")
+    rate = 0.0                                              # cells per second, max norm
+    for b, h in zip(dynamics.partial_max(grid.coords), grid.spacing):
+        rate = np.maximum(rate, np.max(np.asarray(b, float)) / h)
+    cells = horizon * (1.0 + settings.margin) * float(np.max(rate))
+    iters = min(float(settings.max_iter), max(1.0, cells / settings.cells_per_step))
+    d = grid.ndim
+    n_vert = len(dynamics.control_vertices())
+    corners = 2 ** d * (4 if grid.size < 2**31 else 8)
+    per_vertex = 8 + corners + 8 * 2 ** d + 1 + 8          # dt, corners, weights, valid, hits
+    per_node = n_vert * per_vertex + 8 * (d + 1) + 8 * (3 * d + 14)
+    return float(grid.size) * per_node, float(grid.size) * iters
 
 
 def _stencil(grid: Grid, foot: tuple[np.ndarray, ...]):
@@ -206,9 +278,10 @@ def _hit_within(grid: Grid, dynamics: Dynamics, target: Target, x, u, direction:
     return hit
 
 
-def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
-             mode: str = "brs", settings: MinTimeSettings | None = None,
-             progress: Callable[[Iterable[int]], Iterable[int]] | None = None) -> MinTimeResult:
+def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
+                   mode: str = "brs", settings: MinTimeSettings | None = None,
+                   progress: Callable[[Iterable[int]], Iterable[int]] | None = None
+                   ) -> MinTimeResult:
     """Minimum time to reach ``target`` (BRS) or from ``target`` (FRS) on every grid node.
 
     Parameters
@@ -227,23 +300,24 @@ def min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
     Returns
     -------
     MinTimeResult
+        ``times`` of shape ``grid.shape``, axis 0 = theta / ``x1``.
+
+    Raises
+    ------
+    InputError
+        For a bad mode or horizon, or a target without a grid node inside.
 
     Examples
     --------
     >>> from reach.levelset import Ball, DoubleIntegratorDynamics
     >>> g = Grid.from_bounds(-1.0, 1.0, 81, ndim=2)
-    >>> r = min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.05), 2.0)
+    >>> r = solve_min_time(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.05), 2.0)
     >>> i = 40 + 20        # node (0.5, 0): exact time to the disk 1.3269 (origin: 2 sqrt(0.5))
     >>> bool(abs(r.times[i, 40] - 1.3269) < 0.005)
     True
     """
     settings = settings or MinTimeSettings()
-    if mode not in ("brs", "frs"):
-        raise ValueError(f"mode = {mode!r} is unknown: choose brs or frs")
-    if not (np.isfinite(horizon) and horizon > 0):
-        raise ValueError(f"horizon = {horizon!r} is invalid: must be > 0 s")
-    if dynamics.n_states != grid.ndim:
-        raise ValueError(f"dynamics have {dynamics.n_states} states, grid {grid.ndim} dims")
+    _check_problem(grid, dynamics, horizon, mode)
     t_start = time.perf_counter()
     l0 = target.on_grid(grid).ravel()
     inside = l0 <= 0

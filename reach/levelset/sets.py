@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reach.levelset.grid import Grid
+from sysid.errors import InputError
 
 
 class Target(ABC):
@@ -35,14 +36,15 @@ class Target(ABC):
 
         Raises
         ------
-        ValueError
-            If no node lies in the set (the grid cannot represent it).
+        InputError
+            If no node lies in the set (the grid cannot represent it) or the dimensions
+            differ.
         """
         if grid.ndim != self.ndim:
-            raise ValueError(f"target has {self.ndim} dimensions, grid has {grid.ndim}")
+            raise InputError(f"target has {self.ndim} dimensions, grid has {grid.ndim}")
         v = np.broadcast_to(self.signed_distance(grid.coords, grid), grid.shape).astype(float)
         if not np.any(v <= 0):
-            raise ValueError(f"target set {self} contains no grid node (nearest node is "
+            raise InputError(f"target set {self} contains no grid node (nearest node is "
                              f"{float(v.min()):.3g} outside): enlarge the set or refine the grid")
         return np.ascontiguousarray(v)
 
@@ -80,7 +82,7 @@ class Ball(Target):
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.radius) and self.radius > 0):
-            raise ValueError(f"ball radius = {self.radius!r} is invalid: must be > 0 "
+            raise InputError(f"ball radius = {self.radius!r} is invalid: must be > 0 "
                              "(an empty target has no reachable set)")
         object.__setattr__(self, "center", tuple(float(c) for c in self.center))
 
@@ -102,7 +104,7 @@ class Box(Target):
 
     def __post_init__(self) -> None:
         if len(self.lo) != len(self.hi) or not all(a < b for a, b in zip(self.lo, self.hi)):
-            raise ValueError(f"box [{self.lo}, {self.hi}] is invalid: need lo < hi in every "
+            raise InputError(f"box [{self.lo}, {self.hi}] is invalid: need lo < hi in every "
                              "dimension (an empty target has no reachable set)")
         object.__setattr__(self, "lo", tuple(float(v) for v in self.lo))
         object.__setattr__(self, "hi", tuple(float(v) for v in self.hi))

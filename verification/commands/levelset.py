@@ -14,18 +14,25 @@ from __future__ import annotations
 
 import numpy as np
 
-from reach.geometry import area_error_pct, underestimate_pct
+from reach.levelset.derivatives import FD_SCHEMES
+from reach.levelset.hamiltonian import DISSIPATIONS
+from reach.levelset.integration import ORDERS
+from reach.levelset.mintime import MinTimeSettings
+from reach.levelset.solver import DTYPES, MODES, SolverSettings
 from verification.cli_common import (
     InputError,
     add_output_args,
+    check_work,
+    emit,
     finite_float,
     int_at_least,
     positive_float,
     progress,
 )
-from verification.references import disk_reachable_set
 
 SYSTEMS = ("double-integrator", "quad-nolag")
+#: the library's defaults are the command's (one set of defaults)
+SOLVER, MIN_TIME = SolverSettings(), MinTimeSettings()
 
 
 def register(sub) -> None:
@@ -36,37 +43,32 @@ def register(sub) -> None:
     p.add_argument("--system", choices=SYSTEMS, default="double-integrator",
                    help="double-integrator (u in [-1, 1]) or quad-nolag (needs --model)")
     p.add_argument("--model", default=None, help="pitch model for --system quad-nolag")
-    p.add_argument("--set", choices=("brs", "frs"), required=True, dest="set_")
+    p.add_argument("--set", choices=MODES, required=True, dest="set_")
     p.add_argument("--grid", type=int_at_least(5), required=True, help="nodes per axis (>= 5)")
     p.add_argument("--T", type=positive_float, required=True, help="horizon [s]")
     p.add_argument("--method", choices=("time-dependent", "min-time"),
                    default="time-dependent")
-    p.add_argument("--scheme", choices=("first", "eno2", "weno3", "weno5"), default="weno5",
-                   help="spatial scheme of the time-dependent solver (default weno5)")
-    p.add_argument("--time-order", type=int, choices=(1, 2, 3), default=3,
-                   help="TVD Runge-Kutta order (default 3)")
-    p.add_argument("--cfl", type=positive_float, default=0.75, help="CFL number (default 0.75)")
-    p.add_argument("--dissipation", choices=("local", "global"), default="local",
-                   help="Lax-Friedrichs coefficient (default local; global is the toolbox's)")
-    p.add_argument("--precision", choices=("float64", "float32"), default="float64")
+    p.add_argument("--scheme", choices=FD_SCHEMES, default=SOLVER.scheme,
+                   help=f"spatial scheme of the time-dependent solver (default {SOLVER.scheme})")
+    p.add_argument("--time-order", type=int, choices=ORDERS, default=SOLVER.time_order,
+                   help=f"TVD Runge-Kutta order (default {SOLVER.time_order})")
+    p.add_argument("--cfl", type=positive_float, default=SOLVER.cfl,
+                   help=f"CFL number in (0, 1] (default {SOLVER.cfl:g})")
+    p.add_argument("--dissipation", choices=DISSIPATIONS, default=SOLVER.dissipation,
+                   help=f"Lax-Friedrichs coefficient (default {SOLVER.dissipation}; global is "
+                   "the toolbox's)")
+    p.add_argument("--precision", choices=DTYPES, default=SOLVER.dtype)
     p.add_argument("--active-box", action="store_true",
                    help="integrate only a box around the set (faster, slightly different)")
-    p.add_argument("--cells-per-step", type=positive_float, default=1.0,
-                   help="min-time solver: foot displacement per step in cells (default 1)")
+    p.add_argument("--cells-per-step", type=positive_float, default=MIN_TIME.cells_per_step,
+                   help="min-time solver: foot displacement per step in cells (default "
+                   f"{MIN_TIME.cells_per_step:g})")
     p.add_argument("--target-radius", type=positive_float, default=0.01,
                    help="radius of the target / initial disk (default 0.01)")
     p.add_argument("--domain", type=finite_float, nargs=2, default=(-3.0, 3.0),
                    metavar=("LO", "HI"), help="square domain [LO, HI]^2 (default -3 3)")
     add_output_args(p)
     p.set_defaults(func=run)
-
-
-def compare(estimate, reference) -> dict:
-    """Area metrics of an estimated set against the reference (both shapely)."""
-    return {"area": float(estimate.area), "area_true": float(reference.area),
-            "area_error_pct": area_error_pct(estimate, reference),
-            "underestimate_pct": underestimate_pct(estimate, reference),
-            "overestimate_pct": underestimate_pct(reference, estimate)}
 
 
 def _bounds(args) -> tuple[float, float, str]:
@@ -84,34 +86,56 @@ def _bounds(args) -> tuple[float, float, str]:
         f"{m.u_hi:.4g}] rad/s^2"
 
 
+def _axis_names(args) -> tuple[str, str]:
+    """Names of the grid axes (axis 0 first) as written into the NPZ."""
+    return ("x1", "x2") if args.system == "double-integrator" else ("theta_rad", "q_rad_s")
+
+
 def run(args) -> None:
     from shapely.geometry import box
 
-    from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, sublevel_polygon
-    from reach.levelset.mintime import MinTimeSettings, min_time
-    from reach.levelset.solver import SolverSettings, solve
+    from reach.geometry import compare_sets
+    from reach.levelset import (
+        Ball,
+        DoubleIntegratorDynamics,
+        Grid,
+        estimate_min_time_work,
+        estimate_work,
+        solve,
+        solve_min_time,
+        sublevel_polygon,
+    )
     from sysid.models import DoubleIntegrator
+    from verification.references import disk_reachable_set
 
     lo, hi = args.domain
     if not lo < hi:
         raise InputError(f"--domain {lo:g} {hi:g} is invalid: need LO < HI")
     if not (lo < -args.target_radius and hi > args.target_radius):
         raise InputError(f"--domain [{lo:g}, {hi:g}] must contain the target disk "
-                        f"of radius {args.target_radius:g} around the origin")
+                         f"of radius {args.target_radius:g} around the origin")
+    if args.cfl > 1:
+        raise InputError(f"--cfl {args.cfl:g} is invalid: must lie in (0, 1]")
     u_lo, u_hi, label = _bounds(args)
-    grid = Grid.from_bounds(lo, hi, args.grid, ndim=2)
+    grid = Grid.from_bounds(lo, hi, args.grid, ndim=2)      # no arrays of grid size yet
     target = Ball((0.0, 0.0), args.target_radius)
-    target.on_grid(grid)                       # ValueError (status 2) if no node is inside
     dyn = DoubleIntegratorDynamics(DoubleIntegrator(u_lo, u_hi))
+    what = f"sfe levelset --method {args.method} on {args.grid}^2 nodes to T = {args.T:g} s"
+    if args.method == "time-dependent":
+        settings = SolverSettings(scheme=args.scheme, time_order=args.time_order, cfl=args.cfl,
+                                  dissipation=args.dissipation, dtype=args.precision,
+                                  active_box=args.active_box)
+        memory, steps = estimate_work(grid, dyn, args.T, settings)
+    else:
+        mt_settings = MinTimeSettings(cells_per_step=args.cells_per_step)
+        memory, steps = estimate_min_time_work(grid, dyn, args.T, mt_settings)
+    check_work(args, what, memory_bytes=memory, steps=steps)
+    target.on_grid(grid)                       # InputError (status 2) if no node is inside
 
     def bar(it):
         return progress(it, args, desc=f"levelset {args.method}", unit="step")
 
     if args.method == "time-dependent":
-        settings = SolverSettings(scheme=args.scheme, time_order=args.time_order,
-                                  cfl=args.cfl if args.cfl <= 1 else _bad_cfl(args.cfl),
-                                  dissipation=args.dissipation, dtype=args.precision,
-                                  active_box=args.active_box)
         res = solve(grid, dyn, target, args.T, mode=args.set_, tube=True, settings=settings,
                     progress=bar)
         values, n_steps, wall = res.values, res.n_steps, res.wall_s
@@ -119,18 +143,18 @@ def run(args) -> None:
                  "dissipation": args.dissipation, "dt_s": res.dt, "precision": args.precision,
                  "active_box": args.active_box}
     else:
-        mres = min_time(grid, dyn, target, args.T, mode=args.set_,
-                        settings=MinTimeSettings(cells_per_step=args.cells_per_step),
-                        progress=bar)
+        mres = solve_min_time(grid, dyn, target, args.T, mode=args.set_, settings=mt_settings,
+                              progress=bar)
         values, n_steps, wall = mres.value(args.T), mres.n_iter, mres.wall_s
         extra = {"cells_per_step": args.cells_per_step, "converged": mres.converged}
     est = sublevel_polygon(grid, values)
     ref = disk_reachable_set(args.set_, args.T, args.target_radius, u_lo, u_hi)
     clipped = ref.intersection(box(lo, lo, hi, hi))
-    result = {**compare(est, clipped), "wall_s": float(wall), "n_steps": int(n_steps),
+    result = {**compare_sets(est, clipped), "wall_s": float(wall), "n_steps": int(n_steps),
               "system": args.system, "set": args.set_, "method": args.method,
               "grid": args.grid, "T_s": args.T, "target_radius": args.target_radius,
               "domain": [lo, hi], "u_lo": u_lo, "u_hi": u_hi,
+              "axes": list(_axis_names(args)),
               "reference_clipped_to_domain": bool(clipped.area < ref.area * (1 - 1e-12)),
               **extra}
     if args.out:
@@ -139,33 +163,21 @@ def run(args) -> None:
                  f"area {result['area']:.5g} vs exact {result['area_true']:.5g}, error "
                  f"{result['area_error_pct']:.3f} %, underestimate "
                  f"{result['underestimate_pct']:.3f} %, {n_steps} steps, {wall:.2f} s")
-    from verification.cli_common import emit
-
     emit(args, result, emit_text)
 
 
-def _bad_cfl(cfl: float) -> float:
-    raise InputError(f"--cfl {cfl:g} is invalid: must lie in (0, 1]")
-
-
 def _write_outputs(args, grid, values, est, ref, result, label) -> None:
-    from pathlib import Path
-
+    """NPZ (values indexed [axis 0, axis 1] as named in ``axes``), JSON and PNG, staged."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from verification.io import write_figure, write_json, write_npz
+    from verification import io
 
-    out = Path(args.out)
     stem = f"levelset_{args.set_}_{args.method}_N{args.grid}_T{args.T:g}"
-    params = {k: v for k, v in result.items() if k not in ("domain",)}
-    write_npz(out / f"{stem}.npz", values=values, x1=grid.axes[0], x2=grid.axes[1],
-              params=np.array(repr(params)),
-              **{k: np.asarray(v) for k, v in params.items()
-                 if isinstance(v, int | float | bool | str)})
-    write_json(out / f"{stem}.json", result)
+    params = {k: v for k, v in result.items() if k not in ("domain", "axes")}
+    ax0, ax1 = _axis_names(args)
     fig, ax = plt.subplots(figsize=(6.5, 5.5))
     x1, x2 = grid.axes
     ax.contour(x1, x2, values.T, levels=[0.0], colors="C0", linewidths=1.2)
@@ -179,11 +191,19 @@ def _write_outputs(args, grid, values, est, ref, result, label) -> None:
         if g.geom_type == "Polygon" and not g.is_empty:
             ax.fill(*g.exterior.xy, color="C3", alpha=0.4, lw=0)
     ax.fill([], [], color="C3", alpha=0.4, label="missed (underestimate)")
-    ax.set_xlabel("x1")
-    ax.set_ylabel("x2")
+    ax.set_xlabel(ax0)
+    ax.set_ylabel(ax1)
     ax.set_title(f"{args.set_.upper()} T = {args.T:g} s, {label}\narea error "
                  f"{result['area_error_pct']:.2f} %, underestimate "
                  f"{result['underestimate_pct']:.2f} %", fontsize=9)
     ax.legend(fontsize=8, loc="upper right")
     ax.set_aspect("auto")
-    write_figure(out / f"{stem}.png", fig)
+    with io.staged(args.out) as d:
+        # values[i, j] at (axis0[i], axis1[j]): axis 0 = x1 / theta, axis 1 = x2 / q
+        io.write_npz(d / f"{stem}.npz", values=values, axis0=grid.axes[0], axis1=grid.axes[1],
+                     axes=np.array([ax0, ax1]), **{ax0: grid.axes[0], ax1: grid.axes[1]},
+                     params=np.array(repr(params)),
+                     **{k: np.asarray(v) for k, v in params.items()
+                        if isinstance(v, int | float | bool | str)})
+        io.write_json(d / f"{stem}.json", result)
+        io.write_figure(d / f"{stem}.png", fig)

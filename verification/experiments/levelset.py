@@ -1,13 +1,13 @@
 """`sfe verify levelset`: level-set baselines against the double integrator's closed form.
 
-For each grid size N the time-dependent HJ solver (WENO5, TVD-RK3, local Lax-Friedrichs as
-`sfe levelset`'s default, tube) runs once to the largest horizon, saving the intermediate
-horizons, and the stationary minimum-time solver runs once for all horizons. Both start from
-the disk of radius r = 0.01 on [-3, 3]^2 and are compared with the exact set of that disk
-(``sfe levelset``'s reference).
-Beside them, on the same horizons: the exact grid BRS (exact solver on the N x N nodes, cell
-counting) and Monte Carlo (switch sampler with exact integration, 1000 trajectories; the BRS of
-the double integrator is its FRS mirrored in x2), both against the origin's closed-form set.
+For each grid size N the time-dependent HJ solver (``sfe levelset``'s default numerics, tube)
+runs once to the largest horizon, saving the intermediate horizons, and the stationary
+minimum-time solver runs once for all horizons. Both start from a small disk at the origin and
+are compared with the exact set of that disk (``sfe levelset``'s reference). Beside them, on the
+same horizons: the exact grid BRS (exact solver on the N x N nodes, cell counting) and Monte
+Carlo (switch sampler with exact integration; the BRS of the double integrator is its FRS
+mirrored in x2), both against the origin's closed-form set. The report states the run's
+settings and checks its conclusions against the run's numbers.
 """
 
 from __future__ import annotations
@@ -15,48 +15,77 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from shapely import affinity
-from shapely.geometry import box
-
-from reach.frs import estimate, sample
-from reach.geometry import area_error_pct, underestimate_pct
-from reach.grid_brs import exact_map
-from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, sublevel_polygon
-from reach.levelset.mintime import min_time
-from reach.levelset.solver import SolverSettings, solve
+from reach.levelset import (
+    Ball,
+    DoubleIntegratorDynamics,
+    Grid,
+    SolverSettings,
+    estimate_min_time_work,
+    estimate_work,
+    solve,
+    solve_min_time,
+)
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import progress
-from verification.commands.levelset import compare
-from verification.references import brs_polygon, disk_reachable_set
+from verification.cli_common import InputError, check_work, progress
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
-#: N = 801 takes several minutes for the time-dependent solver here: ask for it with --grids
+#: N = 801 takes minutes for the time-dependent solver: ask for it with --grids
 GRIDS = (101, 201, 401)
+QUICK_GRIDS = (101, 201)
 WINDOWS = (1.0, 1.5, 2.0, 2.5)
+QUICK_WINDOWS = (1.0, 2.5)
 RADIUS = 0.01
 DOMAIN = 3.0
+N_MC = 1000
+MC_DT = 0.001
+LEVELSET = ("time-dependent", "min-time")
 
 
 def add_arguments(p) -> None:
     p.add_argument("--grids", type=int, nargs="+", default=None,
-                   help="grid sizes N (101 201 401; --quick: 101 201)")
+                   help=f"grid sizes N ({' '.join(map(str, GRIDS))}; --quick: "
+                   f"{' '.join(map(str, QUICK_GRIDS))})")
 
 
 def plan(args) -> dict:
+    """Grid sizes and horizons [s] of the run."""
     if args.quick:
-        return {"grids": tuple(args.grids or (101, 201)), "T": (1.0, 2.5)}
+        return {"grids": tuple(args.grids or QUICK_GRIDS), "T": QUICK_WINDOWS}
     return {"grids": tuple(args.grids or GRIDS), "T": WINDOWS}
 
 
-def run(args) -> dict:
-    cfg = plan(args)
+def _check_size(args, cfg, dyn, settings) -> None:
+    """Refuse grids whose level-set solves exceed the work limits, before any runs."""
+    t_max = max(cfg["T"])
+    memory, steps = 0.0, 0.0
     for n in cfg["grids"]:
         if n < 5:
-            raise ValueError(f"--grids {n} is invalid: need N >= 5")
+            raise InputError(f"--grids {n} is invalid: need N >= 5")
+        grid = Grid.from_bounds(-DOMAIN, DOMAIN, n, ndim=2)
+        m_td, s_td = estimate_work(grid, dyn, t_max, settings, save_times=cfg["T"])
+        m_mt, s_mt = estimate_min_time_work(grid, dyn, t_max)
+        memory, steps = max(memory, m_td, m_mt), steps + s_td + s_mt
+    check_work(args, f"sfe verify levelset on grids {' '.join(map(str, cfg['grids']))}",
+               memory_bytes=memory, steps=steps)
+
+
+def run(args) -> dict:
+    from shapely import affinity
+    from shapely.geometry import box
+
+    from reach.frs import estimate, sample
+    from reach.geometry import compare_sets
+    from reach.grid_brs import exact_map
+    from reach.levelset import sublevel_polygon
+    from verification.references import brs_polygon, disk_reachable_set
+
+    cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
     dyn = DoubleIntegratorDynamics(di)
+    settings = SolverSettings()
+    _check_size(args, cfg, dyn, settings)
     window = box(-DOMAIN, -DOMAIN, DOMAIN, DOMAIN)
     refs = {T: disk_reachable_set("brs", T, RADIUS).intersection(window) for T in cfg["T"]}
     origin = {T: brs_polygon(T).intersection(window) for T in cfg["T"]}
@@ -66,10 +95,10 @@ def run(args) -> dict:
     for n in progress(cfg["grids"], args, desc="verify levelset"):
         grid = Grid.from_bounds(-DOMAIN, DOMAIN, n, ndim=2)
         target = Ball((0.0, 0.0), RADIUS)
-        td = solve(grid, dyn, target, t_max, mode="brs", tube=True,
-                   settings=SolverSettings(scheme="weno5", time_order=3, dissipation="local"),
+        target.on_grid(grid)                  # InputError if no node is inside (even N)
+        td = solve(grid, dyn, target, t_max, mode="brs", tube=True, settings=settings,
                    save_times=cfg["T"])
-        mt = min_time(grid, dyn, target, t_max, mode="brs")
+        mt = solve_min_time(grid, dyn, target, t_max, mode="brs")
         x1, x2 = grid.axes
         ex = exact_map(di, x1, x2)
         for T in cfg["T"]:
@@ -77,32 +106,83 @@ def run(args) -> dict:
                     ("time-dependent", td.snapshots[T], td.wall_s, td.n_steps),
                     ("min-time", mt.value(T), mt.wall_s, mt.n_iter)):
                 est = sublevel_polygon(grid, values)
-                rows.append({"method": method, "N": n, "T_s": T, **compare(est, refs[T]),
-                             "wall_s": wall, "n_steps": steps, "reference": "disk r=0.01"})
+                rows.append({"method": method, "N": n, "T_s": T, **compare_sets(est, refs[T]),
+                             "wall_s": wall, "n_steps": steps,
+                             "reference": f"disk r={RADIUS:g}"})
                 shapes[(method, n, T)] = est
             area = ex.brs_area(T)
-            mask_area_err = abs(area - origin[T].area) / origin[T].area * 100
             rows.append({"method": "exact grid BRS", "N": n, "T_s": T, "area": area,
-                         "area_true": origin[T].area, "area_error_pct": mask_area_err,
+                         "area_true": origin[T].area,
+                         "area_error_pct": abs(area - origin[T].area) / origin[T].area * 100,
                          "underestimate_pct": None, "wall_s": None, "n_steps": None,
                          "reference": "origin (closed form), |area difference|"})
     for T in cfg["T"]:
         t0 = time.perf_counter()
-        s = sample(di, T, 1000, scheme="exact", dt=0.001, seed=args.seed)
+        s = sample(di, T, N_MC, scheme="exact", dt=MC_DT, seed=args.seed)
         region = affinity.scale(estimate(s)[0], 1.0, -1.0, origin=(0.0, 0.0)).intersection(window)
-        rows.append({"method": "MC switch sampler", "N": 1000, "T_s": T, "area": region.area,
-                     "area_true": origin[T].area,
-                     "area_error_pct": area_error_pct(region, origin[T]),
-                     "underestimate_pct": underestimate_pct(region, origin[T]),
+        rows.append({"method": "MC switch sampler", "N": N_MC, "T_s": T,
+                     **compare_sets(region, origin[T]),
                      "wall_s": time.perf_counter() - t0, "n_steps": None,
                      "reference": "origin (closed form); N = trajectories"})
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {"grids": list(cfg["grids"]), "T_s": list(cfg["T"]),
                            "target_radius": RADIUS, "domain": [-DOMAIN, DOMAIN],
-                           "time_dependent": "WENO5, TVD-RK3, local Lax-Friedrichs, CFL 0.75"}}
+                           "time_dependent": _numerics(settings), "mc_trajectories": N_MC,
+                           "mc_dt_s": MC_DT, "seed": args.seed},
+              "checks": checks(rows, cfg)}
     if args.out:
-        write_report(Path(args.out), result, shapes, refs, cfg, args)
+        with io.staged(args.out) as d:
+            write_report(d, result, shapes, refs, cfg, args)
     return result
+
+
+def _numerics(s: SolverSettings) -> str:
+    return (f"{s.scheme.upper()}, TVD-RK{s.time_order}, {s.dissipation} Lax-Friedrichs, "
+            f"CFL {s.cfl:g}, {s.dtype}")
+
+
+def _row(rows, method, n, T) -> dict:
+    (r,) = [r for r in rows if r["method"] == method and r["N"] == n and r["T_s"] == T]
+    return r
+
+
+def checks(rows: list[dict], cfg: dict) -> list[dict]:
+    """The report's conclusions, each checked on the run's rows.
+
+    Returns a list of ``{"claim", "held", "detail"}``; ``held`` is None where the run cannot
+    test the claim (a single grid size).
+    """
+    grids, ts = sorted(cfg["grids"]), cfg["T"]
+    out = []
+    for method in LEVELSET:
+        if len(grids) < 2:
+            out.append({"claim": f"{method}: the area error falls as N grows", "held": None,
+                        "detail": "one grid size only"})
+            continue
+        bad = [(T, [round(_row(rows, method, n, T)["area_error_pct"], 3) for n in grids])
+               for T in ts]
+        fails = [(T, e) for T, e in bad if any(b >= a for a, b in zip(e, e[1:]))]
+        out.append({"claim": f"{method}: the area error falls as N grows",
+                    "held": not fails,
+                    "detail": "; ".join(f"T = {T:g} s: {' -> '.join(f'{v:.3f}' for v in e)} %"
+                                        for T, e in (fails or bad))})
+    td = [_row(rows, "time-dependent", n, T) for n in grids for T in ts]
+    under = [r for r in td if r["underestimate_pct"] > r["overestimate_pct"]]
+    worst_over = max(td, key=lambda r: r["overestimate_pct"])
+    out.append({"claim": "time-dependent: the error is mostly underestimation (the missed area "
+                "exceeds the added area)", "held": len(under) == len(td),
+                "detail": f"{len(under)} of {len(td)} cases; largest overestimate "
+                f"{worst_over['overestimate_pct']:.3f} % (N = {worst_over['N']}, "
+                f"T = {worst_over['T_s']:g} s)"})
+    pairs = [(n, T, _row(rows, "min-time", n, T)["area_error_pct"],
+              _row(rows, "time-dependent", n, T)["area_error_pct"]) for n in grids for T in ts]
+    worse = [p for p in pairs if p[2] >= p[3]]
+    out.append({"claim": "min-time: smaller area error than time-dependent at every N and T",
+                "held": not worse,
+                "detail": f"{len(pairs) - len(worse)} of {len(pairs)} cases" + (
+                    "; not at " + ", ".join(f"N = {n}, T = {T:g} s ({a:.3f} vs {b:.3f} %)"
+                                            for n, T, a, b in worse) if worse else "")})
+    return out
 
 
 def figure(shapes, refs, cfg):
@@ -114,7 +194,7 @@ def figure(shapes, refs, cfg):
     for ax, T in zip(axes[0], cfg["T"]):
         for g in getattr(refs[T], "geoms", [refs[T]]):
             ax.plot(*g.exterior.xy, "k-", lw=1.6, label="exact")
-        for i, method in enumerate(("time-dependent", "min-time")):
+        for i, method in enumerate(LEVELSET):
             geom = shapes[(method, n, T)]
             for g in getattr(geom, "geoms", [geom]):
                 ax.plot(*g.exterior.xy, "--", color=f"C{i}", lw=1.0, label=method)
@@ -129,18 +209,28 @@ def figure(shapes, refs, cfg):
 
 
 def write_report(out: Path, result, shapes, refs, cfg, args) -> None:
-    rows = result["rows"]
+    """CSV, JSON, figure and Markdown report into ``out`` (a staging directory)."""
+    rows, st = result["rows"], result["settings"]
     io.write_csv(out / "levelset.csv", rows)
     io.write_json(out / "levelset.json", result)
     io.write_figure(out / "levelset.png", figure(shapes, refs, cfg))
     lines = ["# Level-set baselines against the closed form", "",
              "Rerun: `sfe verify levelset" + (" --quick" if args.quick else "")
-             + f" --grids {' '.join(map(str, cfg['grids']))} --out DIR`; one case: "
-             "`sfe levelset --system double-integrator --set brs --grid N --T T "
+             + f" --grids {' '.join(map(str, cfg['grids']))} --seed {args.seed} --out DIR`; "
+             "one case: `sfe levelset --system double-integrator --set brs --grid N --T T "
              "--method time-dependent|min-time`.", "", __doc__.split("\n\n", 1)[1].strip(), "",
-             "![overlay](levelset.png)", "",
-             "| method | N | T [s] | area | exact | area error [%] | underestimate [%] | "
-             "wall [s] | reference |", "|---|---|---|---|---|---|---|---|---|"]
+             f"This run: double integrator with u in [-1, 1], target disk of radius "
+             f"{st['target_radius']:g} on [{-DOMAIN:g}, {DOMAIN:g}]^2, N = "
+             f"{', '.join(map(str, st['grids']))}, T = {', '.join(f'{t:g}' for t in st['T_s'])} "
+             f"s; time-dependent numerics {st['time_dependent']}; Monte Carlo "
+             f"{st['mc_trajectories']} trajectories (dt = {st['mc_dt_s']:g} s, seed "
+             f"{st['seed']}).", "", "## Checks", ""]
+    for c in result["checks"]:
+        verdict = {True: "held", False: "not held", None: "not tested"}[c["held"]]
+        lines.append(f"- {c['claim']}: **{verdict}** ({c['detail']}).")
+    lines += ["", "![overlay](levelset.png)", "",
+              "| method | N | T [s] | area | exact | area error [%] | underestimate [%] | "
+              "wall [s] | reference |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         def f(v, spec=".4g"):
             return "-" if v is None else format(v, spec)
