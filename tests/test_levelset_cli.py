@@ -57,3 +57,73 @@ def test_levelset_bad_input(capsys, extra, needle):
     code = exit_code(["levelset", "--set", "brs", *extra])
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_levelset_npz_axes_and_staged_set(capsys, tmp_path):
+    """The NPZ says which axis is which (axis 0 = theta / x1) and the set has its manifest."""
+    code = main(["levelset", "--system", "quad-nolag", "--model", "neutral", "--set", "frs",
+                 "--grid", "21", "--T", "0.02", "--target-radius", "0.3", "--json", "--out",
+                 str(tmp_path)])
+    assert code == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["axes"] == ["theta_rad", "q_rad_s"]
+    (npz,) = tmp_path.glob("*.npz")
+    z = np.load(npz)
+    assert list(z["axes"]) == ["theta_rad", "q_rad_s"]
+    assert z["values"].shape == (z["theta_rad"].size, z["q_rad_s"].size)
+    assert np.array_equal(z["axis0"], z["theta_rad"])
+    assert (tmp_path / "sfe-manifest.json").exists()
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["levelset", "--set", "brs", "--grid", "100000", "--T", "1"], "--max-memory-gb"),
+    (["levelset", "--set", "brs", "--grid", "100000", "--T", "1", "--method", "min-time"],
+     "--max-memory-gb"),
+    (["levelset", "--set", "brs", "--grid", "101", "--T", "1e9"], "--max-steps"),
+    (["levelset", "--set", "brs", "--grid", "101", "--T", "1", "--cfl", "1e-9"], "--max-steps"),
+    (["verify", "levelset", "--grids", "100000"], "--max-memory-gb"),
+    (["verify", "levelset", "--grids", "4"], "--grids"),
+])
+def test_levelset_work_beyond_limits_refused(capsys, argv, needle):
+    """Sizes that cannot fit or would run for days: status 2 and one line, before any work."""
+    code = exit_code(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_benchmark_run_is_within_the_default_limits():
+    """`sfe levelset --system double-integrator --set brs --grid 801 --T 2.5` (the speed
+    benchmark, about 1.1e9 node-steps) stays allowed with the default limits."""
+    from reach.levelset import DoubleIntegratorDynamics, Grid, SolverSettings, estimate_work
+    from verification.cli_common import MAX_MEMORY_GB, MAX_STEPS
+
+    g = Grid.from_bounds(-3.0, 3.0, 801, ndim=2)
+    memory, steps = estimate_work(g, DoubleIntegratorDynamics(), 2.5, SolverSettings())
+    assert steps <= MAX_STEPS and memory <= MAX_MEMORY_GB * 1e9
+    # node-steps: 801^2 nodes x the CFL step count T / (cfl / (max|x2| / h + 1 / h))
+    h = 6.0 / 800
+    assert steps == pytest.approx(801**2 * np.ceil(2.5 / (0.75 / (3.0 / h + 1.0 / h))))
+
+
+def test_verify_levelset_report_states_what_the_run_found(capsys, tmp_path):
+    """Every checked conclusion of the report is recomputed here from the JSON rows, and the
+    report text gives the same verdict."""
+    code = main(["verify", "levelset", "--quick", "--grids", "21", "41", "--json", "--out",
+                 str(tmp_path)])
+    assert code == 0
+    d = json.loads(capsys.readouterr().out)
+    rows = {(r["method"], r["N"], r["T_s"]): r for r in d["rows"]}
+    ts, grids = d["settings"]["T_s"], d["settings"]["grids"]
+    better = all(rows[("min-time", n, T)]["area_error_pct"]
+                 < rows[("time-dependent", n, T)]["area_error_pct"] for n in grids for T in ts)
+    falls = {m: all(rows[(m, 41, T)]["area_error_pct"] < rows[(m, 21, T)]["area_error_pct"]
+                    for T in ts) for m in ("time-dependent", "min-time")}
+    checks = {c["claim"]: c["held"] for c in d["checks"]}
+    assert checks["min-time: smaller area error than time-dependent at every N and T"] == better
+    for m, held in falls.items():
+        assert checks[f"{m}: the area error falls as N grows"] == held
+    text = (tmp_path / "levelset.md").read_text()
+    for c in d["checks"]:
+        verdict = "held" if c["held"] else "not held"
+        assert f"- {c['claim']}: **{verdict}**" in text
+    assert "radius 0.01" in text and "N = 21, 41" in text

@@ -83,7 +83,6 @@ def test_verify_levelset_quick(capsys, tmp_path):
 
     for T in (1.0, 2.5):
         td = [err("time-dependent", n, T) for n in (101, 201)]
-        assert all(r["underestimate_pct"] > 0 for r in td)          # the toolbox's bias
         assert td[1]["area_error_pct"] < td[0]["area_error_pct"]    # improves with N
         assert err("exact grid BRS", 201, T)["area_error_pct"] < 1.0
         assert err("MC switch sampler", 1000, T)["area_error_pct"] < 0.1

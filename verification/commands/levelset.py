@@ -168,12 +168,11 @@ def run(args) -> None:
 
 def _write_outputs(args, grid, values, est, ref, result, label) -> None:
     """NPZ (values indexed [axis 0, axis 1] as named in ``axes``), JSON and PNG, staged."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from verification import io
+    from verification.plots import use_agg
+
+    use_agg()
+    import matplotlib.pyplot as plt
 
     stem = f"levelset_{args.set_}_{args.method}_N{args.grid}_T{args.T:g}"
     params = {k: v for k, v in result.items() if k not in ("domain", "axes")}

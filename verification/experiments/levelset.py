@@ -100,7 +100,7 @@ def run(args) -> dict:
                    save_times=cfg["T"])
         mt = solve_min_time(grid, dyn, target, t_max, mode="brs")
         x1, x2 = grid.axes
-        ex = exact_map(di, x1, x2)
+        ex = exact_map(di, x1, x2, wraps=0)   # x1 is a position: no 2 pi wraps
         for T in cfg["T"]:
             for method, values, wall, steps in (
                     ("time-dependent", td.snapshots[T], td.wall_s, td.n_steps),
@@ -186,7 +186,7 @@ def checks(rows: list[dict], cfg: dict) -> list[dict]:
 
 
 def figure(shapes, refs, cfg):
-    from verification.plots import plt  # Agg backend
+    from verification.plots import plt  # the CLI has selected the Agg backend
 
     n = max(cfg["grids"])
     fig, axes = plt.subplots(1, len(cfg["T"]), figsize=(4.4 * len(cfg["T"]), 4.0),
