@@ -35,8 +35,9 @@ def corner_results():
         for sign in (+1, -1):
             x0 = corner(m, sign)
             a0 = float(m.moment(x0[2:])) / m.I_yy
-            t_lumped = float(min_time(m.lumped(), x0[0], x0[1], a0).time[0])
-            out[name, sign] = (m, x0, prob.solve(x0), t_lumped)
+            # no flips: the kink argument below is about recovering towards theta = 0
+            t_lumped = float(min_time(m.lumped(), x0[0], x0[1], a0, wraps=0).time[0])
+            out[name, sign] = (m, x0, prob.solve(x0, wraps=0), t_lumped)
     return out
 
 
@@ -119,7 +120,7 @@ def test_per_motor_without_lag_equals_double_integrator():
     prob = ShootingProblem(m, N=60)
     assert prob.state_names == ("theta", "q")
     for th, q in ((0.5, -10.0), (-0.3, 25.0)):
-        sol = prob.solve([th, q])
+        sol = prob.solve([th, q], wraps=0)          # the closed form targets theta = 0
         ref = time_to_origin(th, q, m.u_lo, m.u_hi)[0]
         assert sol.success
         assert abs(sol.time - ref) / ref < 5e-3

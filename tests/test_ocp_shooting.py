@@ -7,13 +7,8 @@ import pytest
 
 from ocp.double_integrator import time_to_origin
 from ocp.lumped import min_time
-from ocp.shooting import (
-    IpoptSettings,
-    ShootingProblem,
-    shooting_problem,
-    solve_recovery,
-    switch_times,
-)
+from ocp.shooting import IpoptSettings, ShootingProblem, shooting_problem, solve_recovery
+from ocp.switches import switch_times
 from reach.frs import sample
 from sysid.models import CONFIG_NAMES, DoubleIntegrator, LumpedModel, load_model
 
@@ -94,7 +89,7 @@ def test_no_lag_matches_closed_form(N_int):
     t_ref, t1, _ = time_to_origin(X[:, 0], X[:, 1], m.u_lo, m.u_hi)
     prob = ShootingProblem(m, N=N_int)
     for warm in ("analytic", "naive"):
-        sols = prob.solve_many(X, warm=warm)
+        sols = prob.solve_many(X, warm=warm, wraps=0)     # the closed form targets theta = 0
         assert all(s.success for s in sols)
         t = np.array([s.time for s in sols])
         assert np.max(np.abs(t - t_ref) / t_ref) < 5e-3
@@ -139,8 +134,8 @@ def test_solve_recovery_api_and_cache():
     ref = min_time(m, np.radians(10.0), np.radians(-100.0), 50.0)
     assert sol.success and sol.status == "Solve_Succeeded"
     assert abs(sol.time - ref.time[0]) / ref.time[0] < 5e-3
-    assert isinstance(sol.switch_times, list) and all(isinstance(t, float)
-                                                      for t in sol.switch_times)
+    assert isinstance(sol.switch_times, tuple) and all(isinstance(t, float)
+                                                       for t in sol.switch_times)
     assert sol.iterations > 0 and 0 < sol.solve_s < 5
     assert shooting_problem(m, 80) is shooting_problem(m, 80)        # built once
     d = sol.summary()
@@ -159,7 +154,7 @@ def test_failed_solve_is_reported():
     sol = prob.solve([0.5, -5.0, 0.0], warm="naive", direct=True)
     assert not sol.success
     assert sol.status == "Maximum_Iterations_Exceeded"
-    assert math.isnan(sol.time) and sol.switch_times == []
+    assert math.isnan(sol.time) and sol.switch_times == ()
     assert sol.summary()["time_s"] is None
 
 
