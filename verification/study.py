@@ -3,9 +3,11 @@
 A study is a list of parts (:mod:`verification.study_parts`). Each part's result is cached in
 ``DIR/.cache`` under a key made of the part name, its settings and a hash of the workbench's
 source and data files, so a re-run reuses finished parts and an interrupted run resumes where
-it stopped; every file is written atomically. The report (``report.md``, self-contained
-``report.html``), the tables (``tables/*.csv``) and ``summary.json`` are assembled from the
-parts at the end.
+it stopped; every cache file is written atomically. The report (``report.md``, self-contained
+``report.html``, ``figures/*.png``), the tables (``tables/*.csv``) and ``summary.json`` are
+assembled from the parts at the end and move into ``DIR`` together, with ``sfe-manifest.json``
+written last (:func:`verification.io.staged`): a reader that finds the manifest finds the set it
+lists, never a mix of two runs.
 """
 
 from __future__ import annotations
@@ -17,11 +19,21 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 from ocp.feedback import LAWS
+from sysid.errors import InputError
+from sysid.files import check_output_target, regular_input
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 from verification import io
 from verification.report import Report
 
+__all__ = ["PART_NAMES", "StudyConfig", "PartResult", "load_study_config", "run_study",
+           "study_work", "code_hash"]
+
 PACKAGES = ("sysid", "ocp", "reach", "verification")
+#: the study's parts, in the order they run and report (see :mod:`verification.study_parts`)
+PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "ocp", "verification")
+#: files of the final set that are known before the run (checked up front)
+FINAL_FILES = ("report.md", "report.html", "summary.json", io.MANIFEST)
+FINAL_DIRS = ("tables", "figures")
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -31,7 +43,12 @@ else:  # pragma: no cover
 
 @dataclass(frozen=True)
 class StudyConfig:
-    """Settings of a study (``--quick`` sizes by default; :meth:`full` gives the thesis')."""
+    """Settings of a study (``--quick`` sizes by default; :meth:`full` gives the thesis').
+
+    Times in [s]; ``models`` are built-in names or model files; ``parts`` selects which of
+    :data:`PART_NAMES` run (all by default). Every field but ``mode`` can be set in a study
+    TOML file (:func:`load_study_config`).
+    """
 
     models: tuple[str, ...] = CONFIG_NAMES
     actuators: tuple[str, ...] = ACTUATOR_SETS
@@ -48,6 +65,7 @@ class StudyConfig:
     brs_n_traj: int = 300
     ocp_n: int = 8
     verify_quick: bool = True
+    parts: tuple[str, ...] = PART_NAMES
     mode: str = "quick"
 
     @classmethod
@@ -61,43 +79,72 @@ class StudyConfig:
         return cls(**(base | kw))
 
     def validate(self) -> StudyConfig:
+        """``self`` if every setting is valid.
+
+        Raises
+        ------
+        InputError
+            Naming the first invalid setting (ModelError for an unknown or bad model).
+        """
+        if not self.models:
+            raise InputError("models: the list is empty")
         for m in self.models:
             load_model(m, "none")                       # raises "unknown model ..."
         for a in self.actuators:
             if a not in ACTUATOR_SETS:
-                raise ValueError(f"actuators: {a!r} is invalid: choose from "
+                raise InputError(f"actuators: {a!r} is invalid: choose from "
                                  f"{', '.join(ACTUATOR_SETS)}")
+        if not self.actuators:
+            raise InputError("actuators: the list is empty")
         for w in (self.T, *self.windows):
-            if not (isinstance(w, (int, float)) and w > 0):
-                raise ValueError(f"windows: {w!r} is invalid: every window must be > 0 s")
+            if not (isinstance(w, (int, float)) and 0 < w < 1e3):
+                raise InputError(f"windows: {w!r} is invalid: every window must be in "
+                                 "(0, 1000) s")
         for law in self.laws:
             if law not in LAWS:
-                raise ValueError(f"laws: method {law!r} is unknown: choose from "
+                raise InputError(f"laws: method {law!r} is unknown: choose from "
                                  f"{', '.join(LAWS)}")
         for name in ("n_traj", "tune_n_traj", "brs_n_traj", "ocp_n"):
             if getattr(self, name) < 3:
-                raise ValueError(f"{name} = {getattr(self, name)!r} is invalid: must be >= 3")
-        if not self.dt > 0:
-            raise ValueError(f"dt = {self.dt!r} is invalid: must be > 0 s")
-        if not self.models:
-            raise ValueError("models: the list is empty")
+                raise InputError(f"{name} = {getattr(self, name)!r} is invalid: must be >= 3")
+        if self.tune_realizations < 1:
+            raise InputError(f"tune_realizations = {self.tune_realizations!r} is invalid: "
+                             "must be >= 1")
+        if not 0 < self.dt <= min(self.T, *self.windows):
+            raise InputError(f"dt = {self.dt!r} is invalid: must be > 0 s and at most the "
+                             "shortest window")
+        for part in self.parts:
+            if part not in PART_NAMES:
+                raise InputError(f"parts: {part!r} is unknown: choose from "
+                                 f"{', '.join(PART_NAMES)}")
+        if not self.parts:
+            raise InputError("parts: the list is empty")
         return self
 
 
-def load_config(path: str | Path | None, full: bool = False) -> StudyConfig:
+def load_study_config(path: str | Path | None, full: bool = False) -> StudyConfig:
     """Study settings from a TOML file (top-level keys or a ``[study]`` table).
 
     Keys are the fields of :class:`StudyConfig`; ``laws`` may also be spelled ``methods``.
+
+    Raises
+    ------
+    InputError
+        If the file is missing or not a regular file (a FIFO is refused, never read), is not
+        valid TOML, has an unknown key or a value of the wrong type or range.
     """
     cfg = StudyConfig.full() if full else StudyConfig()
     if path is None:
         return cfg.validate()
+    path = regular_input(path, "study file")            # a FIFO would block the read
     try:
-        data = tomllib.loads(Path(path).read_text())
+        data = tomllib.loads(path.read_text())
     except OSError as exc:
-        raise ValueError(f"cannot read study file {path}: {exc.strerror}") from None
+        raise InputError(f"cannot read study file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"study file {path} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"study file {path} is not valid TOML ({exc})") from None
+        raise InputError(f"study file {path} is not valid TOML ({exc})") from None
     data = data.get("study", data)
     if "methods" in data:
         data["laws"] = data.pop("methods")
@@ -105,7 +152,7 @@ def load_config(path: str | Path | None, full: bool = False) -> StudyConfig:
     kw = {}
     for key, value in data.items():
         if key not in known or key == "mode":
-            raise ValueError(f"study file {path}: unknown key {key!r} (allowed: "
+            raise InputError(f"study file {path}: unknown key {key!r} (allowed: "
                              f"{', '.join(k for k in known if k != 'mode')}, methods)")
         kw[key] = _typed(path, key, value, getattr(cfg, key))
     return replace(cfg, **kw).validate()
@@ -114,7 +161,7 @@ def load_config(path: str | Path | None, full: bool = False) -> StudyConfig:
 def _typed(path, key: str, value, default):
     """``value`` checked against the type of the field's default (lists become tuples)."""
     def bad(what: str):
-        return ValueError(f"study file {path}: {key} = {value!r} is invalid: must be {what}")
+        return InputError(f"study file {path}: {key} = {value!r} is invalid: must be {what}")
 
     if isinstance(default, tuple):
         if not isinstance(value, list):
@@ -141,10 +188,16 @@ def _typed(path, key: str, value, default):
     return value
 
 
-def code_hash() -> str:
-    """Hash of the workbench's Python sources and data files (invalidates the cache)."""
+def code_hash(root: str | Path | None = None) -> str:
+    """Hash of the workbench's Python sources and data files (it keys the part cache).
+
+    Parameters
+    ----------
+    root : path, optional
+        Directory holding the packages (default: this installation's).
+    """
     h = hashlib.sha256()
-    root = Path(__file__).resolve().parents[1]
+    root = Path(root) if root is not None else Path(__file__).resolve().parents[1]
     for pkg in PACKAGES:
         for f in sorted((root / pkg).rglob("*")):
             if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
@@ -153,15 +206,37 @@ def code_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def study_work(cfg: StudyConfig) -> tuple[float, float]:
+    """Size of the study's sampling work: ``(peak memory [bytes], trajectory-steps)``.
+
+    Counts the Monte Carlo parts (FRS, windows, tuning, return-time samples); the fixed-size
+    parts (maps, OCP, verification) are small.
+    """
+    from reach.frs import sample_work
+    from reach.frs_sweep import sweep_work
+    from reach.frs_tuning import tune_work
+
+    n_m, n_a = len(cfg.models), len(cfg.actuators)
+    sizes = [sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
+             sweep_work(n_m, n_a, cfg.windows, cfg.n_traj, cfg.dt),
+             tune_work(cfg.tune_n_traj, cfg.tune_realizations,
+                       len(cfg.tune_pc) * len(cfg.tune_nswitch), cfg.T, cfg.dt),
+             sample_work(cfg.brs_n_traj, cfg.T, cfg.dt, n_m)]
+    tune_steps = sizes[2][1] * n_m
+    return (max(m for m, _ in sizes),
+            sizes[0][1] + sizes[1][1] + tune_steps + sizes[3][1])
+
+
 @dataclass
 class PartResult:
-    """What a part contributes: summary entries, tables and report blocks."""
+    """What a part contributes: summary entries, tables (rows of dicts) and report blocks."""
 
     summary: dict = field(default_factory=dict)
     tables: dict[str, list[dict]] = field(default_factory=dict)
     report: Report = field(default_factory=lambda: Report(""))
 
     def to_json(self) -> dict:
+        """JSON-ready form (figures as base64) for the part cache."""
         import base64
 
         blocks = [list(b[:2]) + [base64.b64encode(b[2]).decode(), b[3]] if b[0] == "fig"
@@ -170,6 +245,7 @@ class PartResult:
 
     @classmethod
     def from_json(cls, d: dict) -> PartResult:
+        """Inverse of :meth:`to_json`."""
         import base64
 
         rep = Report("")
@@ -178,20 +254,57 @@ class PartResult:
         return cls(d["summary"], d["tables"], rep)
 
 
-def run_study(out: Path, cfg: StudyConfig, progress=lambda it, **kw: it,
+def _check_out(out: str | Path) -> Path:
+    """``out`` as a Path if the study's final set can be written there (checked up front)."""
+    if str(out).strip() == "":
+        raise InputError("--out is empty: give a directory")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out} exists and is not a directory")
+    for name in FINAL_FILES:
+        check_output_target(out / name)
+    for name in FINAL_DIRS:
+        if (out / name).exists() and not (out / name).is_dir():
+            raise InputError(f"output {out / name} exists and is not a directory")
+    return out
+
+
+def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
               log=lambda msg: None) -> dict:
-    """Run (or resume) the study into ``out``; returns ``summary.json``'s content."""
+    """Run (or resume) the study into ``out``; returns ``summary.json``'s content.
+
+    Parameters
+    ----------
+    out : path
+        Output directory (created). Finished parts are cached in ``out/.cache``.
+    cfg : StudyConfig
+        Settings (validated).
+    progress : callable
+        Wraps the iteration over parts (a progress bar).
+    log : callable
+        Receives one line per part.
+
+    Raises
+    ------
+    InputError
+        If ``out`` is empty, not a directory, or an output name exists as something other than
+        a regular file; checked before any part runs.
+    """
     from verification.study_parts import PARTS
 
-    out = Path(out)
+    out = _check_out(out)
+    cache_dir = out / ".cache"
+    for stale in cache_dir.glob(".*.tmp"):                # left by a killed run's write
+        stale.unlink(missing_ok=True)
     code = code_hash()
     results: dict[str, PartResult] = {}
     reused = []
-    for name, (title, fn, keys) in progress(list(PARTS.items()), desc="study"):
+    for name in progress([p for p in PARTS if p in cfg.parts], desc="study"):
+        title, fn, keys = PARTS[name]
         settings = {k: getattr(cfg, k) for k in keys}
         key = hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
                                         default=str).encode()).hexdigest()[:16]
-        cache = out / ".cache" / f"{name}-{key}.json"
+        cache = cache_dir / f"{name}-{key}.json"
         if cache.exists():
             results[name] = PartResult.from_json(json.loads(cache.read_text()))
             reused.append(name)
@@ -205,16 +318,18 @@ def run_study(out: Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     report = Report("Safe flight envelope study: quadcopter pitch axis")
     report.text(f"Generated by `sfe study --{cfg.mode}` (sfe-workbench, code {code}). "
                 "Settings: " + ", ".join(f"{k}={v}" for k, v in asdict(cfg).items()) + ". "
-                "Thesis numbers are from SPEC.md (TU Delft MSc thesis, 2023); 'ours' are "
-                "computed here. Areas in rad*rad/s unless labelled deg*deg/s.")
+                "Thesis numbers are the published values of the TU Delft MSc thesis (2023); "
+                "'ours' are computed here. Areas in rad*rad/s unless labelled deg*deg/s.")
     summary: dict = {"config": asdict(cfg), "code": code, "reused_parts": reused}
-    for res in results.values():
-        report.blocks += res.report.blocks
-        summary.update(res.summary)
-        for tname, rows in res.tables.items():
-            io.write_csv(out / "tables" / f"{tname}.csv", [_flat(r) for r in rows])
-    report.write(out)
-    io.write_json(out / "summary.json", summary)
+    with io.staged(out) as stage:
+        for res in results.values():
+            report.blocks += res.report.blocks
+            summary.update(res.summary)
+            for tname, rows in res.tables.items():
+                io.write_csv(stage / "tables" / f"{io.safe_name(tname)}.csv",
+                             [_flat(r) for r in rows])
+        report.write(stage)
+        io.write_json(stage / "summary.json", summary)
     return summary
 
 

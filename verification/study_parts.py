@@ -2,23 +2,33 @@
 
 ``PARTS`` maps a part name to (title, function, the config fields it depends on); the fields
 form the part's cache key, so changing an unrelated setting does not re-run a part.
+
+Every sentence of a part's report that states a number, a comparison or a conclusion is
+computed from that part's results; the thesis' published values are constants below and are
+labelled as the thesis'. Where a statement is conditional, the text says whether it held.
 """
 
 from __future__ import annotations
 
+import inspect
+import math
+
 import numpy as np
 
-from ocp.feedback import ThesisLaw, make_law
+from ocp.feedback import ExactLaw, ThesisLaw, make_law
+from ocp.target import DEFAULT_WRAPS, SAFE_Q, SAFE_THETA
 from reach.frs import estimate, sample
 from reach.frs_sweep import pct_change, sweep
 from reach.frs_tuning import tune
 from reach.recovery import return_times
 from sysid.models import load_model
+from verification import io
 from verification.plots import frs_figure, return_time_figure, sweep_figure, tuning_figure
 from verification.report import Report
-from verification.study import PartResult, StudyConfig
+from verification.study import PART_NAMES, PartResult, StudyConfig
 
-#: SPEC 1.4, thesis Table XII (model without actuator dynamics), T = 0.1 s
+#: thesis Table XII (model without actuator dynamics), T = 0.1 s: theta min/max [deg],
+#: q min/max [deg/s], area [rad^2/s]
 THESIS_XII = {
     "aft": (-64.23, 120.91, -1271.92, 2394.18, 68.11),
     "half-aft": (-99.35, 133.11, -1967.32, 2635.83, 107.32),
@@ -26,15 +36,42 @@ THESIS_XII = {
     "half-forward": (-122.24, 96.91, -2420.67, 1919.04, 95.59),
     "forward": (-95.27, 51.68, -1886.57, 1023.41, 42.90),
 }
-#: SPEC §2, thesis Table IX: optimal (p_c, N_switch %)
+#: thesis Table IX: optimal (p_c, N_switch %)
 THESIS_IX = {"aft": (0.3, 90), "half-aft": (0.4, 90), "neutral": (0.5, 100),
              "half-forward": (0.5, 100), "forward": (0.4, 90)}
-#: SPEC: neutral set at T = 0.1 s with actuator dynamics [rad*rad/s]
+#: the thesis' neutral set at T = 0.1 s with the default actuator dynamics [rad^2/s]
 THESIS_NEUTRAL_AREA = 18.85
-#: SPEC 1.4: actuator dynamics shrink area / angle extremes / rate extremes by about
+#: the thesis: actuator dynamics shrink area / angle range / rate range by about [%]
 THESIS_SHRINK = {"area": 85.0, "theta": 60.0, "q": 47.0}
 FRS_KEYS = ("model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min_deg",
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg")
+#: integration scheme of the sampler as the sweep calls it (its default)
+SCHEME = inspect.signature(sample).parameters["scheme"].default
+#: time limits of the closed-loop returns [s]
+T_MAX_RETURN = 3.0
+T_MAX_MAP = 2.0
+#: grid of the BRS maps: theta [deg], q [deg/s], nodes per axis, horizons [s]
+MAP_THETA_DEG, MAP_Q_DEG_S, MAP_NODES, MAP_HORIZONS = 60.0, 1200.0, 61, (0.1, 0.2, 0.3)
+#: an OCP time below the exact one by more than this (relative) would contradict optimality;
+#: smaller differences are the transcription's and IPOPT's tolerances
+OCP_REL_TOL = 1e-6
+
+
+def _names(cfg: StudyConfig) -> dict[str, str]:
+    """Model spec (name or file) -> the model's name, as results label it."""
+    return {m: load_model(m, "none").name for m in cfg.models}
+
+
+def lag_set(cfg: StudyConfig) -> str:
+    """The actuator set of the lagged parts (tuning, returns, maps): ``default`` if studied,
+    else the first studied set other than ``none``, else ``none``."""
+    if "default" in cfg.actuators:
+        return "default"
+    return next((a for a in cfg.actuators if a != "none"), "none")
+
+
+def _held(ok: bool) -> str:
+    return "held" if ok else "did NOT hold"
 
 
 def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
@@ -43,13 +80,14 @@ def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
 
 
 def part_frs(cfg: StudyConfig) -> PartResult:
+    names = _names(cfg)
     rows = sweep(cfg.models, cfg.actuators, [cfg.T], n_traj=cfg.n_traj, dt=cfg.dt,
                  seed=cfg.seed)
     rep = Report("")
-    rep.text(f"Monte Carlo FRS from hover at T = {cfg.T:g} s, switch-time boundary sampler, "
-             f"{cfg.n_traj} trajectories, semi-implicit Euler dt = {cfg.dt:g} s (the thesis' "
-             "scheme), convex hull. Rerun a row with `sfe frs --model M --actuator A "
-             f"--T {cfg.T:g} --n-traj {cfg.n_traj}`.")
+    rep.text(f"Monte Carlo FRS from hover at T = {cfg.T:g} s, sampler {rows[0]['sampler']}, "
+             f"{cfg.n_traj} trajectories, {SCHEME} integration at dt = {cfg.dt:g} s, convex "
+             f"hull, seed {cfg.seed}. Rerun a row with `sfe frs --model M --actuator A --T "
+             f"{cfg.T:g} --n-traj {cfg.n_traj} --dt {cfg.dt:g} --seed {cfg.seed}`.")
     rep.table(rows, [("model", "model"), ("actuator", "actuator"),
                      ("area_rad2_s", "area [rad^2/s]"), ("area_deg2_s", "area [deg^2/s]"),
                      ("theta_min_deg", "theta min [deg]"), ("theta_max_deg", "theta max [deg]"),
@@ -59,49 +97,60 @@ def part_frs(cfg: StudyConfig) -> PartResult:
                      ("pct_vs_no_actuator_area_rad2_s", "area vs no lag [%]")], ".4g")
     by = {(r["model"], r["actuator"]): r for r in rows}
     thesis_rows = []
-    for m in cfg.models:
-        r = by.get((m, "none"))
-        if r is None or m not in THESIS_XII or abs(cfg.T - 0.1) > 1e-12 or cfg.dt != 0.001:
+    comparable = math.isclose(cfg.T, 0.1) and math.isclose(cfg.dt, 0.001)
+    for name in names.values():
+        r = by.get((name, "none"))
+        if r is None or name not in THESIS_XII or not comparable:
             continue
-        t = THESIS_XII[m]
         ours = (r["theta_min_deg"], r["theta_max_deg"], r["q_min_deg_s"], r["q_max_deg_s"],
                 r["area_rad2_s"])
         for key, o, th in zip(("theta min [deg]", "theta max [deg]", "q min [deg/s]",
-                               "q max [deg/s]", "area [rad^2/s]"), ours, t):
-            thesis_rows.append({"model": m, "quantity": key, "ours": o, "thesis": th,
+                               "q max [deg/s]", "area [rad^2/s]"), ours, THESIS_XII[name]):
+            thesis_rows.append({"model": name, "quantity": key, "ours": o, "thesis": th,
                                 "diff_pct": pct_change(o, th)})
     if thesis_rows:
-        rep.text("Against thesis Table XII (model without actuator dynamics; SPEC notes the "
-                 "table's With/Without headers are swapped and its area unit is rad*rad/s). "
-                 "M1 and M2 are printed to 2-3 significant digits, so about 1 % is expected.")
+        worst = max(thesis_rows, key=lambda r: abs(r["diff_pct"]))
+        rep.text("Against thesis Table XII (model without actuator dynamics; the table's "
+                 "With/Without headers are swapped and its area unit is rad*rad/s). The largest "
+                 f"difference is {worst['diff_pct']:+.2f} % ({worst['model']}, "
+                 f"{worst['quantity']}).")
         rep.table(thesis_rows, [("model", "model"), ("quantity", "quantity"),
                                 ("ours", "ours"), ("thesis", "thesis Table XII"),
                                 ("diff_pct", "difference [%]")], ".4g")
+    elif any(n in THESIS_XII for n in names.values()) and "none" in cfg.actuators:
+        rep.text(f"No comparison with thesis Table XII: it holds for T = 0.1 s and dt = "
+                 f"0.001 s, this run used T = {cfg.T:g} s and dt = {cfg.dt:g} s.")
     shrink = []
-    for m in cfg.models:
-        lag, nolag = by.get((m, "default")), by.get((m, "none"))
+    for name in names.values():
+        lag, nolag = by.get((name, "default")), by.get((name, "none"))
         if lag and nolag:
             shrink.append({
-                "model": m,
+                "model": name,
                 "area_shrink_pct": -pct_change(lag["area_rad2_s"], nolag["area_rad2_s"]),
                 "theta_shrink_pct": _range_shrink(lag, nolag, "theta_min_deg", "theta_max_deg"),
                 "q_shrink_pct": _range_shrink(lag, nolag, "q_min_deg_s", "q_max_deg_s"),
                 "thesis_area_pct": THESIS_SHRINK["area"],
                 "thesis_theta_pct": THESIS_SHRINK["theta"], "thesis_q_pct": THESIS_SHRINK["q"]})
     if shrink:
-        rep.text("Effect of the default actuator dynamics (range of theta and q, and area), "
-                 "against the thesis' 'about 85 % / 60 % / 47 %'.")
+        means = {k: float(np.mean([s[f"{k}_shrink_pct"] for s in shrink]))
+                 for k in ("area", "theta", "q")}
+        rep.text("Effect of the default actuator dynamics on the area and the ranges of theta "
+                 f"and q: on average over the {len(shrink)} model(s) the set shrinks by "
+                 f"{means['area']:.1f} % / {means['theta']:.1f} % / {means['q']:.1f} % (area / "
+                 f"theta / q); the thesis reports about {THESIS_SHRINK['area']:g} % / "
+                 f"{THESIS_SHRINK['theta']:g} % / {THESIS_SHRINK['q']:g} %.")
         rep.table(shrink, [(k, k) for k in shrink[0]], ".3g")
     neutral = by.get(("neutral", "default"))
-    if neutral and abs(cfg.T - 0.1) < 1e-12:
-        rep.text(f"Neutral with default actuator dynamics: area {neutral['area_rad2_s']:.3f} "
-                 f"rad^2/s against the thesis' {THESIS_NEUTRAL_AREA} "
+    if neutral and math.isclose(cfg.T, 0.1):
+        rep.text(f"Neutral with the default actuator dynamics (dt = {cfg.dt:g} s): area "
+                 f"{neutral['area_rad2_s']:.3f} rad^2/s against the thesis' "
+                 f"{THESIS_NEUTRAL_AREA} "
                  f"({pct_change(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
     for act in [a for a in ("none", "default") if a in cfg.actuators]:
         sets = []
-        for m in cfg.models:
+        for m, name in names.items():
             s = sample(load_model(m, act), cfg.T, cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
-            sets.append((m, s.points, estimate(s)[0]))
+            sets.append((name, s.points, estimate(s)[0]))
         rep.add_figure(f"frs_{act}.png", frs_figure(sets, f"FRS at T = {cfg.T:g} s, actuator: "
                                                     f"{act}"), f"FRS per configuration ({act})")
     frs = [{k: r[k] for k in FRS_KEYS} for r in rows]
@@ -115,7 +164,15 @@ def part_windows(cfg: StudyConfig) -> PartResult:
     rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
     rep = Report("")
     rep.text(f"FRS areas and extremes for windows {', '.join(f'{w:g}' for w in cfg.windows)} s "
-             f"({', '.join(acts)}); same sampler and sizes as above.")
+             f"(actuator sets {', '.join(acts)}); sampler {rows[0]['sampler']}, "
+             f"{cfg.n_traj} trajectories, dt = {cfg.dt:g} s.")
+    grows = []
+    for (name, act) in dict.fromkeys((r["model"], r["actuator"]) for r in rows):
+        areas = [r["area_rad2_s"] for r in sorted(rows, key=lambda r: r["T_s"])
+                 if r["model"] == name and r["actuator"] == act]
+        grows.append(all(b >= a for a, b in zip(areas, areas[1:])))
+    rep.text(f"The area grows with the window for {sum(grows)} of {len(grows)} (model, "
+             "actuator) pairs.")
     rep.table(rows, [("model", "model"), ("actuator", "actuator"), ("T_s", "T [s]"),
                      ("area_rad2_s", "area [rad^2/s]"), ("area_deg2_s", "area [deg^2/s]"),
                      ("theta_min_deg", "theta min"), ("theta_max_deg", "theta max"),
@@ -128,141 +185,252 @@ def part_windows(cfg: StudyConfig) -> PartResult:
 
 
 def part_tuning(cfg: StudyConfig) -> PartResult:
-    rep = Report("")
-    rep.text(f"Thesis sampler tuning (SPEC §2) with the default actuator set at T = {cfg.T:g} s:"
-             f" p_c in {list(cfg.tune_pc)}, N_switch in {list(cfg.tune_nswitch)} %, "
-             f"{cfg.tune_realizations} realizations x {cfg.tune_n_traj} trajectories. A "
-             "setting has converged when its mean extremes are within 1 % of the constant-input"
-             " corners; the choice is the converged setting of largest mean area. Rerun with "
-             "`sfe frs-tune --model M`.")
-    best, all_rows = [], {}
-    for m in cfg.models:
-        res = tune(load_model(m, "default"), cfg.T, dt=cfg.dt, n_traj=cfg.tune_n_traj,
+    act = lag_set(cfg)
+    best, all_rows, spreads, params = [], {}, [], {}
+    for m, name in _names(cfg).items():
+        res = tune(load_model(m, act), cfg.T, dt=cfg.dt, n_traj=cfg.tune_n_traj,
                    realizations=cfg.tune_realizations, pc_grid=cfg.tune_pc,
                    nswitch_grid=cfg.tune_nswitch, seed=cfg.seed)
-        b = res["best"]
-        th = THESIS_IX.get(m, (None, None))
-        best.append({"model": m, "p_c": b["p_c"], "n_switch_pct": b["n_switch_pct"],
+        b, params = res["best"], res["params"]
+        th = THESIS_IX.get(name, (None, None))
+        conv = [r for r in res["rows"] if r["converged"]]
+        best.append({"model": name, "p_c": b["p_c"], "n_switch_pct": b["n_switch_pct"],
                      "area_mean_rad2_s": b["area_mean"], "area_std_rad2_s": b["area_std"],
+                     "best_converged": b["converged"],
                      "thesis_p_c": th[0], "thesis_n_switch_pct": th[1],
-                     "converged_settings": sum(r["converged"] for r in res["rows"]),
-                     "settings": len(res["rows"])})
-        all_rows[m] = res["rows"]
+                     "converged_settings": len(conv), "settings": len(res["rows"])})
+        if len(conv) > 1:
+            spreads.append(100.0 * (1 - min(r["area_mean"] for r in conv) / b["area_mean"]))
+        all_rows[name] = res["rows"]
+    rep = Report("")
+    rep.text(f"Thesis sampler tuning with the {act} actuator set at T = {cfg.T:g} s, dt = "
+             f"{cfg.dt:g} s: p_c in {list(cfg.tune_pc)}, N_switch in {list(cfg.tune_nswitch)} %,"
+             f" {cfg.tune_realizations} realizations x {cfg.tune_n_traj} trajectories. A "
+             f"setting has converged when its mean extremes are within {100 * params['tol']:g} %"
+             " of the constant-input corners; the choice is the converged setting of largest "
+             "mean area (the largest mean area of all settings where none converged). Rerun "
+             f"with `sfe frs-tune --model M --actuator {act}`.")
+    unconverged = [b["model"] for b in best if not b["best_converged"]]
+    counts = ", ".join(f"{b['model']} {b['converged_settings']}/{b['settings']}" for b in best)
+    rep.text(f"Settings converged: {counts}."
+             + (f" No setting converged for {', '.join(unconverged)}." if unconverged else ""))
     rep.table(best, [(k, k) for k in best[0]], ".4g")
-    rep.text("The area is flat over a wide band of settings (see the figure), so the chosen "
-             "optimum moves between neighbouring settings with the seed and the grid; compare "
-             "areas rather than the exact (p_c, N_switch).")
-    show = "neutral" if "neutral" in all_rows else cfg.models[0]
-    rep.add_figure("tuning.png", tuning_figure(all_rows[show], f"Tuning, {show} (default)"),
+    matches = [b for b in best if b["thesis_p_c"] is not None]
+    same = [b["model"] for b in matches if math.isclose(b["p_c"], b["thesis_p_c"])
+            and math.isclose(b["n_switch_pct"], b["thesis_n_switch_pct"])]
+    if matches:
+        rep.text(f"The choice equals thesis Table IX for {len(same)} of {len(matches)} "
+                 "model(s)" + (f" ({', '.join(same)})" if same else "") + ".")
+    if spreads:
+        rep.text(f"The mean areas of the converged settings lie within {max(spreads):.2f} % of "
+                 "the chosen one (largest spread over the models), against a realization-to-"
+                 f"realization standard deviation of up to "
+                 f"{max(100 * b['area_std_rad2_s'] / b['area_mean_rad2_s'] for b in best):.2f} "
+                 "% of the chosen setting's area.")
+    show = "neutral" if "neutral" in all_rows else next(iter(all_rows))
+    rep.add_figure("tuning.png", tuning_figure(all_rows[show], f"Tuning, {show} ({act})"),
                    f"Area and extremes against p_c and N_switch, {show}")
     return PartResult({"tuning": best}, {"tuning_best": best,
-                                         **{f"tuning_{m}": r for m, r in all_rows.items()}}, rep)
+                                         **{f"tuning_{io.safe_name(m)}": r
+                                            for m, r in all_rows.items()}}, rep)
+
+
+def _law_label(law: ThesisLaw | ExactLaw) -> str:
+    return "thesis" if isinstance(law, ThesisLaw) else f"exact, wraps {law.wraps}"
+
+
+def _effect(before: np.ndarray, after: np.ndarray) -> dict:
+    """Per-state change of return time from ``before`` to ``after`` on states both recover."""
+    both = np.isfinite(before) & np.isfinite(after)
+    d = after[both] - before[both]
+    rel = d / np.maximum(before[both], 1e-12)
+    return {"n_both": int(both.sum()),
+            "median_change_s": float(np.median(d)) if d.size else None,
+            "median_change_pct": float(100 * np.median(rel)) if d.size else None,
+            "max_saving_s": float(-d.min()) if d.size else None,
+            "n_faster": int(np.sum(d < -1e-9)), "n_slower": int(np.sum(d > 1e-9))}
 
 
 def part_brs(cfg: StudyConfig) -> PartResult:
-    rep = Report("")
-    rep.text(f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
-             "switch sampler) until the safe box |theta| < 5 deg, |q| < 1 deg/s. Plant: the "
-             "per-motor pitch model with the default lags; the laws act on the lumped model. "
-             "thesis: bang toward the thesis surface, trim on it (margin 2 dt); optimal: the "
-             "exact two-switch time-optimal law, re-planned every 5 ms, angle wraps |k| <= 1. "
-             "Time limit 3 s. Rerun with `sfe brs --model M --law L --n-traj N`.")
-    rows = []
-    for m in cfg.models:
-        model = load_model(m, "default")
+    act = lag_set(cfg)
+    wraps_list = sorted({0, DEFAULT_WRAPS})
+    rows, effects, rep = [], [], Report("")
+    laws_used: list = []
+    for m, name in _names(cfg).items():
+        model = load_model(m, act)
         s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, seed=cfg.seed)
-        panels = []
-        for law_name in cfg.laws:
-            law = make_law(law_name, model.lumped(), cfg.dt)
-            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=3.0)
+        laws = []
+        if "thesis" in cfg.laws:
+            laws.append(make_law("thesis", model, cfg.dt))
+        if "optimal" in cfg.laws:
+            laws += [make_law("optimal", model, cfg.dt, wraps=w) for w in wraps_list]
+        laws_used = laws
+        panels, times = [], {}
+        for law in laws:
+            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=T_MAX_RETURN)
             st = rec.stats()
-            rows.append({"model": m, "law": law_name, "min_s": st["min"],
+            label = _law_label(law)
+            times[label] = rec.time
+            rows.append({"model": name, "law": law.name,
+                         "wraps": getattr(law, "wraps", None), "min_s": st["min"],
                          "median_s": st["median"], "p95_s": st["p95"], "max_s": st["max"],
                          "n_states": int(s.theta.size), "n_unrecovered": rec.n_unrecovered})
-            panels.append((f"{m}: {law_name} (max {st['max'] or float('nan'):.3f} s)", s.theta,
-                           s.q, rec.time))
-        rep.add_figure(f"brs_{m}.png", return_time_figure(panels), f"Return times, {m}")
-    rep.blocks.insert(1, ("table", ["model", "law", "min [s]", "median [s]", "p95 [s]",
+            mx = f"max {st['max']:.3f} s" if st["max"] is not None else "none recovered"
+            panels.append((f"{name}: {label} ({mx})", s.theta, s.q, rec.time))
+        pairs = [("exact law", "thesis", "exact, wraps 0"),
+                 ("angle flips", "exact, wraps 0", f"exact, wraps {DEFAULT_WRAPS}")]
+        for what, a, b in pairs:
+            if a in times and b in times and a != b:
+                effects.append({"model": name, "effect": what, "from": a, "to": b,
+                                **_effect(times[a], times[b])})
+        rep.add_figure(f"brs_{io.safe_name(name)}.png", return_time_figure(panels),
+                       f"Return times, {name}")
+    parts = []
+    for law in laws_used:
+        if isinstance(law, ThesisLaw):
+            parts.append(f"thesis: bang toward the thesis surface, trim on it (margin "
+                         f"{law.margin:g} dt)")
+        else:
+            target = ("to the multiple of 2 pi nearest the start angle (no flips)"
+                      if law.wraps == 0 else f"to the fastest multiple of 2 pi within "
+                      f"{law.wraps} of the nearest one (flips)")
+            parts.append(f"exact, wraps {law.wraps}: the exact time-optimal law re-planned every"
+                         f" {1e3 * law.replan:g} ms, {target}")
+    intro = (f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
+             f"seed {cfg.seed}) until the safe box |theta| < {np.degrees(SAFE_THETA):g} deg, "
+             f"|q| < {np.degrees(SAFE_Q):g} deg/s. Plant: the per-motor pitch model with the "
+             f"{act} actuator set at dt = {cfg.dt:g} s; the laws act on its lumped model. "
+             + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. The two exact columns "
+             "separate the two improvements over the thesis law: the exact law alone (no "
+             "flips), then the angle flips. Rerun with `sfe brs --model M --law L --wraps K`.")
+    rep.blocks.insert(0, ("p", intro))
+    rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
                                     "max [s]", "states", "not recovered"],
-                          [[r["model"], r["law"]] + [f"{r[k]:.3f}" if r[k] is not None else "-"
-                                                     for k in ("min_s", "median_s", "p95_s",
-                                                               "max_s")]
+                          [[r["model"], r["law"], "-" if r["wraps"] is None else str(r["wraps"])]
+                           + [f"{r[k]:.3f}" if r[k] is not None else "-"
+                              for k in ("min_s", "median_s", "p95_s", "max_s")]
                            + [str(r["n_states"]), str(r["n_unrecovered"])] for r in rows]))
-    return PartResult({"brs": rows}, {"brs_return_times": rows}, rep)
+    if effects:
+        sentences = []
+        for e in effects:
+            if e["n_both"] == 0:
+                sentences.append(f"{e['model']}, {e['effect']}: no state recovered by both")
+                continue
+            sentences.append(
+                f"{e['model']}, {e['effect']} ({e['from']} -> {e['to']}): median change "
+                f"{e['median_change_s']:+.4f} s ({e['median_change_pct']:+.1f} %) over "
+                f"{e['n_both']} states recovered by both, {e['n_faster']} faster, "
+                f"{e['n_slower']} slower, largest saving {e['max_saving_s']:.4f} s")
+        rep.blocks.insert(2, ("p", "Effect of each improvement, per state: "
+                              + "; ".join(sentences) + "."))
+        rep.blocks.insert(3, ("table", ["model", "effect", "median change [s]",
+                                        "median change [%]", "faster", "slower"],
+                              [[e["model"], e["effect"]]
+                               + ([f"{e['median_change_s']:+.4f}",
+                                   f"{e['median_change_pct']:+.1f}"] if e["n_both"] else
+                                  ["-", "-"]) + [str(e["n_faster"]), str(e["n_slower"])]
+                               for e in effects]))
+    return PartResult({"brs": rows, "brs_effects": effects},
+                      {"brs_return_times": rows, "brs_effects": effects}, rep)
 
 
 def part_brs_maps(cfg: StudyConfig) -> PartResult:
     from reach.grid_brs import exact_map, law_map
-    from reach.recovery import SAFE_Q, SAFE_THETA
     from verification.plots import return_time_map_figure
 
-    horizons = (0.1, 0.2, 0.3)
-    th = np.radians(np.linspace(-60.0, 60.0, 61))
-    q = np.radians(np.linspace(-1200.0, 1200.0, 61))
-    rep = Report("")
-    rep.text("Grid BRS of the lumped model (default lags) over theta in [-60, 60] deg, q in "
-             "[-1200, 1200] deg/s at a = 0 (61 x 61 nodes): the exact solver's time to hover, "
-             "and the thesis law in closed loop (lumped plant, dt = 1 ms, margin 2 dt, limit "
-             "2 s) until the safe box. BRS(T) areas in rad^2/s; rerun with "
-             "`sfe brs-map --model M --law optimal|thesis`.")
-    rows, maps = [], {}
-    for m in cfg.models:
-        lm = load_model(m, "default").lumped()
-        ex = exact_map(lm, th, q, wraps=1)
-        tl = law_map(lm, ThesisLaw(lm, cfg.dt), th, q, dt=cfg.dt, t_max=2.0,
-                     box=(SAFE_THETA, SAFE_Q), wrap=True)
-        maps[m] = (ex, tl)
-        for T in horizons:
-            rows.append({"model": m, "T_s": T, "exact_area_rad2_s": ex.brs_area(T),
+    act = lag_set(cfg)
+    th = np.radians(np.linspace(-MAP_THETA_DEG, MAP_THETA_DEG, MAP_NODES))
+    q = np.radians(np.linspace(-MAP_Q_DEG_S, MAP_Q_DEG_S, MAP_NODES))
+    rows, maps, margin = [], {}, None
+    for m, name in _names(cfg).items():
+        lm = load_model(m, act).lumped()
+        law = ThesisLaw(lm, cfg.dt)
+        margin = law.margin
+        ex = exact_map(lm, th, q, wraps=DEFAULT_WRAPS)
+        tl = law_map(lm, law, th, q, dt=cfg.dt, t_max=T_MAX_MAP, box=(SAFE_THETA, SAFE_Q),
+                     wrap=True)
+        maps[name] = (ex, tl)
+        for T in MAP_HORIZONS:
+            rows.append({"model": name, "T_s": T, "exact_area_rad2_s": ex.brs_area(T),
+                         "exact_reaches_edge": ex.reaches_edge(T),
                          "thesis_area_rad2_s": tl.brs_area(T),
+                         "thesis_reaches_edge": tl.reaches_edge(T),
                          "thesis_unrecovered": int(np.sum(~np.isfinite(tl.time)))})
+    rep = Report("")
+    rep.text(f"Grid BRS of the lumped model ({act} actuator set) over theta in "
+             f"[-{MAP_THETA_DEG:g}, {MAP_THETA_DEG:g}] deg, q in [-{MAP_Q_DEG_S:g}, "
+             f"{MAP_Q_DEG_S:g}] deg/s at a = 0 ({MAP_NODES} x {MAP_NODES} nodes): the exact "
+             f"solver's time to hover (wraps {DEFAULT_WRAPS}), and the thesis law in closed loop"
+             f" (lumped plant, dt = {cfg.dt:g} s, margin {margin:g} dt, limit {T_MAX_MAP:g} s) "
+             "until the safe box. BRS(T) areas in rad^2/s; rerun with "
+             "`sfe brs-map --model M --law optimal|thesis`.")
+    edge = [(r["model"], r["T_s"]) for r in rows
+            if r["exact_reaches_edge"] or r["thesis_reaches_edge"]]
+    rep.text("No BRS(T) reaches the edge of the map, so every area is the full set's."
+             if not edge else
+             f"{len(edge)} of {len(rows)} rows have a BRS(T) that reaches the map's edge ("
+             + ", ".join(f"{m} T = {T:g} s" for m, T in edge) + "): their areas are lower "
+             "bounds of the set's area.")
+    smaller = [r for r in rows if r["thesis_area_rad2_s"] <= r["exact_area_rad2_s"]]
+    rep.text(f"The thesis law's BRS(T) is no larger than the exact one in {len(smaller)} of "
+             f"{len(rows)} rows.")
     rep.table(rows, [(k, k) for k in rows[0]], ".4g")
-    show = "neutral" if "neutral" in maps else cfg.models[0]
+    show = "neutral" if "neutral" in maps else next(iter(maps))
     ex, tl = maps[show]
     rep.add_figure("brs_maps.png", return_time_map_figure(
         [(f"{show}: exact time to hover", ex), (f"{show}: thesis law to the safe box", tl)],
-        horizons), f"Return-time maps and BRS(T) contours, {show}")
+        MAP_HORIZONS), f"Return-time maps and BRS(T) contours, {show}")
     return PartResult({"brs_maps": rows}, {"brs_maps": rows}, rep)
 
 
 def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None) -> dict:
-    """Run `sfe verify NAME` in-process with the study's sizes."""
+    """Run `sfe verify NAME` in-process with the study's sizes (no output files)."""
     from verification.cli import build_parser
+    from verification.commands.verify import experiments
 
     argv = ["verify", name, "--seed", str(cfg.seed), "--quiet"] + (extra or [])
     if cfg.verify_quick:
         argv.append("--quick")
-    from verification.commands.verify import experiments
-
     return experiments()[name].run(build_parser().parse_args(argv))
 
 
 def part_ocp(cfg: StudyConfig) -> PartResult:
     res = _verify("ocp", cfg, ["--n", str(cfg.ocp_n)])
     rep = Report("")
-    rep.text(f"CasADi direct multiple shooting (IPOPT, N = {res['N_intervals']} intervals, RK4)"
-             f" against the exact two-switch solution, on {res['n']} states of the "
-             f"T = {res['T_frs_s']:g} s FRS of {res['model']} ({res['actuator']}), corners "
-             "included. Rerun with `sfe verify ocp --n N --out DIR`.")
+    rep.text(f"CasADi direct multiple shooting (N = {res['N_intervals']} intervals) against the "
+             f"exact two-switch solution, on {res['n']} states of the T = {res['T_frs_s']:g} s "
+             f"FRS of {res['model']} ({res['actuator']}). Rerun with `sfe verify ocp --n "
+             f"{cfg.ocp_n} --seed {cfg.seed} --out DIR`.")
     keys = ["success_rate_warm", "success_rate_naive", "max_rel_error", "median_rel_error",
             "switch_agreement_rate", "max_switch_error_intervals", "median_solve_s_warm",
             "median_solve_s_naive", "median_at_bound_fraction", "build_s"]
     stats = {k: res.get(k) for k in keys}
     rep.table([stats], [(k, k) for k in keys], ".4g")
+    rel = [(r["t_ocp_s"] - r["t_analytic_s"]) / r["t_analytic_s"] for r in res["rows"]
+           if r.get("t_ocp_s") is not None and r.get("t_analytic_s")]
+    if rel:
+        below = sum(e < -OCP_REL_TOL for e in rel)
+        rep.text(f"'The OCP time is never below the exact time' (by more than {OCP_REL_TOL:g}"
+                 f" relative) {_held(below == 0)}: {below} of {len(rel)} solved states are "
+                 f"below it; (t_ocp - t_exact) / t_exact ranges from {min(rel):+.2e} to "
+                 f"{max(rel):+.2e}.")
     pm = res.get("per_motor") or []
+    ratios = [r["ratio"] for r in pm if r.get("ratio") is not None]
     if pm:
-        rep.text("Per-motor 6-state problem (four rotor commands, the four lags, the piecewise "
-                 "moment) at the FRS corners of every configuration, beside the lumped analytic "
-                 "time. The lumped model replaces the four lags by their mean and the rotor "
-                 "speeds by one acceleration state, so the per-motor optimum differs by a few "
-                 "percent either way: faster where the shortest lags dominate the needed "
-                 "moment, slower where the slow front/aft pair limits it.")
+        text = ("Per-motor 6-state problem (four rotor commands, the four lags, the piecewise "
+                "moment) at the FRS corners of every configuration, beside the lumped analytic "
+                "time (ratio = per-motor / lumped).")
+        if ratios:
+            text += (f" Ratios from {min(ratios):.4f} to {max(ratios):.4f}: the per-motor "
+                     f"optimum is faster at {sum(x < 1 for x in ratios)} and slower at "
+                     f"{sum(x > 1 for x in ratios)} of {len(ratios)} corners.")
+        rep.text(text)
         rep.table(pm, [("config", "config"), ("corner", "corner"), ("theta_deg", "theta [deg]"),
                        ("q_deg_s", "q [deg/s]"), ("t_per_motor_s", "per-motor t_f [s]"),
                        ("t_lumped_analytic_s", "lumped analytic [s]"), ("ratio", "ratio"),
                        ("status", "status")], ".4g")
-    summary_rows = [{k: r[k] for k in ("theta_deg", "q_deg_s", "a_rad_s2", "t_ocp_s",
-                                       "t_analytic_s", "rel_error", "status", "solve_s")}
+    summary_rows = [{k: r.get(k) for k in ("theta_deg", "q_deg_s", "a_rad_s2", "t_ocp_s",
+                                           "t_analytic_s", "rel_error", "status", "solve_s")}
                     for r in res["rows"]]
     return PartResult({"ocp": {"stats": stats, "rows": summary_rows, "per_motor": pm}},
                       {"ocp_rows": summary_rows, "ocp_per_motor": pm}, rep)
@@ -273,29 +441,37 @@ def part_verification(cfg: StudyConfig) -> PartResult:
 
     rep = Report("")
     mode = "--quick" if cfg.verify_quick else "default sizes"
-    rep.text(f"Double-integrator verification (SPEC §6), `sfe verify NAME` at {mode}.")
+    rep.text(f"Double-integrator verification, `sfe verify NAME --seed {cfg.seed}` at {mode}.")
     out: dict = {}
+    from verification.experiments.frs_mc import findings
+
     fm = _verify("frs-mc", cfg)
-    sel = [r for r in fm["rows"] if r["n_traj"] in (500, 1000)]
     rep.heading("MC FRS against the closed form", 3)
-    rep.text(f"The thesis reports a worst average area error of {fm['thesis_worst_area_error_pct']}"
-             " % (N_traj = 500, dt = 0.01); our faithful reading of its sampler gives the thesis "
-             "rows below. The switch sampler with exact integration is one to three orders "
-             "smaller.")
-    rep.table(sel, [("sampler", "sampler"), ("scheme", "scheme"), ("n_traj", "n_traj"),
-                    ("T_s", "T [s]"), ("dt_s", "dt [s]"),
-                    ("area_error_pct_mean", "area error [%]"),
-                    ("area_error_pct_std", "std [%]"),
-                    ("hausdorff_norm_mean", "Hausdorff / area")], ".3g")
+    rep.text(" ".join(findings(fm)))
+    rep.table(fm["rows"], [("sampler", "sampler"), ("scheme", "scheme"), ("n_traj", "n_traj"),
+                           ("T_s", "T [s]"), ("dt_s", "dt [s]"),
+                           ("area_error_pct_mean", "area error [%]"),
+                           ("area_error_pct_std", "std [%]"),
+                           ("hausdorff_norm_mean", "Hausdorff / area")], ".3g")
     out["frs_mc"] = fm["rows"]
     bg = _verify("brs-grid", cfg)
     rep.heading("Grid BRS against the closed form", 3)
-    rep.text("Wrongly classified grid states over the sets T = 1, 1.5, 2, 2.5 s: the exact law "
-             "(event-based) has none; the thesis law is best at margin 2 dt.")
-    rep.table(bg["rows"], [("law", "law"), ("spacing", "spacing"), ("dt_s", "dt [s]"),
-                           ("margin_dt", "margin [dt]"), ("n_wrong", "wrong"),
-                           ("n_total", "total"), ("pct_wrong", "% wrong")], ".3g")
-    out["brs_grid"] = bg["rows"]
+    rows = bg["rows"]
+    sets = sorted({T for r in rows for T in r.get("n_wrong_by_T", {})}, key=float)
+    opt = [r for r in rows if r["law"] == "optimal"]
+    thesis = [r for r in rows if r["law"] == "thesis"]
+    text = f"Wrongly classified grid states over the sets T = {', '.join(sets)} s."
+    if opt:
+        text += f" Exact law (event-based): {sum(r['n_wrong'] for r in opt)} wrong in all."
+    if thesis:
+        best = min(thesis, key=lambda r: r["n_wrong"])
+        text += (f" Thesis law: fewest wrong ({best['n_wrong']}) at margin "
+                 f"{best['margin_dt']:g} dt (spacing {best['spacing']:g}, dt {best['dt_s']:g}).")
+    rep.text(text)
+    rep.table(rows, [("law", "law"), ("spacing", "spacing"), ("dt_s", "dt [s]"),
+                     ("margin_dt", "margin [dt]"), ("n_wrong", "wrong"),
+                     ("n_total", "total"), ("pct_wrong", "% wrong")], ".3g")
+    out["brs_grid"] = rows
     if "levelset" in experiments():
         ls = _verify("levelset", cfg)
         rep.heading("Level-set baseline against the closed form", 3)
@@ -315,13 +491,15 @@ PARTS = {
     "windows": ("Time-window effect", part_windows,
                 ("models", "actuators", "windows", "n_traj", "dt", "seed")),
     "tuning": ("MC-parameter tuning of the thesis sampler", part_tuning,
-               ("models", "T", "dt", "seed", "tune_pc", "tune_nswitch", "tune_realizations",
-                "tune_n_traj")),
-    "brs": ("Return times (the thesis' BRS): thesis law against the exact law", part_brs,
-            ("models", "T", "dt", "seed", "laws", "brs_n_traj")),
-    "brs_maps": ("Grid BRS maps per configuration", part_brs_maps, ("models", "dt")),
+               ("models", "actuators", "T", "dt", "seed", "tune_pc", "tune_nswitch",
+                "tune_realizations", "tune_n_traj")),
+    "brs": ("Return times (the thesis' BRS): thesis law, exact law, exact law with flips",
+            part_brs, ("models", "actuators", "T", "dt", "seed", "laws", "brs_n_traj")),
+    "brs_maps": ("Grid BRS maps per configuration", part_brs_maps,
+                 ("models", "actuators", "dt")),
     "ocp": ("Optimal control (CasADi) against the analytic solution", part_ocp,
             ("ocp_n", "seed", "verify_quick")),
     "verification": ("Verification against closed forms", part_verification,
                      ("seed", "verify_quick")),
 }
+assert tuple(PARTS) == PART_NAMES, "PART_NAMES must list the parts in order"

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-from verification.cli_common import emit, progress
+from verification.cli_common import check_work, emit, progress
 
 
 def register(sub) -> None:
@@ -26,9 +26,11 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
-    from verification.study import load_config, run_study
+    from verification.study import load_study_config, run_study, study_work
 
-    cfg = load_config(args.config, full=args.full)
+    cfg = load_study_config(args.config, full=args.full)
+    memory, steps = study_work(cfg)
+    check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
     quiet = args.quiet or args.json
 

@@ -1,4 +1,9 @@
-"""`sfe verify NAME`: verification experiments against closed forms (SPEC §6)."""
+"""`sfe verify NAME`: verification experiments against closed forms.
+
+With ``--out`` (``sfe verify all`` always has one) the experiment writes into a staging
+directory whose files move into ``--out`` together, the manifest last
+(:func:`verification.io.staged`): a failed or interrupted run leaves ``--out`` as it was.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ import importlib
 import pkgutil
 
 import verification.experiments as experiments_pkg
+from verification import io
 from verification.cli_common import Parser, add_output_args, emit
 
 
@@ -29,4 +35,30 @@ def register(sub) -> None:
         q.add_argument("--quick", action="store_true", help="CI-sized run (<= 30 s)")
         q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
         add_output_args(q)
-        q.set_defaults(func=lambda args, mod=mod: emit(args, mod.run(args)))
+        q.set_defaults(func=lambda args, mod=mod: emit(args, run_staged(mod, args)))
+
+
+def run_staged(mod, args) -> dict:
+    """Run experiment ``mod`` with its outputs staged into ``args.out`` (if any).
+
+    The experiment sees the staging directory as ``args.out`` and the final directory as
+    ``args.final_out``; paths in its result are given under the final directory.
+    """
+    out = args.out if args.out is not None else getattr(args, "all_default_out", None)
+    if out is None:
+        return mod.run(args)
+    with io.staged(out) as stage:
+        args.out, args.final_out = str(stage), str(out)
+        result = mod.run(args)
+    return _moved(result, str(stage), str(out))
+
+
+def _moved(obj, stage: str, out: str):
+    """``obj`` with every string path under ``stage`` re-rooted under ``out``."""
+    if isinstance(obj, dict):
+        return {k: _moved(v, stage, out) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_moved(v, stage, out) for v in obj]
+    if isinstance(obj, str):
+        return obj.replace(stage, out)
+    return obj

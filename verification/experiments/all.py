@@ -17,20 +17,23 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> dict:
+    """Run every other experiment into ``args.out/NAME`` and write ``index.{md,html,json}``."""
     from verification.cli import build_parser
     from verification.commands.verify import experiments
 
     out = Path(args.out or args.all_default_out)
+    shown = Path(getattr(args, "final_out", None) or out)     # where the files end up
     index = Report("Verification index")
     index.text("Each experiment's own report is in its folder; rerun one with the command "
                "shown.")
     results, rows = {}, []
     for name in [n for n in experiments() if n != NAME]:
-        argv = ["verify", name, "--seed", str(args.seed), "--out", str(out / name)]
+        argv = ["verify", name, "--seed", str(args.seed)]
         argv += ["--quick"] if args.quick else []
         argv += ["--quiet"] if args.quiet or args.json else []
         t0 = time.perf_counter()
-        sub_args = build_parser().parse_args(argv)
+        sub_args = build_parser().parse_args(argv + ["--out", str(out / name)])
+        argv += ["--out", str(shown / name)]
         res = experiments()[name].run(sub_args)
         wall = time.perf_counter() - t0
         results[name] = res
@@ -41,6 +44,6 @@ def run(args) -> dict:
                        ("wall_s", "wall [s]"), ("report", "report")], ".3g")
     paths = index.write(out, "index")
     io.write_json(out / "index.json", {"experiments": rows})
-    return {"experiments": rows, "index": str(paths["html"]),
+    return {"experiments": rows, "index": str(shown / paths["html"].name),
             "results": {k: {kk: vv for kk, vv in v.items() if kk != "rows"}
                         for k, v in results.items()}}
