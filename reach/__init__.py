@@ -1,1 +1,94 @@
-"""Sets: trajectory simulation, reachable sets, return times and level-set solvers."""
+"""Sets of the pitch axis: trajectory simulation, Monte Carlo forward reachable sets, set
+geometry, closed-loop return times and grid backward reachable sets (SPEC §2-3). SI units
+throughout (rad, rad/s, rad/s^2, s; rotor speeds in eRPM; set areas in rad^2/s).
+
+The exports are loaded on first use, so ``import reach`` stays fast; the level-set solvers are
+the subpackage :mod:`reach.levelset` (``reach.levelset.solve``), not re-exported here.
+
+>>> import numpy as np, reach
+>>> from sysid import load_model
+>>> s = reach.sample(load_model("neutral"), 0.1, 500)       # FRS end states from hover
+>>> region, mt = reach.estimate(s)
+>>> round(mt.area_rad2_s, 1), mt.n_outside
+(18.8, 0)
+
+``reach.simulate`` is the simulator function; its module's other names are imported with
+``from reach.simulate import Plant`` (or from ``reach`` itself).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+# the function shadows its module's name in the package on purpose (bound eagerly: cheap)
+from reach.simulate import simulate as simulate
+
+#: exported name -> the module that defines it (imported on first access)
+_EXPORTS = {
+    # trajectory simulation
+    "INTEGRATION_SCHEMES": "reach.simulate",
+    "Plant": "reach.simulate",
+    "SimResult": "reach.simulate",
+    "constant_input": "reach.simulate",
+    "lag_discretization": "reach.simulate",
+    "n_steps": "reach.simulate",
+    "simulate_double_integrator": "reach.simulate",
+    "simulation_work": "reach.simulate",
+    "step_count": "reach.simulate",
+    # Monte Carlo FRS
+    "FrsSample": "reach.frs",
+    "SAMPLERS": "reach.frs",
+    "end_states": "reach.frs",
+    "estimate": "reach.frs",
+    "make_signs": "reach.frs",
+    "sample": "reach.frs",
+    "sample_work": "reach.frs",
+    "switch_signs": "reach.frs",
+    "thesis_signs": "reach.frs",
+    # set geometry
+    "BOUNDARIES": "reach.geometry",
+    "SetMetrics": "reach.geometry",
+    "area_error_pct": "reach.geometry",
+    "boundary": "reach.geometry",
+    "hausdorff": "reach.geometry",
+    "hausdorff_normalized": "reach.geometry",
+    "metrics": "reach.geometry",
+    "underestimate_pct": "reach.geometry",
+    # FRS sweeps and the thesis' tuning routine
+    "pct_change": "reach.frs_sweep",
+    "sweep": "reach.frs_sweep",
+    "sweep_work": "reach.frs_sweep",
+    "corners": "reach.frs_tuning",
+    "tune": "reach.frs_tuning",
+    "tune_work": "reach.frs_tuning",
+    # closed-loop return times and grid BRS
+    "Recovery": "reach.recovery",
+    "in_box": "reach.recovery",
+    "min_time_work": "reach.recovery",
+    "plant_name": "reach.recovery",
+    "recovery_work": "reach.recovery",
+    "return_times": "reach.recovery",
+    "ReturnTimeMap": "reach.grid_brs",
+    "exact_map": "reach.grid_brs",
+    "grid_axes": "reach.grid_brs",
+    "law_map": "reach.grid_brs",
+    "map_work": "reach.grid_brs",
+}
+
+__all__ = sorted([*_EXPORTS, "simulate"])
+
+
+def __getattr__(name: str):
+    """Import the module of an exported name (or the :mod:`reach.levelset` subpackage) on
+    first access."""
+    if name == "levelset":
+        return importlib.import_module("reach.levelset")
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'reach' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__) | {"levelset"})

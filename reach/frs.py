@@ -23,18 +23,63 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from reach.geometry import boundary, metrics
-from reach.simulate import n_steps, simulate, simulate_double_integrator
+from reach.simulate import (
+    BYTES_PER_TRAJECTORY,
+    STEP_OVERHEAD,
+    n_steps,
+    simulate,
+    simulate_double_integrator,
+    step_count,
+)
+from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
-SAMPLERS = ("switch", "thesis")
+__all__ = ["FrsSample", "SAMPLERS", "SWITCHES", "check_thesis_settings", "end_states",
+           "estimate", "make_signs", "sample", "sample_work", "switch_signs", "thesis_signs"]
+
+SAMPLERS: tuple[str, ...] = ("switch", "thesis")
+#: switches per trajectory of the switch sampler
+SWITCHES: tuple[int, ...] = (1, 2)
+#: bytes per trajectory-step of a sign array with its sampler temporaries (the thesis sampler
+#: draws one float64 per trajectory and occasion; signs are int8)
+BYTES_PER_SIGN = 16
 
 
 def check_thesis_settings(p_c: float, n_switch: float) -> None:
-    """Raise ValueError unless ``p_c`` is in (0, 1] and ``n_switch`` in (0, 100] [%]."""
+    """Raise InputError unless ``p_c`` is in (0, 1] and ``n_switch`` in (0, 100] [%]."""
     if not 0 < p_c <= 1:
-        raise ValueError(f"p_c = {p_c!r} is invalid: must be in (0, 1]")
+        raise InputError(f"p_c = {p_c!r} is invalid: must be in (0, 1]")
     if not 0 < n_switch <= 100:
-        raise ValueError(f"n_switch = {n_switch!r} is invalid: must be in (0, 100] percent")
+        raise InputError(f"n_switch = {n_switch!r} is invalid: must be in (0, 100] percent")
+
+
+def _check_model(model, where: str) -> None:
+    if not isinstance(model, (PitchModel, DoubleIntegrator)):
+        raise TypeError(f"{where} expects a PitchModel or a DoubleIntegrator, got "
+                        f"{type(model).__name__} (the FRS is sampled on the per-motor model)")
+
+
+def sample_work(n_traj: int, T: float, dt: float, realizations: int = 1) -> tuple[float, float]:
+    """Size of :func:`sample` runs: ``(memory [bytes], steps)``, without running them.
+
+    Parameters
+    ----------
+    n_traj : int
+        Trajectories per set.
+    T, dt : float
+        Window and step [s].
+    realizations : int
+        Independent sets run one after the other (memory of one, steps of all).
+
+    Returns
+    -------
+    memory_bytes, steps : float
+        Peak memory of one set's sign array and loop, and the trajectory-steps of all sets
+        (with the loop's fixed cost per step); floats, so huge sizes do not overflow.
+    """
+    k = step_count(T, dt)
+    mem = float(n_traj) * (k * BYTES_PER_SIGN + BYTES_PER_TRAJECTORY)
+    return mem, float(realizations) * k * (float(n_traj) + STEP_OVERHEAD)
 
 
 def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
@@ -67,16 +112,26 @@ def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
 
 def switch_signs(n_traj: int, k: int, rng: np.random.Generator, switches: int = 1
                  ) -> np.ndarray:
-    """Boundary sampler signs, shape (k, n_traj); columns 0 and 1 are constant up and down.
+    """Boundary sampler signs, shape (k, n_traj), int8; columns 0 and 1 are constant up and down.
 
     Switch steps are stratified-uniform over ``0..k`` (a switch at step ``k`` means none).
+
+    Parameters
+    ----------
+    n_traj : int
+        Trajectories (>= 3).
+    k : int
+        Steps in the window.
+    rng : numpy Generator
+    switches : {1, 2}
+        Switches per trajectory (with two, the sign is flipped between two uniform times).
     """
-    if switches not in (1, 2):
-        raise ValueError(f"switches = {switches!r} is invalid: choose 1 or 2")
+    if switches not in SWITCHES:
+        raise InputError(f"switches = {switches!r} is invalid: choose 1 or 2")
     if n_traj < 3:
-        raise ValueError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+        raise InputError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
     m = n_traj - 2
-    start = np.where(np.arange(m) % 2 == 0, 1.0, -1.0)
+    start = np.where(np.arange(m) % 2 == 0, 1, -1).astype(np.int8)
     # stratified: trajectory j of each sign gets a switch time in its own slice of [0, 1)
     rank = np.arange(m) // 2
     per_sign = np.array([np.sum(start > 0), np.sum(start < 0)])
@@ -92,8 +147,8 @@ def switch_signs(n_traj: int, k: int, rng: np.random.Generator, switches: int = 
         sa, sb = np.floor(t_a * (k + 1)).astype(int), np.floor(t_b * (k + 1)).astype(int)
         inside = (steps >= sa[None, :]) & (steps < sb[None, :])
         sign = np.where(inside, -start, start)
-    const = np.column_stack([np.ones(k), -np.ones(k)])
-    return np.hstack([const, sign])
+    const = np.column_stack([np.ones(k, np.int8), -np.ones(k, np.int8)])
+    return np.hstack([const, sign.astype(np.int8, copy=False)])
 
 
 @dataclass(frozen=True)
@@ -122,19 +177,39 @@ class FrsSample:
 
 def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
                p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> np.ndarray:
-    """Signs (k, n_traj) of the named sampler."""
+    """Signs (k, n_traj), int8, of the named sampler (:data:`SAMPLERS`; settings as
+    :func:`thesis_signs` and :func:`switch_signs`)."""
     if n_traj < 3:
-        raise ValueError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+        raise InputError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
     if sampler == "thesis":
         return thesis_signs(n_traj, k, p_c, n_switch, rng)
     if sampler == "switch":
         return switch_signs(n_traj, k, rng, switches)
-    raise ValueError(f"sampler = {sampler!r} is invalid: choose one of {', '.join(SAMPLERS)}")
+    raise InputError(f"sampler = {sampler!r} is invalid: choose one of {', '.join(SAMPLERS)}")
 
 
 def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
                scheme: str = "euler"):
-    """(theta, q, a, w) at the end of bang-bang runs from hover (w None for the DI)."""
+    """End states of bang-bang runs from hover.
+
+    Parameters
+    ----------
+    model : PitchModel or DoubleIntegrator
+    signs : array (k, n)
+        Bang signs per step.
+    dt : float
+        Step [s].
+    scheme : {"euler", "exact"}
+
+    Returns
+    -------
+    theta, q, a : arrays (n,)
+        Angle [rad], rate [rad/s], angular acceleration [rad/s^2] (``x1, x2, u`` for a
+        double integrator).
+    w : array (n, 4) or None
+        Rotor speeds [eRPM]; None for a double integrator.
+    """
+    _check_model(model, "end_states")
     if isinstance(model, DoubleIntegrator):
         x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme)
         last = signs[-1]
@@ -151,6 +226,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
     Parameters
     ----------
     model : PitchModel or DoubleIntegrator
+        TypeError for anything else (a LumpedModel has no rotors to sample).
     T : float
         Window [s].
     n_traj : int
@@ -173,6 +249,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
     >>> s.points.shape
     (200, 2)
     """
+    _check_model(model, "sample")
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)
@@ -188,6 +265,22 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
 
 
 def estimate(s: FrsSample, method: str = "hull", alpha: float = 0.001):
-    """Boundary region and :class:`~reach.geometry.SetMetrics` of a sample."""
+    """Boundary region and :class:`~reach.geometry.SetMetrics` of a sample.
+
+    Parameters
+    ----------
+    s : FrsSample
+    method : {"hull", "alpha"}
+    alpha : float
+        Alpha-shape parameter (see :func:`reach.geometry.boundary`).
+
+    Returns
+    -------
+    region : shapely Polygon or MultiPolygon
+    metrics : SetMetrics
+        Extremes from the end states; ``n_parts`` and ``n_outside`` say whether the region
+        is one piece that holds every end state (an alpha shape may split the set or leave
+        end states out: its area is then not the set's).
+    """
     region = boundary(s.points, method, alpha)
     return region, metrics(region, s.points)

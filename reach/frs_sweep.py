@@ -9,25 +9,49 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
-from reach.frs import estimate, sample
-from sysid.models import CONFIG_NAMES, load_model
+from reach.frs import estimate, sample, sample_work
+from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 
-WINDOWS = (0.05, 0.1, 0.15, 0.2)
+__all__ = ["COMPARED", "WINDOWS", "pct_change", "sweep", "sweep_work"]
+
+#: the thesis' time windows [s]
+WINDOWS: tuple[float, ...] = (0.05, 0.1, 0.15, 0.2)
 COMPARED = ("area_rad2_s", "theta_min_deg", "theta_max_deg", "q_min_deg_s", "q_max_deg_s")
 
 
 def pct_change(value: float, base: float) -> float:
-    """``100 (value - base) / |base|``."""
+    """``100 (value - base) / |base|`` [%] (None-safe callers pass a nonzero base)."""
     return 100.0 * (value - base) / abs(base)
 
 
+def sweep_work(n_models: int, n_actuators: int, windows: Iterable[float], n_traj: int,
+               dt: float) -> tuple[float, float]:
+    """Size of :func:`sweep`: ``(memory [bytes], steps)`` (largest set's memory, all steps)."""
+    sizes = [sample_work(n_traj, T, dt) for T in windows]
+    return (max(m for m, _ in sizes),
+            float(n_models) * float(n_actuators) * sum(s for _, s in sizes))
+
+
 def sweep(models: Iterable[str] = CONFIG_NAMES,
-          actuators: Iterable[str] = ("none", "default", "updated"),
+          actuators: Iterable[str] = ACTUATOR_SETS,
           windows: Iterable[float] = WINDOWS, *, n_traj: int = 1000, sampler: str = "switch",
           dt: float = 0.001, seed: int = 0, boundary_method: str = "hull", alpha: float = 0.001,
           p_c: float = 0.1, n_switch: float = 100.0,
           progress: Callable[[Iterable], Iterable] = lambda it: it) -> list[dict]:
     """FRS metrics for every combination, with % changes.
+
+    Parameters
+    ----------
+    models : iterable of str
+        Model names or model files (loaded with :func:`sysid.models.load_model`).
+    actuators : iterable of str
+        Tau sets (``default``, ``updated``, ``none``).
+    windows : iterable of float
+        Windows T [s].
+    n_traj, sampler, dt, seed, boundary_method, alpha, p_c, n_switch
+        As :func:`reach.frs.sample` and :func:`reach.frs.estimate` (``dt`` [s]).
+    progress : callable
+        Wraps the iteration over combinations (a progress bar).
 
     Returns
     -------

@@ -13,10 +13,13 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from reach.frs import check_thesis_settings, end_states, make_signs
-from reach.geometry import boundary
+from reach.frs import check_thesis_settings, end_states, make_signs, sample_work
+from reach.geometry import boundary, metrics
 from reach.simulate import n_steps
+from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
+
+__all__ = ["EXTREMES", "NSWITCH_GRID", "PC_GRID", "corners", "tune", "tune_work"]
 
 #: thesis grid (SPEC §2)
 PC_GRID = (0.001, 0.01, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
@@ -24,9 +27,30 @@ NSWITCH_GRID = (10, 20, 30, 40, 50, 60, 70, 80, 90, 100)
 EXTREMES = ("theta_min", "theta_max", "q_min", "q_max")
 
 
+def tune_work(n_traj: int, realizations: int, n_settings: int, T: float, dt: float
+              ) -> tuple[float, float]:
+    """Size of :func:`tune`: ``(memory [bytes], steps)``; one setting's realizations run in
+    one batch of ``n_traj * realizations`` trajectories, the settings one after the other."""
+    mem, steps = sample_work(float(n_traj) * float(realizations), T, dt)
+    return mem, steps * float(n_settings)
+
+
 def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: str = "euler"
             ) -> dict[str, float]:
-    """True extremes of the bang-bang FRS: the constant-input end states [rad, rad/s]."""
+    """True extremes of the bang-bang FRS: the constant-input end states.
+
+    Parameters
+    ----------
+    model : PitchModel or DoubleIntegrator
+    T, dt : float
+        Window and step [s].
+    scheme : {"euler", "exact"}
+
+    Returns
+    -------
+    dict
+        ``theta_min``, ``theta_max`` [rad], ``q_min``, ``q_max`` [rad/s].
+    """
     k = n_steps(T, dt)
     th, q, _, _ = end_states(model, np.column_stack([np.ones(k), -np.ones(k)]), dt, scheme)
     return {"theta_min": float(th[1]), "theta_max": float(th[0]),
@@ -43,10 +67,11 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
     Parameters
     ----------
     model : PitchModel or DoubleIntegrator
+        TypeError for anything else.
     T, dt : float
         Window and step [s].
     n_traj, realizations : int
-        Trajectories per set, sets per setting.
+        Trajectories per set (>= 3), sets per setting (>= 1).
     pc_grid, nswitch_grid : iterables
         ``p_c`` in (0, 1] and ``N_switch`` in (0, 100] [%].
     seed : int
@@ -59,9 +84,13 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
     Returns
     -------
     dict
-        ``rows`` (one per setting: ``p_c``, ``n_switch_pct``, ``area_mean``, ``area_std``, and
-        mean/std of each extreme, ``converged``), ``best`` (the chosen row), ``corners``.
+        ``rows`` (one per setting: ``p_c``, ``n_switch_pct``, ``area_mean``, ``area_std``,
+        mean/std of each extreme, ``converged``, and the most polygons and end states outside
+        the boundary of any realization, ``n_parts_max`` and ``n_outside_max``), ``best`` (the
+        chosen row), ``corners``.
     """
+    if realizations < 1:
+        raise InputError(f"realizations = {realizations!r} is invalid: need at least 1")
     k = n_steps(T, dt)
     pcs, nss = list(pc_grid), list(nswitch_grid)
     for pc in pcs:                     # fail before the long loop, not in its middle
@@ -75,8 +104,9 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
         signs = make_signs("thesis", n_traj * realizations, k, rng, p_c=pc, n_switch=ns)
         th, q, _, _ = end_states(model, signs, dt, scheme)
         th, q = th.reshape(realizations, n_traj), q.reshape(realizations, n_traj)
-        areas = np.array([boundary(np.column_stack([th[r], q[r]]), boundary_method, alpha).area
-                          for r in range(realizations)])
+        sets = [metrics(boundary(pts, boundary_method, alpha), pts)
+                for pts in (np.column_stack([th[r], q[r]]) for r in range(realizations))]
+        areas = np.array([mt.area_rad2_s for mt in sets])
         ext = {"theta_min": th.min(axis=1), "theta_max": th.max(axis=1),
                "q_min": q.min(axis=1), "q_max": q.max(axis=1)}
         row = {"p_c": pc, "n_switch_pct": ns, "area_mean": float(areas.mean()),
@@ -87,6 +117,8 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.
             row[f"{key}_std"] = float(v.std(ddof=1)) if realizations > 1 else 0.0
             conv &= abs(v.mean() - ref[key]) <= tol * abs(ref[key])
         row["converged"] = bool(conv)
+        row["n_parts_max"] = max(mt.n_parts for mt in sets)
+        row["n_outside_max"] = max(mt.n_outside for mt in sets)
         rows.append(row)
     pool = [r for r in rows if r["converged"]] or rows
     best = max(pool, key=lambda r: r["area_mean"])

@@ -6,15 +6,24 @@ Sets live in the (theta, q) plane in SI units (rad, rad/s); areas are rad*rad/s.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import shapely
-from shapely.geometry import MultiPoint, Polygon
-from shapely.geometry.base import BaseGeometry
 
-BOUNDARIES = ("hull", "alpha")
+from sysid.errors import InputError
+
+if TYPE_CHECKING:  # shapely is imported where it is used: `sfe` builds its parser without it
+    from shapely.geometry.base import BaseGeometry
+
+__all__ = ["BOUNDARIES", "DEG2", "SetMetrics", "area_error_pct", "boundary", "hausdorff",
+           "hausdorff_normalized", "metrics", "underestimate_pct"]
+
+BOUNDARIES: tuple[str, ...] = ("hull", "alpha")
 #: rad -> deg for areas in the (theta, q) plane
 DEG2 = (180.0 / np.pi) ** 2
+#: an end state counts as inside a region within this fraction of the points' bounding-box
+#: diagonal (alpha-shape vertices are end states: round-off must not count them as outside)
+INSIDE_TOL = 1e-9
 
 
 def boundary(points: np.ndarray, method: str = "hull", alpha: float = 0.001) -> BaseGeometry:
@@ -28,34 +37,60 @@ def boundary(points: np.ndarray, method: str = "hull", alpha: float = 0.001) -> 
         Convex hull (shapely), or an alpha shape (``alphashape`` package).
     alpha : float
         Alpha parameter (>= 0, in the units of ``points``; the thesis used 0.001 in rad units,
-        which is nearly the convex hull). Only for ``method="alpha"``.
+        which is nearly the convex hull). Only for ``method="alpha"``. A large alpha may split
+        the set into several polygons or leave end states outside; :func:`metrics` counts both.
 
     Returns
     -------
     shapely Polygon (or MultiPolygon for a strongly concave alpha shape)
+
+    Raises
+    ------
+    InputError
+        For bad arguments, and for an alpha shape without area (``alpha`` too large for the
+        point spacing).
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3:
-        raise ValueError(f"need at least 3 points of shape (n, 2), got {pts.shape}")
+        raise InputError(f"need at least 3 points of shape (n, 2), got {pts.shape}")
+    if not np.all(np.isfinite(pts)):
+        raise InputError("points must be finite")
     if method == "hull":
+        from shapely.geometry import MultiPoint
+
         return MultiPoint(pts).convex_hull
     if method == "alpha":
-        if not alpha >= 0:
-            raise ValueError(f"alpha = {alpha!r} is invalid: must be >= 0")
-        import alphashape
+        if not (np.isfinite(alpha) and alpha >= 0):
+            raise InputError(f"alpha = {alpha!r} is invalid: must be a finite number >= 0")
+        import alphashape  # slow to import (~0.3 s): only when an alpha shape is asked for
 
-        return alphashape.alphashape(pts, float(alpha))
-    raise ValueError(f"boundary = {method!r} is invalid: choose one of {', '.join(BOUNDARIES)}")
-
-
-def polygon(vertices: np.ndarray) -> Polygon:
-    """Polygon from vertices (n, 2)."""
-    return Polygon(np.asarray(vertices, dtype=float))
+        region = alphashape.alphashape(pts, float(alpha))
+        if region.is_empty or region.area <= 0:
+            raise InputError(f"alpha = {alpha:g} gives an alpha shape without area (every "
+                             "triangle of the end states is rejected): choose a smaller alpha")
+        return region
+    raise InputError(f"boundary = {method!r} is invalid: choose one of {', '.join(BOUNDARIES)}")
 
 
 @dataclass(frozen=True)
 class SetMetrics:
-    """Area [rad*rad/s and deg*deg/s], centroid and extremes [rad, rad/s] of a set."""
+    """Metrics of a set in the (theta, q) plane.
+
+    Attributes
+    ----------
+    area_rad2_s : float
+        Area [rad*rad/s].
+    centroid : (float, float)
+        Centroid (theta [rad], q [rad/s]).
+    theta_min, theta_max : float
+        Angle extremes [rad].
+    q_min, q_max : float
+        Rate extremes [rad/s].
+    n_parts : int
+        Polygons the region consists of (1 for a hull).
+    n_outside : int
+        End states outside the region (0 for a hull; an alpha shape may leave some out).
+    """
 
     area_rad2_s: float
     centroid: tuple[float, float]
@@ -63,13 +98,28 @@ class SetMetrics:
     theta_max: float
     q_min: float
     q_max: float
+    n_parts: int = 1
+    n_outside: int = 0
 
     @property
     def area_deg2_s(self) -> float:
+        """Area [deg*deg/s]."""
         return self.area_rad2_s * DEG2
 
+    @property
+    def warnings(self) -> list[str]:
+        """Why the area may not be the set's: a split region or end states left outside."""
+        out = []
+        if self.n_parts > 1:
+            out.append(f"the boundary splits the set into {self.n_parts} polygons: the area "
+                       "counts only their union, not the gaps between them")
+        if self.n_outside > 0:
+            out.append(f"{self.n_outside} sampled end states lie outside the boundary: the "
+                       "area underestimates the set (a smaller alpha keeps them in)")
+        return out
+
     def to_dict(self) -> dict:
-        """Keys of the `sfe frs` contract (degrees at the edge)."""
+        """Keys of the `sfe frs` contract (degrees at the edge), with the region checks."""
         return {
             "area_rad2_s": self.area_rad2_s, "area_deg2_s": self.area_deg2_s,
             "theta_min_deg": float(np.degrees(self.theta_min)),
@@ -77,20 +127,40 @@ class SetMetrics:
             "q_min_deg_s": float(np.degrees(self.q_min)),
             "q_max_deg_s": float(np.degrees(self.q_max)),
             "centroid_deg": [float(np.degrees(c)) for c in self.centroid],
+            "n_parts": self.n_parts, "n_outside": self.n_outside, "warnings": self.warnings,
         }
 
 
 def metrics(region: BaseGeometry, points: np.ndarray | None = None) -> SetMetrics:
-    """Metrics of a region; extremes from ``points`` when given (else from the region)."""
+    """Metrics of a region.
+
+    Parameters
+    ----------
+    region : shapely geometry
+        A (Multi)Polygon in (theta [rad], q [rad/s]).
+    points : array (n, 2), optional
+        The end states the region was built from: the extremes come from them (else from the
+        region's bounds), and those outside the region are counted.
+
+    Returns
+    -------
+    SetMetrics
+    """
+    import shapely
+
+    n_parts = len(getattr(region, "geoms", [region]))
+    n_outside = 0
     if points is not None:
         pts = np.asarray(points, dtype=float)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
+        tol = INSIDE_TOL * float(np.hypot(*(hi - lo)))
+        n_outside = int(np.sum(~shapely.dwithin(region, shapely.points(pts), tol)))
     else:
         x0, y0, x1, y1 = region.bounds
         lo, hi = np.array([x0, y0]), np.array([x1, y1])
     c = region.centroid
     return SetMetrics(float(region.area), (float(c.x), float(c.y)),
-                      float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]))
+                      float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), n_parts, n_outside)
 
 
 def area_error_pct(estimate: BaseGeometry, reference: BaseGeometry) -> float:
@@ -110,6 +180,8 @@ def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> flo
     box before shapely's discrete (vertex-based) Hausdorff distance, so long hull edges are
     measured along their length.
     """
+    import shapely
+
     x0, y0, x1, y1 = a.union(b).bounds
     step = resolution * float(np.hypot(x1 - x0, y1 - y0))
     ba, bb = shapely.segmentize(a.boundary, step), shapely.segmentize(b.boundary, step)
@@ -119,3 +191,45 @@ def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> flo
 def hausdorff_normalized(estimate: BaseGeometry, reference: BaseGeometry) -> float:
     """Hausdorff distance divided by the reference area (the thesis' normalization)."""
     return hausdorff(estimate, reference) / float(reference.area)
+
+
+def compare_sets(estimate: BaseGeometry, reference: BaseGeometry) -> dict:
+    """Metrics of an estimated set against a reference set (both shapely regions, same units).
+
+    Parameters
+    ----------
+    estimate, reference : shapely (Multi)Polygon
+        For the pitch axis in (theta [rad], q [rad/s]); the reference must have an area.
+
+    Returns
+    -------
+    dict
+        ``area``, ``area_true`` (state units squared, rad*rad/s on the pitch axis);
+        ``area_error_pct`` (:func:`area_error_pct`), ``underestimate_pct``
+        (:func:`underestimate_pct`), ``overestimate_pct`` (the estimate outside the reference,
+        ``area(A - B) / area(B) * 100``, so under + over = area error); ``hausdorff``
+        (:func:`hausdorff`) and ``hausdorff_normalized`` (:func:`hausdorff_normalized`), both
+        ``None`` for an empty estimate.
+
+    Raises
+    ------
+    InputError
+        If the reference has no area.
+
+    Examples
+    --------
+    >>> from shapely.geometry import box
+    >>> m = compare_sets(box(0.0, 0.0, 1.0, 1.0), box(0.0, 0.0, 2.0, 1.0))
+    >>> m["area_error_pct"], m["underestimate_pct"], m["overestimate_pct"], m["hausdorff"]
+    (50.0, 50.0, 0.0, 1.0)
+    """
+    if reference.is_empty or not reference.area > 0:
+        raise InputError("the reference set has no area: nothing to compare against")
+    empty = estimate.is_empty or not estimate.area > 0
+    return {"area": float(estimate.area), "area_true": float(reference.area),
+            "area_error_pct": area_error_pct(estimate, reference),
+            "underestimate_pct": underestimate_pct(estimate, reference),
+            "overestimate_pct": float(estimate.difference(reference).area / reference.area
+                                      * 100.0),
+            "hausdorff": None if empty else hausdorff(estimate, reference),
+            "hausdorff_normalized": None if empty else hausdorff_normalized(estimate, reference)}

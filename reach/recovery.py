@@ -5,11 +5,13 @@ pitch model (:class:`~sysid.models.PitchModel`, the thesis' plant), the lumped m
 (:class:`~sysid.models.LumpedModel`, exact flow per step) or the double integrator. A state's
 return time is the first time it is inside the safe box ``|theta| < 5 deg, |q| < 1 deg/s``
 (angle wrapped to [-180, 180) deg). Every run stops at ``t_max``; states still outside are
-reported as not recovered (time NaN), never looped on.
+reported as not recovered (time NaN), never looped on. Each result states the angle it
+returned to (``2 pi k``, :attr:`Recovery.target_k`), since a wrapped box test accepts any turn.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -17,13 +19,21 @@ import numpy as np
 
 from ocp.feedback import wrap_angle
 from ocp.lumped import model_flow
-from reach.simulate import Plant
+from ocp.target import SAFE_BOX
+from reach.simulate import BYTES_PER_TRAJECTORY, STEP_OVERHEAD, Plant
+from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
+from sysid.units import warn_if_not_si
 
-SAFE_THETA = np.radians(5.0)
-SAFE_Q = np.radians(1.0)
+__all__ = ["Recovery", "in_box", "min_time_work", "plant_name", "recovery_work", "return_times"]
 
 Law = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: cost of one exact min-time solve per state, in state updates (measured: about 10 us per
+#: state for :func:`ocp.lumped.min_time` against about 90 ns per state update); each further
+#: target angle costs about one state update per state (a lower bound prunes most solves)
+MIN_TIME_COST = 120
+#: bytes per state of an exact min-time solve with its temporaries (measured peak: 1.6 kB)
+MIN_TIME_BYTES = 2000
 
 
 @dataclass(frozen=True)
@@ -36,6 +46,8 @@ class Recovery:
     plant : description of the simulated plant
     law : law name
     dt, t_max : step and time limit [s]
+    target_k : (n,) the angle returned to is ``2 pi k`` [rad] (0 without wrapping; NaN where
+        not recovered)
     """
 
     time: np.ndarray
@@ -43,14 +55,25 @@ class Recovery:
     law: str
     dt: float
     t_max: float
+    target_k: np.ndarray | None = None
 
     @property
     def recovered(self) -> np.ndarray:
+        """Mask (n,) of the states that reached the box within ``t_max``."""
         return np.isfinite(self.time)
 
     @property
     def n_unrecovered(self) -> int:
+        """Number of states not in the box by ``t_max``."""
         return int(np.sum(~self.recovered))
+
+    def targets_deg(self) -> dict[str, int]:
+        """How many states returned to each target angle, keyed by the angle [deg]."""
+        if self.target_k is None:
+            return {}
+        k = self.target_k[np.isfinite(self.target_k)].astype(int)
+        values, counts = np.unique(k, return_counts=True)
+        return {f"{360 * int(v)}": int(c) for v, c in zip(values, counts)}
 
     def stats(self) -> dict:
         """min, median, p95, max [s] over recovered states (None if none recovered)."""
@@ -61,14 +84,26 @@ class Recovery:
                 "p95": float(np.percentile(t, 95)), "max": float(t.max())}
 
 
-def in_box(theta: np.ndarray, q: np.ndarray, box: tuple[float, float] = (SAFE_THETA, SAFE_Q),
+def in_box(theta: np.ndarray, q: np.ndarray, box: tuple[float, float] = SAFE_BOX,
            wrap: bool = True) -> np.ndarray:
-    """Inside the box ``|theta| < box[0], |q| < box[1]`` (angle wrapped unless ``wrap=False``)."""
+    """Inside the box ``|theta| < box[0], |q| < box[1]`` (angle wrapped unless ``wrap=False``).
+
+    ``theta`` [rad], ``q`` [rad/s], ``box`` half-widths [rad, rad/s]; default the safe box
+    :data:`ocp.target.SAFE_BOX`.
+    """
     th = wrap_angle(theta) if wrap else np.asarray(theta)
     return (np.abs(th) < box[0]) & (np.abs(q) < box[1])
 
 
+def _check_plant(plant) -> None:
+    if not isinstance(plant, (PitchModel, LumpedModel, DoubleIntegrator)):
+        raise TypeError(f"expected a PitchModel, LumpedModel or DoubleIntegrator as the plant, "
+                        f"got {type(plant).__name__}")
+
+
 def plant_name(model: PitchModel | LumpedModel | DoubleIntegrator) -> str:
+    """One-line description of a simulated plant (for results)."""
+    _check_plant(model)
     if isinstance(model, PitchModel):
         lag = "no actuator dynamics" if model.tau_s is None else \
             f"per-motor lags {model.actuator} tau_s={list(model.tau_s)}"
@@ -78,10 +113,61 @@ def plant_name(model: PitchModel | LumpedModel | DoubleIntegrator) -> str:
     return f"double integrator [{model.u_lo:g}, {model.u_hi:g}]"
 
 
+def _check_time(dt: float, t_max: float) -> float:
+    """Closed-loop steps ``ceil(t_max / dt)`` as a float (InputError for bad values)."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
+    if not (math.isfinite(t_max) and t_max > 0):
+        raise InputError(f"t_max = {t_max!r} is invalid: must be a finite number > 0 s")
+    ratio = t_max / dt
+    return float(math.ceil(ratio - 1e-9)) if math.isfinite(ratio) else math.inf
+
+
+def min_time_work(n: float, wraps: int) -> float:
+    """Elementary steps of one :func:`ocp.lumped.min_time` call on ``n`` states with
+    ``wraps`` angle wraps (see :data:`MIN_TIME_COST`)."""
+    return float(n) * MIN_TIME_COST + 2.0 * float(wraps) * (float(n) + STEP_OVERHEAD)
+
+
+def recovery_work(n: int, dt: float, t_max: float, law: Law | None = None,
+                  plant: PitchModel | LumpedModel | DoubleIntegrator | None = None
+                  ) -> tuple[float, float]:
+    """Size of a :func:`return_times` run at worst (no state returns before ``t_max``).
+
+    Parameters
+    ----------
+    n : int
+        States.
+    dt, t_max : float
+        Step and time limit [s].
+    law : callable, optional
+        The law; a planning law (``plan``, ``replan``, ``wraps``: :class:`ocp.feedback.ExactLaw`)
+        adds one exact solve per state and re-plan, and a pass over the states for each of the
+        ``2 wraps`` further target angles.
+    plant : model, optional
+        The plant (a pitch-model plant keeps 4 rotor speeds per state).
+
+    Returns
+    -------
+    memory_bytes, steps : float
+        Peak memory and elementary steps (state updates; a min-time solve counts
+        :data:`MIN_TIME_COST`), as floats so that huge sizes do not overflow.
+    """
+    k = _check_time(dt, t_max)
+    n = float(n)
+    mem = n * BYTES_PER_TRAJECTORY
+    steps = k * (n + STEP_OVERHEAD)
+    if law is not None and hasattr(law, "plan"):
+        plans = math.ceil(k / max(1.0, round(getattr(law, "replan", dt) / dt)))
+        steps += plans * min_time_work(n, getattr(law, "wraps", 0))
+        mem += n * MIN_TIME_BYTES
+    return mem, steps
+
+
 def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
                  theta0: np.ndarray, q0: np.ndarray, *, a0: np.ndarray | float = 0.0,
                  w0: np.ndarray | None = None, dt: float = 0.001, t_max: float = 2.0,
-                 scheme: str = "euler", box: tuple[float, float] = (SAFE_THETA, SAFE_Q),
+                 scheme: str = "euler", box: tuple[float, float] = SAFE_BOX,
                  wrap: bool = True, law_name: str | None = None,
                  progress: Callable = lambda it: it) -> Recovery:
     """Simulate the closed loop until each state is in the safe box (or ``t_max``).
@@ -89,6 +175,8 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     Parameters
     ----------
     plant : PitchModel, LumpedModel or DoubleIntegrator
+        The simulated plant, used as given (TypeError for any other type): a PitchModel is
+        simulated per motor, a LumpedModel or DoubleIntegrator with its exact flow.
     law : callable ``(theta, q, a) -> u``
         Commanded acceleration in {u_lo, 0, u_hi} [rad/s^2] (0 = hover trim). A law with
         ``plan``/``command`` methods and a ``replan`` period [s] (:class:`ocp.feedback.ExactLaw`)
@@ -104,7 +192,8 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     scheme : {"euler", "exact"}
         Integration of the pitch-model plant.
     box : (float, float)
-        Target box half-widths (angle [rad], rate [rad/s]); default the safe box.
+        Target box half-widths (angle [rad], rate [rad/s]); default the safe box
+        :data:`ocp.target.SAFE_BOX`.
     wrap : bool
         Wrap the angle before the box test (False for a double integrator on a plain plane).
     progress : callable
@@ -113,15 +202,25 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     Returns
     -------
     Recovery
+        With the angle each state returned to (``target_k``).
     """
-    if not (np.isfinite(t_max) and t_max > 0):
-        raise ValueError(f"t_max = {t_max!r} is invalid: must be > 0 s")
-    theta = np.array(theta0, dtype=float, ndmin=1)
-    q = np.broadcast_to(np.asarray(q0, float), theta.shape).copy()
+    _check_plant(plant)
+    steps = _check_time(dt, t_max)
+    if not math.isfinite(steps):
+        raise InputError(f"t_max / dt = {t_max!r} / {dt!r} s overflows: too many steps")
+    steps = int(steps)
+    warn_if_not_si("return_times", theta=theta0, q=q0, a=a0)
+    theta = np.array(theta0, dtype=float, ndmin=1).ravel()
+    try:
+        q = np.broadcast_to(np.asarray(q0, float), theta.shape).copy()
+    except ValueError:
+        raise InputError(f"q0 of shape {np.shape(q0)} does not match theta0 of shape "
+                         f"{np.shape(theta0)}") from None
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q))):
-        raise ValueError("initial states must be finite (theta, q)")
+        raise InputError("initial states must be finite (theta, q)")
     n = theta.size
     time = np.full(n, np.nan)
+    target_k = np.full(n, np.nan)
     if isinstance(plant, PitchModel):
         stepper = Plant(plant, dt, scheme)
         w = np.broadcast_to(plant.hover if w0 is None else np.asarray(w0, float), (n, 4)).copy()
@@ -129,7 +228,6 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     else:
         a = np.broadcast_to(np.asarray(a0, float), (n,)).copy()
     active = np.arange(n)
-    steps = int(np.ceil(t_max / dt - 1e-9))
     planner = hasattr(law, "plan")
     replan = max(1, int(round(getattr(law, "replan", dt) / dt)))
     plan_u = plan_end = None
@@ -137,6 +235,7 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     for k in progress(range(steps + 1)):
         done = in_box(theta, q, box, wrap)
         time[active[done]] = k * dt
+        target_k[active[done]] = np.round(theta[done] / (2 * np.pi)) if wrap else 0.0
         keep = ~done
         active, theta, q = active[keep], theta[keep], q[keep]
         if plan_u is not None:
@@ -161,4 +260,4 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
         else:
             theta, q, a = model_flow(plant, theta, q, a, u, dt)
     return Recovery(time, plant_name(plant), law_name or getattr(law, "name", "law"), dt,
-                    t_max)
+                    t_max, target_k)

@@ -4,8 +4,8 @@ State of ``n`` trajectories: pitch angle ``theta`` (n,) [rad, unwrapped], pitch 
 [rad/s] and rotor speeds ``w`` (n, 4) [eRPM]. Inputs per step are bang-bang signs (+1 pitch up,
 -1 pitch down, 0 hover trim) or explicit rotor commands [eRPM].
 
-Schemes
--------
+Schemes (:data:`INTEGRATION_SCHEMES`)
+-------------------------------------
 ``"euler"``
     The thesis' semi-implicit Euler: ``w += dt (cmd - w) / tau``, then ``q += dt M(w) / I``,
     then ``theta += dt q`` with the new ``q``. It reproduces the thesis' tables.
@@ -19,45 +19,75 @@ Schemes
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from sysid.errors import InputError
 from sysid.models import UQ_SIGNS, DoubleIntegrator, PitchModel
+from sysid.units import warn_if_not_si
 
-SCHEMES = ("euler", "exact")
+__all__ = ["INTEGRATION_SCHEMES", "Plant", "SimResult", "constant_input", "lag_discretization",
+           "n_steps", "simulate", "simulate_double_integrator", "simulation_work", "step_count"]
+
+#: integration schemes of the trajectory simulator (see the module docstring)
+INTEGRATION_SCHEMES: tuple[str, ...] = ("euler", "exact")
+#: fixed cost of one time step of the vectorized loop, in state updates (measured on 2 cores:
+#: about 60 us per step for one trajectory against about 90 ns per trajectory-step for 10,000)
+STEP_OVERHEAD = 500
+#: bytes per trajectory of the loop's state and temporaries (theta, q, 4 rotor speeds, ~20
+#: temporaries of the exact scheme)
+BYTES_PER_TRAJECTORY = 400
 
 
 def lag_discretization(tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretization of ``tau y' + y = u``: ``y[k+1] = A y[k] + B u[k]``.
 
+    ``A = exp(-dt / tau)`` and ``B = 1 - A`` (the step response of a first-order lag).
+
     Parameters
     ----------
     tau : array, shape (m,)
-        Time constants [s].
+        Time constants [s], > 0.
     dt : float
-        Step [s].
+        Step [s], > 0.
 
     Returns
     -------
     A, B : arrays, shape (m,)
-    """
-    import control  # imported here: python-control takes ~1 s to import (CLI start-up)
 
-    a, b = [], []
-    for t in np.atleast_1d(tau):
-        sysd = control.c2d(control.ss([[-1.0 / t]], [[1.0 / t]], [[1.0]], [[0.0]]), dt, "zoh")
-        a.append(float(sysd.A[0, 0]))
-        b.append(float(sysd.B[0, 0]))
-    return np.array(a), np.array(b)
+    Examples
+    --------
+    >>> a, b = lag_discretization(np.array([0.02]), 0.001)
+    >>> round(float(a[0]), 6), round(float(a[0] + b[0]), 12)
+    (0.951229, 1.0)
+    """
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    if not np.all(tau > 0) or not dt > 0:
+        raise InputError(f"lag discretization needs tau > 0 s and dt > 0 s, got tau = "
+                         f"{tau.tolist()}, dt = {dt!r}")
+    a = np.exp(-float(dt) / tau)
+    return a, -np.expm1(-float(dt) / tau)
 
 
 @dataclass(frozen=True)
 class SimResult:
     """Result of :func:`simulate`.
 
+    Attributes
+    ----------
+    theta, q : arrays
+        Pitch angle [rad] and rate [rad/s].
+    w : array
+        Rotor speeds [eRPM], trailing axis of 4 (motors 1-4).
+    moment : array
+        Pitching moment ``M_y`` [N m].
+    t : array
+        Times [s] of the rows (end states: the one end time).
+
     End states have shape (n,) (``w``: (n, 4)); histories have a leading time axis of
-    length ``n_steps + 1`` (``t`` [s] has shape (n_steps + 1,)).
+    length ``n_steps + 1`` (``t`` has shape (n_steps + 1,)).
     """
 
     theta: np.ndarray
@@ -73,16 +103,17 @@ class Plant:
     Parameters
     ----------
     model : PitchModel
+        The per-motor model (a lumped model or double integrator has no rotors: TypeError).
     dt : float
         Step [s], > 0.
     scheme : {"euler", "exact"}
     """
 
     def __init__(self, model: PitchModel, dt: float, scheme: str = "euler") -> None:
-        if not dt > 0:
-            raise ValueError(f"dt = {dt!r} is invalid: must be > 0 s")
-        if scheme not in SCHEMES:
-            raise ValueError(f"scheme = {scheme!r} is invalid: choose one of {', '.join(SCHEMES)}")
+        _require_pitch_model(model, "Plant")
+        if not (math.isfinite(dt) and dt > 0):
+            raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
+        _check_scheme(scheme)
         self.model, self.dt, self.scheme = model, float(dt), scheme
         self.w_lo, self.w_hi = model.rotor_min_eRPM, model.rotor_max_eRPM
         # rows: sign -1, 0, +1
@@ -163,16 +194,72 @@ class Plant:
         return theta + dt * q + j2 / m.I_yy, q + j1 / m.I_yy, w_new
 
 
-def n_steps(T: float, dt: float) -> int:
-    """Number of steps of a window ``T`` [s] at step ``dt`` [s] (``round(T / dt)``, >= 1)."""
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T = {T!r} is invalid: must be a finite number > 0 s")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
-    k = int(round(T / dt))
+def _check_scheme(scheme: str) -> None:
+    if scheme not in INTEGRATION_SCHEMES:
+        raise InputError(f"scheme = {scheme!r} is invalid: choose one of "
+                         f"{', '.join(INTEGRATION_SCHEMES)}")
+
+
+def _require_pitch_model(model, where: str) -> None:
+    if not isinstance(model, PitchModel):
+        hint = {"DoubleIntegrator": "; for a double integrator use simulate_double_integrator",
+                "LumpedModel": "; for the lumped model use ocp.lumped.model_flow"}
+        raise TypeError(f"{where} expects a PitchModel (per-motor rotors), got "
+                        f"{type(model).__name__}{hint.get(type(model).__name__, '')}")
+
+
+def step_count(T: float, dt: float) -> float:
+    """``T / dt`` rounded, as a float: the step count of a window, without integer overflow.
+
+    Raises
+    ------
+    InputError
+        If ``T`` or ``dt`` is not a finite number > 0 [s], or the window is shorter than a step.
+    """
+    if not (math.isfinite(T) and T > 0):
+        raise InputError(f"T = {T!r} is invalid: must be a finite number > 0 s")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
+    k = round(T / dt) if math.isfinite(T / dt) else math.inf
     if k < 1:
-        raise ValueError(f"T = {T!r} is shorter than one step dt = {dt!r}")
-    return k
+        raise InputError(f"T = {T!r} s is shorter than one step dt = {dt!r} s")
+    return float(k)
+
+
+def n_steps(T: float, dt: float) -> int:
+    """Number of steps of a window ``T`` [s] at step ``dt`` [s] (``round(T / dt)``, >= 1).
+
+    Raises
+    ------
+    InputError
+        As :func:`step_count`, and for a step count that is not finite (``T / dt`` overflows).
+    """
+    k = step_count(T, dt)
+    if not math.isfinite(k):
+        raise InputError(f"T / dt = {T!r} / {dt!r} s overflows: too many steps")
+    return int(k)
+
+
+def simulation_work(n: int, k: float, history: bool = False) -> tuple[float, float]:
+    """Size of a :func:`simulate` run: ``(memory [bytes], steps)``.
+
+    Parameters
+    ----------
+    n : int
+        Trajectories.
+    k : float
+        Time steps (a float, so that huge counts do not overflow).
+    history : bool
+        Whether the histories are kept (``(k + 1) x n x 6`` floats).
+
+    Returns
+    -------
+    memory_bytes, steps : float
+        Peak memory of the loop's arrays (the inputs not included) and its elementary steps,
+        ``k (n + STEP_OVERHEAD)`` state updates.
+    """
+    mem = float(n) * BYTES_PER_TRAJECTORY + (48.0 * (k + 1) * n if history else 0.0)
+    return mem, float(k) * (float(n) + STEP_OVERHEAD)
 
 
 def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = "euler",
@@ -183,8 +270,11 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     Parameters
     ----------
     model : PitchModel
+        The per-motor model (TypeError for anything else: a lumped model or double
+        integrator has no rotors).
     inputs : array, shape (n_steps, n) or (n_steps, n, 4)
-        Bang signs (+1 up, -1 down, 0 trim) per step, or rotor commands [eRPM] per step.
+        Bang signs (+1 up, -1 down, 0 trim) per step (any numeric dtype, int8 saves memory), or
+        rotor commands [eRPM] per step.
     dt : float
         Step [s].
     scheme : {"euler", "exact"}
@@ -208,21 +298,27 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     >>> round(float(np.degrees(r.theta[0])), 1)
     118.2
     """
-    inputs = np.asarray(inputs, dtype=float)
+    _require_pitch_model(model, "simulate")
+    inputs = np.asarray(inputs)
+    if inputs.dtype.kind not in "biuf":
+        raise InputError(f"inputs have dtype {inputs.dtype}: need numbers")
     if inputs.ndim not in (2, 3) or (inputs.ndim == 3 and inputs.shape[2] != 4):
-        raise ValueError(f"inputs have shape {inputs.shape}: need (n_steps, n) signs or "
+        raise InputError(f"inputs have shape {inputs.shape}: need (n_steps, n) signs or "
                          "(n_steps, n, 4) rotor commands")
     plant = Plant(model, dt, scheme)
     k, n = inputs.shape[:2]
+    warn_if_not_si("simulate", theta=theta0, q=q0)
     theta = np.broadcast_to(np.asarray(theta0, dtype=float), (n,)).copy()
     q = np.broadcast_to(np.asarray(q0, dtype=float), (n,)).copy()
     w = np.broadcast_to(model.hover if w0 is None else np.asarray(w0, float), (n, 4)).copy()
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
+        raise InputError("initial states must be finite (theta0, q0, w0)")
     if history:
         th_h, q_h = np.empty((k + 1, n)), np.empty((k + 1, n))
         w_h = np.empty((k + 1, n, 4))
         th_h[0], q_h[0], w_h[0] = theta, q, w
     for i in range(k):
-        cmd = plant.commands(inputs[i]) if inputs.ndim == 2 else inputs[i]
+        cmd = plant.commands(inputs[i]) if inputs.ndim == 2 else inputs[i].astype(float)
         theta, q, w = plant.step(theta, q, w, cmd)
         if history:
             th_h[i + 1], q_h[i + 1], w_h[i + 1] = theta, q, w
@@ -233,8 +329,25 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
 
 def constant_input(model: PitchModel, sign: int, T: float, dt: float = 0.001,
                    scheme: str = "euler") -> SimResult:
-    """End state of one trajectory under a constant bang input ``sign`` (+1 up, -1 down)."""
-    return simulate(model, np.full((n_steps(T, dt), 1), float(sign)), dt, scheme=scheme)
+    """End state of one trajectory from hover under a constant bang input.
+
+    Parameters
+    ----------
+    model : PitchModel
+    sign : {+1, -1}
+        +1 pitch up, -1 pitch down.
+    T, dt : float
+        Window and step [s].
+    scheme : {"euler", "exact"}
+
+    Returns
+    -------
+    SimResult
+        End state (shape (1,)); ``t`` holds the simulated window ``round(T / dt) dt`` [s].
+    """
+    if sign not in (1, -1):
+        raise InputError(f"sign = {sign!r} is invalid: choose +1 (up) or -1 (down)")
+    return simulate(model, np.full((n_steps(T, dt), 1), sign, dtype=np.int8), dt, scheme=scheme)
 
 
 def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: float, *,
@@ -246,6 +359,7 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
     Parameters
     ----------
     model : DoubleIntegrator
+        (TypeError for anything else; a pitch model without lag is ``model.lumped()``.)
     signs : array, shape (n_steps, n)
         +1 applies ``u_hi``, -1 ``u_lo``, 0 no input.
     dt : float
@@ -259,9 +373,13 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
     -------
     x1, x2 : arrays (n,)
     """
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme = {scheme!r} is invalid: choose one of {', '.join(SCHEMES)}")
+    if not isinstance(model, DoubleIntegrator):
+        raise TypeError(f"simulate_double_integrator expects a DoubleIntegrator, got "
+                        f"{type(model).__name__}")
+    _check_scheme(scheme)
     signs = np.asarray(signs)
+    if signs.ndim != 2:
+        raise InputError(f"signs have shape {signs.shape}: need (n_steps, n)")
     k, n = signs.shape
     u = np.array([model.u_lo, 0.0, model.u_hi])[np.sign(signs).astype(np.intp) + 1]
     # both schemes are linear recursions: the end state is a weighted sum of the inputs

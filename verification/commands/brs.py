@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
-from ocp.feedback import LAWS, make_law
-from reach.frs import sample
-from reach.recovery import return_times
-from verification import io
+from ocp.feedback import LAWS
+from ocp.target import DEFAULT_WRAPS
 from verification.cli_common import (
     add_model_args,
     add_output_args,
+    check_work,
     emit,
     int_at_least,
     nonneg_float,
@@ -21,6 +19,7 @@ from verification.cli_common import (
 from verification.commands.frs import add_sampler_args
 
 PLANTS = ("per-motor", "lumped")
+TARGET = "safe box |theta| < 5 deg, |q| < 1 deg/s (theta wrapped: any 2 pi k)"
 
 
 def register(sub) -> None:
@@ -33,11 +32,12 @@ def register(sub) -> None:
     p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="FRS trajectories")
     p.add_argument("--law", choices=LAWS, default="optimal", help="recovery law (optimal)")
     p.add_argument("--plant", choices=PLANTS, default="per-motor",
-                   help="simulated plant: per-motor pitch model (default) or the lumped model")
+                   help="simulated plant: per-motor pitch model (default) or the lumped model "
+                   "(the double integrator for a model without lag)")
     p.add_argument("--margin", type=nonneg_float, default=2.0,
                    help="thesis law: surface margin in steps (2)")
-    p.add_argument("--wraps", type=int_at_least(0), default=1,
-                   help="optimal law: angle wraps 2 pi k, |k| <= wraps (1)")
+    p.add_argument("--wraps", type=int_at_least(0), default=DEFAULT_WRAPS,
+                   help=f"optimal law: angle wraps 2 pi k, |k| <= wraps ({DEFAULT_WRAPS})")
     p.add_argument("--t-max", type=positive_float, default=2.0,
                    help="closed-loop time limit [s] (2)")
     add_sampler_args(p)
@@ -45,10 +45,20 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def recover_all(model, s, law_name: str, args):
+def _setup(model, law_name: str, args):
+    """The law on the lumped model and the plant ``--plant`` asks for."""
+    from ocp.feedback import make_law
+
     lumped = model.lumped()
     law = make_law(law_name, lumped, args.dt, args.margin, args.wraps)
-    plant = model if args.plant == "per-motor" or model.tau_s is None else lumped
+    return law, (model if args.plant == "per-motor" else lumped)
+
+
+def recover_all(model, s, law_name: str, args):
+    """Return times of the sample's end states; ``(Recovery, wall time [s])``."""
+    from reach.recovery import return_times
+
+    law, plant = _setup(model, law_name, args)
     t0 = time.perf_counter()
     rec = return_times(plant, law, s.theta, s.q, a0=s.a, w0=s.w, dt=args.dt, t_max=args.t_max,
                        scheme=args.scheme,
@@ -56,38 +66,64 @@ def recover_all(model, s, law_name: str, args):
     return rec, time.perf_counter() - t0
 
 
+def _check_size(model, args) -> None:
+    from reach.frs import sample_work
+    from reach.recovery import recovery_work
+
+    mem, steps = sample_work(args.n_traj, args.T, args.dt)
+    laws = LAWS if args.out else (args.law,)        # --out also runs the other law
+    for name in laws:
+        law, plant = _setup(model, name, args)
+        m, st = recovery_work(args.n_traj, args.dt, args.t_max, law, plant)
+        mem, steps = max(mem, m), steps + st
+    check_work(args, f"{args.n_traj} trajectories over {args.T:g} s and "
+               f"{' and '.join(laws)} recoveries over {args.t_max:g} s at dt = {args.dt:g} s"
+               + (f" with {args.wraps} wraps" if "optimal" in laws else ""),
+               memory_bytes=mem, steps=steps)
+
+
+def _summary(rec) -> dict:
+    return {"return_time_s": rec.stats(), "n_unrecovered": rec.n_unrecovered,
+            "targets_deg": rec.targets_deg()}
+
+
 def run(args) -> None:
+    from reach.frs import sample
     from sysid.models import load_model
-    from verification.plots import return_time_figure
+    from verification import io
 
     model = load_model(args.model, args.actuator)
+    _check_size(model, args)
     s = sample(model, args.T, args.n_traj, sampler=args.sampler, dt=args.dt, scheme=args.scheme,
                seed=args.seed, p_c=args.pc, n_switch=args.n_switch, switches=args.switches)
     rec, wall = recover_all(model, s, args.law, args)
-    result = {"return_time_s": rec.stats(), "n_states": int(s.theta.size),
-              "n_unrecovered": rec.n_unrecovered, "wall_s": wall, "law": args.law,
+    result = {**_summary(rec), "n_states": int(s.theta.size), "wall_s": wall, "law": args.law,
               "plant": rec.plant, "law_model": "lumped" if model.tau_s else "double integrator",
+              "wraps": args.wraps if args.law == "optimal" else None, "target": TARGET,
               "t_max_s": args.t_max, "frs": s.params}
     if args.out:
-        out = Path(args.out)
+        from verification.plots import return_time_figure
+
         other = "thesis" if args.law == "optimal" else "optimal"
         rec2, _ = recover_all(model, s, other, args)
         recs = {args.law: rec, other: rec2}
-        stem = f"brs_{model.name}_{model.actuator}"
-        io.write_npz(out / f"{stem}.npz", theta=s.theta, q=s.q, a=s.a,
-                     time_thesis=recs["thesis"].time, time_optimal=recs["optimal"].time,
-                     params=io.dumps(result))
-        io.write_json(out / f"{stem}.json", result | {
-            "other_law": {"law": other, "return_time_s": rec2.stats(),
-                          "n_unrecovered": rec2.n_unrecovered}})
-        io.write_figure(out / f"{stem}.png", return_time_figure(
-            [(f"{name} law (max {recs[name].stats()['max'] or float('nan'):.3f} s)", s.theta,
-              s.q, recs[name].time) for name in LAWS],
-            f"Return times of the T = {args.T:g} s FRS: {model.name} ({model.actuator}), "
-            f"plant: {args.plant}"))
+        with io.staged(args.out) as d:
+            stem = io.safe_name(f"brs_{model.name}_{model.actuator}")
+            io.write_npz(d / f"{stem}.npz", theta=s.theta, q=s.q, a=s.a,
+                         time_thesis=recs["thesis"].time, time_optimal=recs["optimal"].time,
+                         target_k_thesis=recs["thesis"].target_k,
+                         target_k_optimal=recs["optimal"].target_k, params=io.dumps(result))
+            io.write_json(d / f"{stem}.json", result | {
+                "other_law": {"law": other, **_summary(rec2)}})
+            io.write_figure(d / f"{stem}.png", return_time_figure(
+                [(f"{name} law (max {recs[name].stats()['max'] or float('nan'):.3f} s)",
+                  s.theta, s.q, recs[name].time) for name in LAWS],
+                f"Return times of the T = {args.T:g} s FRS: {model.name} ({model.actuator}), "
+                f"plant: {args.plant}"))
     st = result["return_time_s"]
     fmt = {k: ("-" if v is None else f"{v:.3f}") for k, v in st.items()}
+    targets = ", ".join(f"{n} to {deg} deg" for deg, n in result["targets_deg"].items())
     emit(args, result, f"{model.name} ({model.actuator}), {args.law} law on {rec.plant}: "
          f"return time min {fmt['min']} / median {fmt['median']} / p95 {fmt['p95']} / "
          f"max {fmt['max']} s; {rec.n_unrecovered} of {s.theta.size} not recovered "
-         f"within {args.t_max:g} s ({wall:.2f} s)")
+         f"within {args.t_max:g} s ({wall:.2f} s); returned {targets or 'none'}")

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
-from reach.frs import SAMPLERS, estimate, sample
+from reach.frs import SAMPLERS, SWITCHES, estimate, sample, sample_work
 from reach.geometry import BOUNDARIES
-from reach.simulate import SCHEMES
+from reach.simulate import INTEGRATION_SCHEMES, step_count
 from verification import io
 from verification.cli_common import (
     add_model_args,
     add_output_args,
+    check_work,
     emit,
     int_at_least,
     models_from_args,
@@ -23,8 +23,13 @@ from verification.cli_common import (
     progress,
 )
 
+#: metrics averaged over realizations (the region checks take the worst realization)
+AVERAGED = ("area_rad2_s", "area_deg2_s", "theta_min_deg", "theta_max_deg", "q_min_deg_s",
+            "q_max_deg_s", "centroid_deg")
+
 
 def probability(text: str) -> float:
+    """A probability in (0, 1] (argparse type)."""
     v = positive_float(text)
     if v > 1:
         raise argparse.ArgumentTypeError(f"{text} must be in (0, 1]")
@@ -32,6 +37,7 @@ def probability(text: str) -> float:
 
 
 def percent(text: str) -> float:
+    """A percentage in (0, 100] (argparse type)."""
     v = positive_float(text)
     if v > 100:
         raise argparse.ArgumentTypeError(f"{text} must be in (0, 100]")
@@ -46,14 +52,16 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
                    help="thesis sampler: probability in (0, 1] of never switching (0.1)")
     p.add_argument("--n-switch", type=percent, default=100.0,
                    help="thesis sampler: sampling percentage in (0, 100] (100)")
-    p.add_argument("--switches", type=int, choices=(1, 2), default=1,
+    p.add_argument("--switches", type=int, choices=SWITCHES, default=1,
                    help="switch sampler: switches per trajectory (1)")
     p.add_argument("--boundary", choices=BOUNDARIES, default="hull",
                    help="hull (default) or alpha shape")
     p.add_argument("--alpha", type=nonneg_float, default=0.001,
-                   help="alpha-shape parameter in rad units (0.001, the thesis')")
+                   help="alpha-shape parameter in rad units (0.001, the thesis'); a large alpha "
+                   "may split the set or leave end states out (counted and warned in the result)")
     p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (0.001)")
-    p.add_argument("--scheme", choices=SCHEMES, default="euler", help="integration (euler)")
+    p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
+                   help="integration (euler)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
 
 
@@ -70,6 +78,21 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _summary(per_set: list[dict]) -> dict:
+    """One realization's metrics, or the means (with ``_std``) of several."""
+    summary = dict(per_set[0])
+    if len(per_set) > 1:
+        for key in AVERAGED:
+            vals = np.array([d[key] for d in per_set], dtype=float)
+            summary[key] = vals.mean(axis=0).tolist() if vals.ndim > 1 else float(vals.mean())
+            if vals.ndim == 1:
+                summary[f"{key}_std"] = float(vals.std(ddof=1))
+        summary["n_parts"] = max(d["n_parts"] for d in per_set)
+        summary["n_outside"] = max(d["n_outside"] for d in per_set)
+        summary["warnings"] = sorted({w for d in per_set for w in d["warnings"]})
+    return summary
+
+
 def _one(model, args, bar):
     t0 = time.perf_counter()
     results = []
@@ -80,22 +103,55 @@ def _one(model, args, bar):
         region, mt = estimate(s, args.boundary, args.alpha)
         results.append((s, region, mt.to_dict()))
     wall = (time.perf_counter() - t0) / len(results)
-    s, region, summary = results[0]
-    if len(results) > 1:
-        for key in list(summary):
-            vals = np.array([res[2][key] for res in results], dtype=float)
-            summary[key] = vals.mean(axis=0).tolist() if vals.ndim > 1 else float(vals.mean())
-            if vals.ndim == 1:
-                summary[f"{key}_std"] = float(vals.std(ddof=1))
+    s, region, _ = results[0]
+    summary = _summary([res[2] for res in results])
     summary.update(n_traj=args.n_traj, wall_s=wall, realizations=len(results),
                    params=s.params | {"boundary": args.boundary, "alpha": args.alpha})
     return s, region, summary
 
 
-def run(args) -> None:
+def _rings(region) -> list[dict]:
+    """Boundary vertices in degrees, one row per vertex, with its polygon and ring index
+    (ring 0 is a polygon's exterior, 1.. its holes)."""
+    rows = []
+    for part, poly in enumerate(getattr(region, "geoms", [region])):
+        for ring_i, ring in enumerate([poly.exterior, *poly.interiors]):
+            rows += [{"theta_deg": np.degrees(x), "q_deg_s": np.degrees(y), "part": part,
+                      "ring": ring_i} for x, y in ring.coords]
+    return rows
+
+
+def write_outputs(out, sets, summaries, args) -> None:
+    """NPZ, boundary CSV and JSON per set and one figure, staged into ``out`` together."""
     from verification.plots import frs_figure
 
+    with io.staged(out) as d:
+        used: set[str] = set()
+        for (_, s, region), summary in zip(sets, summaries):
+            stem = io.safe_name(f"frs_{s.params['model']}_{s.params['actuator']}")
+            while stem in used:                      # two models of the same name
+                stem += "_"
+            used.add(stem)
+            io.write_npz(d / f"{stem}.npz", theta=s.theta, q=s.q, a=s.a,
+                         params=io.dumps(s.params))
+            io.write_csv(d / f"{stem}_boundary.csv", _rings(region),
+                         ["theta_deg", "q_deg_s", "part", "ring"])
+            io.write_json(d / f"{stem}.json", summary)
+        io.write_figure(d / "frs.png", frs_figure(
+            [(label, s.points, region) for label, s, region in sets],
+            f"FRS, T = {args.T:g} s, {args.sampler} sampler, n = {args.n_traj}"))
+
+
+def run(args) -> None:
     models = models_from_args(args)
+    mem, steps = sample_work(args.n_traj, args.T, args.dt, args.realizations)
+    check_work(args, f"{len(models)} model(s) x {args.realizations} set(s) x {args.n_traj} "
+               f"trajectories x {step_count(args.T, args.dt):.3g} steps",
+               memory_bytes=mem, steps=steps * len(models))
+    # imported before the timing: start-up, not work
+    import shapely  # noqa: F401
+    if args.boundary == "alpha":
+        import alphashape  # noqa: F401
     sets, summaries = [], []
     for m in models:
         bar = progress(range(args.realizations), args, desc=f"frs {m.name}")
@@ -103,23 +159,11 @@ def run(args) -> None:
         sets.append((f"{m.name} ({m.actuator})", s, region))
         summaries.append(summary)
     if args.out:
-        out = Path(args.out)
-        for (_, s, region), summary in zip(sets, summaries):
-            stem = f"frs_{s.params['model']}_{s.params['actuator']}"
-            io.write_npz(out / f"{stem}.npz", theta=s.theta, q=s.q, a=s.a,
-                         params=io.dumps(s.params))
-            ring = np.asarray(region.exterior.coords) if hasattr(region, "exterior") else \
-                np.vstack([np.asarray(g.exterior.coords) for g in region.geoms])
-            io.write_csv(out / f"{stem}_boundary.csv",
-                         [{"theta_deg": np.degrees(x), "q_deg_s": np.degrees(y)} for x, y in ring])
-            io.write_json(out / f"{stem}.json", summary)
-        io.write_figure(out / "frs.png", frs_figure(
-            [(label, s.points, region) for label, s, region in sets],
-            f"FRS, T = {args.T:g} s, {args.sampler} sampler, n = {args.n_traj}"))
+        write_outputs(args.out, sets, summaries, args)
     result = summaries[0] if len(summaries) == 1 else {"sets": summaries}
     lines = [f"{s['params']['model']:>13} ({s['params']['actuator']}): area "
              f"{s['area_rad2_s']:.3f} rad^2/s = {s['area_deg2_s']:.0f} deg^2/s, theta "
              f"[{s['theta_min_deg']:.2f}, {s['theta_max_deg']:.2f}] deg, q "
              f"[{s['q_min_deg_s']:.1f}, {s['q_max_deg_s']:.1f}] deg/s, {s['wall_s']:.3f} s"
-             for s in summaries]
+             + "".join(f"\n  warning: {w}" for w in s["warnings"]) for s in summaries]
     emit(args, result, "\n".join(lines))

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from reach.frs_sweep import WINDOWS, sweep
+from reach.frs_sweep import WINDOWS, sweep, sweep_work
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
 from verification import io
 from verification.cli_common import (
     add_output_args,
+    check_work,
     emit,
     int_at_least,
     positive_float,
@@ -32,21 +31,31 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> None:
-    from verification.plots import sweep_figure
+def _cell(v):
+    """A CSV cell: lists joined by spaces (numbers to 4 digits)."""
+    if isinstance(v, list):
+        return " ".join(f"{x:.4g}" if isinstance(x, float) else str(x) for x in v)
+    return v
 
+
+def run(args) -> None:
+    mem, steps = sweep_work(len(args.models), len(args.actuators), args.T, args.n_traj, args.dt)
+    check_work(args, f"{len(args.models)} models x {len(args.actuators)} actuator sets x "
+               f"{len(args.T)} windows x {args.n_traj} trajectories",
+               memory_bytes=mem, steps=steps)
     rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj, sampler=args.sampler,
                  dt=args.dt, seed=args.seed, boundary_method=args.boundary, alpha=args.alpha,
                  p_c=args.pc, n_switch=args.n_switch,
                  progress=lambda it: progress(it, args, desc="frs-sweep"))
     if args.out:
-        out = Path(args.out)
-        flat = [{k: (v if not isinstance(v, list) else " ".join(f"{x:.4g}" for x in v))
-                 for k, v in r.items()} for r in rows]
-        io.write_csv(out / "frs_sweep.csv", flat)
-        io.write_json(out / "frs_sweep.json", {"rows": rows})
-        io.write_figure(out / "frs_sweep.png", sweep_figure(rows))
+        from verification.plots import sweep_figure
+
+        with io.staged(args.out) as d:
+            io.write_csv(d / "frs_sweep.csv", [{k: _cell(v) for k, v in r.items()} for r in rows])
+            io.write_json(d / "frs_sweep.json", {"rows": rows})
+            io.write_figure(d / "frs_sweep.png", sweep_figure(rows))
     lines = [f"{r['model']:>13} {r['actuator']:>8} T={r['T_s']:<5g} area {r['area_rad2_s']:9.3f} "
              f"rad^2/s  vs neutral {r['pct_vs_neutral_area_rad2_s'] or 0:+7.1f} %  vs no-lag "
-             f"{r['pct_vs_no_actuator_area_rad2_s'] or 0:+7.1f} %" for r in rows]
+             f"{r['pct_vs_no_actuator_area_rad2_s'] or 0:+7.1f} %"
+             + "".join(f"\n  warning: {w}" for w in r["warnings"]) for r in rows]
     emit(args, {"rows": rows}, "\n".join(lines))

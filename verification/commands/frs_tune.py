@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
-import numpy as np
-
-from reach.frs_tuning import NSWITCH_GRID, PC_GRID, tune
+from reach.frs_tuning import NSWITCH_GRID, PC_GRID, tune, tune_work
+from reach.geometry import DEG2
 from verification import io
 from verification.cli_common import (
     add_model_args,
     add_output_args,
+    check_work,
     emit,
     int_at_least,
     models_from_args,
@@ -42,22 +40,26 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
-    from verification.plots import tuning_figure
-
     (m,) = models_from_args(args)
+    n_settings = len(args.pc) * len(args.n_switch)
+    mem, steps = tune_work(args.n_traj, args.realizations, n_settings, args.T, args.dt)
+    check_work(args, f"{n_settings} settings x {args.realizations} realizations x "
+               f"{args.n_traj} trajectories", memory_bytes=mem, steps=steps)
     res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
                pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
                progress=lambda it: progress(it, args, desc=f"frs-tune {m.name}"))
     if args.out:
-        out = Path(args.out)
-        stem = f"frs_tune_{m.name}_{m.actuator}"
-        io.write_csv(out / f"{stem}.csv", res["rows"])
-        io.write_json(out / f"{stem}.json", res)
-        io.write_figure(out / f"{stem}.png", tuning_figure(
-            res["rows"], f"Thesis sampler tuning: {m.name} ({m.actuator}), T = {args.T:g} s, "
-            f"{args.realizations} realizations x {args.n_traj} trajectories"))
+        from verification.plots import tuning_figure
+
+        with io.staged(args.out) as d:
+            stem = io.safe_name(f"frs_tune_{m.name}_{m.actuator}")
+            io.write_csv(d / f"{stem}.csv", res["rows"])
+            io.write_json(d / f"{stem}.json", res)
+            io.write_figure(d / f"{stem}.png", tuning_figure(
+                res["rows"], f"Thesis sampler tuning: {m.name} ({m.actuator}), T = "
+                f"{args.T:g} s, {args.realizations} realizations x {args.n_traj} trajectories"))
     b = res["best"]
     emit(args, res, f"{m.name} ({m.actuator}): best p_c = {b['p_c']:g}, N_switch = "
          f"{b['n_switch_pct']:g} %, area {b['area_mean']:.3f} +- {b['area_std']:.3f} rad^2/s "
-         f"({b['area_mean'] * np.degrees(1) ** 2:.0f} deg^2/s); "
+         f"({b['area_mean'] * DEG2:.0f} deg^2/s); "
          f"{sum(r['converged'] for r in res['rows'])}/{len(res['rows'])} settings converged")

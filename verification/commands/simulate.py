@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from reach.simulate import SCHEMES, constant_input
-from verification.cli_common import add_model_args, add_output_args, emit, positive_float
+from reach.simulate import INTEGRATION_SCHEMES, constant_input, simulation_work, step_count
+from verification.cli_common import (
+    add_model_args,
+    add_output_args,
+    check_work,
+    emit,
+    positive_float,
+)
 
 
 def register(sub) -> None:
@@ -16,7 +22,7 @@ def register(sub) -> None:
                    help="up: front rotors max, aft min; down: the reverse")
     p.add_argument("--T", type=positive_float, required=True, help="window [s]")
     p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (default 0.001)")
-    p.add_argument("--scheme", choices=SCHEMES, default="euler",
+    p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
                    help="euler: thesis semi-implicit Euler (default); exact: exact ZOH")
     add_output_args(p, out=False)
     p.set_defaults(func=run)
@@ -26,6 +32,10 @@ def run(args) -> None:
     from sysid.models import load_model
 
     m = load_model(args.model, args.actuator)
+    k = step_count(args.T, args.dt)
+    mem, steps = simulation_work(1, k)
+    check_work(args, f"simulating 1 trajectory over {k:.3g} time steps",
+               memory_bytes=mem + k, steps=steps)          # + the int8 input per step
     r = constant_input(m, 1 if args.input == "up" else -1, args.T, args.dt, args.scheme)
     out = {"theta_deg": float(np.degrees(r.theta[0])), "q_deg_s": float(np.degrees(r.q[0])),
            "a_rad_s2": float(r.moment[0] / m.I_yy), "T_s": float(r.t[0]),

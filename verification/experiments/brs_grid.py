@@ -9,7 +9,7 @@ Laws:
   double integrator).
 * ``optimal``: the exact solver's arcs integrated event-based with the exact flow (switch times
   not rounded to dt), so dt and margin do not enter; the integrated end state must be at the
-  origin (residual < 1e-6).
+  origin (residual < 1e-6). No angle wraps: x1 is a position here.
 * ``optimal-sampled``: the exact law sampled at dt (early switching), same target box as thesis.
 """
 
@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from ocp.feedback import ExactLaw, ThesisLaw
-from reach.grid_brs import exact_map, grid_axes, law_map
+from reach.grid_brs import exact_map, grid_axes, law_map, map_work
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import positive_float, progress
+from verification.cli_common import check_work, positive_float, progress
 from verification.references import brs_mask, misclassified
 
 NAME = "brs-grid"
@@ -56,6 +56,21 @@ def _row(law, spacing, dt, margin, tmap, tb_masks):
             "n_total": total, "pct_wrong": 100.0 * wrong / total, "n_wrong_by_T": by_t}
 
 
+def _check_size(args, cfg, di, t_max) -> None:
+    """Refuse a run beyond the work limits before any grid is built."""
+    D, mem, steps = args.domain, 0.0, 0.0
+    for sp in cfg["spacing"]:
+        n = 2 * D / sp + 1                       # nodes per axis (a float: no overflow)
+        m, st = map_work(n, n, wraps=0)
+        mem, steps = max(mem, m), steps + st * len(cfg["dt"])
+        for dt in cfg["dt"]:
+            for law in [ExactLaw(di, dt, wraps=0)] + [ThesisLaw(di, dt, k, wrap=False)
+                                                      for k in cfg["margin"]]:
+                m, st = map_work(n, n, exact=False, law=law, plant=di, dt=dt, t_max=t_max)
+                mem, steps = max(mem, m), steps + st
+    check_work(args, f"grid BRS over [-{D:g}, {D:g}]^2", memory_bytes=mem, steps=steps)
+
+
 def run(args) -> dict:
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
@@ -63,12 +78,13 @@ def run(args) -> dict:
     rows, maps = [], {}
     t_all = time.perf_counter()
     t_max = max(SETS) + 0.5        # states slower than this are outside every set
+    _check_size(args, cfg, di, t_max)
     jobs = [(sp, dt, n) for sp in cfg["spacing"] for dt in cfg["dt"] for n in cfg["margin"]]
     for sp in cfg["spacing"]:
         x1, x2 = grid_axes((-D, -D), (D, D), sp)
-        X1, X2 = np.meshgrid(x1, x2)
+        X1, X2 = np.meshgrid(x1, x2, indexing="ij")      # axis 0 = x1, as the maps
         refs = {T: brs_mask(X1, X2, T) for T in SETS}
-        ex = exact_map(di, x1, x2)
+        ex = exact_map(di, x1, x2, wraps=0)              # x1 is a position: no wraps
         for dt in cfg["dt"]:
             rows.append(_row("optimal", sp, dt, None, ex, refs))
             sampled = law_map(di, ExactLaw(di, dt, wraps=0), x1, x2, dt=dt, t_max=t_max,
