@@ -39,16 +39,15 @@ def time_dependent(n: int, T: float, save=(), scheme: str = "weno5", time_order:
 
 
 def min_time_run(n: int, T: float):
-    from reach.levelset.mintime import min_time
+    from reach.levelset import solve_min_time
 
     g, dyn, tgt = _di(n)
-    return g, min_time(g, dyn, tgt, T)
+    return g, solve_min_time(g, dyn, tgt, T)
 
 
 def memory_case(case: str) -> None:
     """Run one case in this (fresh) process and print its peak RSS."""
-    from reach.levelset import Ball, Grid, LumpedLagDynamics, SolverSettings, solve
-    from reach.levelset.mintime import min_time
+    from reach.levelset import Ball, Grid, LumpedLagDynamics, solve, solve_min_time
     from sysid.models import load_model
 
     if case == "2d":
@@ -60,10 +59,9 @@ def memory_case(case: str) -> None:
         g = Grid.from_bounds([-1.0, -20.0, -500.0], [1.0, 20.0, 500.0], [101, 101, 101])
         dyn = LumpedLagDynamics(lump)
         if case == "3d":
-            solve(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 3 * 1e-4,
-                  settings=SolverSettings(dissipation="local"))
+            solve(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 3 * 1e-4)
         else:
-            min_time(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 0.002)
+            solve_min_time(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 0.002)
     print(f"{_peak_mb():.0f}")
 
 
@@ -122,15 +120,15 @@ def _reference(T: float):
 
 
 def _area_error(g, values, T: float) -> float:
+    from reach.geometry import compare_sets
     from reach.levelset import sublevel_polygon
-    from verification.commands.levelset import compare
 
-    return compare(sublevel_polygon(g, values), _reference(T))["area_error_pct"]
+    return compare_sets(sublevel_polygon(g, values), _reference(T))["area_error_pct"]
 
 
 def table() -> None:
+    from reach.geometry import compare_sets
     from reach.levelset import sublevel_polygon
-    from verification.commands.levelset import compare
 
     refs = {T: _reference(T) for T in T_LIST}
     print("| method | N | T [s] | area | exact area | area error % | underestimate % | wall s |")
@@ -150,7 +148,7 @@ def table() -> None:
                      time.perf_counter() - t0))
         for name, vals, wall in runs:
             for T in T_LIST:
-                c = compare(sublevel_polygon(g, vals[T]), refs[T])
+                c = compare_sets(sublevel_polygon(g, vals[T]), refs[T])
                 print(f"| {name} | {n} | {T:g} | {c['area']:.4f} | {c['area_true']:.4f} | "
                       f"{c['area_error_pct']:.2f} | {c['underestimate_pct']:.2f} | "
                       f"{wall:.1f} |", flush=True)
