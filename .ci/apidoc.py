@@ -32,11 +32,9 @@ LITERAL = re.compile(rf"``?((?:{'|'.join(PACKAGES)})(?:\.\w+)+)(?:\(\))?``?")
 def _lookup(name: str, scopes: list) -> bool:
     """True if the dotted ``name`` is an attribute path in one of ``scopes`` (the docstring's
     module and enclosing classes) or an importable object."""
-    first, *rest = name.split(".")
-    for scope in scopes:
-        if hasattr(scope, first) and _walk(getattr(scope, first), rest):
-            return True
     parts = name.split(".")
+    if any(_walk(scope, parts) for scope in scopes):
+        return True
     for cut in range(len(parts), 0, -1):
         try:
             base = importlib.import_module(".".join(parts[:cut]))
@@ -47,10 +45,14 @@ def _lookup(name: str, scopes: list) -> bool:
 
 
 def _walk(obj, attrs: list[str]) -> bool:
-    for attr in attrs:
-        if not hasattr(obj, attr):
-            return False
-        obj = getattr(obj, attr)
+    for i, attr in enumerate(attrs):
+        if hasattr(obj, attr):
+            obj = getattr(obj, attr)
+        else:
+            # a dataclass field without a default is an annotation, not a class attribute
+            annotated = isinstance(obj, type) and any(
+                attr in getattr(c, "__annotations__", {}) for c in obj.__mro__)
+            return annotated and i == len(attrs) - 1
     return True
 
 
