@@ -148,7 +148,8 @@ def run(args) -> None:
     check_work(args, f"{len(models)} model(s) x {args.realizations} set(s) x {args.n_traj} "
                f"trajectories x {step_count(args.T, args.dt):.3g} steps",
                memory_bytes=mem, steps=steps * len(models))
-    # imported before the timing: start-up, not work
+    # imported before the timing (wall_s measures the work, not the start-up)
+    import numpy.random  # noqa: F401
     import shapely  # noqa: F401
     if args.boundary == "alpha":
         import alphashape  # noqa: F401
