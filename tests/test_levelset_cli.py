@@ -34,7 +34,9 @@ def test_levelset_min_time_frs_quad(capsys):
     code = main(["levelset", "--set", "frs", "--grid", "61", "--T", "1", "--method",
                  "min-time", "--target-radius", "0.2", "--json"])
     d = json.loads(capsys.readouterr().out)
-    assert code == 0 and d["method"] == "min-time" and d["area_error_pct"] < 60
+    assert code == 0 and d["method"] == "min-time"
+    assert d["overestimate_pct"] + d["underestimate_pct"] == pytest.approx(d["area_error_pct"])
+    assert d["hausdorff"] <= 2 * 0.1       # zero level within a cell (h = 0.1) of the exact one
     code = main(["levelset", "--system", "quad-nolag", "--model", "neutral", "--set", "frs",
                  "--grid", "41", "--T", "0.05", "--target-radius", "0.3", "--json"])
     d = json.loads(capsys.readouterr().out)

@@ -25,12 +25,14 @@ def _error(n: int, scheme: str, order: int) -> tuple[float, float]:
     return float(np.abs(r.values - exact)[np.broadcast_to(band, g.shape)].max()), g.spacing[0]
 
 
-@pytest.mark.parametrize("scheme,order,min_slope", [
-    ("first", 1, 0.85), ("eno2", 2, 1.7), ("weno3", 3, 2.4), ("weno5", 3, 4.3)])
-def test_expanding_disk_order(scheme, order, min_slope):
-    errs, hs = zip(*(_error(n, scheme, order) for n in (41, 81, 161)))
+@pytest.mark.parametrize("scheme,time_order,space_order", [
+    ("first", 1, 1), ("eno2", 2, 2), ("weno3", 3, 3), ("weno5", 3, 5)])
+def test_expanding_disk_order(scheme, time_order, space_order):
+    """V is linear in t, so the RK error (from d^2V/dt^2 and up) is negligible and the spatial
+    order governs; a fit over 41-161 nodes is pre-asymptotic by up to half an order."""
+    errs, hs = zip(*(_error(n, scheme, time_order) for n in (41, 81, 161)))
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
-    assert slope > min_slope, (scheme, errs, slope)
+    assert slope > space_order - 0.5, (scheme, errs, slope)
     assert errs[-1] < errs[0]
 
 

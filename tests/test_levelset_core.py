@@ -70,17 +70,22 @@ def test_derivative_order_1d(scheme, order):
         errs.append(max(np.abs(dm - exact)[win].max(), np.abs(dp - exact)[win].max()))
         hs.append(h)
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
-    assert slope > order - 0.35
+    assert slope > order - 0.35          # a fit over 41-161 nodes, a few tenths pre-asymptotic
 
 
 def test_derivatives_along_axis1_and_periodic():
     n = 64
     x = np.arange(n) * 2 * np.pi / n
     u = np.tile(np.sin(x), (5, 1))
+    h = x[1]
     for s in FD_SCHEMES:
         g = GHOST[s]
-        dm, dp = one_sided(pad(u, 1, g, g, True), 1, x[1], s)
-        tol = {"first": 0.06, "eno2": 5e-3, "weno3": 5e-3, "weno5": 2e-6}[s]
+        dm, dp = one_sided(pad(u, 1, g, g, True), 1, h, s)
+        # Taylor remainders with |sin^(k)| <= 1: one-sided first order h/2; ENO2 and WENO3
+        # (convex combinations of second-order stencils) h^2/3; WENO5 the linear scheme's
+        # h^5/60 plus the weights' O(h^2) deviation on third-order candidates, within h^5/4
+        tol = {"first": h / 2, "eno2": h**2 / 3, "weno3": h**2 / 3, "weno5": h**5 / 4}[s]
+        tol += 1e-12                      # round-off
         assert np.abs(dm - np.cos(x)).max() < tol and np.abs(dp - np.cos(x)).max() < tol
     with pytest.raises(ValueError, match="unknown"):
         one_sided(u, 0, 1.0, "weno7")

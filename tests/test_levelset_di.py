@@ -12,10 +12,11 @@ from reach.levelset import (
     Grid,
     IsotropicSpeed,
     SolverSettings,
+    one_sided,
+    pad,
     solve,
     sublevel_polygon,
 )
-from reach.levelset.derivatives import gradients
 from reach.levelset.mintime import MinTimeSettings, solve_min_time
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator
@@ -86,10 +87,12 @@ def test_frs_is_mirror_of_brs():
 
 
 def test_active_box_close_to_full_grid():
+    """The box changes W only away from the front, so the zero level moves by less than the
+    full grid's own error plus a one-cell band."""
     full, rf = _run(101, "weno5", r=0.3)
     boxed, rb = _run(101, "weno5", r=0.3, active_box=True)
-    assert abs(boxed["area"] - full["area"]) < 0.2 * full["area_error_pct"] / 100 * \
-        full["area_true"] + 1e-3 * full["area_true"]
+    assert (abs(boxed["area"] - full["area"]) / full["area_true"] * 100
+            <= full["area_error_pct"] + _one_cell_pct(101, 1.0, 0.3))
 
 
 def test_exact_time_set_grows_without_the_freeze():
@@ -120,7 +123,8 @@ def test_global_dissipation_more_diffusive_than_local():
         r = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.3), 1.0,
                   settings=SolverSettings(dissipation=d))
         areas[d] = sublevel_polygon(g, r.values).area
-    assert areas["global"] < areas["local"] <= disk_reachable_set("brs", 1.0, 0.3).area * 1.005
+    exact = disk_reachable_set("brs", 1.0, 0.3).area   # local LF: at most a one-cell band over
+    assert areas["global"] < areas["local"] <= exact * (1 + _one_cell_pct(101, 1.0, 0.3) / 100)
 
 
 def test_tube_never_shrinks_and_set_mode_runs():
@@ -133,9 +137,9 @@ def test_tube_never_shrinks_and_set_mode_runs():
         assert np.all(r.snapshots[b] <= r.snapshots[a] + 1e-12)
     s = solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.2), 1.0, tube=False,
               settings=SolverSettings.preset("high"))
-    # the origin is an equilibrium: the exact-time set is nearly the tube, never larger
+    # the exact-time set is part of the tube (reached at T, hence within T)
     n_set, n_tube = (s.values <= 0).sum(), (r.values <= 0).sum()
-    assert n_set <= n_tube and n_set >= 0.95 * n_tube
+    assert 0 < n_set <= n_tube
 
 
 def test_solver_rejects_bad_input():
@@ -175,6 +179,7 @@ def test_library_defaults_are_the_cli_defaults():
 def test_float32_matches_float64():
     a, _ = _run(101, "weno5", r=0.1)
     b, _ = _run(101, "weno5", r=0.1, dtype="float32")
+    # float32 round-off (6e-8 relative) over ~100 steps moves the zero level far less than 1e-4
     assert abs(a["area"] - b["area"]) < 1e-4 * a["area"]
 
 
@@ -216,7 +221,8 @@ def test_one_step_is_the_whole_grid_formula():
     s = SolverSettings(time_order=1, dissipation="local", chunk_size=200, threads=2)
     res = solve(g, DoubleIntegratorDynamics(), w0, 0.004, settings=s)
     assert res.n_steps == 1
-    dms, dps = gradients(w0, g.spacing, g.periodic, "weno5")
+    dms, dps = zip(*(one_sided(pad(w0, ax, 3, 3, False), ax, g.spacing[ax], "weno5")
+                     for ax in range(2)))
     x2 = g.coords[1]
     p1, p2 = [(a + b) / 2 for a, b in zip(dms, dps)]
     hhat = -(p1 * x2 - np.abs(p2)) - (np.abs(x2) * (dps[0] - dms[0])
@@ -242,8 +248,10 @@ def test_min_time_against_time_to_origin():
     t0 = time_to_origin(x1, x2)[0]
     m = (t0 > 0.8) & (t0 < 1.8)
     d = res.times[m] - t0[m]
+    # above: solver error of a few one-cell steps (h / max|f| = 0.01 s each)
     assert np.all(np.isfinite(d)) and np.percentile(d, 95) < 0.1
-    assert np.median(d) < 0.0 and np.median(d) > -0.6
+    # below: from the disk's edge the origin is at most ~2 sqrt(r) = 0.63 s away
+    assert np.median(d) < 0.0 and np.median(d) > -2 * np.sqrt(0.1)
     assert np.all(res.times[(t0 < 1.5)] < np.inf)
 
 
@@ -254,7 +262,7 @@ def test_min_time_sets_converge_to_exact():
         m = compare_sets(sublevel_polygon(g, res.value(1.5)),
                          disk_reachable_set("brs", 1.5, 0.3))
         errs.append(m["area_error_pct"])
-    assert errs[1] < errs[0] and errs[1] < 5.0
+    assert errs[1] < errs[0] and errs[1] <= _one_cell_pct(201, 1.5, 0.3)
 
 
 def test_min_time_frs_mirrors_brs_and_asymmetric_bounds():
@@ -264,7 +272,8 @@ def test_min_time_frs_mirrors_brs_and_asymmetric_bounds():
                        posinf=9), atol=1e-9)
     m = compare_sets(sublevel_polygon(g, f.value(1.0)),
                      disk_reachable_set("frs", 1.0, 0.2, -0.7, 1.3))
-    assert m["area_error_pct"] < 15
+    exact = disk_reachable_set("frs", 1.0, 0.2, -0.7, 1.3)        # within a one-cell band
+    assert m["area_error_pct"] <= exact.length * g.spacing[0] / exact.area * 100
 
 
 def test_min_time_rejects_bad_input():

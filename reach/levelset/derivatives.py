@@ -338,14 +338,3 @@ def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
              (add, lines("phi_p", n), lines("phi_m", n), p_diff)]
     return (s(1, n + 6), s(0, n + 5), d1, lines("d1", n + 5), q, head, tail, (p_sum, p_diff))
 
-
-def gradients(u: np.ndarray, spacing: tuple[float, ...], periodic: tuple[bool, ...],
-              scheme: str = "weno5") -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """``D-`` and ``D+`` along every axis of an unpadded grid function ``u``."""
-    g = GHOST[scheme]
-    dms, dps = [], []
-    for ax in range(u.ndim):
-        dm, dp = one_sided(pad(u, ax, g, g, periodic[ax]), ax, spacing[ax], scheme)
-        dms.append(dm)
-        dps.append(dp)
-    return dms, dps
