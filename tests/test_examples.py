@@ -8,7 +8,6 @@ resolution).
 
 from __future__ import annotations
 
-import math
 import os
 import re
 import subprocess
@@ -121,7 +120,20 @@ def test_levelset_brs(tmp_path):
     figure(out)
 
 
-@pytest.mark.skipif(not (EXAMPLES / "fit_synthetic_log.py").exists(), reason="not written yet")
 def test_fit_synthetic_log(tmp_path):
     out = run_example("fit_synthetic_log.py", tmp_path)
-    assert out and math.isfinite(value(out, r"M1 ="))
+    for k in ("M0", "M1", "M2"):
+        row = re.search(rf"^{k} = .*$", out, re.M)
+        assert row, out
+        fitted, std, true = (value(row.group(0), p) for p in (rf"{k} =", "std", "true"))
+        # OLS on noisy data: (fitted - true) / std is about standard normal, so 4 std fails
+        # a correct fit with probability 6e-5
+        assert abs(fitted - true) <= 4 * std, row.group(0)
+    taus = re.search(r"tau_s fitted = \[(.*)\], true = \[(.*)\]", out)
+    assert taus, out
+    fitted, true = ([float(x) for x in g.split(",")] for g in taus.groups())
+    # a 1 kHz log holds each command from the start of its step: the lag fit is biased by
+    # about dt / (2 tau) = 1 % (docs/sysid.md); 5 % also covers the noise
+    assert fitted == pytest.approx(true, rel=0.05)
+    assert value(out, r"FRS fitted: area_rad2_s =") > 0
+    assert (tmp_path / "fitted.toml").is_file()
