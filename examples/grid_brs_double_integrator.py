@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from reach.grid_brs import exact_map  # noqa: E402
+from reach import exact_map  # noqa: E402
 from sysid import DoubleIntegrator  # noqa: E402
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else

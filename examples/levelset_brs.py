@@ -32,7 +32,7 @@ from reach.levelset import (  # noqa: E402
     solve_min_time,
     sublevel_polygon,
 )
-from verification.references import disk_reachable_set  # noqa: E402
+from verification import disk_reachable_set  # noqa: E402
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else
            os.environ.get("SFE_EXAMPLE_OUT") or tempfile.mkdtemp(prefix="sfe-example-"))

@@ -20,7 +20,7 @@ matplotlib.use("Agg")  # files only, no window
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from reach.frs import estimate, sample  # noqa: E402
+from reach import estimate, sample  # noqa: E402
 from sysid import PitchModel, load_model  # noqa: E402
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else
