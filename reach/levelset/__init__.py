@@ -3,7 +3,8 @@
 Modules, one per concept: :mod:`~reach.levelset.grid`, :mod:`~reach.levelset.dynamics`,
 :mod:`~reach.levelset.sets`, :mod:`~reach.levelset.derivatives`,
 :mod:`~reach.levelset.hamiltonian`, :mod:`~reach.levelset.integration`,
-:mod:`~reach.levelset.solver`, :mod:`~reach.levelset.mintime`, :mod:`~reach.levelset.extract`.
+:mod:`~reach.levelset.solver` (with :mod:`~reach.levelset.stages` and
+:mod:`~reach.levelset.workers`), :mod:`~reach.levelset.mintime`, :mod:`~reach.levelset.extract`.
 
 States are SI (for the pitch axis theta [rad], q [rad/s], a [rad/s^2]); every array on a grid
 is indexed ``[i0, i1, ...]`` with axis ``k`` along state ``k`` (axis 0 = theta / ``x1``).

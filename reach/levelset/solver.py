@@ -17,11 +17,12 @@ Space: one-sided derivatives (:mod:`reach.levelset.derivatives`) in a Lax-Friedr
 Hamiltonian (:mod:`reach.levelset.hamiltonian`); time: TVD Runge-Kutta with the CFL step
 (:mod:`reach.levelset.integration`).
 
-The pieces, one job each: :func:`_check_problem` validates the call, :class:`_Slabs` splits the
-integrated region into slabs and worker bands, :class:`_Stages` evaluates one TVD-RK stage on a
-band of slabs, :class:`_Workers` runs a stage on all bands (forked processes or threads),
-:func:`_epsilons` forms the whole-region WENO epsilon, :func:`_active_region` the active box,
-and :func:`solve` steps through the save intervals.
+The pieces, one job each: :func:`_check_problem` validates the call,
+:class:`~reach.levelset.stages.Slabs` splits the integrated region into slabs and worker bands,
+:class:`~reach.levelset.stages.Stages` evaluates one TVD-RK stage on a band of slabs,
+:class:`~reach.levelset.workers.Workers` runs a stage on all bands (forked processes or
+threads), :func:`_epsilons` forms the whole-region WENO epsilon, :func:`_active_region` the
+active box, and :func:`solve` steps through the save intervals.
 
 ``active_box`` (off by default) integrates only the bounding box of ``{W <= 0}`` grown by
 ``box_margin`` nodes and rebuilds it before the front can reach its edge; nodes outside keep
@@ -34,41 +35,31 @@ a bit-identical speed-up.
 from __future__ import annotations
 
 import math
-import mmap
 import multiprocessing
 import os
-import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from reach.levelset.derivatives import (
-    FD_SCHEMES,
-    GHOST,
-    pad,
-    sum_and_difference,
-    weno_epsilon,
-)
+from reach.levelset.derivatives import FD_SCHEMES, GHOST, weno_epsilon
 from reach.levelset.dynamics import Dynamics
 from reach.levelset.grid import Grid
-from reach.levelset.hamiltonian import DISSIPATIONS, dissipation_coefficients, lax_friedrichs
-from reach.levelset.integration import ORDERS, TVD_STAGES, cfl_step, stage_update
+from reach.levelset.hamiltonian import DISSIPATIONS
+from reach.levelset.integration import ORDERS, TVD_STAGES, cfl_step
 from reach.levelset.sets import Target
+from reach.levelset.stages import Extremes, Job, Stages, diff_extremes
+from reach.levelset.workers import Workers, shared_copy
 from sysid.errors import InputError
 
 MODES: tuple[str, ...] = ("brs", "frs")
 """Backward (``"brs"``) or forward (``"frs"``) reachable set."""
 DTYPES: tuple[str, ...] = ("float64", "float32")
 """Working precisions of :class:`SolverSettings`."""
-MIN_ROWS = 8
 #: scratch arrays per slab node and axis (WENO5 buffers, padded copies, LF terms), an upper
 #: bound used by :func:`estimate_work`
 _SCRATCH_PER_SLAB_NODE = 40
-
-Extremes = list[tuple[float, float]]
 
 
 @dataclass(frozen=True)
@@ -299,248 +290,6 @@ def estimate_work(grid: Grid, dynamics: Dynamics, T: float,
     return nodes * per_node + scratch, n_steps * max(nodes, float(settings.chunk_size))
 
 
-# --- slabs and bands ------------------------------------------------------------------
-def _axis_coords(coords: Sequence[np.ndarray], region: tuple[slice, ...]):
-    out = []
-    for k, c in enumerate(coords):
-        s = [slice(None)] * len(coords)
-        s[k] = region[k]
-        out.append(c[tuple(s)])
-    return tuple(out)
-
-
-def _chunks(region: tuple[slice, ...], size: int, parts: int = 1) -> list[tuple[slice, ...]]:
-    """Split ``region`` along axis 0 into slabs of about ``size`` nodes (cache blocking), their
-    number a multiple of ``parts`` where the rows allow (equal bands for ``parts`` workers).
-
-    A slab has at least ``MIN_ROWS`` rows where the region does: the axis-0 derivatives of a
-    slab also run over its ghost rows, which thin slabs would multiply."""
-    n0 = region[0].stop - region[0].start
-    per_row = int(np.prod([r.stop - r.start for r in region[1:]])) if len(region) > 1 else 1
-    rows = max(min(MIN_ROWS, size), min(n0, size // max(per_row, 1)))
-    rows = min(rows, n0)
-    k = min(n0, parts * int(np.ceil(n0 / rows / parts)))
-    edges = np.linspace(region[0].start, region[0].stop, k + 1).round().astype(int)
-    return [(slice(int(a), int(b)), *region[1:]) for a, b in zip(edges[:-1], edges[1:]) if b > a]
-
-
-class _Slabs:
-    """The integrated region split into slabs, each with its node coordinates and dissipation
-    coefficients (full-size copies: broadcasting a row across a slab runs as many short
-    loops), and the slabs grouped into one band per worker."""
-
-    def __init__(self, grid: Grid, dynamics: Dynamics, settings: SolverSettings,
-                 n_workers: int, region: tuple[slice, ...]):
-        self.region = region
-        dtype = np.dtype(settings.dtype)
-        alpha_global = (dissipation_coefficients(dynamics, grid.coords, "global")
-                        if settings.dissipation == "global" else None)
-        self.slabs = []
-        for chunk in _chunks(region, settings.chunk_size, n_workers):
-            rc = _axis_coords(grid.coords, chunk)
-            alpha = (alpha_global if alpha_global is not None
-                     else dissipation_coefficients(dynamics, rc, "local"))
-            shape = tuple(c.stop - c.start for c in chunk)
-            rc, alpha = (tuple(v if np.ndim(v) == 0
-                               else np.ascontiguousarray(np.broadcast_to(v, shape), dtype)
-                               for v in vs) for vs in (rc, alpha))
-            self.slabs.append((chunk, rc, alpha))
-        edges = np.linspace(0, len(self.slabs), n_workers + 1).round().astype(int)
-        self.bands = [self.slabs[a:b] for a, b in zip(edges[:-1], edges[1:])]
-
-
-# --- one stage on a band of slabs -----------------------------------------------------
-def _extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic: bool,
-              work: dict | None = None) -> np.ndarray:
-    """``y`` on ``chunk`` with ``g`` ghost nodes along ``ax``: neighbours from ``y`` where they
-    exist, else the boundary condition (periodic wrap or linear extrapolation). The result is
-    a view of ``y`` when no ghost node is needed, else a buffer from ``work``."""
-    n = y.shape[ax]
-    a0, a1 = chunk[ax].start, chunk[ax].stop
-    shape = tuple(c.stop - c.start if k != ax else a1 - a0 + 2 * g
-                  for k, c in enumerate(chunk))
-    key = ("extended", ax, shape, y.dtype)
-    out = None if work is None else work.get(key)
-    if out is None and work is not None:
-        out = work[key] = np.empty(shape, y.dtype)
-    ext = list(chunk)
-    if periodic:
-        ext[ax] = slice(None)
-        return np.take(y[tuple(ext)], np.arange(a0 - g, a1 + g) % n, axis=ax, out=out)
-    e0, e1 = max(a0 - g, 0), min(a1 + g, n)
-    ext[ax] = slice(e0, e1)
-    return pad(y[tuple(ext)], ax, g - (a0 - e0), g - (e1 - a1), False, out)
-
-
-def _diff_extremes(y: np.ndarray, chunk: tuple[slice, ...], rows: slice, work: dict | None
-                   ) -> Extremes:
-    """Per axis ``(min, max)`` of the first differences of ``y`` on ``chunk``; along axis 0
-    over ``rows`` (which may start one row before the chunk, to join its neighbour)."""
-    out = []
-    for ax in range(y.ndim):
-        v = y[(rows, *chunk[1:])] if ax == 0 else y[chunk]
-        if v.shape[ax] < 2:
-            out.append((np.inf, -np.inf))
-            continue
-        hi = [slice(None)] * y.ndim
-        lo = [slice(None)] * y.ndim
-        hi[ax], lo[ax] = slice(1, None), slice(0, -1)
-        a, b = v[tuple(hi)], v[tuple(lo)]
-        key = ("diff", ax, a.shape)
-        d = None if work is None else work.get(key)
-        if d is None:
-            d = np.empty(a.shape, y.dtype)
-            if work is not None:
-                work[key] = d
-        np.subtract(a, b, out=d)
-        out.append((float(d.min()), float(d.max())))
-    return out
-
-
-def _merge(*extremes: Extremes) -> Extremes:
-    """Combine per-axis ``(min, max)`` lists."""
-    return [(min(e[0] for e in col), max(e[1] for e in col)) for col in zip(*extremes)]
-
-
-@dataclass(frozen=True)
-class _Job:
-    """One TVD-RK stage: read buffer ``src``, write buffer ``dst``, step-start values in
-    ``y0``; stage coefficients ``a, b`` of :func:`stage_update`; step ``dt`` [s]; WENO
-    epsilon per axis."""
-
-    src: int
-    dst: int
-    y0: int
-    a: float
-    b: float
-    dt: float
-    eps: tuple[float, ...]
-
-
-class _Stages:
-    """Evaluates TVD-RK stages slab by slab on the shared buffers (the right-hand side
-    ``-dt Hhat`` and the stage update right after it, while the slab is in cache)."""
-
-    def __init__(self, grid: Grid, dynamics: Dynamics, settings: SolverSettings, tube: bool,
-                 mode: str, bufs: list[np.ndarray], n_workers: int):
-        self.grid, self.dynamics, self.settings, self.tube = grid, dynamics, settings, tube
-        self.maximize, self.sign = (True, 1.0) if mode == "frs" else (False, -1.0)
-        self.bufs = bufs
-        self.n_workers = n_workers
-        self.ghost = GHOST[settings.scheme]
-        self.local = threading.local()        # per-thread scratch buffers
-        self.slabs: _Slabs | None = None
-
-    def set_region(self, region: tuple[slice, ...]) -> None:
-        """Integrate ``region`` from now on (rebuilds the slabs and bands)."""
-        self.slabs = _Slabs(self.grid, self.dynamics, self.settings, self.n_workers, region)
-
-    def run_band(self, j: int, job: _Job) -> Extremes:
-        """``job`` on the slabs of band ``j``. Returns per axis the extremes of the new values'
-        first differences inside the band (for the next stage's epsilon; the pairs across band
-        edges are left out)."""
-        grid, h = self.grid, self.grid.spacing
-        work = getattr(self.local, "work", None)
-        if work is None:
-            work = self.local.work = {}
-        y, new = self.bufs[job.src], self.bufs[job.dst]
-        ext: Extremes = [(np.inf, -np.inf)] * grid.ndim
-        for c, (chunk, rc, alpha) in enumerate(self.slabs.bands[j]):
-            sums, diffs = [], []
-            for ax in range(grid.ndim):
-                up = _extended(y, chunk, ax, self.ghost, grid.periodic[ax], work)
-                p_sum, p_diff = sum_and_difference(up, ax, h[ax], self.settings.scheme, work,
-                                                   job.eps[ax])
-                sums.append(p_sum)
-                diffs.append(p_diff)
-            dl = lax_friedrichs(self.dynamics, rc, sums, diffs, alpha, self.maximize,
-                                self.sign, work, scale=-job.dt)     # -dt Hhat
-            if self.tube:
-                np.minimum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
-            stage_update(new[chunk], self.bufs[job.y0][chunk], y[chunk], dl, job.a, job.b)
-            rows = slice(chunk[0].start - (1 if c else 0), chunk[0].stop)  # + previous slab
-            ext = _merge(ext, _diff_extremes(new, chunk, rows, work))
-        return ext
-
-    def band_edge_extremes(self, y: np.ndarray, ext: Extremes) -> Extremes:
-        """``ext`` with the difference pairs across band edges of ``y`` added."""
-        region = self.slabs.region
-        for band in self.slabs.bands[1:]:
-            r = band[0][0][0].start if band else region[0].start
-            if r > region[0].start:
-                chunk = (slice(r, r + 1), *region[1:])
-                ext = _merge(ext, _diff_extremes(y, chunk, slice(r - 1, r + 1), None))
-        return ext
-
-
-# --- workers --------------------------------------------------------------------------
-def _shared_copy(a: np.ndarray) -> np.ndarray:
-    """``a`` copied into anonymous shared memory (visible to processes forked afterwards)."""
-    buf = mmap.mmap(-1, max(a.nbytes, 1))
-    out = np.frombuffer(buf, a.dtype, a.size).reshape(a.shape)
-    out[...] = a
-    return out
-
-
-def _serve(conn, stages: _Stages, j: int) -> None:
-    """Forked worker: band ``j`` of every stage it is sent, until sent ``None``."""
-    while True:
-        msg = conn.recv()
-        if msg is None:
-            return
-        region, job = msg
-        try:
-            if stages.slabs.region != region:
-                stages.set_region(region)
-            conn.send(stages.run_band(j, job))
-        except BaseException as exc:  # report, keep serving until told to stop
-            conn.send(repr(exc))
-
-
-class _Workers:
-    """Runs a stage on every band: band 0 in the calling process, the others in forked
-    processes (``use_procs``, bands are fixed per process), in a thread pool, or serially."""
-
-    def __init__(self, stages: _Stages, n_workers: int, use_procs: bool):
-        self.stages = stages
-        self.pool = ThreadPoolExecutor(n_workers) if n_workers > 1 and not use_procs else None
-        self.procs = []
-        if use_procs:
-            ctx = multiprocessing.get_context("fork")
-            for j in range(1, n_workers):
-                parent, child = ctx.Pipe()
-                proc = ctx.Process(target=_serve, args=(child, stages, j), daemon=True)
-                proc.start()
-                self.procs.append((proc, parent))
-
-    def run(self, job: _Job) -> Extremes:
-        """``job`` on all bands; the extremes of the written values' differences."""
-        stages = self.stages
-        bands = range(len(stages.slabs.bands))
-        if self.procs:
-            for _, conn in self.procs:
-                conn.send((stages.slabs.region, job))
-            results = [stages.run_band(0, job)] + [conn.recv() for _, conn in self.procs]
-            errors = [r for r in results if isinstance(r, str)]
-            if errors:
-                raise RuntimeError(f"level-set worker failed: {errors}")
-        elif self.pool is None:
-            results = [stages.run_band(j, job) for j in bands]
-        else:
-            results = list(self.pool.map(lambda j: stages.run_band(j, job), bands))
-        return stages.band_edge_extremes(stages.bufs[job.dst], _merge(*results))
-
-    def close(self) -> None:
-        """Stop the pool and the worker processes."""
-        if self.pool is not None:
-            self.pool.shutdown()
-        for proc, conn in self.procs:
-            conn.send(None)
-            proc.join(5.0)
-            if proc.is_alive():
-                proc.terminate()
-
-
 # --- WENO epsilon and active box ------------------------------------------------------
 def _epsilons(grid: Grid, region: tuple[slice, ...], y: np.ndarray, ext: Extremes
               ) -> tuple[float, ...]:
@@ -559,7 +308,7 @@ def _epsilons(grid: Grid, region: tuple[slice, ...], y: np.ndarray, ext: Extreme
 def _region_epsilons(grid: Grid, region: tuple[slice, ...], y: np.ndarray
                      ) -> tuple[float, ...]:
     """WENO epsilon per axis of ``y`` on ``region``, from scratch."""
-    return _epsilons(grid, region, y, _diff_extremes(y, region, region[0], None))
+    return _epsilons(grid, region, y, diff_extremes(y, region, region[0], None))
 
 
 def _active_region(y: np.ndarray, grid: Grid, margin: int) -> tuple[slice, ...]:
@@ -657,10 +406,10 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     # Nodes outside the integrated region agree in all buffers.
     bufs = [w] + [w.copy() for _ in range(max(2, len(stage_coefs)) - 1)]
     if use_procs:                             # visible to the forked workers
-        bufs = [_shared_copy(b) for b in bufs]
-    stages = _Stages(grid, dynamics, settings, tube, mode, bufs, n_workers)
+        bufs = [shared_copy(b) for b in bufs]
+    stages = Stages(grid, dynamics, settings, tube, mode, bufs, n_workers)
     stages.set_region(full)                   # before forking: the workers inherit it
-    workers = _Workers(stages, n_workers, use_procs)
+    workers = Workers(stages, n_workers, use_procs)
 
     rebuild = max(1, int((settings.box_margin - 3 * stages.ghost) / settings.cfl))
     schedule = _schedule(times, dt_max)
@@ -686,7 +435,7 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
                                 other[...] = bufs[cur]
                 plan = _stage_buffers(cur, len(stage_coefs), len(bufs))
                 for (src, dst), (a, b) in zip(plan, stage_coefs):
-                    ext = workers.run(_Job(src, dst, cur, a, b, dt, eps))
+                    ext = workers.run(Job(src, dst, cur, a, b, dt, eps))
                     eps = _epsilons(grid, stages.slabs.region, bufs[dst], ext)
                 cur = plan[-1][1]
                 k += 1
