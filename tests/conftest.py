@@ -14,16 +14,3 @@ import matplotlib  # noqa: E402 - after the variable, so the first import alread
 
 matplotlib.use("Agg")
 
-
-def pytest_collection_finish(session):
-    """Give Ctrl-C back to pytest after collection.
-
-    Importing ``verification.cli`` (collected for its doctests, imported by the CLI tests)
-    installs the ``sfe`` start-up SIGINT handler, which exits the process at once with status
-    130; during a test run Ctrl-C must stop pytest normally.
-    """
-    import signal
-    import threading
-
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -6,33 +6,22 @@ inside ``run`` so that building the parser stays fast.
 
 Exit status: 0 on success; 2 and one line on stderr for a
 :class:`~sysid.errors.WorkbenchError` (bad input), an unreadable input or unwritable output;
-130 on Ctrl-C; any other exception is a bug and keeps its traceback (status 1).
+130 on Ctrl-C; any other exception is a bug and keeps its traceback (status 1). The console
+script enters through :mod:`verification.entry`, which covers Ctrl-C during start-up.
 """
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import signal
 import sys
+import threading
 
-
-def _interrupted_at_start(signum, frame):  # pragma: no cover - exercised by a subprocess test
-    sys.stderr.write("sfe: interrupted\n")
-    sys.stderr.flush()
-    import os
-
-    os._exit(130)
-
-
-# Ctrl-C while the imports below run must not print a traceback from inside a library import.
-signal.signal(signal.SIGINT, _interrupted_at_start)
-
-import importlib  # noqa: E402
-import pkgutil  # noqa: E402
-
-import verification.commands as commands_pkg  # noqa: E402
-from sysid import __version__  # noqa: E402
-from sysid.errors import WorkbenchError  # noqa: E402
-from verification.cli_common import Parser, add_limit_args  # noqa: E402
+import verification.commands as commands_pkg
+from sysid import __version__
+from sysid.errors import WorkbenchError
+from verification.cli_common import Parser, add_limit_args
 
 
 def build_parser() -> Parser:
@@ -60,7 +49,9 @@ def _add_limits(sub) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``sfe`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    if (threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     command = "sfe"
     try:
         parser = build_parser()
