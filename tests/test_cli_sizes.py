@@ -1,0 +1,55 @@
+"""Work that cannot fit or would run for hours is refused up front: status 2, one line."""
+
+import pytest
+
+from verification.cli import main
+
+BIG = "1000000000"
+
+CASES = [
+    (["frs", "--model", "neutral", "--n-traj", BIG], "--max-memory-gb"),
+    (["frs", "--model", "neutral", "--n-traj", "10000000"], "--max-memory-gb"),
+    (["brs", "--model", "neutral", "--n-traj", BIG], "--max-memory-gb"),
+    (["brs", "--model", "neutral", "--n-traj", "10000000"], "--max-memory-gb"),
+    (["frs-sweep", "--n-traj", BIG], "--max-memory-gb"),
+    (["frs-sweep", "--n-traj", "10000000"], "--max-memory-gb"),
+    (["frs-tune", "--model", "neutral", "--n-traj", BIG], "--max-memory-gb"),
+    (["frs-tune", "--model", "neutral", "--n-traj", "10000000"], "--max-memory-gb"),
+    (["brs-map", "--model", "neutral", "--n", "5000"], "--max-memory-gb"),
+    (["brs-map", "--model", "neutral", "--n", "100000"], "--max-memory-gb"),
+    (["frs", "--model", "neutral", "--dt", "5e-324"], "--max-"),
+    (["frs", "--model", "neutral", "--T", "1e308"], "--max-"),
+    (["simulate", "--model", "neutral", "--input", "up", "--T", "1e308"], "--max-"),
+    (["verify", "brs-grid", "--domain", "1e308"], "--max-"),
+    (["simulate", "--model", "neutral", "--input", "up", "--T", "0.1", "--dt", "1e-12"],
+     "--max-"),
+    (["brs", "--model", "neutral", "--dt", "1e-9"], "--max-"),
+    (["frs", "--model", "neutral", "--T", "1e4"], "--max-"),
+    (["frs", "--model", "neutral", "--realizations", BIG], "--max-steps"),
+    (["brs", "--model", "neutral", "--n-traj", "1000000"], "--max-steps"),
+    (["brs", "--model", "neutral", "--wraps", "1000000"], "--max-steps"),
+    (["brs-map", "--model", "neutral", "--law", "thesis", "--dt", "1e-9"], "--max-steps"),
+    (["simulate", "--model", "neutral", "--input", "up", "--T", "1e6"], "--max-steps"),
+    (["brs-map", "--model", "neutral", "--a", "1e308"], "bang accelerations"),
+    (["brs-map", "--model", "neutral", "--q", "-20000", "20000"], "plausible range"),
+    (["brs-map", "--model", "double-integrator", "--a", "1"], "--a"),
+]
+
+
+@pytest.mark.parametrize("argv,needle", CASES, ids=[" ".join(c[0]) for c in CASES])
+def test_refused_up_front(capsys, argv, needle):
+    try:
+        code = main(argv)
+    except SystemExit as exc:           # argparse
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert len(err.strip().splitlines()) == 1 and needle in err
+
+
+def test_limits_can_be_raised(capsys):
+    # the refusal is a limit, not a verdict: raising it runs the work
+    argv = ["frs", "--model", "neutral", "--n-traj", "100", "--json"]
+    assert main(argv + ["--max-steps", "1e3"]) == 2
+    assert "--max-steps" in capsys.readouterr().err
+    assert main(argv + ["--max-steps", "1e8"]) == 0
