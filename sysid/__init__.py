@@ -1,5 +1,10 @@
-"""Models of the workbench: model types, the thesis configurations, and identification."""
+"""Models of the workbench: model types, the thesis configurations, and identification.
 
+Identification (:func:`fit_log`, :func:`read_log`, :func:`synthesize`, ...) is loaded on first
+use, so that ``import sysid`` stays fast for the commands that only need the models.
+"""
+
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _dist_version
 
@@ -22,23 +27,68 @@ try:
 except PackageNotFoundError:  # pragma: no cover - a source tree that was never installed
     __version__ = "0+unknown"
 
+#: identification names and the module each lives in (imported on first access)
+_LAZY = {
+    "FitReport": "sysid.identify",
+    "fit_log": "sysid.identify",
+    "FlightLog": "sysid.logs",
+    "read_log": "sysid.logs",
+    "PrepConfig": "sysid.preprocess",
+    "Prepared": "sysid.preprocess",
+    "prepare": "sysid.preprocess",
+    "PhaseConfig": "sysid.phases",
+    "LagFit": "sysid.lag",
+    "fit_lag": "sysid.lag",
+    "SynthConfig": "sysid.synthetic",
+    "SynthLog": "sysid.synthetic",
+    "synthesize": "sysid.synthetic",
+    "write_synth": "sysid.synthetic",
+    "synth_truth": "sysid.synthetic",
+    "report_files": "sysid.report",
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sysid' has no attribute {name!r}")
+
+
 __all__ = [
     "__version__",
     "ACTUATOR_SETS",
     "CONFIG_NAMES",
     "DoubleIntegrator",
+    "FitReport",
+    "FlightLog",
     "ImplausibleInputWarning",
     "InputError",
+    "LagFit",
     "LogError",
     "LumpedModel",
     "ModelError",
+    "PhaseConfig",
     "PitchModel",
+    "PrepConfig",
+    "Prepared",
+    "SynthConfig",
+    "SynthLog",
     "UntrimmedHoverWarning",
     "WorkSizeError",
     "WorkbenchError",
     "as_lumped",
     "builtin_models",
+    "fit_lag",
+    "fit_log",
     "load_model",
+    "prepare",
+    "read_log",
+    "report_files",
     "state_from_deg",
+    "synth_truth",
+    "synthesize",
     "warn_if_not_si",
+    "write_synth",
 ]

@@ -13,14 +13,15 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import lfilter
 
-from sysid.errors import ModelError
-from sysid.logs import FlightLog, LogError
-from sysid.models import FRONT, PitchModel
-from sysid.preprocess import Prepared, concat, derivative, lowpass, resample
+from sysid.errors import InputError, LogError, ModelError
+from sysid.logs import FlightLog
+from sysid.models import FRONT, UQ_SIGNS, PitchModel
+from sysid.preprocess import Prepared, concat, derivative, first_order_lag, lowpass, resample
 
 COEFFS: tuple[str, ...] = ("M0", "M1", "M2")
+#: moment structures: the thesis' linear form in Uq (SPEC §7) and the rotor-thrust form
+STRUCTURES: dict[str, tuple[str, ...]] = {"linear": COEFFS, "thrust": ("M0", "kF", "kA")}
 
 
 # --- metrics and OLS ----------------------------------------------------------------------
@@ -134,7 +135,9 @@ def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
     if n <= k:
         raise LogError(f"only {n} samples for {k} regressors: not enough data to fit")
     ata = A.T @ A
-    if np.linalg.cond(ata) > 1e14:
+    norm = np.sqrt(np.diag(ata))
+    # collinearity on unit-norm columns: the raw condition number also grows with the units
+    if not np.all(norm > 0) or np.linalg.cond(ata / np.outer(norm, norm)) > 1e12:
         raise LogError("regressors are collinear (e.g. Uq never positive or never negative): "
                        "the log does not excite the model")
     theta = np.linalg.solve(ata, A.T @ z)
@@ -149,39 +152,83 @@ def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
 
 # --- pitching-moment model ----------------------------------------------------------------
 def moment_regressors(uq: np.ndarray) -> np.ndarray:
-    """``A = [1, max(Uq, 0), min(Uq, 0)]``, shape (N, 3)."""
+    """``A = [1, max(Uq, 0), min(Uq, 0)]``, shape (N, 3) (the thesis' linear structure)."""
     uq = np.asarray(uq, float)
     return np.stack([np.ones_like(uq), np.maximum(uq, 0.0), np.minimum(uq, 0.0)], axis=1)
 
 
+def thrust_regressors(w: np.ndarray) -> np.ndarray:
+    """``A = [1, w2^2 + w4^2, -(w1^2 + w3^2)]``, shape (N, 3): the rotor-thrust structure.
+
+    Rotor thrust grows with the square of the rotor speed, so ``M_y = M0 + kF (w2^2 + w4^2) -
+    kA (w1^2 + w3^2)`` with the front and aft arms in ``kF`` and ``kA`` (both > 0; they differ
+    when the centre of gravity is off the middle). ``w`` has shape (N, 4), motors 1-4.
+
+    Examples
+    --------
+    >>> thrust_regressors(np.array([[1.0, 2.0, 3.0, 4.0]])).tolist()
+    [[1.0, 20.0, -10.0]]
+    """
+    w = np.asarray(w, float)
+    sq = w * w
+    front = sq[:, FRONT].sum(axis=1)
+    aft = sq[:, ~FRONT].sum(axis=1)
+    return np.stack([np.ones_like(front), front, -aft], axis=1)
+
+
+def regressors(prep: Prepared, structure: str, segs: list[tuple[int, int]]) -> np.ndarray:
+    """Regressors of ``structure`` (:data:`STRUCTURES`) on the samples of ``segs``, (N, 3)."""
+    if structure not in STRUCTURES:
+        raise InputError(f"structure = {structure!r} is invalid: choose one of "
+                         f"{', '.join(STRUCTURES)}")
+    if structure == "linear":
+        (uq,) = concat(segs, prep.uq)
+        return moment_regressors(uq)
+    (w,) = concat(segs, prep.w)
+    return thrust_regressors(w)
+
+
 @dataclass(frozen=True)
 class MomentFit:
-    """OLS fit of ``M_y = M0 + M1 Uq_plus + M2 Uq_minus`` on the training segments.
+    """OLS fit of the pitching moment on the training segments.
+
+    ``structure = "linear"``: ``M_y = M0 + M1 Uq_plus + M2 Uq_minus`` (SPEC §7);
+    ``"thrust"``: ``M_y = M0 + kF (w2^2 + w4^2) - kA (w1^2 + w3^2)`` (:func:`thrust_regressors`).
 
     Attributes
     ----------
     ols : :class:`OLSResult` on the training samples
     train, validation : :func:`fit_metrics` dicts (validation empty without a validation set)
     acf : residual autocorrelation of the training fit (:func:`autocorrelation`)
+    structure : ``"linear"`` or ``"thrust"``
     """
 
     ols: OLSResult
     train: dict[str, float]
     validation: dict[str, float]
     acf: dict = field(repr=False)
+    structure: str = "linear"
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Coefficient names of the structure."""
+        return STRUCTURES[self.structure]
 
     @property
     def coefficients(self) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(COEFFS, self.ols.theta, strict=True)}
+        """Estimates by name."""
+        return {n: float(v) for n, v in zip(self.names, self.ols.theta, strict=True)}
 
     @property
     def std(self) -> dict[str, float]:
-        return {n: float(v) for n, v in zip(COEFFS, self.ols.std, strict=True)}
+        """SPEC §7 (white-residual) standard deviations by name."""
+        return {n: float(v) for n, v in zip(self.names, self.ols.std, strict=True)}
 
     @property
     def std_hac(self) -> dict[str, float] | None:
+        """Newey-West standard deviations by name (None without HAC lags)."""
         s = self.ols.std_hac
-        return None if s is None else {n: float(v) for n, v in zip(COEFFS, s, strict=True)}
+        return None if s is None else {n: float(v) for n, v in zip(self.names, s, strict=True)}
 
     @property
     def headline(self) -> dict[str, float]:
@@ -189,26 +236,30 @@ class MomentFit:
         return self.validation if self.validation else self.train
 
 
-def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50) -> MomentFit:
-    """OLS of the measured moment on ``[1, Uq_plus, Uq_minus]`` (SPEC §7).
+def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50,
+               structure: str = "linear") -> MomentFit:
+    """OLS of the measured moment on the regressors of ``structure`` (SPEC §7).
 
     Parameters
     ----------
     prep : Prepared
-        Output of :func:`sysid.preprocess.prepare`.
+        Output of :func:`sysid.preprocess.prepare` (with the rotor lag applied, if any).
     hac_lags : int or None
         Newey-West lags (None: rule of thumb).
     acf_lags : int
         Lags of the residual autocorrelation.
+    structure : {"linear", "thrust"}
+        Moment structure (:class:`MomentFit`).
     """
-    z, uq = concat(prep.train, prep.moment, prep.uq)
-    res = ols(moment_regressors(uq), z, COEFFS, has_bias=True, hac_lags=hac_lags)
+    (z,) = concat(prep.train, prep.moment)
+    res = ols(regressors(prep, structure, prep.train), z, STRUCTURES[structure], has_bias=True,
+              hac_lags=hac_lags)
     val: dict[str, float] = {}
     if prep.validation:
-        zv, uqv = concat(prep.validation, prep.moment, prep.uq)
+        (zv,) = concat(prep.validation, prep.moment)
         if zv.shape[0] > 4:
-            val = fit_metrics(zv, moment_regressors(uqv) @ res.theta, 2)
-    return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags))
+            val = fit_metrics(zv, regressors(prep, structure, prep.validation) @ res.theta, 2)
+    return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags), structure)
 
 
 # --- residual analysis --------------------------------------------------------------------
@@ -254,14 +305,6 @@ class ActuatorFit:
     std_s: np.ndarray
     deriv: list[dict[str, float]]
     sim: list[dict[str, float]]
-
-
-def simulate_lag(u: np.ndarray, tau: float, dt: float, y0: float) -> np.ndarray:
-    """Response of ``tau y' + y = u`` to ``u`` held over each step: ``y[k+1] = a y[k] +
-    (1 - a) u[k]``, ``a = exp(-dt / tau)``, ``y[0] = y0``; shapes (N,) -> (N,)."""
-    a = math.exp(-dt / tau)
-    y, _ = lfilter([0.0, 1.0 - a], [1.0, -a], np.asarray(u, float), zi=[float(y0)])
-    return y
 
 
 def fit_actuators(log: FlightLog, rate_hz: float = 500.0, cutoff_rad_s: float = 10.0,
@@ -314,7 +357,7 @@ def fit_actuators(log: FlightLog, rate_hz: float = 500.0, cutoff_rad_s: float = 
         taus.append(tau)
         stds.append(float(res.std[0]) / inv_tau**2)
         deriv.append(res.metrics)
-        ysim = simulate_lag(x[:, 4 + i], tau, dt, float(x[0, i]))
+        ysim = first_order_lag(x[:, 4 + i], tau, dt, float(x[0, i]))
         sim.append(fit_metrics(x[sel, i], ysim[sel], 1))
     return ActuatorFit(np.array(taus), np.array(stds), deriv, sim)
 
@@ -465,10 +508,24 @@ def stepwise(X: np.ndarray, y: np.ndarray, names: list[str], max_terms: int = 15
     return StepwiseResult(terms, history, fit, stop, val)
 
 
+#: variables of the stepwise pool (:func:`stepwise_moment`)
+STEPWISE_VARIABLES: tuple[str, ...] = ("Uq_plus", "Uq_minus", "q", "W", "Uq2")
+
+
+def pool_size(n_variables: int, max_order: int) -> float:
+    """Upper bound on the number of monomials of :func:`candidate_pool` (a float: no overflow).
+
+    >>> pool_size(2, 4)
+    14.0
+    """
+    return float(math.comb(n_variables + max_order, max_order) - 1)
+
+
 def stepwise_moment(prep: Prepared, max_order: int = 4, max_terms: int = 15) -> StepwiseResult:
     """Stepwise regression of the measured ``M_y`` over the polynomial pool of
-    ``Uq_plus, Uq_minus, q`` and the collective deviation ``W = mean(w) - median(mean(w))``
-    (training segments; metrics also on the validation segments).
+    ``Uq_plus, Uq_minus, q``, the collective deviation ``W = mean(w) - median(mean(w))`` and
+    the rotor-thrust input ``Uq2 = w2^2 + w4^2 - w1^2 - w3^2`` (training segments; metrics also
+    on the validation segments).
 
     Parameters
     ----------
@@ -484,7 +541,7 @@ def stepwise_moment(prep: Prepared, max_order: int = 4, max_terms: int = 15) -> 
     def variables(segs):
         uq, q, w = concat(segs, prep.uq, prep.q, prep.w)
         return {"Uq_plus": np.maximum(uq, 0.0), "Uq_minus": np.minimum(uq, 0.0), "q": q,
-                "W": w.mean(axis=1) - ref}
+                "W": w.mean(axis=1) - ref, "Uq2": (w * w) @ UQ_SIGNS}
 
     names, X, scales = candidate_pool(variables(prep.train), max_order)
     (y,) = concat(prep.train, prep.moment)
@@ -542,6 +599,14 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
 
     Parameters
     ----------
+    fit : MomentFit
+        A fit of the linear structure (the model-file schema).
+    prep : Prepared
+        Its data; ``I_yy`` comes from ``prep.config`` (1 for per-unit inertia).
+    log : FlightLog
+    name : str
+    tau_s : 4 floats or None
+        Rotor lags [s] for the model file.
     covariance : {"hac", "ols"}
         Which parameter covariance goes into the model file: Newey-West (robust to the
         correlated residuals that filtering and differentiation produce) or the SPEC §7 OLS
@@ -552,6 +617,8 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
     ModelError
         The fitted coefficients do not make a valid model (e.g. ``M1`` or ``M2`` not > 0).
     """
+    if fit.structure != "linear":
+        raise ModelError(f"a model file holds the linear moment structure, not {fit.structure!r}")
     lo, hi = rotor_limits(log)
     c = fit.coefficients
     for k in ("M1", "M2"):
@@ -561,16 +628,22 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
     hover, info = hover_trim(fit, prep, (lo, hi))
     c_mat = fit.ols.cov_hac if covariance == "hac" and fit.ols.cov_hac is not None else fit.ols.cov
     cov = tuple(tuple(float(x) for x in row) for row in c_mat)
-    model = PitchModel(name=name, I_yy=prep.config.I_yy, M0=c["M0"], M1=c["M1"], M2=c["M2"],
+    model = PitchModel(name=name, I_yy=prep.config.inertia, M0=c["M0"], M1=c["M1"], M2=c["M2"],
                        hover_eRPM=hover, tau_s=None if tau_s is None else tuple(tau_s),
                        rotor_min_eRPM=lo, rotor_max_eRPM=hi, covariance=cov,
                        actuator="file" if tau_s is not None else "none")
     return model, info
 
 
-def model_toml(model: PitchModel, provenance: dict) -> str:
+def model_toml(model: PitchModel, provenance: dict, inertia_convention: str = "given") -> str:
     """Model-file text: ``#`` comment lines with the provenance, then :meth:`PitchModel.to_toml`.
+
+    ``inertia_convention = "per-unit"`` adds that key to the file (``I_yy = 1`` by convention,
+    moments per unit inertia), so that no reader mistakes the coefficients for N m.
     """
     head = ["# Identified by `sfe sysid fit` (SPEC §7)."]
     head += [f"# {k}: {v}" for k, v in provenance.items()]
-    return "\n".join(head) + "\n" + model.to_toml()
+    text = model.to_toml()
+    if inertia_convention == "per-unit":
+        text = f'inertia_convention = "per-unit"   # I_yy = 1: M0, M1, M2 are M_y / I_yy\n{text}'
+    return "\n".join(head) + "\n" + text

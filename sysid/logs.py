@@ -5,7 +5,8 @@ rotor signals of motors 1-4 in the units of the log (eRPM, or motor-command unit
 motor outputs proxy the rotor speeds). Motors are numbered as Betaflight quad-X: 1 rear-right,
 2 front-right, 3 rear-left, 4 front-left, so ``Uq = w2 + w4 - w1 - w3``.
 
-CSV schema (one header line, comma separated, ``#`` comment lines allowed before it):
+CSV schema (one header line, comma separated, ``#`` comment lines allowed before it; the file
+must end with a line end, so a file cut inside its last number is refused):
 
 =========== ======== ==========================================================
 column      unit     meaning
@@ -15,12 +16,23 @@ q           deg/s    pitch rate, positive nose up
 p, r        deg/s    optional roll and yaw rates (body axes, x fwd, z down)
 w1 .. w4    eRPM     rotor speeds of motors 1-4
 cmd1 .. 4   eRPM     optional commanded rotor speeds (needed for the actuator fit)
+throttle    1        optional pilot throttle, 0 (idle) to 1 (full)
+ax, ay, az  g        optional specific force (accelerometer), body axes
+armed       0/1      optional arming state
 =========== ======== ==========================================================
 
-Blackbox: ``time`` [us], ``gyroADC[0..2]`` [deg/s], ``motor[0..3]`` (commands) and, when present,
-``eRPM[0..3]``. Betaflight's gyro pitch axis is positive nose *down* (its PID output raises the
-rear motors for a positive pitch rate error), so ``q = -gyroADC[1]``; roll ``p = gyroADC[0]``
-and yaw ``r = -gyroADC[2]`` follow Betaflight's mixer convention (yaw reversed).
+Blackbox: ``time`` [us], ``gyroADC[0..2]`` [deg/s], ``motor[0..3]`` (commands), and when present
+``eRPM[0..3]``, ``rcCommand[3]`` (throttle, 1000-2000), ``accSmooth[0..2]`` (``acc_1G`` per g)
+and ``flightModeFlags`` (bit 0 = the arm switch). Betaflight's gyro pitch axis is positive
+nose *down* (its PID output raises the rear motors for a positive pitch rate error), so
+``q = -gyroADC[1]``; roll ``p = gyroADC[0]`` and yaw ``r = -gyroADC[2]`` follow Betaflight's
+mixer convention (yaw reversed).
+
+Decoding repairs and drops (counted in ``meta["frames"]``, never fatal on their own):
+orangebox 0.4.0 decodes an unsigned I-frame field that holds a negative difference to its
+predictor (``rcCommand[3]`` below ``minthrottle``) as ``2**32 + x``; such values are mapped back
+to ``x``. Frames with a value outside its field's physical range (:data:`FIELD_RANGES`) or whose
+time does not increase are dropped.
 """
 
 from __future__ import annotations
@@ -33,12 +45,34 @@ from pathlib import Path
 import numpy as np
 
 from sysid.errors import LogError
+from sysid.files import regular_input
 from sysid.models import UQ_SIGNS
+
+__all__ = ["FlightLog", "read_log", "read_csv", "read_blackbox", "check_timing"]
 
 INPUTS: tuple[str, ...] = ("rpm", "motor")
 FORMATS: tuple[str, ...] = ("csv", "blackbox")
 BLACKBOX_SUFFIXES: tuple[str, ...] = (".bbl", ".bfl", ".txt")
 CSV_REQUIRED: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4")
+CSV_OPTIONAL: tuple[str, ...] = ("p", "r", "cmd1", "cmd2", "cmd3", "cmd4", "throttle", "ax",
+                                 "ay", "az", "armed")
+
+#: plausible sample rates [Hz] and span [s] of a flight log: outside them the time column is
+#: in the wrong unit (ms, us) or broken, and resampling would need absurd memory
+RATE_RANGE_HZ: tuple[float, float] = (20.0, 100_000.0)
+MAX_SPAN_S: float = 6 * 3600.0
+
+#: physical range of each decoded blackbox field (after the 32-bit wrap correction); a frame
+#: with a value outside is corrupt. gyro: sensors saturate at +-2000 deg/s (4000 is margin);
+#: motor and throttle: outputs are 0-2047 (DShot) or 1000-2000 us; acc: +-16 g at acc_1G 4096.
+FIELD_RANGES: dict[str, tuple[float, float]] = {
+    "gyroADC": (-4000.0, 4000.0),
+    "motor": (0.0, 2100.0),
+    "eRPM": (0.0, 1e6),
+    "rcCommand[3]": (0.0, 2100.0),
+    "accSmooth": (-70000.0, 70000.0),
+}
+WRAP = 2 ** 32
 
 
 @dataclass(frozen=True)
@@ -62,7 +96,20 @@ class FlightLog:
     source : str
         File the log came from.
     meta : dict
-        Reader details (format, log index, firmware, limits of the motor outputs, ...).
+        Reader details (format, log index, firmware, limits of the motor outputs, frame counts).
+    throttle : array, shape (N,), or None
+        Pilot throttle, 0 (idle) to 1 (full), if logged.
+    acc : array, shape (N, 3), or None
+        Specific force from the accelerometer [g], body axes, if logged.
+    armed : array of bool, shape (N,), or None
+        Arming state, if logged.
+
+    Examples
+    --------
+    >>> t = np.arange(100) * 0.002
+    >>> log = FlightLog(t=t, q=np.zeros(100), w=np.full((100, 4), 1000.0))
+    >>> log.n, round(log.rate_hz), float(log.uq[0])
+    (100, 500, 0.0)
     """
 
     t: np.ndarray
@@ -74,16 +121,21 @@ class FlightLog:
     input: str = "rpm"
     source: str = ""
     meta: dict = field(default_factory=dict, compare=False)
+    throttle: np.ndarray | None = None
+    acc: np.ndarray | None = None
+    armed: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         validate(self)
 
     @property
     def n(self) -> int:
+        """Number of samples."""
         return int(self.t.shape[0])
 
     @property
     def duration_s(self) -> float:
+        """Time from the first to the last sample [s]."""
         return float(self.t[-1] - self.t[0])
 
     @property
@@ -97,6 +149,36 @@ class FlightLog:
         return float(1.0 / np.median(np.diff(self.t)))
 
 
+def check_timing(t: np.ndarray, source: str = "log") -> None:
+    """Refuse sample times that cannot belong to a flight log in seconds.
+
+    Parameters
+    ----------
+    t : array, shape (N,)
+        Strictly increasing times [s].
+    source : str
+        Name for the message.
+
+    Raises
+    ------
+    LogError
+        Median sample rate outside :data:`RATE_RANGE_HZ` (time in ms or us, say) or a span above
+        :data:`MAX_SPAN_S` (a gap of years) -- checked before anything is resampled.
+    """
+    rate = 1.0 / float(np.median(np.diff(t)))
+    lo, hi = RATE_RANGE_HZ
+    if not lo <= rate <= hi:
+        hint = " (is the time column in milliseconds or microseconds?)" if rate < lo else ""
+        raise LogError(f"{source}: median sample rate {rate:.4g} Hz is implausible for a flight "
+                       f"log (expected {lo:g} to {hi:g} Hz){hint}; time must be in seconds")
+    span = float(t[-1] - t[0])
+    if span > MAX_SPAN_S:
+        gap = np.diff(t)
+        k = int(np.argmax(gap))
+        raise LogError(f"{source}: the log spans {span:.4g} s (more than {MAX_SPAN_S:g} s; largest "
+                       f"gap {gap[k]:.4g} s at t = {t[k]:.6g} s): time must be in seconds")
+
+
 def validate(log: FlightLog) -> None:
     """Check shapes, finiteness and time order of a :class:`FlightLog`; raise :class:`LogError`."""
     src = log.source or "log"
@@ -104,8 +186,10 @@ def validate(log: FlightLog) -> None:
     if t.ndim != 1 or t.shape[0] < 10:
         raise LogError(f"{src}: needs at least 10 samples, got {t.shape[0] if t.ndim else 0}")
     n = t.shape[0]
-    arrays = {"time": t, "q": log.q, "w": log.w, "cmd": log.cmd, "p": log.p, "r": log.r}
-    shapes = {"time": (n,), "q": (n,), "w": (n, 4), "cmd": (n, 4), "p": (n,), "r": (n,)}
+    arrays = {"time": t, "q": log.q, "w": log.w, "cmd": log.cmd, "p": log.p, "r": log.r,
+              "throttle": log.throttle, "acc": log.acc, "armed": log.armed}
+    shapes = {"time": (n,), "q": (n,), "w": (n, 4), "cmd": (n, 4), "p": (n,), "r": (n,),
+              "throttle": (n,), "acc": (n, 3), "armed": (n,)}
     for name, a in arrays.items():
         if a is None:
             continue
@@ -121,6 +205,7 @@ def validate(log: FlightLog) -> None:
         k = int(np.argmax(dt <= 0))
         raise LogError(f"{src}: time is not strictly increasing at sample {k + 1} "
                        f"({t[k]:.6f} s -> {t[k + 1]:.6f} s)")
+    check_timing(t, src)
     if log.input not in INPUTS:
         raise LogError(f"{src}: input = {log.input!r} is invalid: choose one of "
                        f"{', '.join(INPUTS)}")
@@ -142,15 +227,18 @@ def read_csv(path: str | Path) -> FlightLog:
     Raises
     ------
     LogError
-        Unreadable file, missing columns, rows with a wrong number of fields (a truncated
-        file), non-numeric values, NaNs, or time that does not increase.
+        Unreadable file, missing columns, rows with a wrong number of fields or no final line
+        end (a truncated file), non-numeric values, NaNs, time that does not increase, or a time
+        column that is not in seconds (:func:`check_timing`).
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = regular_input(path, "log file").read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise LogError(f"cannot read log {path}: {getattr(exc, 'strerror', None) or exc}"
                        ) from None
+    except ValueError as exc:
+        raise LogError(str(exc)) from None
     lines = text.splitlines()
     header_i = next((i for i, ln in enumerate(lines)
                      if ln.strip() and not ln.lstrip().startswith("#")), None)
@@ -160,11 +248,15 @@ def read_csv(path: str | Path) -> FlightLog:
     missing = [c for c in CSV_REQUIRED if c not in cols]
     if missing:
         raise LogError(f"{path}: missing column(s) {', '.join(missing)} (required: "
-                       f"{', '.join(CSV_REQUIRED)}; optional: p, r, cmd1..cmd4)")
+                       f"{', '.join(CSV_REQUIRED)}; optional: {', '.join(CSV_OPTIONAL)})")
     if len(set(cols)) != len(cols):
         raise LogError(f"{path}: duplicate column names in the header")
     ncol = len(cols)
     body = [ln for ln in lines[header_i + 1:] if ln.strip() and not ln.lstrip().startswith("#")]
+    if not body:
+        raise LogError(f"{path}: no data rows")
+    if not text.endswith(("\n", "\r")):
+        raise LogError(f"{path}: the last data row has no line end (truncated file?)")
     counts = np.fromiter((ln.count(",") + 1 for ln in body), dtype=np.int64, count=len(body))
     wrong = np.flatnonzero(counts != ncol)
     if wrong.size:
@@ -172,25 +264,30 @@ def read_csv(path: str | Path) -> FlightLog:
         what = "truncated file?" if k == len(body) - 1 else "malformed row"
         raise LogError(f"{path}: data row {k + 1} has {counts[k]} fields, header has {ncol} "
                        f"({what})")
-    if not body:
-        raise LogError(f"{path}: no data rows")
     try:
         data = np.array([ln.split(",") for ln in body], dtype=float)
     except ValueError as exc:
         raise LogError(f"{path}: non-numeric value in the data ({exc})") from None
     c = {name: data[:, i] for i, name in enumerate(cols)}
     deg = math.pi / 180.0
-    has_cmd = all(f"cmd{i}" in c for i in range(1, 5))
+
+    def block(names):
+        return np.stack([c[k] for k in names], axis=1) if all(k in c for k in names) else None
+
+    armed = c.get("armed")
     return FlightLog(
         t=c["time"].copy(),
         q=c["q"] * deg,
-        w=np.stack([c[f"w{i}"] for i in range(1, 5)], axis=1),
-        cmd=np.stack([c[f"cmd{i}"] for i in range(1, 5)], axis=1) if has_cmd else None,
+        w=block([f"w{i}" for i in range(1, 5)]),
+        cmd=block([f"cmd{i}" for i in range(1, 5)]),
         p=c["p"] * deg if "p" in c else None,
         r=c["r"] * deg if "r" in c else None,
         input="rpm",
         source=str(path),
         meta={"format": "csv", "columns": cols},
+        throttle=c.get("throttle"),
+        acc=block(["ax", "ay", "az"]),
+        armed=None if armed is None else armed > 0.5,
     )
 
 
@@ -200,17 +297,40 @@ def _field_block(names: list[str], base: str, count: int) -> list[str] | None:
     return want if all(w in names for w in want) else None
 
 
-def blackbox_log_count(path: str | Path) -> int:
-    """Number of logs in a blackbox file (each arm/disarm cycle is one log)."""
-    from orangebox.reader import Reader
+def _range_of(name: str) -> tuple[float, float]:
+    return FIELD_RANGES.get(name) or FIELD_RANGES[name.split("[")[0]]
 
-    try:
-        return int(Reader(str(path)).log_count)
-    except OSError as exc:
-        raise LogError(f"cannot read log {path}: {exc.strerror}") from None
-    except Exception as exc:  # orangebox raises bare exceptions on garbage
-        raise LogError(f"{path}: not a readable blackbox file ({type(exc).__name__}: {exc})"
-                       ) from None
+
+def _clean_frames(data: np.ndarray, wanted: list[str]) -> tuple[np.ndarray, dict]:
+    """Wrap correction, then drop frames out of range or with non-increasing time.
+
+    ``data`` has the columns ``wanted`` (``time`` first; NaN where a slow field was not yet
+    logged). Returns the kept rows and the counts.
+    """
+    counts: dict = {"decoded": int(data.shape[0]), "wrap_corrected": {}, "dropped": {}}
+    bad = np.zeros(data.shape[0], dtype=bool)
+    for j, name in enumerate(wanted):
+        if name in ("time", "flightModeFlags"):
+            continue
+        col = data[:, j]
+        wrapped = col >= WRAP // 2
+        if wrapped.any():
+            col[wrapped] -= WRAP
+            counts["wrap_corrected"][name] = int(wrapped.sum())
+        lo, hi = _range_of(name)
+        out = ~((col >= lo) & (col <= hi))
+        if out.any():
+            counts["dropped"][f"{name} out of [{lo:g}, {hi:g}]"] = int((out & ~bad).sum())
+            bad |= out
+    keep = np.flatnonzero(~bad)
+    t = data[keep, 0]
+    # time must increase: keep a frame only if it is later than every kept frame before it
+    later = np.concatenate([[True], t[1:] > np.maximum.accumulate(t)[:-1]])
+    if not later.all():
+        counts["dropped"]["time not increasing"] = int((~later).sum())
+    keep = keep[later]
+    counts["kept"] = int(keep.size)
+    return data[keep], counts
 
 
 def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1) -> FlightLog:
@@ -230,13 +350,16 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     -------
     FlightLog
         ``t`` from ``time`` [us -> s], rates from ``gyroADC`` [deg/s -> rad/s] with the sign
-        convention of the module docstring.
+        convention of the module docstring; ``throttle`` from ``rcCommand[3]`` mapped from
+        1000-2000 to 0-1, ``acc`` from ``accSmooth`` [g], ``armed`` from ``flightModeFlags`` bit 0
+        (each when logged). ``meta["frames"]`` counts decoded, wrap-corrected, dropped (by
+        reason) and kept frames.
 
     Raises
     ------
     LogError
-        Unreadable or corrupt file, a bad ``log_index``, no frames (truncated), missing fields,
-        time that does not increase, NaNs.
+        Unreadable or corrupt file, a bad ``log_index``, fewer than 10 usable frames, missing
+        gyro or motor fields.
     """
     from orangebox import Parser
     from orangebox.reader import Reader
@@ -245,7 +368,11 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     src = str(path)
     if input is not None and input not in INPUTS:
         raise LogError(f"input = {input!r} is invalid: choose one of {', '.join(INPUTS)}")
-    logging.getLogger("orangebox").setLevel(logging.ERROR)
+    try:
+        regular_input(path, "log file")
+    except ValueError as exc:
+        raise LogError(str(exc)) from None
+    logging.getLogger("orangebox").setLevel(logging.CRITICAL)
     try:
         reader = Reader(src)
         count = int(reader.log_count)
@@ -262,12 +389,15 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         raise
     except OSError as exc:
         raise LogError(f"cannot read log {src}: {exc.strerror or exc}") from None
-    except Exception as exc:
+    except Exception as exc:  # orangebox raises bare exceptions on garbage
         raise LogError(f"{src}: corrupt blackbox header ({type(exc).__name__}: {exc})") from None
 
     gyro = _field_block(names, "gyroADC", 3)
     motor = _field_block(names, "motor", 4)
     erpm = _field_block(names, "eRPM", 4)
+    acc = _field_block(names, "accSmooth", 3)
+    thr = ["rcCommand[3]"] if "rcCommand[3]" in names else []
+    flags = ["flightModeFlags"] if "flightModeFlags" in names else []
     if "time" not in names:
         raise LogError(f"{src}: log {log_index} has no 'time' field")
     if gyro is None:
@@ -279,43 +409,71 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
                        "--input motor to proxy rotor speeds by the motor commands")
     if motor is None and (input == "motor" or erpm is None):
         raise LogError(f"{src}: log {log_index} has no motor fields motor[0..3]")
-    wanted = ["time", *gyro] + (erpm if input == "rpm" else []) + (motor or [])
+    wanted = (["time", *gyro] + (erpm if input == "rpm" else []) + (motor or []) + thr
+              + (acc or []) + flags)
     index = {n: i for i, n in enumerate(names)}
     cols = [index[n] for n in wanted]
+    rows: list = []
+    error = None
     try:
-        rows = [[fr.data[i] for i in cols] for fr in parser.frames()]
-    except Exception as exc:
-        raise LogError(f"{src}: corrupt or truncated frame data in log {log_index} "
-                       f"({type(exc).__name__}: {exc})") from None
+        for fr in parser.frames():
+            rows.append([fr.data[i] for i in cols])
+    except Exception as exc:  # a frame cut by the end of the file, or garbage bytes
+        error = f"{type(exc).__name__}: {exc}"
     if len(rows) < 10:
+        why = f" ({error})" if error else ""
         raise LogError(f"{src}: log {log_index} has only {len(rows)} decodable frames "
-                       "(truncated or corrupt file)")
+                       f"(truncated or corrupt file){why}")
     try:
-        data = np.array(rows, dtype=float)
-    except ValueError:
+        # slow fields are '' until the first slow frame
+        data = np.array([[np.nan if v == "" else v for v in row] for row in rows], dtype=float)
+    except (TypeError, ValueError):
         raise LogError(f"{src}: non-numeric values in frame data (corrupt file)") from None
-    t_us = data[:, 0]
-    g = data[:, 1:4] * (math.pi / 180.0)
-    k = 4
+    data, frames = _clean_frames(data, wanted)
+    if error is not None:
+        frames["stopped_at"] = error
+    if data.shape[0] < 10:
+        raise LogError(f"{src}: log {log_index} has only {data.shape[0]} usable frames after "
+                       f"dropping corrupt ones ({frames['dropped']})")
+    col = {n: data[:, j] for j, n in enumerate(wanted)}
+    t_us = col["time"]
+    deg = math.pi / 180.0
+    g = np.stack([col[n] for n in gyro], axis=1) * deg
+    mot = np.stack([col[n] for n in motor], axis=1) if motor else None
     if input == "rpm":
-        w, k = data[:, k:k + 4], k + 4
-        cmd = data[:, k:k + 4] if motor is not None else None
+        w, cmd = np.stack([col[n] for n in erpm], axis=1), mot
     else:
-        w, cmd = data[:, k:k + 4], None
-    stats = getattr(parser, "_ctx", None)
+        w, cmd = mot, None
+    throttle = None
+    if thr:
+        throttle = np.clip((col["rcCommand[3]"] - 1000.0) / 1000.0, 0.0, 1.0)
+    acc_g = None
+    if acc:
+        one_g = float(headers.get("acc_1G", 0) or 0)
+        if one_g > 0:
+            acc_g = np.stack([col[n] for n in acc], axis=1) / one_g
+    armed = None
+    if flags:
+        f = col["flightModeFlags"]
+        if np.isfinite(f).any():
+            # before the first slow frame: the first logged state
+            first = f[np.flatnonzero(np.isfinite(f))[0]]
+            f = np.where(np.isfinite(f), f, first).astype(np.int64)
+            armed = (f & 1) == 1
+    mo = headers.get("motorOutput")
     meta = {
         "format": "blackbox",
         "log_index": log_index,
         "log_count": count,
         "firmware": headers.get("Firmware revision", ""),
         "craft": headers.get("Craft name", ""),
-        "motor_output": headers.get("motorOutput"),
-        "frames": len(rows),
-        "frame_stats": dict(stats.stats) if stats is not None else {},
+        "motor_output": mo if isinstance(mo, list) else None,
+        "frames": frames,
         "t0_us": float(t_us[0]),
     }
     return FlightLog(t=(t_us - t_us[0]) * 1e-6, q=-g[:, 1], w=w, cmd=cmd, p=g[:, 0],
-                     r=-g[:, 2], input=input, source=src, meta=meta)
+                     r=-g[:, 2], input=input, source=src, meta=meta, throttle=throttle,
+                     acc=acc_g, armed=armed)
 
 
 # --- dispatch -----------------------------------------------------------------------------
@@ -337,6 +495,7 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
     Parameters
     ----------
     path : str or Path
+        A regular file (a FIFO or device is refused without being opened).
     fmt : {"csv", "blackbox"} or None
         None detects the format from the extension.
     input : {"rpm", "motor"} or None
@@ -344,9 +503,16 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
         uses its ``cmd1..cmd4`` columns as the proxy.
     log_index : int
         1-based log index within a multi-log blackbox file.
+
+    Raises
+    ------
+    LogError
+        For every problem with the file or its content (the message says which).
     """
-    if not Path(path).exists():
-        raise LogError(f"log file {path} does not exist")
+    try:
+        regular_input(path, "log file")
+    except ValueError as exc:
+        raise LogError(str(exc)) from None
     fmt = fmt or detect_format(path)
     if fmt not in FORMATS:
         raise LogError(f"format = {fmt!r} is invalid: choose one of {', '.join(FORMATS)}")
@@ -359,5 +525,6 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
         if log.cmd is None:
             raise LogError(f"{path}: --input motor needs the cmd1..cmd4 columns")
         return FlightLog(t=log.t, q=log.q, w=log.cmd, cmd=None, p=log.p, r=log.r,
-                         input="motor", source=log.source, meta=log.meta)
+                         input="motor", source=log.source, meta=log.meta,
+                         throttle=log.throttle, acc=log.acc, armed=log.armed)
     return log

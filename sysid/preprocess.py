@@ -1,20 +1,42 @@
 """Preprocessing of flight logs for identification (SPEC §7), one function per step.
 
-Thesis order: :func:`resample` to a uniform rate, :func:`gyro_bias` on a stationary window,
-:func:`lowpass` (Butterworth, forward-backward), :func:`derivative`, :func:`pitch_moment`,
-:func:`excitation_segments` around the peaks of ``|M_y|`` and :func:`train_validation_split`.
-:func:`prepare` chains them with the parameters of :class:`PrepConfig`.
+:func:`prepare` chains them with the parameters of :class:`PrepConfig`: :func:`resample` to a
+uniform rate (after checking the span and rate, so an absurd log is refused before anything is
+allocated), :func:`gyro_bias` on a stationary window, :func:`lowpass` (Butterworth,
+forward-backward), :func:`derivative`, :func:`pitch_moment`, and the flight phases and
+excitation segments of :func:`sysid.phases.detect_phases`.
+
+Inertia: with ``PrepConfig(I_yy=None)`` the moment is identified *per unit inertia*
+(``M_y / I_yy = q'``, so ``I_yy = 1`` by convention and the coefficients are angular
+accelerations, rad/s^2 per rotor unit); :attr:`Prepared.inertia_convention` says which.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.signal import butter, find_peaks, sosfiltfilt
+from scipy.signal import butter, lfilter, sosfiltfilt
 
-from sysid.logs import FlightLog, LogError
+from sysid.errors import InputError, LogError, WorkSizeError
+from sysid.logs import FlightLog
 from sysid.models import UQ_SIGNS
+from sysid.phases import PhaseConfig, Phases, detect_phases, runs
+
+__all__ = ["PrepConfig", "Prepared", "prepare", "resample_size", "sample_accounting"]
+
+#: most uniform samples :func:`prepare` allocates (about 8 GB of filtered channels)
+MAX_SAMPLES = 5e7
+#: a sample interpolated between raw samples further apart than this many median steps
+#: (and at least 10 ms) lies in a gap
+GAP_STEPS = 5.0
+
+
+def resample_size(t0: float, t1: float, rate_hz: float) -> float:
+    """Number of samples of the uniform grid from ``t0`` to ``t1`` [s] at ``rate_hz`` [Hz]
+    (a float, so that absurd sizes do not overflow)."""
+    return math.floor((t1 - t0) * rate_hz + 1e-9) + 1.0
 
 
 def resample(t: np.ndarray, x: np.ndarray, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -41,14 +63,25 @@ def resample(t: np.ndarray, x: np.ndarray, rate_hz: float) -> tuple[np.ndarray, 
     >>> xu.tolist()
     [0.0, 0.5, 1.0, 1.5, 2.0]
     """
-    if not rate_hz > 0:
-        raise ValueError(f"rate_hz = {rate_hz!r} is invalid: must be > 0 Hz")
-    k = int(np.floor((t[-1] - t[0]) * rate_hz + 1e-9)) + 1
+    if not (math.isfinite(rate_hz) and rate_hz > 0):
+        raise InputError(f"rate_hz = {rate_hz!r} is invalid: must be a finite number > 0 Hz")
+    k = int(resample_size(t[0], t[-1], rate_hz))
     tu = t[0] + np.arange(k) / rate_hz
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         return tu, np.interp(tu, t, x)
     return tu, np.stack([np.interp(tu, t, x[:, j]) for j in range(x.shape[1])], axis=1)
+
+
+def gap_mask(t: np.ndarray, tu: np.ndarray) -> np.ndarray:
+    """Uniform samples ``tu`` (K,) that lie between raw samples ``t`` (N,) further apart than
+    ``GAP_STEPS`` median steps and 10 ms: interpolated across a gap, not measured."""
+    dt = np.diff(t)
+    big = dt > max(GAP_STEPS * float(np.median(dt)), 0.01)
+    if not big.any():
+        return np.zeros(tu.shape, bool)
+    i = np.clip(np.searchsorted(t, tu, side="right") - 1, 0, len(dt) - 1)
+    return big[i] & (tu > t[i])
 
 
 def gyro_bias(t: np.ndarray, q: np.ndarray, window_s: tuple[float, float] = (0.0, 0.25)
@@ -92,7 +125,7 @@ def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float = 100.0, order: int 
         Filter order of the single pass (the forward-backward pass doubles the attenuation).
     """
     if not 0 < cutoff_hz < 0.5 * rate_hz:
-        raise ValueError(f"cutoff_hz = {cutoff_hz!r} is invalid: must lie in (0, "
+        raise InputError(f"cutoff_hz = {cutoff_hz!r} is invalid: must lie in (0, "
                          f"{0.5 * rate_hz:g}) Hz (the Nyquist frequency)")
     sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
     padlen = min(3 * (2 * len(sos) + 1), x.shape[0] - 1)
@@ -111,6 +144,28 @@ def derivative(x: np.ndarray, dt: float) -> np.ndarray:
     return np.gradient(x, dt, axis=0)
 
 
+def first_order_lag(u: np.ndarray, tau: float, dt: float, y0: float | np.ndarray | None = None
+                    ) -> np.ndarray:
+    """Response of ``tau y' + y = u`` with ``u`` held over each step (exact ZOH).
+
+    ``y[k+1] = a y[k] + (1 - a) u[k]``, ``a = exp(-dt / tau)``, ``y[0] = y0`` (default
+    ``u[0]``); ``tau = 0`` returns ``u``. Works along axis 0 of ``u``, shape (N,) or (N, m).
+
+    Examples
+    --------
+    >>> first_order_lag(np.array([0.0, 1.0, 1.0, 1.0]), 1.0, 1.0).round(4).tolist()
+    [0.0, 0.0, 0.6321, 0.8647]
+    """
+    u = np.asarray(u, float)
+    if tau == 0:
+        return u.copy()
+    a = math.exp(-dt / tau)
+    y0 = u[0] if y0 is None else np.broadcast_to(np.asarray(y0, float), u.shape[1:])
+    y, _ = lfilter([0.0, 1.0 - a], [1.0, -a], u, axis=0, zi=np.asarray(a * y0)[None])
+    y[0] = y0
+    return y
+
+
 def pitch_moment(qdot: np.ndarray, I_yy: float, p: np.ndarray | None = None,
                  r: np.ndarray | None = None, ixx_minus_izz: float = 0.0) -> np.ndarray:
     """Pitching moment from Euler's equation ``M_y = I_yy q' + (I_xx - I_zz) p r`` [N m].
@@ -120,97 +175,16 @@ def pitch_moment(qdot: np.ndarray, I_yy: float, p: np.ndarray | None = None,
     qdot : array, shape (N,)
         Pitch acceleration [rad/s^2].
     I_yy : float
-        Pitch inertia [kg m^2].
+        Pitch inertia [kg m^2] (1 for per-unit inertia: the result is then ``M_y / I_yy``).
     p, r : array, shape (N,), optional
         Roll and yaw rates [rad/s]; the gyroscopic term is used only when both are given.
     ixx_minus_izz : float
-        ``I_xx - I_zz`` [kg m^2]; 0 (default) drops the term.
+        ``I_xx - I_zz`` [kg m^2] (in units of ``I_yy`` for per-unit inertia); 0 drops the term.
     """
     m = I_yy * np.asarray(qdot, dtype=float)
     if p is not None and r is not None and ixx_minus_izz != 0.0:
         m = m + ixx_minus_izz * p * r
     return m
-
-
-def excitation_segments(t: np.ndarray, moment: np.ndarray, height_frac: float = 0.25,
-                        margin_before_s: float = 0.3, margin_after_s: float = 0.3,
-                        min_length_s: float = 0.1) -> list[tuple[int, int]]:
-    """Index ranges around the peaks of ``|M_y - median(M_y)|`` (the excitation manoeuvres).
-
-    Every peak above ``height_frac`` times the largest one opens a window from
-    ``margin_before_s`` before to ``margin_after_s`` after it; overlapping windows merge.
-
-    Parameters
-    ----------
-    t : array, shape (N,)
-        Uniform times [s].
-    moment : array, shape (N,)
-        Moment [N m].
-    height_frac : float
-        Peak threshold relative to the largest peak, in (0, 1].
-    margin_before_s, margin_after_s : float
-        Window margins [s].
-    min_length_s : float
-        Shorter merged windows are dropped [s].
-
-    Returns
-    -------
-    list of (start, stop)
-        Half-open index ranges, sorted, disjoint.
-    """
-    if not 0 < height_frac <= 1:
-        raise ValueError(f"height_frac = {height_frac!r} is invalid: must lie in (0, 1]")
-    dt = float(np.median(np.diff(t)))
-    a = np.abs(moment - np.median(moment))
-    if not np.any(a > 0):
-        return []
-    peaks, _ = find_peaks(a, height=height_frac * a.max(), distance=max(1, int(0.02 / dt)))
-    if peaks.size == 0:
-        peaks = np.array([int(np.argmax(a))])
-    nb, na = int(round(margin_before_s / dt)), int(round(margin_after_s / dt))
-    out: list[list[int]] = []
-    for pk in peaks:
-        lo, hi = max(0, pk - nb), min(len(t), pk + na + 1)
-        if out and lo <= out[-1][1]:
-            out[-1][1] = max(out[-1][1], hi)
-        else:
-            out.append([lo, hi])
-    min_n = int(round(min_length_s / dt))
-    return [(lo, hi) for lo, hi in out if hi - lo >= max(min_n, 2)]
-
-
-def train_validation_split(segments: list[tuple[int, int]], validation_fraction: float = 0.3
-                           ) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
-    """Split segments in time: the last ``validation_fraction`` of the samples validate.
-
-    The cut falls on a segment boundary when there are several segments (the one closest to the
-    requested fraction, keeping at least one segment on each side); a single segment is cut in
-    two.
-
-    Parameters
-    ----------
-    segments : list of (start, stop)
-    validation_fraction : float
-        In [0, 1); 0 gives no validation set.
-
-    Returns
-    -------
-    train, validation : lists of (start, stop)
-    """
-    if not 0 <= validation_fraction < 1:
-        raise ValueError(f"validation_fraction = {validation_fraction!r} is invalid: must lie in "
-                         "[0, 1)")
-    if validation_fraction == 0 or not segments:
-        return list(segments), []
-    sizes = np.array([hi - lo for lo, hi in segments], dtype=float)
-    total = sizes.sum()
-    if len(segments) == 1:
-        lo, hi = segments[0]
-        cut = lo + int(round((1 - validation_fraction) * (hi - lo)))
-        return [(lo, cut)], [(cut, hi)]
-    before = np.cumsum(sizes)[:-1] / total          # train fraction for a cut after seg i
-    i = int(np.argmin(np.abs(before - (1 - validation_fraction))))
-    return list(segments[: i + 1]), list(segments[i + 1:])
 
 
 def concat(segments: list[tuple[int, int]], *arrays: np.ndarray) -> list[np.ndarray]:
@@ -226,38 +200,68 @@ class PrepConfig:
 
     Attributes
     ----------
+    I_yy : pitch inertia [kg m^2], or None (the default) to identify per unit inertia
+        (``I_yy = 1`` by convention, labelled ``"per-unit"``); never a guessed inertia
     rate_hz : uniform sample rate [Hz]
     bias_window_s : stationary window for the gyro bias [s] after the log start, or None
-    cutoff_hz, order : Butterworth low-pass (forward-backward) of q and the rotor signals
-    I_yy : pitch inertia [kg m^2]
-    ixx_minus_izz : ``I_xx - I_zz`` for the gyroscopic term [kg m^2] (0 = off)
-    height_frac, margin_before_s, margin_after_s, min_length_s : :func:`excitation_segments`
-    validation_fraction : :func:`train_validation_split`
+    cutoff_hz, order : Butterworth low-pass (forward-backward) of the rates and rotor signals
+    ixx_minus_izz : ``I_xx - I_zz`` for the gyroscopic term [kg m^2] (0 = off; needs ``I_yy``)
+    phases : :class:`sysid.phases.PhaseConfig` (flight phases, excitation, validation split)
+    max_samples : most uniform samples to allocate (a larger log or rate is refused)
+
+    Examples
+    --------
+    >>> PrepConfig().inertia_convention, PrepConfig(I_yy=0.001).inertia_convention
+    ('per-unit', 'given')
     """
 
+    I_yy: float | None = None
     rate_hz: float = 500.0
     bias_window_s: tuple[float, float] | None = (0.0, 0.25)
     cutoff_hz: float = 100.0
     order: int = 4
-    I_yy: float = 0.000916
     ixx_minus_izz: float = 0.0
-    height_frac: float = 0.25
-    margin_before_s: float = 0.3
-    margin_after_s: float = 0.3
-    min_length_s: float = 0.1
-    validation_fraction: float = 0.3
+    phases: PhaseConfig = field(default_factory=PhaseConfig)
+    max_samples: float = MAX_SAMPLES
+
+    def __post_init__(self) -> None:
+        if self.I_yy is not None and not (math.isfinite(self.I_yy) and self.I_yy > 0):
+            raise InputError(f"I_yy = {self.I_yy!r} is invalid: must be a finite number > 0 "
+                             "kg m^2, or None for per-unit inertia")
+        if not math.isfinite(self.ixx_minus_izz):
+            raise InputError(f"ixx_minus_izz = {self.ixx_minus_izz!r} is invalid: must be "
+                             "finite")
+        if self.ixx_minus_izz != 0 and self.I_yy is None:
+            raise InputError("ixx_minus_izz needs the pitch inertia I_yy (it is in kg m^2)")
+        if not (math.isfinite(self.rate_hz) and 0 < self.rate_hz <= 1e5):
+            raise InputError(f"rate_hz = {self.rate_hz!r} is invalid: must lie in (0, 1e5] Hz")
+
+    @property
+    def inertia_convention(self) -> str:
+        """``"given"`` (moments in N m) or ``"per-unit"`` (``I_yy = 1``, moments in rad/s^2)."""
+        return "per-unit" if self.I_yy is None else "given"
+
+    @property
+    def inertia(self) -> float:
+        """The ``I_yy`` the moments are computed with [kg m^2] (1 for per-unit inertia)."""
+        return 1.0 if self.I_yy is None else float(self.I_yy)
 
 
 @dataclass(frozen=True)
 class Prepared:
-    """Result of :func:`prepare`: uniform, filtered signals and the excitation segments.
+    """Result of :func:`prepare`: uniform, filtered signals, the phases and the segments.
 
     Attributes
     ----------
     t : (K,) [s]; q : (K,) filtered, bias-free rate [rad/s]; qdot : (K,) [rad/s^2]
-    w : (K, 4) filtered rotor signals; cmd : (K, 4) or None, filtered commands
-    uq : (K,) ``w2 + w4 - w1 - w3``; moment : (K,) measured ``M_y`` [N m]
-    bias : gyro bias removed [rad/s]; segments, train, validation : index ranges
+    w : (K, 4) filtered rotor signals (with ``tau_s`` applied, see :meth:`with_lag`)
+    cmd : (K, 4) or None, filtered commands; uq : (K,) ``w2 + w4 - w1 - w3``
+    moment : (K,) measured ``M_y`` [N m], or ``M_y / I_yy`` [rad/s^2] per unit inertia
+    bias : gyro bias removed [rad/s]; phases : :class:`sysid.phases.Phases`
+    train, validation : index ranges of the fit and validation samples; segments : both
+    tau_s : lag applied to the rotor signals (None: as logged)
+    w_logged : (K, 4) filtered rotor signals as logged; w_hold : (K, 4) or None, motor commands
+    as step means for :meth:`with_lag` (motor-command logs only)
     """
 
     t: np.ndarray
@@ -268,92 +272,170 @@ class Prepared:
     uq: np.ndarray
     moment: np.ndarray
     bias: float
-    segments: list[tuple[int, int]]
+    phases: Phases
     train: list[tuple[int, int]]
     validation: list[tuple[int, int]]
     config: PrepConfig = field(compare=False)
+    w_logged: np.ndarray | None = field(default=None, repr=False, compare=False)
+    w_hold: np.ndarray | None = field(default=None, repr=False, compare=False)
+    tau_s: tuple[float, ...] | None = None
+
+    @property
+    def segments(self) -> list[tuple[int, int]]:
+        """Training and validation ranges, sorted."""
+        return sorted(self.train + self.validation)
+
+    @property
+    def inertia_convention(self) -> str:
+        """``"given"`` or ``"per-unit"`` (:attr:`PrepConfig.inertia_convention`)."""
+        return self.config.inertia_convention
 
     def segment_times(self, segs: list[tuple[int, int]] | None = None) -> list[list[float]]:
         """Start and end time [s] of each segment."""
         segs = self.segments if segs is None else segs
         return [[float(self.t[lo]), float(self.t[hi - 1])] for lo, hi in segs]
 
+    def with_lag(self, tau_s: tuple[float, ...] | float | None) -> Prepared:
+        """A copy whose rotor signals are the logged motor commands through first-order lags.
+
+        Each logged command holds until the next logged sample (as the flight controller
+        applies it), so the lag is driven by the mean of that staircase over each step of the
+        grid (exact for a hold, up to the weighting of the step by the lag itself, a shift of
+        ``dt^2 / (12 tau)``), and the result is low-passed like the gyro.
+
+        Parameters
+        ----------
+        tau_s : float, 4 floats, or None
+            One time constant for all motors, one per motor [s], or None for the signals as
+            logged.
+
+        Raises
+        ------
+        InputError
+            When the rotor signals are measured speeds (nothing to lag).
+        """
+        base = self.w if self.w_logged is None else self.w_logged
+        if tau_s is None:
+            return replace(self, w=base, uq=base @ UQ_SIGNS, w_logged=base, tau_s=None)
+        if self.w_hold is None:
+            raise InputError("a rotor lag applies to motor-command logs only (these rotor "
+                             "signals are measured speeds)")
+        taus = (float(tau_s),) * 4 if np.ndim(tau_s) == 0 else tuple(map(float, tau_s))
+        c = self.config
+        dt = 1.0 / c.rate_hz
+        y = np.column_stack([first_order_lag(self.w_hold[:, i], taus[i], dt,
+                                             self.w_hold[0, i]) for i in range(4)])
+        w = lowpass(y, c.rate_hz, c.cutoff_hz, c.order)
+        return replace(self, w=w, uq=w @ UQ_SIGNS, w_logged=base, tau_s=taus)
+
+
+def hold_means(t: np.ndarray, u: np.ndarray, tu: np.ndarray) -> np.ndarray:
+    """Mean over each grid step ``[tu[k], tu[k+1])`` of signals held from one raw sample to the
+    next, shape (K, m) (the last row repeats the last raw value).
+
+    Parameters
+    ----------
+    t : array, shape (N,)
+        Raw sample times [s].
+    u : array, shape (N, m)
+        Raw values, each held until the next raw sample.
+    tu : array, shape (K,)
+        Uniform grid inside ``[t[0], t[-1]]`` [s].
+
+    Examples
+    --------
+    >>> hold_means(np.array([0.0, 1.0, 2.0]), np.array([[0.0], [2.0], [5.0]]),
+    ...            np.array([0.0, 1.5, 2.0]))[:, 0].tolist()
+    [0.6666666666666666, 2.0, 5.0]
+    """
+    u = np.asarray(u, float)
+    area = np.concatenate([np.zeros((1, u.shape[1])), np.cumsum(u[:-1] * np.diff(t)[:, None],
+                                                                 axis=0)])
+    a = np.column_stack([np.interp(tu, t, area[:, j]) for j in range(u.shape[1])])
+    out = np.empty_like(a)
+    out[:-1] = np.diff(a, axis=0) / np.diff(tu)[:, None]
+    out[-1] = u[-1]
+    return out
+
 
 def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
-    """Run the SPEC §7 chain on a log: resample, de-bias, filter, differentiate, moment, segment.
-
-    Raises
-    ------
-    LogError
-        The log is too short for the filter or holds no excitation.
-    """
-    c = config or PrepConfig()
-    if log.duration_s * c.rate_hz < 50:
-        raise LogError(f"{log.source}: log is too short ({log.duration_s:.3f} s) for "
-                       f"identification at {c.rate_hz:g} Hz")
-    cols = [log.q[:, None], log.w]
-    if log.cmd is not None:
-        cols.append(log.cmd)
-    if log.p is not None and log.r is not None:
-        cols += [log.p[:, None], log.r[:, None]]
-    t, x = resample(log.t, np.concatenate(cols, axis=1), c.rate_hz)
-    q_raw = x[:, 0]
-    bias = 0.0 if c.bias_window_s is None else gyro_bias(t, q_raw, c.bias_window_s)
-    x[:, 0] = q_raw - bias
-    xf = lowpass(x, c.rate_hz, c.cutoff_hz, c.order)
-    q, w = xf[:, 0], xf[:, 1:5]
-    k = 5
-    cmd = None
-    if log.cmd is not None:
-        cmd, k = xf[:, 5:9], 9
-    p = r = None
-    if log.p is not None and log.r is not None:
-        p, r = xf[:, k], xf[:, k + 1]
-    qdot = derivative(q, 1.0 / c.rate_hz)
-    moment = pitch_moment(qdot, c.I_yy, p, r, c.ixx_minus_izz)
-    segs = excitation_segments(t, moment, c.height_frac, c.margin_before_s, c.margin_after_s,
-                               c.min_length_s)
-    if not segs:
-        raise LogError(f"{log.source}: no excitation found (the moment is constant)")
-    train, val = train_validation_split(segs, c.validation_fraction)
-    return Prepared(t=t, q=q, qdot=qdot, w=w, cmd=cmd, uq=w @ UQ_SIGNS,
-                    moment=moment, bias=bias, segments=segs, train=train, validation=val,
-                    config=c)
-
-
-def lag_proxy(log: FlightLog, tau_s: tuple[float, float, float, float]) -> FlightLog:
-    """Rotor-speed proxy from motor commands through first-order lags ``tau_i w' + w = cmd``.
-
-    Without eRPM telemetry the motor commands lead the rotor speeds by the rotor lag; passing
-    them through the model's own actuator lags (SPEC 1.2) gives a proxy in command units that is
-    in phase with the rotor thrust. The lags are an assumption, not identified from the log.
+    """Run the SPEC §7 chain on a log: resample, de-bias, filter, differentiate, moment, phases.
 
     Parameters
     ----------
     log : FlightLog
-        With ``input == "motor"``.
-    tau_s : 4 floats
-        Time constants of motors 1-4 [s], > 0.
+    config : PrepConfig, optional
+        Default: per-unit inertia and the defaults of :class:`PrepConfig`.
+
+    Raises
+    ------
+    WorkSizeError
+        The uniform grid would exceed ``config.max_samples`` (checked before allocating).
+    LogError
+        The log is too short, has no flight, or too little airborne excitation.
+    """
+    c = config or PrepConfig()
+    size = resample_size(log.t[0], log.t[-1], c.rate_hz)
+    if size > c.max_samples:
+        raise WorkSizeError(f"{log.source}: resampling {log.duration_s:.4g} s at {c.rate_hz:g} Hz "
+                            f"needs {size:.3g} samples, above the limit {c.max_samples:.3g}")
+    if size < 50:
+        raise LogError(f"{log.source}: log is too short ({log.duration_s:.3f} s) for "
+                       f"identification at {c.rate_hz:g} Hz")
+    cols = {"q": log.q[:, None], "w": log.w}
+    for name in ("cmd", "p", "r", "throttle", "acc", "armed"):
+        v = getattr(log, name)
+        if v is not None:
+            cols[name] = np.asarray(v, float).reshape(log.n, -1)
+    widths = {k: v.shape[1] for k, v in cols.items()}
+    t, x = resample(log.t, np.concatenate(list(cols.values()), axis=1), c.rate_hz)
+    sig, k = {}, 0
+    for name, wdt in widths.items():
+        sig[name] = x[:, k:k + wdt] if wdt > 1 else x[:, k]
+        k += wdt
+    bias = 0.0 if c.bias_window_s is None else gyro_bias(t, sig["q"], c.bias_window_s)
+    filt = [n for n in ("q", "w", "cmd", "p", "r") if n in sig]
+    xf = lowpass(np.column_stack([sig[n] for n in filt]), c.rate_hz, c.cutoff_hz, c.order)
+    f, k = {}, 0
+    for name in filt:
+        wdt = widths[name]
+        f[name] = xf[:, k:k + wdt] if wdt > 1 else xf[:, k]
+        k += wdt
+    q = f["q"] - bias
+    dt = 1.0 / c.rate_hz
+    qdot = derivative(q, dt)
+    rates = np.column_stack([f[n] for n in ("q", "p", "r") if n in f])
+    angacc = np.abs(derivative(rates, dt)).max(axis=1)
+    moment = pitch_moment(qdot, c.inertia, f.get("p"), f.get("r"), c.ixx_minus_izz)
+    motor = sig["cmd"] if "cmd" in sig else sig["w"]
+    mo = log.meta.get("motor_output")
+    w = f["w"]
+    phases = detect_phases(
+        c.rate_hz, angacc, w @ UQ_SIGNS,
+        throttle=sig.get("throttle"),
+        motor=motor.mean(axis=1),
+        motor_limits=(float(mo[0]), float(mo[1])) if isinstance(mo, list) else None,
+        acc_norm=np.linalg.norm(sig["acc"], axis=1) if "acc" in sig else None,
+        armed=sig["armed"] > 0.5 if "armed" in sig else None,
+        gap=gap_mask(log.t, t), config=c.phases, source=log.source or "log")
+    return Prepared(t=t, q=q, qdot=qdot, w=w, cmd=f.get("cmd"), uq=w @ UQ_SIGNS,
+                    moment=moment, bias=bias, phases=phases,
+                    train=runs(phases.mask("train")), validation=runs(phases.mask("validation")),
+                    config=c, w_logged=w,
+                    w_hold=hold_means(log.t, log.w, t) if log.input == "motor" else None)
+
+
+def sample_accounting(prep: Prepared) -> dict:
+    """How many samples of the log and of its flights were used, and why the rest were not.
 
     Returns
     -------
-    FlightLog
-        Same log with ``w`` replaced by the lagged commands (exact ZOH response, started at the
-        first command) and ``meta["proxy_tau_s"]`` set.
+    dict
+        ``{"rate_hz", "total", "airborne", "used", "train", "validation", "by_label"}``, sample
+        counts on the uniform grid; ``airborne`` counts every sample inside a flight.
     """
-    if log.input != "motor":
-        raise LogError("a lag proxy applies to motor-command inputs only (--input motor)")
-    w = np.empty_like(log.w)
-    dt = np.diff(log.t)
-    for i, tau in enumerate(tau_s):
-        if not tau > 0:
-            raise ValueError(f"tau_s[{i}] = {tau!r} is invalid: must be > 0 s")
-        a = np.exp(-dt / tau)
-        y = np.empty(log.n)
-        y[0] = log.w[0, i]
-        u = log.w[:, i]
-        for k in range(log.n - 1):      # non-uniform steps: a scalar recursion per sample
-            y[k + 1] = a[k] * y[k] + (1.0 - a[k]) * u[k]
-        w[:, i] = y
-    return FlightLog(t=log.t, q=log.q, w=w, cmd=log.cmd, p=log.p, r=log.r, input=log.input,
-                     source=log.source, meta={**log.meta, "proxy_tau_s": list(tau_s)})
+    counts = prep.phases.counts()
+    airborne = sum(b - a for a, b in prep.phases.flights)
+    return {"rate_hz": prep.config.rate_hz, "total": int(prep.t.size), "airborne": airborne,
+            "used": counts["train"] + counts["validation"], "train": counts["train"],
+            "validation": counts["validation"], "by_label": counts}

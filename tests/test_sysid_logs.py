@@ -1,7 +1,5 @@
 """Log readers, bad logs (status 2, no output) and the real Betaflight log."""
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -9,11 +7,11 @@ import pytest
 
 from sysid.logs import LogError, read_blackbox, read_csv, read_log
 from sysid.models import load_model
-from sysid.preprocess import excitation_segments, gyro_bias, resample, train_validation_split
+from sysid.preprocess import gyro_bias, hold_means, resample
+from sysid.synthetic import SynthConfig, write_synth
 from verification.cli import main
-from verification.synthlog import SynthConfig, write_synth_csv
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 REAL = DATA / "betaflight" / "LOG00010.BFL"
 needs_real = pytest.mark.skipif(not REAL.exists(),
                                 reason=f"real Betaflight log not found at {REAL} "
@@ -23,13 +21,14 @@ needs_real = pytest.mark.skipif(not REAL.exists(),
 @pytest.fixture(scope="module")
 def good_csv(tmp_path_factory):
     p = tmp_path_factory.mktemp("logs") / "good.csv"
-    write_synth_csv(p, load_model("neutral", "default"), 1, SynthConfig(duration_s=8.0))
+    write_synth(p, load_model("neutral", "default"), 1, SynthConfig(duration_s=8.0))
     return p
 
 
 def test_csv_reader_units(good_csv):
     log = read_csv(good_csv)
     raw = np.loadtxt(good_csv, delimiter=",", comments="#", skiprows=3)
+    assert log.throttle == pytest.approx(raw[:, 10]) and log.acc is None   # on a stand
     assert log.n == raw.shape[0] and log.cmd is not None and log.input == "rpm"
     assert log.q == pytest.approx(np.radians(raw[:, 1]))
     assert log.w[:, 3] == pytest.approx(raw[:, 5])
@@ -102,12 +101,11 @@ def test_preprocess_helpers():
     assert tu.shape == (11,) and xu == pytest.approx(10 * tu)
     t = np.arange(1000) * 0.002
     assert gyro_bias(t, np.full(1000, 0.1), (0, 0.25)) == pytest.approx(0.1)
-    m = np.zeros(1000)
-    m[200], m[700] = 1.0, -0.8
-    segs = excitation_segments(t, m, 0.5, 0.1, 0.1)
-    assert segs == [(150, 251), (650, 751)]
-    tr, va = train_validation_split(segs, 0.3)
-    assert tr == [(150, 251)] and va == [(650, 751)]
+    # a staircase held from sample to sample: the mean over [0.25, 0.5) of 1 (until 0.3) and
+    # then 3 is (0.05 * 1 + 0.2 * 3) / 0.25, by hand
+    m = hold_means(np.array([0.0, 0.3, 1.0]), np.array([[1.0], [3.0], [9.0]]),
+                   np.array([0.0, 0.25, 0.5]))
+    assert m[:, 0] == pytest.approx([1.0, (0.05 + 0.6) / 0.25, 9.0])
 
 
 @needs_real
@@ -124,24 +122,14 @@ def test_real_log_parses():
 
 
 @needs_real
-def test_real_log_fit_end_to_end(tmp_path, capsys):
-    model_file = tmp_path / "real.toml"
-    rep = tmp_path / "rep"
+def test_ground_run_up_is_refused(tmp_path, capsys):
+    """LOG00010 is a ground run-up: status 2, one line saying there was no flight, no files."""
+    model_file, rep = tmp_path / "real.toml", tmp_path / "rep"
     assert main(["sysid", "fit", str(REAL), "--model-out", str(model_file), "--report",
-                 str(rep), "--json"]) == 0
-    d = json.loads(capsys.readouterr().out)
-    assert d["input"] == "motor" and "motor-command" in d["units"]["M1"]
-    assert d["segments"] >= 1 and d["n_samples"] > 50
-    for k in ("r2", "r2_adj", "nrmse"):
-        assert math.isfinite(d[k]) and d[k] <= 1
-    m = load_model(model_file, None)
-    assert m.M1 == d["coefficients"]["M1"] and m.covariance is not None
-    capsys.readouterr()
-    for cmd in (["frs", "--n-traj", "200"], ["brs", "--n-traj", "50"],
-                ["recover", "--theta", "10", "--q", "0"]):
-        assert main([cmd[0], "--model", str(model_file), *cmd[1:], "--json"]) == 0
-        assert json.loads(capsys.readouterr().out)
-    assert (rep / "report.md").exists()
+                 str(rep)]) == 2
+    err = capsys.readouterr().err
+    assert "no flight" in err and len(err.strip().splitlines()) == 1, err
+    assert not model_file.exists() and not rep.exists()
 
 
 @needs_real

@@ -1,0 +1,238 @@
+"""One-call identification: a flight log in, a pitch model and a quality report out.
+
+:func:`fit_log` reads a log (or takes a :class:`~sysid.logs.FlightLog`), finds the flights and
+the excited samples (:mod:`sysid.phases`), identifies the rotor lag from the gyro when only
+motor commands are logged (:mod:`sysid.lag`), fits the thesis' linear moment model and the
+rotor-thrust model on the training samples, validates both on separate segments, and builds the
+:class:`~sysid.models.PitchModel` of the linear fit. Without ``I_yy`` the model is per unit
+inertia (``I_yy = 1``, labelled ``inertia_convention = "per-unit"``): reachable sets and recovery
+times depend only on ``M / I_yy``, so such a model gives the same sets as one with any
+consistent inertia.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from sysid.errors import InputError, LogError, ModelError
+from sysid.estimate import (
+    MomentFit,
+    autocorrelation,
+    fit_actuators,
+    fit_moment,
+    identified_model,
+)
+from sysid.lag import LagFit, fit_lag
+from sysid.logs import FlightLog, read_log
+from sysid.models import ACTUATOR_SETS, PitchModel, load_tau_set
+from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
+
+__all__ = ["FitReport", "fit_log", "LAG_CHOICES"]
+
+#: how the rotor lag of a motor-command log is obtained
+LAG_CHOICES: tuple[str, ...] = ("identify", *ACTUATOR_SETS)
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """What :func:`fit_log` found, with the objects behind it.
+
+    Attributes
+    ----------
+    summary : dict
+        JSON-ready: coefficients and standard deviations, train and validation metrics of both
+        structures, residual ACF, the lag (with its interval), samples used and why the others
+        were not, the flight spans, units and the inertia convention.
+    log : FlightLog; prep : Prepared (with the lag applied); fit : MomentFit (linear);
+    thrust : MomentFit (rotor-thrust structure) or None; lag : LagFit or None
+    model_error : why no model could be built (None when ``fit_log`` returned one)
+    """
+
+    summary: dict
+    log: FlightLog
+    prep: Prepared
+    fit: MomentFit
+    thrust: MomentFit | None
+    lag: LagFit | None
+    model_error: str | None = None
+
+
+def _finite(d: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in d.items()}
+
+
+def _units(log: FlightLog, per_unit: bool) -> dict[str, str]:
+    rotor = "eRPM" if log.input == "rpm" else "motor-command unit"
+    m = "rad/s^2" if per_unit else "N m"
+    return {"M0": m, "M1": f"{m} per {rotor}", "M2": f"{m} per {rotor}",
+            "kF": f"{m} per {rotor}^2", "kA": f"{m} per {rotor}^2"}
+
+
+def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
+            fmt: str | None = None, input: str | None = None, log_index: int = 1,
+            lag: str | tuple[float, float, float, float] = "identify",
+            config: PrepConfig | None = None, covariance: str = "hac",
+            name: str | None = None) -> tuple[PitchModel | None, FitReport]:
+    """Identify the pitch model of a flight log.
+
+    Parameters
+    ----------
+    path_or_log : str, Path or FlightLog
+        A CSV or Betaflight blackbox file (:func:`sysid.logs.read_log`), or a log in memory.
+    I_yy : float or None
+        Pitch inertia [kg m^2]; None identifies per unit inertia (``I_yy = 1``, labelled).
+    fmt, input, log_index
+        Passed to :func:`sysid.logs.read_log`.
+    lag : {"identify", "default", "updated", "none"} or 4 floats
+        Rotor lag of a motor-command log (no speed telemetry): identified from the gyro
+        (:func:`sysid.lag.fit_lag`), a thesis set, none, or given [s]. Logs with measured
+        rotor speeds use them directly and fit the lags from commands and speeds.
+    config : PrepConfig, optional
+        Processing parameters; its ``I_yy`` is replaced by the ``I_yy`` argument.
+    covariance : {"hac", "ols"}
+        Covariance reported and written to the model (Newey-West or the SPEC §7 formula).
+    name : str, optional
+        Model name (default: the log's file stem).
+
+    Returns
+    -------
+    model : PitchModel or None
+        The linear-structure model (None if the fit does not make a valid model; the reason is
+        in ``report.model_error``).
+    report : FitReport
+
+    Raises
+    ------
+    LogError
+        Unreadable log, no flight, too little airborne excitation, collinear regressors.
+    InputError
+        Invalid arguments.
+
+    Examples
+    --------
+    >>> from sysid import load_model, synthesize, SynthConfig
+    >>> syn = synthesize(load_model("neutral"), 0, SynthConfig(duration_s=8.0))
+    >>> log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.w[:, 0],
+    ...                 cmd=syn.cmd[:, 0], source="syn")
+    >>> model, report = fit_log(log, I_yy=0.000916)
+    >>> round(model.M1 / 9.8e-05, 1), report.summary["inertia_convention"]
+    (1.0, 'given')
+    """
+    if covariance not in ("hac", "ols"):
+        raise InputError(f"covariance = {covariance!r} is invalid: choose hac or ols")
+    if isinstance(lag, str) and lag not in LAG_CHOICES:
+        raise InputError(f"lag = {lag!r} is invalid: choose one of {', '.join(LAG_CHOICES)} "
+                         "or give 4 time constants")
+    log = path_or_log if isinstance(path_or_log, FlightLog) else \
+        read_log(path_or_log, fmt, input, log_index)
+    cfg = replace(config or PrepConfig(), I_yy=I_yy)
+    prep = prepare(log, cfg)
+    lag_fit = None
+    tau_note = "measured rotor speeds: no lag applied"
+    tau_model: tuple[float, ...] | None = None
+    if log.input == "motor":
+        if lag == "identify":
+            lag_fit = fit_lag(prep)
+            prep = prep.with_lag(lag_fit.tau_s)
+            lo, hi = lag_fit.interval_s
+            tau_note = (f"identified from the gyro: {lag_fit.tau_s:.4f} s, "
+                        f"{100 * lag_fit.level:.0f}% profile-likelihood interval "
+                        f"[{lo:.4f}, {hi:.4f}] s"
+                        + (" (open at the search bound: not identified)"
+                           if lag_fit.open_low or lag_fit.open_high else ""))
+        else:
+            taus = load_tau_set(lag) if isinstance(lag, str) else tuple(map(float, lag))
+            prep = prep.with_lag(taus)
+            tau_note = ("none: raw motor commands" if taus is None else
+                        f"assumed, not identified: {lag if isinstance(lag, str) else 'given'}")
+        tau_model = prep.tau_s
+    fit = fit_moment(prep)
+    try:
+        thrust = fit_moment(prep, structure="thrust")
+    except LogError:
+        thrust = None
+    if log.cmd is not None:
+        try:
+            tau_model = tuple(float(x) for x in fit_actuators(log, rate_hz=cfg.rate_hz).tau_s)
+            tau_note = "fitted from commands and rotor speeds"
+        except LogError as exc:
+            tau_note = f"actuator fit failed: {exc}"
+    per_unit = cfg.inertia_convention == "per-unit"
+    model, info, error = None, {}, None
+    try:
+        model, info = identified_model(fit, prep, log, name or Path(log.source or "log").stem,
+                                       tau_model, covariance)
+    except ModelError as exc:
+        error = str(exc)
+    summary = _summary(log, prep, fit, thrust, lag_fit, covariance, per_unit, tau_model,
+                       tau_note)
+    summary["hover"] = info if model is not None else {"error": error}
+    return model, FitReport(summary, log, prep, fit, thrust, lag_fit, error)
+
+
+def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit | None,
+             lag: LagFit | None, covariance: str, per_unit: bool,
+             tau_model: tuple[float, ...] | None, tau_note: str) -> dict:
+    hac = fit.std_hac
+    std = hac if covariance == "hac" and hac is not None else fit.std
+    head = fit.headline
+    acf = fit.acf
+    structures = {"linear": {"train": _finite(fit.train), "validation": _finite(fit.validation)}}
+    if thrust is not None:
+        structures["thrust"] = {"coefficients": thrust.coefficients, "std_hac": thrust.std_hac,
+                                "train": _finite(thrust.train),
+                                "validation": _finite(thrust.validation)}
+        key = "r2" if thrust.validation else None
+        if key:
+            better = ("thrust" if (thrust.validation["r2"] or -np.inf) >
+                      (fit.validation["r2"] or -np.inf) else "linear")
+            structures["better_on_validation"] = better
+    segs = prep.segment_times()
+    out = {
+        "n_samples": fit.train["n"],
+        "n_validation": fit.validation.get("n", 0),
+        "coefficients": fit.coefficients,
+        "std": std,
+        "std_method": covariance if hac is not None else "ols",
+        "std_ols": fit.std,
+        "std_hac": hac,
+        "r2": head["r2"], "r2_adj": head["r2_adj"], "nrmse": head["nrmse"],
+        "metrics_on": "validation" if fit.validation else "train",
+        "train": _finite(fit.train),
+        "validation": _finite(fit.validation),
+        "structures": structures,
+        "segments": len(prep.segments),
+        "segment_times_s": segs,
+        "train_segments_s": prep.segment_times(prep.train),
+        "validation_segments_s": prep.segment_times(prep.validation),
+        "samples": sample_accounting(prep),
+        "flights_s": [[float(prep.t[a]), float(prep.t[b - 1])] for a, b in prep.phases.flights],
+        "phase_evidence": prep.phases.evidence,
+        "excitation_threshold": prep.phases.threshold,
+        "timeline": prep.phases.spans(prep.t),
+        "residual_acf": {"bound": acf["bound"], "frac_outside": acf["frac_outside"],
+                         "lag1": float(acf["acf"][1]) if len(acf["acf"]) > 1 else None},
+        "I_yy": prep.config.inertia,
+        "inertia_convention": prep.config.inertia_convention,
+        "input": log.input,
+        "units": _units(log, per_unit),
+        "gyro_bias_deg_s": math.degrees(prep.bias),
+        "tau_s": None if tau_model is None else list(tau_model),
+        "tau_note": tau_note,
+        "lag": None if lag is None else {
+            "tau_s": lag.tau_s, "interval_s": list(lag.interval_s), "level": lag.level,
+            "open_low": lag.open_low, "open_high": lag.open_high, "n": lag.n,
+            "n_eff": lag.n_eff, "method": "output error of the moment model, 1-D search, "
+                                           "profile likelihood with N_eff"},
+        "log": {"source": log.source, "n_raw": log.n, "duration_s": log.duration_s,
+                "rate_hz": log.rate_hz, **{k: v for k, v in log.meta.items()
+                                           if k in ("format", "log_index", "log_count",
+                                                    "firmware", "frames")}},
+    }
+    out["residual_acf"]["acf"] = autocorrelation(fit.ols.residuals, 50)["acf"].tolist()
+    return out

@@ -1,0 +1,444 @@
+"""Synthetic flight logs for identification round trips (`sfe sysid synth`).
+
+The pitch model is flown open loop with :func:`reach.simulate.simulate` (explicit rotor
+commands, per-motor lags, exact ZOH scheme) under an excitation schedule that cycles through
+pitch doublets (random amplitude and width), a multisine on ``Uq`` and collective throttle
+pulses. Around the flight, :attr:`SynthConfig.ground` chooses what the log holds first:
+
+* ``"stand"``: ``ground_s`` seconds at rest on a stand with the rotors at hover trim (``q = 0``),
+  the stationary window for the gyro bias;
+* ``"idle"``: a real start: ``ground_s`` on the ground with the rotors at idle, then a take-off
+  ramp of ``takeoff_s`` from idle to hover while the vehicle still sits on the ground.
+
+``landing_s > 0`` appends a landing: at touchdown the ground stops the rotation (``q`` decays
+with a ringing of the frame that the rotors do not cause, and the accelerometer spikes), the
+rotors ramp to idle, and the vehicle rests for ``ground_s``. Only the flight obeys the model;
+ground, take-off and landing samples are what a fit must exclude.
+
+Measurement model: gyro ``q_meas = q + bias + white noise`` [deg/s], rotor speeds
+``w_meas = w + white noise`` [eRPM], commands exact, throttle ``hover_throttle`` times the
+collective command over its hover value (0 at idle), specific force ``az = (mean w / mean
+hover)^2`` [g] in flight (thrust grows with the square of the speed; 1 g on the ground) with
+white noise. An optional white disturbance moment (per step, std ``disturbance_Nm``) enters
+``q`` by superposition: the pitch dynamics are linear in ``q`` and the moment depends only on
+the rotor speeds, so ``q = q_sim + cumsum(d) dt / I_yy`` is the exact response to the
+disturbance without a second simulator. The flight part depends only on the seed, whatever
+the phases around it.
+
+Logs are written as CSV (:meth:`SynthLog.csv_text`) or as Betaflight blackbox files
+(:meth:`SynthLog.blackbox_bytes`, optionally without speed channels and with corrupt frames).
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sysid.blackbox_writer import encode_blackbox
+from sysid.errors import InputError
+from sysid.models import UQ_SIGNS, PitchModel
+
+__all__ = ["SynthConfig", "SynthLog", "synthesize", "write_synth", "synth_truth"]
+
+CSV_COLUMNS: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4", "cmd1", "cmd2", "cmd3",
+                                "cmd4", "throttle", "ax", "ay", "az", "armed")
+GROUNDS: tuple[str, ...] = ("stand", "idle")
+ACC_1G = 2048          # accelerometer counts per g in the blackbox files written here
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """Excitation, phases and sensor parameters of a synthetic log.
+
+    Attributes
+    ----------
+    duration_s : flight duration [s]
+    dt : simulation and logging step [s] (1 kHz default)
+    ground_s : time on the ground (or stand) before the flight, and after a landing [s]
+    ground : ``"stand"`` (hover trim on a stand) or ``"idle"`` (idle rotors, take-off ramp)
+    takeoff_s : take-off ramp from idle to hover on the ground [s] (``ground = "idle"`` only)
+    landing_s : landing transient after the flight [s] (0 = the log ends in flight)
+    idle_frac : idle rotor speed as a fraction of the rotor range above its minimum
+    hover_throttle : throttle channel at hover, in (0, 1]
+    doublet_uq : (min, max) doublet amplitude in ``Uq`` [eRPM]
+    doublet_width_s : (min, max) half-width of a doublet [s]
+    multisine_uq : peak amplitude of the multisine in ``Uq`` [eRPM]
+    multisine_hz : (min, max) frequency band of the multisine [Hz]
+    throttle_pulse : collective pulse amplitude per rotor [eRPM]
+    gyro_noise_deg_s : white gyro noise std [deg/s]
+    gyro_bias_deg_s : constant gyro bias [deg/s]
+    rotor_noise_eRPM : white rotor-speed noise std [eRPM]
+    acc_noise_g : white accelerometer noise std [g]
+    disturbance_Nm : std of a white disturbance moment per step [N m] (0 = none)
+    """
+
+    duration_s: float = 30.0
+    dt: float = 0.001
+    ground_s: float = 1.0
+    ground: str = "stand"
+    takeoff_s: float = 0.5
+    landing_s: float = 0.0
+    idle_frac: float = 0.05
+    hover_throttle: float = 0.4
+    doublet_uq: tuple[float, float] = (300.0, 1500.0)
+    doublet_width_s: tuple[float, float] = (0.05, 0.2)
+    multisine_uq: float = 800.0
+    multisine_hz: tuple[float, float] = (0.5, 8.0)
+    throttle_pulse: float = 150.0
+    gyro_noise_deg_s: float = 0.3
+    gyro_bias_deg_s: float = 1.5
+    rotor_noise_eRPM: float = 10.0
+    acc_noise_g: float = 0.02
+    disturbance_Nm: float = 0.005
+
+    def __post_init__(self) -> None:
+        for k in ("duration_s", "dt"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"{k} = {v!r} is invalid: must be a finite number > 0 s")
+        for k in ("ground_s", "takeoff_s", "landing_s"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(f"{k} = {v!r} is invalid: must be a finite number >= 0 s")
+        if self.ground not in GROUNDS:
+            raise InputError(f"ground = {self.ground!r} is invalid: choose one of "
+                             f"{', '.join(GROUNDS)}")
+        if not 0 < self.hover_throttle <= 1:
+            raise InputError(f"hover_throttle = {self.hover_throttle!r} is invalid: must lie "
+                             "in (0, 1]")
+
+    @property
+    def n_samples(self) -> float:
+        """Samples of one log (all phases), as a float so that absurd durations do not
+        overflow."""
+        k_pre = self.ground_s / self.dt + (self.takeoff_s / self.dt if self.ground == "idle"
+                                           else 0.0)
+        k_post = (self.landing_s + self.ground_s) / self.dt if self.landing_s > 0 else 0.0
+        return float(round(k_pre) + round(self.duration_s / self.dt) + 1 + round(k_post)) \
+            if math.isfinite(k_pre + self.duration_s / self.dt + k_post) else math.inf
+
+
+def excitation(cfg: SynthConfig, rng: np.random.Generator, n_steps: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Open-loop excitation ``(dUq, dW)`` per step, shapes (n_steps,) each [eRPM].
+
+    Blocks of 4 s cycle: doublets, multisine, throttle pulses, doublets, ... Doublets are
+    zero-mean (+a for one half-width, -a for the next) separated by quiet gaps, with a random
+    sign and amplitude; the multisine has Schroeder phases over ``multisine_hz``.
+    """
+    dt = cfg.dt
+    duq = np.zeros(n_steps)
+    dw = np.zeros(n_steps)
+    block = int(round(4.0 / dt))
+    kinds = ("doublets", "multisine", "doublets", "throttle")
+    for b, start in enumerate(range(0, n_steps, block)):
+        stop = min(n_steps, start + block)
+        kind = kinds[b % len(kinds)]
+        if kind == "doublets":
+            k = start + int(round(0.2 / dt))
+            while k < stop:
+                a = rng.uniform(*cfg.doublet_uq) * rng.choice([-1.0, 1.0])
+                h = int(round(rng.uniform(*cfg.doublet_width_s) / dt))
+                if k + 2 * h >= stop:
+                    break
+                duq[k:k + h] = a
+                duq[k + h:k + 2 * h] = -a
+                k += 2 * h + int(round(rng.uniform(0.3, 0.7) / dt))
+        elif kind == "multisine":
+            f = np.linspace(*cfg.multisine_hz, 12)
+            m = len(f)
+            phase = -np.pi * np.arange(1, m + 1) * np.arange(m) / m       # Schroeder
+            tt = np.arange(stop - start) * dt
+            s = np.sin(2 * np.pi * f[None, :] * tt[:, None] + phase[None, :]).sum(axis=1)
+            ramp = np.minimum(1.0, np.minimum(tt, tt[-1] - tt) / 0.2)
+            duq[start:stop] = cfg.multisine_uq * ramp * s / np.max(np.abs(s))
+        else:
+            k = start + int(round(0.2 / dt))
+            while k < stop:
+                h = int(round(rng.uniform(0.2, 0.5) / dt))
+                dw[k:min(stop, k + h)] = cfg.throttle_pulse * rng.choice([-1.0, 1.0])
+                k += h + int(round(rng.uniform(0.3, 0.6) / dt))
+    return duq, dw
+
+
+@dataclass(frozen=True)
+class SynthLog:
+    """Synthetic logs of ``n`` seeds sampled every ``dt``.
+
+    Attributes
+    ----------
+    t : (K,) [s]; q_deg_s : (K, n) measured pitch rate; w : (K, n, 4) measured rotor speeds;
+    cmd : (K, n, 4) commands [eRPM]; throttle : (K, n) in [0, 1]; acc : (K, n, 3) [g], or
+    None on a stand (a fixed stand holds the vehicle: no flight evidence to log);
+    q_true : (K, n) [rad/s]; moment_true : (K, n) [N m] (NaN off the flight);
+    airborne : (K,) bool, True on the flight samples
+    """
+
+    t: np.ndarray
+    q_deg_s: np.ndarray
+    w: np.ndarray
+    cmd: np.ndarray
+    throttle: np.ndarray
+    acc: np.ndarray | None
+    q_true: np.ndarray
+    moment_true: np.ndarray
+    airborne: np.ndarray
+    model: PitchModel
+    config: SynthConfig
+    seeds: tuple[int, ...]
+
+    def _provenance(self, j: int) -> str:
+        m = self.model
+        return (f"synthetic log: model={m.name} I_yy={m.I_yy!r} M0={m.M0!r} M1={m.M1!r} "
+                f"M2={m.M2!r} tau_s={list(m.tau_s) if m.tau_s else None} seed={self.seeds[j]}")
+
+    def csv_text(self, j: int = 0) -> str:
+        """Log ``j`` in the CSV schema of :mod:`sysid.logs` (with ``#`` provenance lines)."""
+        buf = io.StringIO()
+        buf.write(f"# {self._provenance(j)}\n# config: {asdict(self.config)}\n")
+        cols = [c for c in CSV_COLUMNS if self.acc is not None or c not in ("ax", "ay", "az")]
+        buf.write(",".join(cols) + "\n")
+        acc = [] if self.acc is None else [self.acc[:, j]]
+        data = np.column_stack([self.t, self.q_deg_s[:, j], self.w[:, j], self.cmd[:, j],
+                                self.throttle[:, j], *acc, np.ones(self.t.shape)])
+        np.savetxt(buf, data, delimiter=",", fmt=["%.6f", "%.5f"] + ["%.3f"] * 8 + ["%.4f"]
+                   * (1 + 3 * len(acc)) + ["%d"])
+        return buf.getvalue()
+
+    def blackbox_bytes(self, j: int = 0, speeds: bool = True, corrupt_frac: float = 0.0,
+                       corrupt_seed: int = 0) -> bytes:
+        """Log ``j`` as a Betaflight blackbox file (integer fields as Betaflight logs them).
+
+        Parameters
+        ----------
+        j : int
+            Which seed's log.
+        speeds : bool
+            Write the rotor speeds as ``eRPM[0..3]``; False leaves only the motor commands
+            (a log without speed telemetry).
+        corrupt_frac : float
+            Fraction of frames, in [0, 0.5], replaced by garbage as seen in real logs: a gyro
+            or motor value far outside its range, or a time stamp that goes backwards.
+        corrupt_seed : int
+            Seed of the choice of corrupt frames.
+        """
+        if not 0 <= corrupt_frac <= 0.5:
+            raise InputError(f"corrupt_frac = {corrupt_frac!r} is invalid: must lie in [0, 0.5]")
+        n = self.t.shape[0]
+        main = {"loopIteration": np.arange(n), "time": np.round(self.t * 1e6).astype(np.int64)}
+        main["gyroADC[0]"] = np.zeros(n, dtype=np.int64)
+        main["gyroADC[1]"] = np.round(-self.q_deg_s[:, j]).astype(np.int64)   # nose down +
+        main["gyroADC[2]"] = np.zeros(n, dtype=np.int64)
+        main["rcCommand[3]"] = np.round(1000 + 1000 * self.throttle[:, j]).astype(np.int64)
+        for i in range(4):
+            main[f"motor[{i}]"] = np.round(self.cmd[:, j, i]).astype(np.int64)
+        if speeds:
+            for i in range(4):
+                main[f"eRPM[{i}]"] = np.round(self.w[:, j, i]).astype(np.int64)
+        for i in range(3 if self.acc is not None else 0):
+            main[f"accSmooth[{i}]"] = np.round(self.acc[:, j, i] * ACC_1G).astype(np.int64)
+        if corrupt_frac > 0:
+            rng = np.random.default_rng(corrupt_seed)
+            idx = rng.choice(np.arange(2, n), int(corrupt_frac * n), replace=False)
+            kind = rng.integers(0, 3, idx.size)
+            main["gyroADC[1]"][idx[kind == 0]] = 32000
+            main["motor[2]"][idx[kind == 1]] = 60000
+            main["time"][idx[kind == 2]] -= 5000
+        lo, hi = self.model.rotor_min_eRPM, self.model.rotor_max_eRPM
+        headers = {"Firmware revision": "sfe-workbench synthetic",
+                   "motorOutput": f"{lo:.0f},{hi:.0f}",
+                   "acc_1G": str(ACC_1G), "Craft name": self._provenance(j).replace(",", ";")}
+        return encode_blackbox(main, {"flightModeFlags": np.ones(n, dtype=np.int64)}, headers)
+
+
+def _phase_lengths(cfg: SynthConfig) -> tuple[int, int, int, int]:
+    """Samples of: ground before, take-off ramp, flight steps, landing + rest."""
+    k_gnd = int(round(cfg.ground_s / cfg.dt))
+    k_to = int(round(cfg.takeoff_s / cfg.dt)) if cfg.ground == "idle" else 0
+    k_fly = int(round(cfg.duration_s / cfg.dt))
+    k_post = int(round((cfg.landing_s + cfg.ground_s) / cfg.dt)) if cfg.landing_s > 0 else 0
+    return k_gnd, k_to, k_fly, k_post
+
+
+def synthesize(model: PitchModel, seeds: list[int] | int = 0,
+               config: SynthConfig | None = None) -> SynthLog:
+    """Simulate synthetic logs for one or several seeds in one vectorized run.
+
+    Parameters
+    ----------
+    model : PitchModel
+        Needs ``tau_s`` for lagged rotors (without it the rotors follow the commands).
+    seeds : int or list of int
+        One log per seed; each seed fixes its excitation and its noise.
+    config : SynthConfig, optional
+
+    Returns
+    -------
+    SynthLog
+
+    Examples
+    --------
+    >>> from sysid.models import load_model
+    >>> log = synthesize(load_model("neutral"), 0, SynthConfig(duration_s=1.0))
+    >>> log.t.shape, log.w.shape, float(log.t[-1])
+    ((2001,), (2001, 1, 4), 2.0)
+    """
+    from reach.simulate import simulate  # reach imports sysid: import it only when needed
+
+    cfg = config or SynthConfig()
+    seeds = [seeds] if isinstance(seeds, int) else list(seeds)
+    n = len(seeds)
+    k_gnd, k_to, k_fly, k_post = _phase_lengths(cfg)
+    rngs = [np.random.default_rng(s) for s in seeds]
+    hover = model.hover
+    lo, hi = model.rotor_min_eRPM, model.rotor_max_eRPM
+    idle = lo + cfg.idle_frac * (hi - lo)
+    cmd = np.empty((k_fly, n, 4))
+    for j, rng in enumerate(rngs):
+        duq, dw = excitation(cfg, rng, k_fly)
+        cmd[:, j, :] = hover[None, :] + dw[:, None] + duq[:, None] * UQ_SIGNS[None, :] / 4.0
+    cmd = np.clip(cmd, lo, hi)
+    sim = simulate(model, cmd, cfg.dt, scheme="exact", history=True)
+    # sim histories have k_fly + 1 samples; the command logged with sample i is the one applied
+    # over [t_i, t_i+1) (the last sample repeats the last command)
+    c_fly = np.concatenate([cmd, cmd[-1:]], axis=0)
+    q_fly = sim.q.copy()
+    m_fly = sim.moment.copy()
+    w_fly = sim.w.copy()
+    noise_q = np.empty((k_fly + 1, n))
+    noise_w = np.empty((k_fly + 1, n, 4))
+    extra = []
+    for j, rng in enumerate(rngs):
+        if cfg.disturbance_Nm > 0:
+            d = rng.normal(0.0, cfg.disturbance_Nm, k_fly)
+            q_fly[1:, j] += np.cumsum(d) * cfg.dt / model.I_yy
+            m_fly[:-1, j] += d
+        noise_q[:, j] = rng.normal(0.0, cfg.gyro_noise_deg_s, k_fly + 1)
+        noise_w[:, j] = rng.normal(0.0, cfg.rotor_noise_eRPM, (k_fly + 1, 4))
+        extra.append(np.random.default_rng([seeds[j], 1]))     # phases: a separate stream
+    coll_hover = float(hover.mean())
+    parts_w, parts_c, parts_q, parts_air, parts_acc = [], [], [], [], []
+    # before the flight
+    rest = hover if cfg.ground == "stand" else np.full(4, idle)
+    pre_c = np.broadcast_to(rest, (k_gnd, n, 4))
+    if k_to:
+        ramp = np.linspace(0.0, 1.0, k_to, endpoint=False)[:, None]
+        pre_c = np.concatenate([pre_c, np.broadcast_to(idle + ramp * (hover - idle)[None, :],
+                                                       (n, k_to, 4)).transpose(1, 0, 2)])
+    parts_c.append(pre_c)
+    parts_w.append(_lag(pre_c, model, cfg.dt, pre_c[0] if len(pre_c) else hover))
+    parts_q.append(np.zeros((pre_c.shape[0], n)))
+    parts_air.append(np.zeros(pre_c.shape[0], dtype=bool))
+    parts_acc.append(np.ones((pre_c.shape[0], n)))
+    parts_c.append(c_fly)
+    parts_w.append(w_fly)
+    parts_q.append(q_fly)
+    parts_air.append(np.ones(k_fly + 1, dtype=bool))
+    parts_acc.append((w_fly.mean(axis=2) / coll_hover) ** 2)
+    if k_post:
+        k_land = int(round(cfg.landing_s / cfg.dt))
+        tt = np.arange(1, k_post + 1) * cfg.dt
+        frac = np.minimum(1.0, tt / cfg.landing_s)[:, None, None]
+        post_c = c_fly[-1][None] + frac * (idle - c_fly[-1][None])
+        parts_c.append(post_c)
+        parts_w.append(_lag(post_c, model, cfg.dt, w_fly[-1]))
+        # the ground stops the rotation; the frame rings (not caused by the rotors)
+        ring = np.stack([r.uniform(4.0, 8.0) * r.choice([-1.0, 1.0]) for r in extra])
+        q_post = (q_fly[-1][None] * np.exp(-tt / 0.02)[:, None]
+                  + ring[None] * np.exp(-tt / 0.06)[:, None]
+                  * np.sin(2 * np.pi * 12.0 * tt)[:, None])
+        q_post[k_land:] = 0.0
+        parts_q.append(q_post)
+        parts_air.append(np.zeros(k_post, dtype=bool))
+        parts_acc.append(np.broadcast_to(1.0 + 4.0 * np.exp(-tt / 0.02)[:, None], (k_post, n)))
+    cmd_all = np.ascontiguousarray(np.concatenate(parts_c))
+    w_all = np.concatenate(parts_w)
+    q_all = np.concatenate(parts_q)
+    airborne = np.concatenate(parts_air)
+    K = q_all.shape[0]
+    t = np.arange(K) * cfg.dt
+    k0 = pre_c.shape[0]
+    m_all = np.full((K, n), np.nan)
+    m_all[k0:k0 + k_fly + 1] = m_fly
+    az = np.concatenate(parts_acc)
+    q_meas = np.empty((K, n))
+    w_meas = np.empty((K, n, 4))
+    acc = np.zeros((K, n, 3))
+    fly = slice(k0, k0 + k_fly + 1)
+    for j, r in enumerate(extra):
+        nq = r.normal(0.0, cfg.gyro_noise_deg_s, K)
+        nq[fly] = noise_q[:, j]
+        nw = r.normal(0.0, cfg.rotor_noise_eRPM, (K, 4))
+        nw[fly] = noise_w[:, j]
+        q_meas[:, j] = np.degrees(q_all[:, j]) + cfg.gyro_bias_deg_s + nq
+        w_meas[:, j] = w_all[:, j] + nw
+        acc[:, j] = r.normal(0.0, cfg.acc_noise_g, (K, 3))
+        acc[:, j, 2] += az[:, j]
+    throttle = np.clip(cfg.hover_throttle * (cmd_all.mean(axis=2) - idle)
+                       / (coll_hover - idle), 0.0, 1.0)
+    return SynthLog(t, q_meas, w_meas, cmd_all, throttle, None if cfg.ground == "stand" else acc,
+                    q_all, m_all, airborne, model, cfg, tuple(seeds))
+
+
+def _lag(cmd: np.ndarray, model: PitchModel, dt: float, w0: np.ndarray) -> np.ndarray:
+    """Rotor speeds of commands ``cmd`` (K, n, 4) through the model's lags (exact ZOH)."""
+    from scipy.signal import lfilter
+
+    if cmd.shape[0] == 0:
+        return cmd.copy()
+    if model.tau_s is None:
+        return np.array(cmd, dtype=float)
+    w0 = np.broadcast_to(np.asarray(w0, float), cmd.shape[1:])
+    out = np.empty(cmd.shape)
+    for i, tau in enumerate(model.tau_s):
+        a = math.exp(-dt / tau)
+        # y[k] = a y[k-1] + (1 - a) u[k-1], y[-1] = w0: the state before the first command
+        y, _ = lfilter([0.0, 1.0 - a], [1.0, -a], cmd[:, :, i], axis=0,
+                       zi=(a * w0[:, i])[None, :])
+        out[:, :, i] = y
+    out[0] = w0
+    return out
+
+
+def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
+                config: SynthConfig | None = None, fmt: str = "csv", speeds: bool = True,
+                corrupt_frac: float = 0.0) -> Path:
+    """Simulate one synthetic log and write it atomically.
+
+    Parameters
+    ----------
+    path : str or Path
+    model : PitchModel
+    seed : int
+    config : SynthConfig, optional
+    fmt : {"csv", "blackbox"}
+    speeds, corrupt_frac : see :meth:`SynthLog.blackbox_bytes` (blackbox only)
+
+    Returns
+    -------
+    Path of the written file.
+    """
+    from verification.io import write_bytes
+
+    if fmt not in ("csv", "blackbox"):
+        raise InputError(f"fmt = {fmt!r} is invalid: choose csv or blackbox")
+    if fmt == "csv" and (not speeds or corrupt_frac):
+        raise InputError("a CSV log always holds the rotor speeds and no corrupt frames: use "
+                         "fmt='blackbox' for speeds=False or corrupt_frac > 0")
+    log = synthesize(model, seed, config)
+    data = (log.csv_text(0).encode() if fmt == "csv"
+            else log.blackbox_bytes(0, speeds=speeds, corrupt_frac=corrupt_frac,
+                                    corrupt_seed=seed))
+    return write_bytes(Path(path), data)
+
+
+def synth_truth(model: PitchModel) -> dict[str, float]:
+    """The parameters a fit of a synthetic log of ``model`` should recover (SI, eRPM)."""
+    out = {"M0": model.M0, "M1": model.M1, "M2": model.M2, "I_yy": model.I_yy}
+    if model.tau_s is not None:
+        out.update({f"tau{i + 1}_s": float(t) for i, t in enumerate(model.tau_s)})
+    return {k: float(v) for k, v in out.items() if math.isfinite(v)}

@@ -1,0 +1,135 @@
+"""Blackbox reader against logs with known content: eRPM fields, the 32-bit throttle wrap,
+corrupt frames, multi-log files, special files, and a fuzz pass over the real logs."""
+
+import logging
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sysid.blackbox_writer import encode_blackbox
+from sysid.errors import LogError
+from sysid.logs import read_blackbox, read_log
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
+REAL = [DATA / "LOG00010.BFL", DATA / "LOG00016.BFL"]
+needs_real = pytest.mark.skipif(not REAL[0].exists(), reason=f"real Betaflight logs not found "
+                                f"in {DATA} (../shared/data beside the repository)")
+N = 300
+
+
+def _fields(n=N, rng=None):
+    rng = rng or np.random.default_rng(0)
+    k = np.arange(n)
+    f = {"loopIteration": k, "time": 1_000_000 + 1000 * k,
+         "gyroADC[0]": rng.integers(-500, 500, n), "gyroADC[1]": rng.integers(-900, 900, n),
+         "gyroADC[2]": rng.integers(-300, 300, n),
+         "rcCommand[3]": rng.integers(1070, 2000, n)}     # at or above minthrottle
+    for i in range(4):
+        f[f"motor[{i}]"] = rng.integers(140, 2047, n)
+    for i in range(4):
+        f[f"eRPM[{i}]"] = rng.integers(0, 40000, n)
+    for i in range(3):
+        f[f"accSmooth[{i}]"] = rng.integers(-8000, 8000, n)
+    return f
+
+
+HEAD = {"motorOutput": "138,2047", "acc_1G": "2048", "Firmware revision": "test"}
+
+
+def _write(path, fields, slow=None):
+    path.write_bytes(encode_blackbox(fields, slow or {"flightModeFlags": (np.arange(N) > 99)
+                                                      .astype(int)}, HEAD))
+    return path
+
+
+def test_erpm_fields_read_as_rotor_speeds(tmp_path):
+    f = _fields()
+    log = read_blackbox(_write(tmp_path / "erpm.bfl", f))
+    assert log.input == "rpm"      # chosen because the eRPM fields exist
+    assert log.w == pytest.approx(np.column_stack([f[f"eRPM[{i}]"] for i in range(4)]))
+    assert log.cmd == pytest.approx(np.column_stack([f[f"motor[{i}]"] for i in range(4)]))
+    assert log.t == pytest.approx((f["time"] - f["time"][0]) * 1e-6)
+    assert log.q == pytest.approx(-np.radians(f["gyroADC[1]"]))
+    assert log.throttle == pytest.approx((f["rcCommand[3]"] - 1000) / 1000)
+    assert log.acc == pytest.approx(np.column_stack([f[f"accSmooth[{i}]"] for i in range(3)])
+                                    / 2048)
+    assert log.armed.tolist() == (np.arange(N) > 99).tolist()
+    motor = read_blackbox(tmp_path / "erpm.bfl", input="motor")
+    assert motor.input == "motor" and motor.cmd is None and motor.w == pytest.approx(log.cmd)
+
+
+def test_throttle_wrap_is_corrected_not_dropped(tmp_path):
+    """A throttle below minthrottle is stored as a negative difference in an unsigned field;
+    orangebox decodes it as 2^32 + x. The reader gives x back and keeps the frame."""
+    from orangebox import Parser
+
+    f = _fields()
+    f["rcCommand[3]"][::4] = 999                   # below minthrottle 1070
+    p = _write(tmp_path / "wrap.bfl", f)
+    logging.getLogger("orangebox").setLevel(logging.CRITICAL)
+    raw = Parser.load(str(p))
+    j = raw.field_names.index("rcCommand[3]")
+    decoded = [fr.data[j] for fr in raw.frames()]
+    assert decoded[0] == 2 ** 32 + 999             # the decoder's wrap, independently seen
+    log = read_blackbox(p)
+    assert log.n == N and log.meta["frames"]["wrap_corrected"] == {"rcCommand[3]": N // 4}
+    assert log.throttle[::4] == pytest.approx(0.0)   # 999 is below 1000: idle
+
+
+def test_corrupt_frames_dropped_and_counted(tmp_path):
+    f = _fields()
+    f["gyroADC[1]"][[10, 20]] = 30000              # beyond any gyro range
+    f["motor[2]"][30] = 60000
+    f["time"][40] = f["time"][39] - 5000           # time going backwards
+    log = read_blackbox(_write(tmp_path / "bad.bfl", f))
+    d = log.meta["frames"]["dropped"]
+    assert d == {"gyroADC[1] out of [-4000, 4000]": 2, "motor[2] out of [0, 2100]": 1,
+                 "time not increasing": 1}
+    assert log.n == N - 4 and log.meta["frames"]["kept"] == N - 4
+    keep = np.setdiff1d(np.arange(N), [10, 20, 30, 40])
+    assert log.w[:, 0] == pytest.approx(f["eRPM[0]"][keep])
+
+
+def test_multi_log_file(tmp_path):
+    a, b = _fields(rng=np.random.default_rng(1)), _fields(rng=np.random.default_rng(2))
+    slow = {"flightModeFlags": np.ones(N, int)}
+    p = tmp_path / "two.bfl"
+    p.write_bytes(encode_blackbox(a, slow, HEAD) + encode_blackbox(b, slow, HEAD))
+    second = read_blackbox(p, log_index=2)
+    assert second.meta["log_count"] == 2
+    assert second.w[:, 1] == pytest.approx(b["eRPM[1]"])
+    with pytest.raises(LogError, match="out of range"):
+        read_blackbox(p, log_index=3)
+
+
+def test_fifo_and_device_refused_without_hanging(tmp_path):
+    fifo = tmp_path / "log.bfl"
+    os.mkfifo(fifo)
+    with pytest.raises(LogError, match="not a regular file"):
+        read_log(fifo)
+    with pytest.raises(LogError, match="not a regular file"):
+        read_log("/dev/null", fmt="csv")
+
+
+@needs_real
+@pytest.mark.parametrize("seed", range(20))
+def test_fuzz_real_logs_only_log_errors(seed, tmp_path):
+    """Truncated or byte-flipped real logs: a LogError or a log, never any other exception."""
+    rng = np.random.default_rng(seed)
+    src = REAL[seed % 2] if REAL[1].exists() else REAL[0]
+    data = bytearray(src.read_bytes()[:150_000])   # the header and about 10 s of frames
+    if seed % 3 == 0:
+        data = data[: int(rng.integers(200, len(data)))]
+    else:
+        pos = rng.integers(0, len(data), int(rng.integers(1, 60)))
+        for p in pos:
+            data[p] = int(rng.integers(0, 256))
+    path = tmp_path / "fuzz.bfl"
+    path.write_bytes(bytes(data))
+    try:
+        log = read_blackbox(path)
+    except LogError:
+        return
+    assert np.all(np.diff(log.t) > 0) and np.all(np.isfinite(log.w))
