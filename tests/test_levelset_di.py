@@ -157,6 +157,8 @@ def test_solver_rejects_bad_input():
         SolverSettings.preset("ultra")
     with pytest.raises(InputError, match="save_times"):
         solve(g, dyn, Ball((0.0, 0.0), 0.2), 1.0, save_times=[2.0])
+    with pytest.raises(InputError, match="CFL steps"):      # T / dt overflows
+        solve(g, dyn, Ball((0.0, 0.0), 0.2), 1e308)
     assert SolverSettings.preset("very_high").scheme == "weno5"
 
 

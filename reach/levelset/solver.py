@@ -237,7 +237,11 @@ def _schedule(times: Sequence[float], dt_max: float) -> list[tuple[float, int, f
     """``(dt, n, t_end)`` per save interval: equal steps no longer than ``dt_max``."""
     out, t0 = [], 0.0
     for t in times:
-        n = max(1, int(np.ceil((t - t0) / dt_max - 1e-9)))
+        ratio = (t - t0) / dt_max
+        if not math.isfinite(ratio):
+            raise InputError(f"the interval {t0:g} .. {t:g} s needs more CFL steps of "
+                             f"{dt_max:.3g} s than can be counted")
+        n = max(1, int(np.ceil(ratio - 1e-9)))
         out.append(((t - t0) / n, n, t))
         t0 = t
     return out
