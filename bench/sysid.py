@@ -19,7 +19,8 @@ from pathlib import Path
 
 from sysid.logs import read_blackbox
 
-REAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight" / "LOG00016.BFL"
+REAL = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
+        / "LOG00016.BFL")
 
 
 def main() -> None:
@@ -33,7 +34,8 @@ def main() -> None:
           "(target <= 15 s)")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "verification.cli", "sysid", "fit", str(REAL),
+        subprocess.run([sys.executable, "-c", "import sys; from verification.cli import main; "
+                        "sys.exit(main())", "sysid", "fit", str(REAL),
                         "--model-out", f"{d}/m.toml", "--report", f"{d}/rep"], check=True,
                        stdout=subprocess.DEVNULL)
         print(f"sfe sysid fit {REAL.name} --model-out --report: "

@@ -258,7 +258,8 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
                        f"samples (need {c.min_samples})")
     # selecting on the regressor, not on the measured q' (that would bias the fit)
     dev = excitation - np.median(excitation[usable])
-    rms = np.sqrt(uniform_filter1d(dev ** 2, sec(c.excitation_window_s)))
+    # the running mean of squares can round below 0 by a few ulps
+    rms = np.sqrt(np.maximum(uniform_filter1d(dev ** 2, sec(c.excitation_window_s)), 0.0))
     thr = float(np.percentile(rms[usable], c.excitation_percentile))
     excited = usable & (rms > thr)
     min_n = sec(c.min_segment_s)
