@@ -5,6 +5,7 @@ Sets live in the (theta, q) plane in SI units (rad, rad/s); areas are rad*rad/s.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -64,7 +65,9 @@ def boundary(points: np.ndarray, method: str = "hull", alpha: float = 0.001) -> 
             raise InputError(f"alpha = {alpha!r} is invalid: must be a finite number >= 0")
         import alphashape  # slow to import (~0.3 s): only when an alpha shape is asked for
 
-        region = alphashape.alphashape(pts, float(alpha))
+        with warnings.catch_warnings():   # alphashape's own use of numpy.matrix
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            region = alphashape.alphashape(pts, float(alpha))
         if region.is_empty or region.area <= 0:
             raise InputError(f"alpha = {alpha:g} gives an alpha shape without area (every "
                              "triangle of the end states is rejected): choose a smaller alpha")

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from shapely.geometry import Polygon, box
+from shapely.geometry import box
 
 from ocp.double_integrator import time_from_origin
 from reach.frs import estimate, sample, switch_signs, thesis_signs
@@ -62,14 +62,20 @@ def test_switch_sampler_matches_double_integrator_closed_form(T):
     assert err_pct <= 0.5
 
 
-def test_thesis_sampler_euler_error_magnitude():
-    # SPEC §6: our reading gives ~1.5 % at T = 1, N = 500, dt = 0.01 and ~0.2 % at dt = 0.001
-    from ocp.double_integrator import frs_boundary
-
-    ref = Polygon(frs_boundary(1.0, n=2000))
-    errs = [area_error_pct(estimate(sample(DoubleIntegrator(), 1.0, 500, sampler="thesis",
-                                           dt=dt))[0], ref) for dt in (0.01, 0.001)]
-    assert 0.8 < errs[0] < 3.0 and errs[1] < 0.5 and errs[1] < errs[0] / 3
+def test_thesis_sampler_euler_error_is_first_order():
+    # SPEC §6 reports the thesis' Euler error against the exact set. Isolated from sampling
+    # (the exact flow on the same sign sequences, same seed), semi-implicit Euler moves every
+    # end state by O(dt) (x1 gains dt T u / 2 under a constant input), so the hulls' symmetric
+    # difference shrinks 10x for a 10x finer step; 5..20 separates first order from 0.5 or 2
+    di = DoubleIntegrator()
+    errs = []
+    for dt in (0.01, 0.001):
+        euler = estimate(sample(di, 1.0, 500, sampler="thesis", dt=dt))[0]
+        exact_s = sample(di, 1.0, 500, sampler="thesis", dt=dt, scheme="exact")
+        errs.append(area_error_pct(euler, estimate(exact_s)[0]))
+        # exact end states of admissible inputs lie in the closed-form FRS (round-off 1e-9)
+        assert np.all(time_from_origin(exact_s.theta, exact_s.q) <= 1.0 + 1e-9)
+    assert 5 < errs[0] / errs[1] < 20
 
 
 def test_thesis_sampler_statistics():
