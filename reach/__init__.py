@@ -26,6 +26,7 @@ from reach.simulate import simulate as simulate
 #: exported name -> the module that defines it (imported on first access)
 _EXPORTS = {
     # trajectory simulation
+    "DEFAULT_DT": "reach.simulate",
     "INTEGRATION_SCHEMES": "reach.simulate",
     "Plant": "reach.simulate",
     "SimResult": "reach.simulate",
@@ -36,6 +37,7 @@ _EXPORTS = {
     "simulation_work": "reach.simulate",
     "step_count": "reach.simulate",
     # Monte Carlo FRS
+    "DEFAULT_N_TRAJ": "reach.frs",
     "FrsSample": "reach.frs",
     "SAMPLERS": "reach.frs",
     "end_states": "reach.frs",
@@ -48,6 +50,7 @@ _EXPORTS = {
     # set geometry
     "BOUNDARIES": "reach.geometry",
     "SetMetrics": "reach.geometry",
+    "THESIS_ALPHA": "reach.geometry",
     "area_error_pct": "reach.geometry",
     "boundary": "reach.geometry",
     "hausdorff": "reach.geometry",
@@ -62,6 +65,7 @@ _EXPORTS = {
     "tune": "reach.frs_tuning",
     "tune_work": "reach.frs_tuning",
     # closed-loop return times and grid BRS
+    "DEFAULT_T_MAX": "reach.recovery",
     "Recovery": "reach.recovery",
     "in_box": "reach.recovery",
     "min_time_work": "reach.recovery",

@@ -22,9 +22,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from reach.geometry import boundary, metrics
+from reach.geometry import THESIS_ALPHA, boundary, metrics
 from reach.simulate import (
     BYTES_PER_TRAJECTORY,
+    DEFAULT_DT,
     STEP_OVERHEAD,
     n_steps,
     simulate,
@@ -34,10 +35,13 @@ from reach.simulate import (
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
-__all__ = ["FrsSample", "SAMPLERS", "SWITCHES", "check_thesis_settings", "end_states",
-           "estimate", "make_signs", "sample", "sample_work", "switch_signs", "thesis_signs"]
+__all__ = ["DEFAULT_N_TRAJ", "FrsSample", "SAMPLERS", "SWITCHES", "check_thesis_settings",
+           "end_states", "estimate", "make_signs", "sample", "sample_work", "switch_signs",
+           "thesis_signs"]
 
 SAMPLERS: tuple[str, ...] = ("switch", "thesis")
+#: trajectories per FRS by default (the thesis')
+DEFAULT_N_TRAJ = 1000
 #: switches per trajectory of the switch sampler
 SWITCHES: tuple[int, ...] = (1, 2)
 #: bytes per trajectory-step of a sign array with its sampler temporaries (the thesis sampler
@@ -218,8 +222,8 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
     return r.theta, r.q, r.moment / model.I_yy, r.w
 
 
-def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *,
-           sampler: str = "switch", dt: float = 0.001, scheme: str = "euler", seed: int = 0,
+def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT_N_TRAJ, *,
+           sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = "euler", seed: int = 0,
            p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> FrsSample:
     """Monte Carlo end states of the FRS from hover.
 
@@ -264,7 +268,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = 1000, *
     return FrsSample(theta, q, a, w, params)
 
 
-def estimate(s: FrsSample, method: str = "hull", alpha: float = 0.001):
+def estimate(s: FrsSample, method: str = "hull", alpha: float = THESIS_ALPHA):
     """Boundary region and :class:`~reach.geometry.SetMetrics` of a sample.
 
     Parameters

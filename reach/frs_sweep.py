@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
-from reach.frs import estimate, sample, sample_work
+from reach.frs import DEFAULT_N_TRAJ, estimate, sample, sample_work
+from reach.geometry import THESIS_ALPHA
+from reach.simulate import DEFAULT_DT
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 
 __all__ = ["COMPARED", "WINDOWS", "pct_change", "sweep", "sweep_work"]
@@ -34,8 +36,9 @@ def sweep_work(n_models: int, n_actuators: int, windows: Iterable[float], n_traj
 
 def sweep(models: Iterable[str] = CONFIG_NAMES,
           actuators: Iterable[str] = ACTUATOR_SETS,
-          windows: Iterable[float] = WINDOWS, *, n_traj: int = 1000, sampler: str = "switch",
-          dt: float = 0.001, seed: int = 0, boundary_method: str = "hull", alpha: float = 0.001,
+          windows: Iterable[float] = WINDOWS, *, n_traj: int = DEFAULT_N_TRAJ,
+          sampler: str = "switch", dt: float = DEFAULT_DT, seed: int = 0,
+          boundary_method: str = "hull", alpha: float = THESIS_ALPHA,
           p_c: float = 0.1, n_switch: float = 100.0,
           progress: Callable[[Iterable], Iterable] = lambda it: it) -> list[dict]:
     """FRS metrics for every combination, with % changes.

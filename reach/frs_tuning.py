@@ -13,9 +13,9 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from reach.frs import check_thesis_settings, end_states, make_signs, sample_work
-from reach.geometry import boundary, metrics
-from reach.simulate import n_steps
+from reach.frs import DEFAULT_N_TRAJ, check_thesis_settings, end_states, make_signs, sample_work
+from reach.geometry import THESIS_ALPHA, boundary, metrics
+from reach.simulate import DEFAULT_DT, n_steps
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -57,10 +57,10 @@ def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: s
             "q_min": float(q[1]), "q_max": float(q[0])}
 
 
-def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = 0.001,
-         n_traj: int = 1000, realizations: int = 10, pc_grid: Iterable[float] = PC_GRID,
+def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DEFAULT_DT,
+         n_traj: int = DEFAULT_N_TRAJ, realizations: int = 10, pc_grid: Iterable[float] = PC_GRID,
          nswitch_grid: Iterable[float] = NSWITCH_GRID, seed: int = 0, tol: float = 0.01,
-         boundary_method: str = "hull", alpha: float = 0.001, scheme: str = "euler",
+         boundary_method: str = "hull", alpha: float = THESIS_ALPHA, scheme: str = "euler",
          progress: Callable[[Iterable], Iterable] = lambda it: it) -> dict:
     """Run the tuning grid.
 

@@ -16,10 +16,12 @@ from sysid.errors import InputError
 if TYPE_CHECKING:  # shapely is imported where it is used: `sfe` builds its parser without it
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["BOUNDARIES", "DEG2", "SetMetrics", "area_error_pct", "boundary", "hausdorff",
-           "hausdorff_normalized", "metrics", "underestimate_pct"]
+__all__ = ["BOUNDARIES", "DEG2", "SetMetrics", "THESIS_ALPHA", "area_error_pct", "boundary",
+           "hausdorff", "hausdorff_normalized", "metrics", "underestimate_pct"]
 
 BOUNDARIES: tuple[str, ...] = ("hull", "alpha")
+#: the thesis' alpha-shape parameter (rad units; nearly the convex hull)
+THESIS_ALPHA = 0.001
 #: rad -> deg for areas in the (theta, q) plane
 DEG2 = (180.0 / np.pi) ** 2
 #: an end state counts as inside a region within this fraction of the points' bounding-box
@@ -27,7 +29,8 @@ DEG2 = (180.0 / np.pi) ** 2
 INSIDE_TOL = 1e-9
 
 
-def boundary(points: np.ndarray, method: str = "hull", alpha: float = 0.001) -> BaseGeometry:
+def boundary(points: np.ndarray, method: str = "hull", alpha: float = THESIS_ALPHA
+             ) -> BaseGeometry:
     """Boundary region of end states.
 
     Parameters

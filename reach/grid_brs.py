@@ -22,7 +22,14 @@ import numpy as np
 
 from ocp.lumped import min_time, model_flow
 from ocp.target import DEFAULT_WRAPS
-from reach.recovery import MIN_TIME_BYTES, min_time_work, recovery_work, return_times
+from reach.recovery import (
+    DEFAULT_T_MAX,
+    MIN_TIME_BYTES,
+    min_time_work,
+    recovery_work,
+    return_times,
+)
+from reach.simulate import DEFAULT_DT
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
@@ -111,7 +118,8 @@ def grid_axes(lo: tuple[float, float], hi: tuple[float, float], spacing: float |
 
 
 def map_work(n1: int, n2: int, *, exact: bool = True, wraps: int = DEFAULT_WRAPS, law=None,
-             plant=None, dt: float = 0.001, t_max: float = 2.0) -> tuple[float, float]:
+             plant=None, dt: float = DEFAULT_DT, t_max: float = DEFAULT_T_MAX
+             ) -> tuple[float, float]:
     """Size of a map: ``(memory [bytes], steps)`` of :func:`exact_map` (``exact=True``) or of
     :func:`law_map` with ``law``, ``plant``, ``dt`` and ``t_max`` [s]; floats (no overflow)."""
     nodes = float(n1) * float(n2)

@@ -20,14 +20,17 @@ import numpy as np
 from ocp.feedback import wrap_angle
 from ocp.lumped import model_flow
 from ocp.target import SAFE_BOX
-from reach.simulate import BYTES_PER_TRAJECTORY, STEP_OVERHEAD, Plant
+from reach.simulate import BYTES_PER_TRAJECTORY, DEFAULT_DT, STEP_OVERHEAD, Plant
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 from sysid.units import warn_if_not_si
 
-__all__ = ["Recovery", "in_box", "min_time_work", "plant_name", "recovery_work", "return_times"]
+__all__ = ["DEFAULT_T_MAX", "Recovery", "in_box", "min_time_work", "plant_name", "recovery_work",
+           "return_times"]
 
 Law = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+#: closed-loop time limit [s] by default
+DEFAULT_T_MAX = 2.0
 #: cost of one exact min-time solve per state, in state updates (measured: about 10 us per
 #: state for :func:`ocp.lumped.min_time` against about 90 ns per state update); each further
 #: target angle costs about one state update per state (a lower bound prunes most solves)
@@ -166,7 +169,8 @@ def recovery_work(n: int, dt: float, t_max: float, law: Law | None = None,
 
 def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
                  theta0: np.ndarray, q0: np.ndarray, *, a0: np.ndarray | float = 0.0,
-                 w0: np.ndarray | None = None, dt: float = 0.001, t_max: float = 2.0,
+                 w0: np.ndarray | None = None, dt: float = DEFAULT_DT,
+                 t_max: float = DEFAULT_T_MAX,
                  scheme: str = "euler", box: tuple[float, float] = SAFE_BOX,
                  wrap: bool = True, law_name: str | None = None,
                  progress: Callable = lambda it: it) -> Recovery:

@@ -28,9 +28,12 @@ from sysid.errors import InputError
 from sysid.models import UQ_SIGNS, DoubleIntegrator, PitchModel
 from sysid.units import warn_if_not_si
 
-__all__ = ["INTEGRATION_SCHEMES", "Plant", "SimResult", "constant_input", "lag_discretization",
-           "n_steps", "simulate", "simulate_double_integrator", "simulation_work", "step_count"]
+__all__ = ["DEFAULT_DT", "INTEGRATION_SCHEMES", "Plant", "SimResult", "constant_input",
+           "lag_discretization", "n_steps", "simulate", "simulate_double_integrator",
+           "simulation_work", "step_count"]
 
+#: the thesis' simulation step [s], the default of every simulation
+DEFAULT_DT = 0.001
 #: integration schemes of the trajectory simulator (see the module docstring)
 INTEGRATION_SCHEMES: tuple[str, ...] = ("euler", "exact")
 #: fixed cost of one time step of the vectorized loop, in state updates (measured on 2 cores:
@@ -327,7 +330,7 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     return SimResult(theta, q, w, model.moment(w), np.array([k * dt]))
 
 
-def constant_input(model: PitchModel, sign: int, T: float, dt: float = 0.001,
+def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_DT,
                    scheme: str = "euler") -> SimResult:
     """End state of one trajectory from hover under a constant bang input.
 

@@ -6,6 +6,8 @@ import time
 
 from ocp.feedback import LAWS
 from ocp.target import DEFAULT_WRAPS
+from reach.frs import DEFAULT_N_TRAJ
+from reach.recovery import DEFAULT_T_MAX
 from verification.cli_common import (
     add_model_args,
     add_output_args,
@@ -29,7 +31,8 @@ def register(sub) -> None:
                        "time-optimal law (SPEC §3). The law uses the lumped model.")
     add_model_args(p)
     p.add_argument("--T", type=positive_float, default=0.1, help="FRS window [s] (0.1)")
-    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="FRS trajectories")
+    p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
+                   help=f"FRS trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--law", choices=LAWS, default="optimal", help="recovery law (optimal)")
     p.add_argument("--plant", choices=PLANTS, default="per-motor",
                    help="simulated plant: per-motor pitch model (default) or the lumped model "
@@ -38,8 +41,8 @@ def register(sub) -> None:
                    help="thesis law: surface margin in steps (2)")
     p.add_argument("--wraps", type=int_at_least(0), default=DEFAULT_WRAPS,
                    help=f"optimal law: angle wraps 2 pi k, |k| <= wraps ({DEFAULT_WRAPS})")
-    p.add_argument("--t-max", type=positive_float, default=2.0,
-                   help="closed-loop time limit [s] (2)")
+    p.add_argument("--t-max", type=positive_float, default=DEFAULT_T_MAX,
+                   help=f"closed-loop time limit [s] ({DEFAULT_T_MAX:g})")
     add_sampler_args(p)
     add_output_args(p)
     p.set_defaults(func=run)

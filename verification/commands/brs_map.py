@@ -12,6 +12,8 @@ import math
 
 from ocp.feedback import LAWS
 from ocp.target import DEFAULT_WRAPS
+from reach.recovery import DEFAULT_T_MAX
+from reach.simulate import DEFAULT_DT
 from sysid.models import ACTUATOR_SETS
 from sysid.units import PLAUSIBLE_STATE
 from verification.cli_common import (
@@ -61,9 +63,11 @@ def register(sub) -> None:
     p.add_argument("--wraps", type=int_at_least(0), default=None,
                    help=f"optimal law: angle targets 2 pi k, |k| <= wraps ({DEFAULT_WRAPS}; 0 "
                    "for the double integrator, whose x1 is not an angle)")
-    p.add_argument("--dt", type=positive_float, default=0.001, help="thesis law step [s]")
+    p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
+                   help=f"thesis law step [s] ({DEFAULT_DT:g})")
     p.add_argument("--margin", type=nonneg_float, default=2.0, help="thesis law margin [dt]")
-    p.add_argument("--t-max", type=positive_float, default=2.0, help="closed-loop limit [s]")
+    p.add_argument("--t-max", type=positive_float, default=DEFAULT_T_MAX,
+                   help=f"closed-loop limit [s] ({DEFAULT_T_MAX:g})")
     add_output_args(p)
     p.set_defaults(func=run)
 

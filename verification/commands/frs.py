@@ -7,9 +7,9 @@ import time
 
 import numpy as np
 
-from reach.frs import SAMPLERS, SWITCHES, estimate, sample, sample_work
-from reach.geometry import BOUNDARIES
-from reach.simulate import INTEGRATION_SCHEMES, step_count
+from reach.frs import DEFAULT_N_TRAJ, SAMPLERS, SWITCHES, estimate, sample, sample_work
+from reach.geometry import BOUNDARIES, THESIS_ALPHA
+from reach.simulate import DEFAULT_DT, INTEGRATION_SCHEMES, step_count
 from verification import io
 from verification.cli_common import (
     add_model_args,
@@ -56,10 +56,12 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
                    help="switch sampler: switches per trajectory (1)")
     p.add_argument("--boundary", choices=BOUNDARIES, default="hull",
                    help="hull (default) or alpha shape")
-    p.add_argument("--alpha", type=nonneg_float, default=0.001,
-                   help="alpha-shape parameter in rad units (0.001, the thesis'); a large alpha "
+    p.add_argument("--alpha", type=nonneg_float, default=THESIS_ALPHA,
+                   help=f"alpha-shape parameter in rad units ({THESIS_ALPHA:g}, the thesis'); a "
+                   "large alpha "
                    "may split the set or leave end states out (counted and warned in the result)")
-    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (0.001)")
+    p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
+                   help=f"step [s] ({DEFAULT_DT:g})")
     p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
                    help="integration (euler)")
     p.add_argument("--seed", type=int, default=0, help="random seed (0)")
@@ -70,7 +72,8 @@ def register(sub) -> None:
                        description="Monte Carlo FRS of bang-bang inputs from hover (SPEC §2).")
     add_model_args(p, multiple=True)
     p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
-    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
+                   help=f"trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--realizations", type=int_at_least(1), default=1,
                    help="independent sets (seeds seed..seed+R-1); metrics are their means")
     add_sampler_args(p)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from reach.frs import DEFAULT_N_TRAJ
 from reach.frs_sweep import WINDOWS, sweep, sweep_work
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
 from verification import io
@@ -25,7 +26,8 @@ def register(sub) -> None:
                    default=list(ACTUATOR_SETS), help="tau sets (none default updated)")
     p.add_argument("--T", type=positive_float, nargs="+", default=list(WINDOWS),
                    help="windows [s] (0.05 0.1 0.15 0.2)")
-    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
+                   help=f"trajectories ({DEFAULT_N_TRAJ})")
     add_sampler_args(p)
     add_output_args(p)
     p.set_defaults(func=run)

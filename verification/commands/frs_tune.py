@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from reach.frs import DEFAULT_N_TRAJ
 from reach.frs_tuning import NSWITCH_GRID, PC_GRID, tune, tune_work
 from reach.geometry import DEG2
+from reach.simulate import DEFAULT_DT
 from verification import io
 from verification.cli_common import (
     add_model_args,
@@ -25,8 +27,10 @@ def register(sub) -> None:
                        "settings whose extremes converged to the constant-input corners.")
     add_model_args(p)
     p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
-    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (0.001)")
-    p.add_argument("--n-traj", type=int_at_least(3), default=1000, help="trajectories (1000)")
+    p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
+                   help=f"step [s] ({DEFAULT_DT:g})")
+    p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
+                   help=f"trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--realizations", type=int_at_least(2), default=10, help="per setting (10)")
     p.add_argument("--pc", type=probability, nargs="+", default=list(PC_GRID),
                    help="p_c grid (thesis grid)")

@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from reach.simulate import INTEGRATION_SCHEMES, constant_input, simulation_work, step_count
+from reach.simulate import (
+    DEFAULT_DT,
+    INTEGRATION_SCHEMES,
+    constant_input,
+    simulation_work,
+    step_count,
+)
 from verification.cli_common import (
     add_model_args,
     add_output_args,
@@ -21,7 +27,8 @@ def register(sub) -> None:
     p.add_argument("--input", choices=("up", "down"), required=True,
                    help="up: front rotors max, aft min; down: the reverse")
     p.add_argument("--T", type=positive_float, required=True, help="window [s]")
-    p.add_argument("--dt", type=positive_float, default=0.001, help="step [s] (default 0.001)")
+    p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
+                   help=f"step [s] (default {DEFAULT_DT:g})")
     p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
                    help="euler: thesis semi-implicit Euler (default); exact: exact ZOH")
     add_output_args(p, out=False)
