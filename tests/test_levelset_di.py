@@ -287,3 +287,33 @@ def test_min_time_rejects_bad_input():
     _, res = _mt(41, 0.3, T=1.0)
     with pytest.raises(InputError, match="horizon"):
         res.value(2.0)
+
+
+@pytest.mark.parametrize("solver", ["time-dependent", "min-time"])
+@pytest.mark.parametrize("dims", [2, 3])
+def test_work_estimates_bound_the_allocations(solver, dims):
+    """The memory `sfe levelset` checks up front is at least what the solver allocates (the
+    traced peak of its numpy arrays, single process) and within 4x of it, so the limit
+    refuses no run that would fit in a quarter of it."""
+    import tracemalloc
+
+    from reach.levelset import LumpedLagDynamics, estimate_min_time_work, estimate_work
+    from sysid.models import LumpedModel
+
+    if dims == 2:
+        g, dyn = Grid.from_bounds(-3.0, 3.0, 201, ndim=2), DoubleIntegratorDynamics()
+    else:
+        g = Grid.from_bounds([-1.0, -1.5, -1.2], [1.0, 1.5, 1.2], [31, 31, 31])
+        dyn = LumpedLagDynamics(LumpedModel(-1.0, 1.0, 0.1))
+    target, T = Ball((0.0,) * dims, 0.2), 0.3
+    s = SolverSettings(threads=1, chunk_size=2000)   # small slabs: the grid's arrays dominate
+    tracemalloc.start()
+    if solver == "time-dependent":
+        estimate = estimate_work(g, dyn, T, s, save_times=[0.1])[0]
+        solve(g, dyn, target, T, settings=s, save_times=[0.1])
+    else:
+        estimate = estimate_min_time_work(g, dyn, T)[0]
+        solve_min_time(g, dyn, target, T)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak <= estimate <= 4 * peak

@@ -182,7 +182,7 @@ def estimate_min_time_work(grid: Grid, dynamics: Dynamics, horizon: float,
     n_vert = len(dynamics.control_vertices())
     corners = 2 ** d * (4 if grid.size < 2**31 else 8)
     per_vertex = 8 + corners + 8 * 2 ** d + 1 + 8          # dt, corners, weights, valid, hits
-    per_node = n_vert * per_vertex + 8 * (d + 1) + 8 * (3 * d + 14)
+    per_node = n_vert * per_vertex + 8 * (d + 1) + 8 * (4 * d + 20)   # + search, iterates
     return float(grid.size) * per_node, float(grid.size) * iters
 
 

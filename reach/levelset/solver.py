@@ -49,7 +49,7 @@ from reach.levelset.grid import Grid
 from reach.levelset.hamiltonian import DISSIPATIONS
 from reach.levelset.integration import ORDERS, TVD_STAGES, cfl_step
 from reach.levelset.sets import Target
-from reach.levelset.stages import Extremes, Job, Stages, diff_extremes
+from reach.levelset.stages import Extremes, Job, Stages, chunks, diff_extremes
 from reach.levelset.workers import Workers, shared_copy
 from sysid.errors import InputError
 
@@ -57,9 +57,10 @@ MODES: tuple[str, ...] = ("brs", "frs")
 """Backward (``"brs"``) or forward (``"frs"``) reachable set."""
 DTYPES: tuple[str, ...] = ("float64", "float32")
 """Working precisions of :class:`SolverSettings`."""
-#: scratch arrays per slab node and axis (WENO5 buffers, padded copies, LF terms), an upper
-#: bound used by :func:`estimate_work`
-_SCRATCH_PER_SLAB_NODE = 40
+#: scratch arrays per slab node and axis (WENO5 buffers shared by the axes, padded copies, LF
+#: terms) for :func:`estimate_work`: 17 measured with tracemalloc (N = 401, slabs of 2k-64k
+#: nodes), 24 for a margin
+_SCRATCH_PER_SLAB_NODE = 24
 
 
 @dataclass(frozen=True)
@@ -290,7 +291,10 @@ def estimate_work(grid: Grid, dynamics: Dynamics, T: float,
     n_bufs = max(2, len(TVD_STAGES[settings.time_order])) + 1   # + the initial array
     per_node = item * (n_bufs + 2 * grid.ndim) + 8 * (len(times) + 4)
     n_workers = settings.threads or min(os.cpu_count() or 1, 8)
-    scratch = _SCRATCH_PER_SLAB_NODE * grid.ndim * item * settings.chunk_size * n_workers
+    full = tuple(slice(0, n) for n in grid.shape)
+    slab = max(math.prod(c.stop - c.start for c in chunk)         # >= MIN_ROWS rows each
+               for chunk in chunks(full, settings.chunk_size, n_workers))
+    scratch = _SCRATCH_PER_SLAB_NODE * grid.ndim * item * slab * n_workers
     return nodes * per_node + scratch, n_steps * max(nodes, float(settings.chunk_size))
 
 
