@@ -102,7 +102,8 @@ def run(args) -> dict:
                            "margins_dt": list(cfg["margin"]), "target_box": "|x1|,|x2| < dt",
                            "t_max_s": t_max, "bounds": [-1.0, 1.0]}}
     if args.out:
-        write_report(Path(args.out), result, maps, args)
+        with io.staged(args.out) as d:
+            write_report(d, result, maps, args)
     return result
 
 
