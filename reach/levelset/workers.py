@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import mmap
 import multiprocessing
+import signal
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -25,7 +26,10 @@ def shared_copy(a: np.ndarray) -> np.ndarray:
 
 
 def _serve(conn, stages: Stages, j: int) -> None:
-    """Forked worker: band ``j`` of every stage it is sent, until sent ``None``."""
+    """Forked worker: band ``j`` of every stage it is sent, until sent ``None``.
+
+    Ctrl-C is left to the parent, which stops the workers (no traceback from a child)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
         msg = conn.recv()
         if msg is None:
