@@ -22,8 +22,17 @@ def test_levelset_json_and_outputs(capsys, tmp_path):
     assert code == 0
     assert set(d) >= {"area", "area_true", "area_error_pct", "underestimate_pct", "wall_s",
                       "n_steps"}
-    assert 0 < d["area"] < d["area_true"] and d["n_steps"] > 0
-    assert d["underestimate_pct"] <= d["area_error_pct"] <= 100
+    assert d["area"] > 0 and d["n_steps"] > 0
+    assert d["underestimate_pct"] <= d["area_error_pct"]
+    # the exact set of the disk, clipped to the domain as the command does: the estimate is
+    # within a one-cell band (h = 0.1) of it, whichever side it errs on
+    from shapely.geometry import box
+
+    from verification.references import disk_reachable_set
+
+    exact = disk_reachable_set("brs", 1.0, 0.2).intersection(box(-3, -3, 3, 3))
+    assert d["area_true"] == pytest.approx(exact.area, rel=1e-12)
+    assert d["area_error_pct"] <= exact.length * 0.1 / exact.area * 100
     npz = list(tmp_path.glob("*.npz"))
     assert len(npz) == 1 and list(tmp_path.glob("*.png"))
     z = np.load(npz[0])
