@@ -25,7 +25,6 @@ from reach.grid_brs import exact_map, grid_axes, law_map, map_work
 from sysid.models import DoubleIntegrator
 from verification import io
 from verification.cli_common import check_work, positive_float, progress
-from verification.references import brs_mask, misclassified
 
 NAME = "brs-grid"
 HELP = "grid BRS (thesis law, exact law) vs the double-integrator closed form"
@@ -47,6 +46,8 @@ def plan(args) -> dict:
 
 
 def _row(law, spacing, dt, margin, tmap, tb_masks):
+    from verification.references import misclassified
+
     by_t, wrong, total = {}, 0, 0
     for T, ref in tb_masks.items():
         w, n, _ = misclassified(tmap.brs(T), ref)
@@ -72,6 +73,8 @@ def _check_size(args, cfg, di, t_max) -> None:
 
 
 def run(args) -> dict:
+    from verification.references import brs_mask  # shapely: only when the experiment runs
+
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
     D = args.domain
