@@ -12,14 +12,16 @@ pulses. Around the flight, :attr:`SynthConfig.ground` chooses what the log holds
 
 ``landing_s > 0`` appends a landing: at touchdown the ground stops the rotation (``q`` decays
 with a ringing of the frame that the rotors do not cause, and the accelerometer spikes), the
-rotors ramp to idle, and the vehicle rests for ``ground_s``. Only the flight obeys the model;
-ground, take-off and landing samples are what a fit must exclude.
+rotors ramp to idle while the rate loop answers the ringing (``Uq = -LANDING_RATE_GAIN q``, so
+the rotors are excited but do not cause the motion), and the vehicle rests for ``ground_s``.
+Only the flight obeys the model; ground, take-off and landing samples are what a fit must
+exclude.
 
 Measurement model: gyro ``q_meas = q + bias + white noise`` [deg/s], rotor speeds
 ``w_meas = w + white noise`` [eRPM], commands exact, throttle ``hover_throttle`` times the
-collective command over its hover value (0 at idle), specific force ``az = (mean w / mean
-hover)^2`` [g] in flight (thrust grows with the square of the speed; 1 g on the ground) with
-white noise. An optional white disturbance moment (per step, std ``disturbance_Nm``) enters
+collective command over its hover value (0 at idle), specific force ``az = mean(w^2) /
+mean(hover^2)`` [g] in flight (thrust grows with the square of the speed; 1 g on the ground)
+with white noise. An optional white disturbance moment (per step, std ``disturbance_Nm``) enters
 ``q`` by superposition: the pitch dynamics are linear in ``q`` and the moment depends only on
 the rotor speeds, so ``q = q_sim + cumsum(d) dt / I_yy`` is the exact response to the
 disturbance without a second simulator. The flight part depends only on the seed, whatever
@@ -48,6 +50,8 @@ CSV_COLUMNS: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4", "cmd1", "cm
                                 "cmd4", "throttle", "ax", "ay", "az", "armed")
 GROUNDS: tuple[str, ...] = ("stand", "idle")
 ACC_1G = 2048          # accelerometer counts per g in the blackbox files written here
+#: rate-loop answer to the landing's ringing, Uq per pitch rate [eRPM per rad/s]
+LANDING_RATE_GAIN = 200.0
 
 
 @dataclass(frozen=True)
@@ -338,20 +342,23 @@ def synthesize(model: PitchModel, seeds: list[int] | int = 0,
     parts_w.append(w_fly)
     parts_q.append(q_fly)
     parts_air.append(np.ones(k_fly + 1, dtype=bool))
-    parts_acc.append((w_fly.mean(axis=2) / coll_hover) ** 2)
+    parts_acc.append((w_fly ** 2).mean(axis=2) / float((hover ** 2).mean()))
     if k_post:
         k_land = int(round(cfg.landing_s / cfg.dt))
         tt = np.arange(1, k_post + 1) * cfg.dt
-        frac = np.minimum(1.0, tt / cfg.landing_s)[:, None, None]
-        post_c = c_fly[-1][None] + frac * (idle - c_fly[-1][None])
-        parts_c.append(post_c)
-        parts_w.append(_lag(post_c, model, cfg.dt, w_fly[-1]))
         # the ground stops the rotation; the frame rings (not caused by the rotors)
         ring = np.stack([r.uniform(4.0, 8.0) * r.choice([-1.0, 1.0]) for r in extra])
         q_post = (q_fly[-1][None] * np.exp(-tt / 0.02)[:, None]
                   + ring[None] * np.exp(-tt / 0.06)[:, None]
                   * np.sin(2 * np.pi * 12.0 * tt)[:, None])
         q_post[k_land:] = 0.0
+        frac = np.minimum(1.0, tt / cfg.landing_s)[:, None, None]
+        # throttle down to idle, while the rate loop answers the ringing: the rotors are excited
+        # but the motion is the ground's
+        react = -LANDING_RATE_GAIN * q_post[:, :, None] * UQ_SIGNS[None, None, :] / 4.0
+        post_c = np.clip(c_fly[-1][None] + frac * (idle - c_fly[-1][None]) + react, lo, hi)
+        parts_c.append(post_c)
+        parts_w.append(_lag(post_c, model, cfg.dt, w_fly[-1]))
         parts_q.append(q_post)
         parts_air.append(np.zeros(k_post, dtype=bool))
         parts_acc.append(np.broadcast_to(1.0 + 4.0 * np.exp(-tt / 0.02)[:, None], (k_post, n)))

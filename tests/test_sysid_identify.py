@@ -28,10 +28,10 @@ def _bfl(tmp_path, name, model, cfg, **kw):
 def test_phases_and_corrupt_frames_do_not_move_the_fit(tmp_path):
     """The same flight with a ground phase, a take-off ramp, a landing impact and 1% corrupt
     frames gives the clean log's coefficients within 3 (Newey-West) std."""
-    clean = _bfl(tmp_path, "clean.bfl", MODEL, SynthConfig(duration_s=30.0))
+    clean = _bfl(tmp_path, "clean.bfl", MODEL, SynthConfig(duration_s=20.0, dt=0.002))
     dirty = _bfl(tmp_path, "dirty.bfl", MODEL,
-                 SynthConfig(duration_s=30.0, ground="idle", ground_s=3.0, landing_s=1.0),
-                 corrupt_frac=0.01)
+                 SynthConfig(duration_s=20.0, dt=0.002, ground="idle", ground_s=3.0,
+                             landing_s=1.0), corrupt_frac=0.01)
     _, rc = fit_log(clean, MODEL.I_yy)
     _, rd = fit_log(dirty, MODEL.I_yy)
     frames = rd.summary["log"]["frames"]
@@ -47,7 +47,9 @@ def test_phases_and_corrupt_frames_do_not_move_the_fit(tmp_path):
 def test_landing_is_excluded_not_fitted(tmp_path):
     """Every sample the fit uses lies in the simulated flight, none on the ground or in the
     landing (the truth is known for the synthetic log)."""
-    cfg = SynthConfig(duration_s=20.0, ground="idle", ground_s=2.0, landing_s=1.0)
+    # 17 s: the flight holds a block of throttle pulses (12-16 s), the accelerometer's evidence
+    # of flight
+    cfg = SynthConfig(duration_s=17.0, dt=0.002, ground="idle", ground_s=2.0, landing_s=1.0)
     syn = synthesize(MODEL, 7, cfg)
     p = tmp_path / "l.bfl"
     p.write_bytes(syn.blackbox_bytes(0))
@@ -63,7 +65,8 @@ def test_lag_without_speed_channels_inside_interval(tmp_path):
     """A synthetic log with rotor lag 0.03 s and only motor commands: tau from the gyro, with
     0.03 s inside its 95% profile-likelihood interval."""
     model = replace(MODEL, tau_s=(0.03,) * 4, actuator="custom")
-    p = _bfl(tmp_path, "lag.bfl", model, SynthConfig(duration_s=30.0, ground="idle",
+    # logged at 1 kHz and fitted at 500 Hz: the commands' hold between log samples matters
+    p = _bfl(tmp_path, "lag.bfl", model, SynthConfig(duration_s=20.0, ground="idle",
                                                      landing_s=1.0), speeds=False)
     m, rep = fit_log(p, MODEL.I_yy)
     lo, hi = rep.lag.interval_s
@@ -75,7 +78,7 @@ def test_lag_without_speed_channels_inside_interval(tmp_path):
 def test_per_unit_model_gives_the_same_sets(tmp_path, capsys):
     """Reachable sets depend on M / I_yy only: the per-unit model's FRS equals the FRS of the
     model fitted with the inertia."""
-    p = _bfl(tmp_path, "u.bfl", MODEL, SynthConfig(duration_s=15.0))
+    p = _bfl(tmp_path, "u.bfl", MODEL, SynthConfig(duration_s=10.0, dt=0.002))
     areas = []
     for tag, inertia in (("unit", []), ("given", ["--inertia", "0.000916"])):
         f = tmp_path / f"{tag}.toml"
