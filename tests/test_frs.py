@@ -29,13 +29,17 @@ def test_extremes_equal_constant_input_corners(name, actuator):
     for smp, kw in (("switch", {}), ("thesis", {"p_c": 0.5, "n_switch": 100})):
         _, mt = estimate(sample(m, 0.1, 1000, sampler=smp, **kw))
         got = np.array([mt.theta_min, mt.theta_max, mt.q_min, mt.q_max])
-        np.testing.assert_allclose(got, corners, rtol=0.005)
+        # both samplers draw the constant inputs (switch: columns 0 and 1; thesis: a
+        # trajectory never flips with probability p_c), and those end at the extremes
+        np.testing.assert_allclose(got, corners, rtol=1e-12)
 
 
 @pytest.mark.parametrize("name", CONFIG_NAMES)
 def test_no_lag_area_matches_thesis_table(name):
     _, mt = estimate(sample(load_model(name, "none"), 0.1, 1000))
-    assert mt.area_rad2_s == pytest.approx(AREA_XII[name], rel=0.03)
+    # the thesis' areas come from its own random sample and hull; ours resolves the boundary
+    # with one-switch inputs. Same set, different samples: 1 % (Euler's shear keeps areas)
+    assert mt.area_rad2_s == pytest.approx(AREA_XII[name], rel=0.01)
     assert mt.area_deg2_s == pytest.approx(mt.area_rad2_s * (180 / np.pi) ** 2)
 
 
@@ -44,6 +48,8 @@ def test_switch_sampler_area_converges(name):
     m = load_model(name, "default")
     a1 = estimate(sample(m, 0.1, 1000))[1].area_rad2_s
     a2 = estimate(sample(m, 0.1, 2000, seed=1))[1].area_rad2_s
+    # stratified switch times resolve the boundary to a spacing ~ 1/n; the hull's chords then
+    # miss a relative area of order (1/n)^2 x curvature: well below 0.2 % at n = 1000
     assert abs(a2 / a1 - 1) < 0.002
 
 
