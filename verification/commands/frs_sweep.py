@@ -34,8 +34,10 @@ def register(sub) -> None:
 
 
 def _cell(v):
-    """A CSV cell: lists joined by spaces (numbers to 4 digits)."""
+    """A CSV cell: numbers of a list joined by spaces (4 digits), sentences by "; "."""
     if isinstance(v, list):
+        if all(isinstance(x, str) for x in v):
+            return "; ".join(v)
         return " ".join(f"{x:.4g}" if isinstance(x, float) else str(x) for x in v)
     return v
 
