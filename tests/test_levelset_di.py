@@ -308,9 +308,9 @@ def test_work_estimates_bound_the_allocations(solver, dims):
     target, T = Ball((0.0,) * dims, 0.2), 0.3
     s = SolverSettings(threads=1, chunk_size=2000)   # small slabs: the grid's arrays dominate
     tracemalloc.start()
-    if solver == "time-dependent":
-        estimate = estimate_work(g, dyn, T, s, save_times=[0.1])[0]
-        solve(g, dyn, target, T, settings=s, save_times=[0.1])
+    if solver == "time-dependent":            # a few steps: the arrays do not depend on T
+        estimate = estimate_work(g, dyn, 0.02, s, save_times=[0.01])[0]
+        solve(g, dyn, target, 0.02, settings=s, save_times=[0.01])
     else:
         estimate = estimate_min_time_work(g, dyn, T)[0]
         solve_min_time(g, dyn, target, T)
