@@ -51,8 +51,8 @@ def boundary(points: np.ndarray, method: str = "hull", alpha: float = THESIS_ALP
     Raises
     ------
     InputError
-        For bad arguments, and for an alpha shape without area (``alpha`` too large for the
-        point spacing).
+        For bad arguments, and for a region without area: an alpha shape with ``alpha`` too
+        large for the point spacing, or end states on a line.
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3:
@@ -62,20 +62,36 @@ def boundary(points: np.ndarray, method: str = "hull", alpha: float = THESIS_ALP
     if method == "hull":
         from shapely.geometry import MultiPoint
 
-        return MultiPoint(pts).convex_hull
-    if method == "alpha":
+        region = MultiPoint(pts).convex_hull
+    elif method == "alpha":
         if not (np.isfinite(alpha) and alpha >= 0):
             raise InputError(f"alpha = {alpha!r} is invalid: must be a finite number >= 0")
         import alphashape  # slow to import (~0.3 s): only when an alpha shape is asked for
 
         with warnings.catch_warnings():   # alphashape's own use of numpy.matrix
             warnings.simplefilter("ignore", PendingDeprecationWarning)
-            region = alphashape.alphashape(pts, float(alpha))
-        if region.is_empty or region.area <= 0:
-            raise InputError(f"alpha = {alpha:g} gives an alpha shape without area (every "
-                             "triangle of the end states is rejected): choose a smaller alpha")
-        return region
-    raise InputError(f"boundary = {method!r} is invalid: choose one of {', '.join(BOUNDARIES)}")
+            region = _polygons(alphashape.alphashape(pts, float(alpha)))
+    else:
+        raise InputError(f"boundary = {method!r} is invalid: choose one of "
+                         f"{', '.join(BOUNDARIES)}")
+    if region.is_empty or region.area <= 0:
+        raise InputError(
+            f"alpha = {alpha:g} gives an alpha shape without area (every triangle of the end "
+            "states is rejected): choose a smaller alpha" if method == "alpha" else
+            f"the {pts.shape[0]} end states span no area (they lie on a line): sample more "
+            "trajectories or a longer window")
+    return region
+
+
+def _polygons(geom: BaseGeometry) -> BaseGeometry:
+    """The polygonal part of a geometry (an alpha shape may add lines and points of no area)."""
+    import shapely
+    from shapely.geometry import MultiPolygon, Polygon
+
+    if isinstance(geom, (Polygon, MultiPolygon)):
+        return geom
+    parts = [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and g.area > 0]
+    return parts[0] if len(parts) == 1 else MultiPolygon(parts)
 
 
 @dataclass(frozen=True)

@@ -90,3 +90,13 @@ def test_model_types():
         simulate(DoubleIntegrator(), np.ones((10, 2)), 0.001)
     with pytest.raises(InputError, match="overflows"):
         sample(load_model("neutral"), 1e308, 10)
+
+
+def test_end_states_on_a_line_have_no_region(capsys):
+    from verification.cli import main
+
+    # one step, three trajectories: constant up, constant down, and a switch at step 0 or 1,
+    # which is one of the two: two distinct end states, no area
+    code = main(["frs", "--model", "neutral", "--T", "0.001", "--n-traj", "3"])
+    err = capsys.readouterr().err
+    assert code == 2 and "span no area" in err and len(err.strip().splitlines()) == 1
