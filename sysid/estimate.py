@@ -177,15 +177,20 @@ def thrust_regressors(w: np.ndarray) -> np.ndarray:
 
 
 def regressors(prep: Prepared, structure: str, segs: list[tuple[int, int]]) -> np.ndarray:
-    """Regressors of ``structure`` (:data:`STRUCTURES`) on the samples of ``segs``, (N, 3)."""
+    """Regressors of ``structure`` (:data:`STRUCTURES`) on the samples of ``segs``, (N, 3).
+
+    The measured ``q'`` is a central difference, ``(q[k+1] - q[k-1]) / (2 dt)``, which is the
+    mean of the true ``q'`` over ``[t[k-1], t[k+1]]``; the regressors get the same window (its
+    trapezoid rule, weights 1/4, 1/2, 1/4), so that the fit is not attenuated by the
+    difference's smoothing (an error of ``(2 pi f dt)^2 / 6`` at frequency ``f`` otherwise).
+    """
     if structure not in STRUCTURES:
         raise InputError(f"structure = {structure!r} is invalid: choose one of "
                          f"{', '.join(STRUCTURES)}")
-    if structure == "linear":
-        (uq,) = concat(segs, prep.uq)
-        return moment_regressors(uq)
-    (w,) = concat(segs, prep.w)
-    return thrust_regressors(w)
+    A = moment_regressors(prep.uq) if structure == "linear" else thrust_regressors(prep.w)
+    A[1:-1] = 0.25 * A[:-2] + 0.5 * A[1:-1] + 0.25 * A[2:]
+    (out,) = concat(segs, A)
+    return out
 
 
 @dataclass(frozen=True)

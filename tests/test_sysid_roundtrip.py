@@ -46,8 +46,8 @@ def test_coefficients_recovered(fits):
 
 @pytest.mark.xfail(strict=True, reason="known: with the excitation samples chosen over the whole "
                    "flight (short segments), the Newey-West std understates the scatter of M1 "
-                   "by about 1.55x and M1, M2 carry a -0.14% bias (about -0.5 std per fit), so "
-                   "chi^2(M1) = 54 exceeds the 99.9% quantile 45.3 (docs/sysid.md)")
+                   "by about 1.57x and M1, M2 carry a -0.1% bias (about -0.35 std per fit), so "
+                   "chi^2(M1) = 51 exceeds the 99.9% quantile 45.3 (docs/sysid.md)")
 def test_reported_std_matches_scatter(fits):
     """The reported (Newey-West) std agrees with the scatter of 20 independent fits.
 
