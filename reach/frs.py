@@ -240,7 +240,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
         Step [s].
     scheme : {"euler", "exact"}
     seed : int
-        Seed of the numpy Generator.
+        Seed (>= 0) of the numpy Generator.
     p_c, n_switch : float
         Thesis sampler settings (SPEC §2).
     switches : {1, 2}
@@ -254,6 +254,8 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     (200, 2)
     """
     _check_model(model, "sample")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)

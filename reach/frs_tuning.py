@@ -91,6 +91,8 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DE
     """
     if realizations < 1:
         raise InputError(f"realizations = {realizations!r} is invalid: need at least 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
     k = n_steps(T, dt)
     pcs, nss = list(pc_grid), list(nswitch_grid)
     for pc in pcs:                     # fail before the long loop, not in its middle

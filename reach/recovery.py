@@ -161,9 +161,10 @@ def recovery_work(n: int, dt: float, t_max: float, law: Law | None = None,
     mem = n * BYTES_PER_TRAJECTORY
     steps = k * (n + STEP_OVERHEAD)
     if law is not None and hasattr(law, "plan"):
-        plans = math.ceil(k / max(1.0, round(getattr(law, "replan", dt) / dt)))
-        steps += plans * min_time_work(n, getattr(law, "wraps", 0))
         mem += n * MIN_TIME_BYTES
+        if math.isfinite(k):                    # (else steps is already inf)
+            plans = math.ceil(k / max(1.0, round(getattr(law, "replan", dt) / dt)))
+            steps += plans * min_time_work(n, getattr(law, "wraps", 0))
     return mem, steps
 
 

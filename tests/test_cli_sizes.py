@@ -33,6 +33,8 @@ CASES = [
     (["brs-map", "--model", "neutral", "--a", "1e308"], "bang accelerations"),
     (["brs-map", "--model", "neutral", "--q", "-20000", "20000"], "plausible range"),
     (["brs-map", "--model", "double-integrator", "--a", "1"], "--a"),
+    (["brs", "--model", "neutral", "--t-max", "1e308"], "--max-steps"),
+    (["frs", "--model", "neutral", "--seed", "-1"], "--seed"),
 ]
 
 

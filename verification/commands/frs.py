@@ -64,7 +64,7 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
                    help=f"step [s] ({DEFAULT_DT:g})")
     p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
                    help="integration (euler)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
 
 
 def register(sub) -> None:

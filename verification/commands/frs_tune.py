@@ -38,7 +38,7 @@ def register(sub) -> None:
                    help="N_switch grid [%%] (thesis grid)")
     p.add_argument("--tol", type=positive_float, default=0.01,
                    help="relative tolerance of converged extremes (0.01)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
     add_output_args(p)
     p.set_defaults(func=run)
 
