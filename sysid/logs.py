@@ -40,6 +40,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
@@ -415,18 +416,22 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     cols = [index[n] for n in wanted]
     rows: list = []
     error = None
+    pick = itemgetter(*cols)
     try:
         for fr in parser.frames():
-            rows.append([fr.data[i] for i in cols])
+            rows.append(pick(fr.data))
     except Exception as exc:  # a frame cut by the end of the file, or garbage bytes
         error = f"{type(exc).__name__}: {exc}"
     if len(rows) < 10:
         why = f" ({error})" if error else ""
         raise LogError(f"{src}: log {log_index} has only {len(rows)} decodable frames "
                        f"(truncated or corrupt file){why}")
+    n_fast = len(wanted) - len(flags)
     try:
-        # slow fields are '' until the first slow frame
-        data = np.array([[np.nan if v == "" else v for v in row] for row in rows], dtype=float)
+        data = np.array([r[:n_fast] for r in rows], dtype=float)
+        if flags:   # slow fields are '' until the first slow frame
+            slow = np.array([np.nan if r[-1] == "" else r[-1] for r in rows], dtype=float)
+            data = np.column_stack([data, slow])
     except (TypeError, ValueError):
         raise LogError(f"{src}: non-numeric values in frame data (corrupt file)") from None
     data, frames = _clean_frames(data, wanted)
