@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
@@ -55,3 +56,22 @@ def test_malformed_model_file(capsys, tmp_path):
                  "hover_eRPM = [1000, 1000, 1000, 1000]\n")
     code, _, err = run(capsys, "simulate", "--model", str(p), "--input", "up", "--T", "0.1")
     assert code == 2 and "I_yy" in err and len(err.strip().splitlines()) == 1
+
+
+def test_models_list_the_lag_sets_only(capsys):
+    code, out, _ = run(capsys, "models", "--actuator", "updated", "--json")
+    d = json.loads(out)
+    assert code == 0 and {m["actuator"] for m in d["models"]} == {"updated"}
+    assert exit_code(["models", "--actuator", "none"]) == 2      # no tau to list
+
+
+def test_simulate_exact_scheme_is_the_parabola_without_lag(capsys):
+    # constant pitch-up without lag: theta = u_hi T^2 / 2 exactly, at any step (1e-9: round-off)
+    from sysid.models import load_model
+
+    m = load_model("forward", "none")
+    code, out, _ = run(capsys, "simulate", "--model", "forward", "--actuator", "none", "--input",
+                       "up", "--T", "0.1", "--dt", "0.02", "--scheme", "exact", "--json")
+    d = json.loads(out)
+    assert code == 0 and d["theta_deg"] == pytest.approx(
+        float(np.degrees(0.5 * m.u_hi * 0.1**2)), rel=1e-9)
