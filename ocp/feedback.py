@@ -136,6 +136,10 @@ class ExactLaw:
     an O(sqrt(dt)) correction; switching early keeps it on the safe side of the switching
     surface, where it slides along the surface and loses only O(dt) (measured on the double
     integrator: worst grid error 33 dt with mid-step switching, 2.5 dt with early switching).
+    On the lumped lag model the loss is not O(dt): a switch taken up to a step early leaves the
+    acceleration off the optimal arc and the correction costs a fractional power of dt
+    (measured on 12 random states of neutral, arrival within 20 ms of hover: worst lateness
+    43, 30, 22 ms at dt = 4, 1, 0.5 ms; ``tests/test_ocp_closed_loop.py``).
     :meth:`plan` returns the full arc schedule, which :func:`reach.recovery.return_times`
     follows between re-plans.
 
