@@ -162,13 +162,16 @@ def run(args) -> None:
         with io.staged(args.out) as d:
             stem = io.safe_name(f"brs_map_{name}_{args.law}")
             io.write_npz(d / f"{stem}.npz", x1=tmap.x1, x2=tmap.x2, time=tmap.time,
-                         target_k=tmap.target_k,
-                         axes=np.array(result["axes"]), params=io.dumps(result))
+                         target_k=tmap.target_k, axes=np.array(result["axes"]),
+                         layout=np.array("time[i, j] and target_k[i, j] at (x1[i], x2[j])"),
+                         params=io.dumps(result))
             io.write_json(d / f"{stem}.json", result)
             io.write_figure(d / f"{stem}.png", return_time_map_figure(
                 [(f"{name}: {tmap.method}", tmap)], horizons, deg=not di))
     text = ", ".join(f"BRS({r['T_s']:g}) area {r['area']:.4g}"
                      + (" (lower bound: reaches the map's edge)" if r["reaches_edge"] else "")
                      for r in areas)
+    targets = ", ".join(f"{n} to {deg} deg" for deg, n in result["targets_deg"].items())
     emit(args, result, f"{name} {args.law}: {text}; {result['n_unrecovered']} grid states not "
-         f"recovered (domain area {tmap.domain_area:.4g} {result['area_unit']})")
+         f"recovered (domain area {tmap.domain_area:.4g} {result['area_unit']}); returned "
+         f"{targets or 'none'}")
