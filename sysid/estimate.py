@@ -636,7 +636,7 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
     model = PitchModel(name=name, I_yy=prep.config.inertia, M0=c["M0"], M1=c["M1"], M2=c["M2"],
                        hover_eRPM=hover, tau_s=None if tau_s is None else tuple(tau_s),
                        rotor_min_eRPM=lo, rotor_max_eRPM=hi, covariance=cov,
-                       actuator="file" if tau_s is not None else "none")
+                       actuator="custom" if tau_s is not None else "none")
     return model, info
 
 

@@ -60,6 +60,24 @@ def test_erpm_fields_read_as_rotor_speeds(tmp_path):
     assert motor.input == "motor" and motor.cmd is None and motor.w == pytest.approx(log.cmd)
 
 
+def test_betaflight_4_field_set(tmp_path):
+    """A 4.x field set (setpoint, axisF, debug beside the usual fields, no accelerometer, no
+    throttle) reads the same gyro and rotor fields; absent channels are None."""
+    rng = np.random.default_rng(3)
+    f = _fields(rng=rng)
+    for k in ("rcCommand[3]", "accSmooth[0]", "accSmooth[1]", "accSmooth[2]"):
+        del f[k]
+    for i in range(4):
+        f[f"setpoint[{i}]"] = rng.integers(-500, 500, N)
+        f[f"debug[{i}]"] = rng.integers(-2000, 2000, N)
+    for i in range(3):
+        f[f"axisF[{i}]"] = rng.integers(-100, 100, N)
+    log = read_blackbox(_write(tmp_path / "bf4.bfl", f))
+    assert log.input == "rpm" and log.throttle is None and log.acc is None
+    assert log.w[:, 3] == pytest.approx(f["eRPM[3]"])
+    assert log.r == pytest.approx(-np.radians(f["gyroADC[2]"]))
+
+
 def test_throttle_wrap_is_corrected_not_dropped(tmp_path):
     """A throttle below minthrottle is stored as a negative difference in an unsigned field;
     orangebox decodes it as 2^32 + x. The reader gives x back and keeps the frame."""
