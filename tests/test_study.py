@@ -9,6 +9,7 @@ from html.parser import HTMLParser
 import matplotlib.image as mpimg
 import pytest
 
+from ocp.target import DEFAULT_WRAPS
 from verification.cli import main
 
 SMALL = """
@@ -75,7 +76,12 @@ def test_study_outputs(small_study):
     assert len(s["frs"]) == 4 and all(set(r) == keys for r in s["frs"])
     for part in ("windows", "tuning", "brs", "brs_maps", "ocp", "verification"):
         assert s[part]
-    assert {r["law"] for r in s["brs"]} == {"thesis", "optimal"}
+    # thesis law, exact law without flips, exact law with the default flips, per model
+    assert {(r["law"], r["wraps"]) for r in s["brs"]} == {("thesis", None), ("optimal", 0),
+                                                          ("optimal", DEFAULT_WRAPS)}
+    effects = {(e["model"], e["effect"]) for e in s["brs_effects"]}
+    assert effects == {(m, e) for m in ("neutral", "forward")
+                       for e in ("exact law", "angle flips")}
     for name in ("frs", "windows", "tuning_best", "brs_return_times", "ocp_rows"):
         assert (out / "tables" / f"{name}.csv").read_text().count("\n") >= 2
     check_html(out / "report.html")
@@ -133,3 +139,77 @@ def test_default_study_renders_in_chromium(tmp_path):
                    capture_output=True)
     img = mpimg.imread(shot)
     assert img.shape[0] >= 1000 and img.std() > 0.01     # something was drawn
+
+
+CUSTOM = """
+[study]
+models = ["{model}"]
+actuators = ["none", "updated"]
+T = 0.08
+windows = [0.04, 0.08]
+dt = 0.002
+n_traj = 200
+tune_pc = [0.1, 0.5]
+tune_nswitch = [100.0]
+tune_realizations = 2
+tune_n_traj = 100
+brs_n_traj = 20
+seed = 3
+parts = ["frs", "windows", "tuning", "brs", "brs_maps"]
+"""
+
+
+def _custom_model(tmp_path):
+    from importlib import resources
+
+    text = resources.files("sysid").joinpath("data/configs/aft.toml").read_text()
+    text = text.replace('name = "aft"', 'name = "my-quad"').replace("I_yy = 0.00112",
+                                                                      "I_yy = 0.0013")
+    path = tmp_path / "my-quad.toml"
+    path.write_text(text)
+    return path
+
+
+def _section(md: str, title: str) -> str:
+    start = md.index(f"## {title}")
+    nxt = md.find("\n## ", start + 1)
+    return md[start:nxt if nxt > 0 else None]
+
+
+def test_study_text_follows_the_run(tmp_path):
+    """Another model, actuator set, window, dt and seed: the text says what the run did."""
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(CUSTOM.format(model=_custom_model(tmp_path)))
+    out = tmp_path / "out"
+    assert main(["study", "--out", str(out), "--config", str(cfg), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    md = (out / "report.md").read_text()
+    assert set(s) >= {"frs", "windows", "tuning", "brs", "brs_maps"}
+    assert "ocp" not in s and "## Optimal control" not in md
+    # settings as run: dt, T, seed, actuator set, model name
+    assert "dt = 0.002 s" in md and "dt = 0.001" not in md and "1 ms" not in md
+    assert "T = 0.08 s" in md and "seed 3" in md
+    assert {r["model"] for r in s["frs"]} == {"my-quad"}
+    for title in ("MC-parameter tuning", "Return times", "Grid BRS maps"):
+        sec = _section(md, title)
+        assert "updated actuator set" in sec and "default actuator" not in sec
+    # the Table XII comparison needs the thesis' model, T and dt: none of them here
+    assert s["frs_vs_thesis"] == [] and "Table XII" not in md
+    # numbers in the text are the summary's
+    frs = _section(md, "FRS per configuration")
+    for r in s["frs"]:
+        assert f"{r['area_rad2_s']:.4g}" in frs
+    brs = _section(md, "Return times")
+    for r in s["brs"]:
+        if r["max_s"] is not None:
+            assert f"{r['max_s']:.3f}" in brs
+    for e in s["brs_effects"]:
+        assert f"{e['median_change_s']:+.4f} s ({e['median_change_pct']:+.1f} %)" in brs
+        assert f"{e['n_faster']} faster, {e['n_slower']} slower" in brs
+    maps = _section(md, "Grid BRS maps")
+    edge = [r for r in s["brs_maps"] if r["exact_reaches_edge"] or r["thesis_reaches_edge"]]
+    assert (f"{len(edge)} of {len(s['brs_maps'])} rows" in maps if edge
+            else "No BRS(T) reaches the edge" in maps)
+    tun = _section(md, "MC-parameter tuning")
+    for b in s["tuning"]:
+        assert f"{b['model']} {b['converged_settings']}/{b['settings']}" in tun

@@ -38,7 +38,7 @@ def run(args) -> None:
         if not quiet:
             sys.stderr.write(f"sfe study: {msg}\n")
 
-    summary = run_study(Path(args.out), cfg, lambda it, **kw: progress(it, args, **kw), log)
+    summary = run_study(args.out, cfg, lambda it, **kw: progress(it, args, **kw), log)
     summary["wall_s"] = time.perf_counter() - t0
     out = Path(args.out)
     emit(args, summary, f"wrote {out / 'report.html'}, {out / 'report.md'}, "

@@ -44,6 +44,8 @@ def run_staged(mod, args) -> dict:
     The experiment sees the staging directory as ``args.out`` and the final directory as
     ``args.final_out``; paths in its result are given under the final directory.
     """
+    if hasattr(mod, "check"):               # refuse oversized work before touching --out
+        mod.check(args)
     out = args.out if args.out is not None else getattr(args, "all_default_out", None)
     if out is None:
         return mod.run(args)

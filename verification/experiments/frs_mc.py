@@ -47,15 +47,25 @@ def plan(args) -> dict:
     return {"n_traj": N_TRAJ, "T": WINDOWS, "dt": STEPS, "realizations": args.realizations}
 
 
-def run(args) -> dict:
-    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``."""
+SAMPLERS = (("thesis", "euler"), ("switch", "exact"))
+
+
+def check(args) -> list[tuple]:
+    """The runs of the plan as (sampler, scheme, n_traj, T, dt), after checking their size
+    against the work limits (``sfe verify`` calls it before it stages any output)."""
     cfg = plan(args)
-    samplers = (("thesis", "euler"), ("switch", "exact"))
-    combos = [(s, sch, n, T, dt) for s, sch in samplers for n in cfg["n_traj"]
+    combos = [(s, sch, n, T, dt) for s, sch in SAMPLERS for n in cfg["n_traj"]
               for T in cfg["T"] for dt in cfg["dt"]]
     sizes = [sample_work(n, T, dt, cfg["realizations"]) for _, _, n, T, dt in combos]
     check_work(args, f"{len(combos)} sample sets x {cfg['realizations']} realizations",
                memory_bytes=max(m for m, _ in sizes), steps=sum(st for _, st in sizes))
+    return combos
+
+
+def run(args) -> dict:
+    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``."""
+    cfg = plan(args)
+    combos = check(args)
     di = DoubleIntegrator(-1.0, 1.0)
     refs = {T: frs_polygon(T, n=N_REF) for T in cfg["T"]}
     rows = []
