@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 from ocp.feedback import LAWS
-from ocp.target import DEFAULT_WRAPS
+from ocp.target import DEFAULT_WRAPS, SAFE_Q, SAFE_THETA
 from reach.frs import DEFAULT_N_TRAJ
 from reach.recovery import DEFAULT_T_MAX
 from verification.cli_common import (
@@ -21,14 +22,15 @@ from verification.cli_common import (
 from verification.commands.frs import add_sampler_args
 
 PLANTS = ("per-motor", "lumped")
-TARGET = "safe box |theta| < 5 deg, |q| < 1 deg/s (theta wrapped: any 2 pi k)"
+BOX = f"|theta| < {math.degrees(SAFE_THETA):g} deg, |q| < {math.degrees(SAFE_Q):g} deg/s"
+TARGET = f"safe box {BOX} (theta wrapped: any 2 pi k)"
 
 
 def register(sub) -> None:
     p = sub.add_parser("brs", help="return times of FRS end states (the thesis' BRS)",
-                       description="Return times of T-window FRS end states until the safe box "
-                       "|theta| < 5 deg, |q| < 1 deg/s under the thesis law or the exact "
-                       "time-optimal law (SPEC §3). The law uses the lumped model.")
+                       description=f"Return times of T-window FRS end states until the safe "
+                       f"box {BOX} under the thesis law or the exact time-optimal law (SPEC §3). "
+                       "The law uses the lumped model.")
     add_model_args(p)
     p.add_argument("--T", type=positive_float, default=0.1, help="FRS window [s] (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,

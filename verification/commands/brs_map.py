@@ -107,6 +107,7 @@ def run(args) -> None:
 
     from ocp.feedback import make_law
     from ocp.target import SAFE_BOX
+    from verification.commands.brs import BOX
     from reach.geometry import DEG2
     from reach.grid_brs import exact_map, law_map, map_work
     from sysid.models import DoubleIntegrator, load_model
@@ -139,7 +140,7 @@ def run(args) -> None:
                        wrap=not di, a=args.a,
                        progress=lambda it: progress(it, args, desc="brs-map"))
         target = (f"|x1|, |x2| < dt = {args.dt:g}" if di else
-                  "safe box |theta| < 5 deg, |q| < 1 deg/s (theta wrapped)")
+                  f"safe box {BOX} (theta wrapped)")
     areas = []
     for T in horizons:
         a, edge = tmap.brs_area(T), tmap.reaches_edge(T)
