@@ -60,7 +60,7 @@ def test_import_is_light_and_exports_resolve():
     from ocp.shooting import solve_recovery
     assert ocp.solve_recovery is solve_recovery
     with pytest.raises(AttributeError):
-        ocp.no_such_name
+        _ = ocp.no_such_name
 
 
 def test_min_time_of_a_pitch_model_has_its_lag():
@@ -111,7 +111,7 @@ def test_exact_trajectory_against_matrix_exponential():
     ends = np.cumsum([d for _, d in sol.arcs])
     for ti, xi, ui in zip(t, x, u[:, 0]):
         state, start = x0.copy(), 0.0
-        for (cmd, dur), end in zip(sol.arcs, ends):
+        for (cmd, _), end in zip(sol.arcs, ends):
             h = min(ti, end) - start
             if h <= 0:
                 break
