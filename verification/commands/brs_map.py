@@ -107,11 +107,11 @@ def run(args) -> None:
 
     from ocp.feedback import make_law
     from ocp.target import SAFE_BOX
-    from verification.commands.brs import BOX
     from reach.geometry import DEG2
     from reach.grid_brs import exact_map, law_map, map_work
     from sysid.models import DoubleIntegrator, load_model
     from verification import io
+    from verification.commands.brs import BOX
 
     di = args.model == DI
     if di:
