@@ -44,9 +44,10 @@ SAMPLERS: tuple[str, ...] = ("switch", "thesis")
 DEFAULT_N_TRAJ = 1000
 #: switches per trajectory of the switch sampler
 SWITCHES: tuple[int, ...] = (1, 2)
-#: bytes per trajectory-step of a sign array with its sampler temporaries (the thesis sampler
-#: draws one float64 per trajectory and occasion; signs are int8)
-BYTES_PER_SIGN = 16
+#: bytes per trajectory-step of a sign array with its temporaries, at most: signs are int8; the
+#: thesis sampler draws a float64 per trajectory and occasion; the double integrator's end
+#: states index a float64 input per step
+BYTES_PER_SIGN = 24
 
 
 def check_thesis_settings(p_c: float, n_switch: float) -> None:
