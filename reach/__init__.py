@@ -53,6 +53,7 @@ _EXPORTS = {
     "THESIS_ALPHA": "reach.geometry",
     "area_error_pct": "reach.geometry",
     "boundary": "reach.geometry",
+    "compare_sets": "reach.geometry",
     "hausdorff": "reach.geometry",
     "hausdorff_normalized": "reach.geometry",
     "metrics": "reach.geometry",

@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # shapely is imported where it is used: `sfe` builds its pars
     from shapely.geometry.base import BaseGeometry
 
 __all__ = ["BOUNDARIES", "DEG2", "SetMetrics", "THESIS_ALPHA", "area_error_pct", "boundary",
-           "hausdorff", "hausdorff_normalized", "metrics", "underestimate_pct"]
+           "compare_sets", "hausdorff", "hausdorff_normalized", "metrics", "underestimate_pct"]
 
 BOUNDARIES: tuple[str, ...] = ("hull", "alpha")
 #: the thesis' alpha-shape parameter (rad units; nearly the convex hull)
