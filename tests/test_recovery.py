@@ -51,6 +51,8 @@ def test_di_optimal_law_return_time_within_dt_scale(dt):
     X1, X2 = np.meshgrid(x1, x2, indexing="ij")        # maps are [x1, x2]
     err = law_m.time - time_to_origin(X1, X2, di.u_lo, di.u_hi)[0]
     assert np.all(np.isfinite(err))
+    # sampled at dt the law switches up to one step early at each of two switches, and the
+    # box test sees the return up to one step late
     assert np.max(np.abs(err)) <= 3 * dt
 
 
@@ -132,15 +134,7 @@ def test_recover_ocp_matches_analytic(capsys):
 
 
 def test_brs_map_cli(capsys, tmp_path):
-    from verification.references import brs_polygon
-
-    code = main(["brs-map", "--model", "double-integrator", "--theta", "-3", "3", "--q", "-3",
-                 "3", "--n", "121", "--T", "1", "2", "--json", "--out", str(tmp_path)])
-    d = json.loads(capsys.readouterr().out)
-    assert code == 0
-    for row in d["brs"]:                       # cell counting against the exact polygon
-        assert row["area"] == pytest.approx(brs_polygon(row["T_s"]).area, rel=0.06)
-    assert (tmp_path / "brs_map_double-integrator_optimal.png").exists()
+    # (the double integrator's areas against the closed form: tests/test_cli_brs.py)
     code = main(["brs-map", "--model", "forward", "--law", "thesis", "--n", "15", "--theta", "-20",
                  "20", "--q", "-300", "300", "--json"])
     d = json.loads(capsys.readouterr().out)
