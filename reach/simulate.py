@@ -308,12 +308,19 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     if inputs.ndim not in (2, 3) or (inputs.ndim == 3 and inputs.shape[2] != 4):
         raise InputError(f"inputs have shape {inputs.shape}: need (n_steps, n) signs or "
                          "(n_steps, n, 4) rotor commands")
+    if inputs.dtype.kind == "f" and not np.all(np.isfinite(inputs)):
+        raise InputError("inputs must be finite")
     plant = Plant(model, dt, scheme)
     k, n = inputs.shape[:2]
     warn_if_not_si("simulate", theta=theta0, q=q0)
-    theta = np.broadcast_to(np.asarray(theta0, dtype=float), (n,)).copy()
-    q = np.broadcast_to(np.asarray(q0, dtype=float), (n,)).copy()
-    w = np.broadcast_to(model.hover if w0 is None else np.asarray(w0, float), (n, 4)).copy()
+    try:
+        theta = np.broadcast_to(np.asarray(theta0, dtype=float), (n,)).copy()
+        q = np.broadcast_to(np.asarray(q0, dtype=float), (n,)).copy()
+        w = np.broadcast_to(model.hover if w0 is None else np.asarray(w0, float), (n, 4)).copy()
+    except ValueError:
+        raise InputError(f"initial states of shapes {np.shape(theta0)}, {np.shape(q0)}, "
+                         f"{np.shape(w0)} do not fit {n} trajectories: need scalars or (n,), "
+                         "and (4,) or (n, 4) rotor speeds") from None
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(w))):
         raise InputError("initial states must be finite (theta0, q0, w0)")
     if history:
