@@ -6,6 +6,7 @@ from shapely.geometry import box
 
 from reach.geometry import area_error_pct, hausdorff_normalized
 from verification.cli import main
+from verification.experiments.frs_mc import THESIS_WORST_PCT
 from verification.references import brs_mask, brs_polygon, frs_polygon, misclassified
 
 
@@ -39,12 +40,21 @@ def test_verify_frs_mc_quick(capsys, tmp_path):
                                 str(tmp_path)])
     assert code == 0
     rows = d["rows"]
+    # the thesis sampler, as the thesis ran it, is no worse than the thesis' own worst average
     thesis = [r for r in rows if r["sampler"] == "thesis" and r["n_traj"] == 500]
-    assert all(0.3 < r["area_error_pct_mean"] < 5 for r in thesis)   # a few percent
-    for T in {r["T_s"] for r in rows}:
-        best = min(r["area_error_pct_mean"] for r in rows
-                   if r["sampler"] == "switch" and r["T_s"] == T and r["n_traj"] <= 1000)
-        assert best <= 0.2
+    assert thesis and all(r["area_error_pct_mean"] <= THESIS_WORST_PCT for r in thesis)
+    # the switch sampler's hull is a polygon inscribed in the exact boundary, whose points are
+    # parabolic in the switch time t1 (|d2x/dt1^2| = u_hi - u_lo): with switch times on the dt
+    # grid and n >= 4 T/dt draws, chords span at most a few steps (3 dt taken), so the area
+    # lost is at most perimeter x chord sagitta (u_hi - u_lo) h^2 / 8
+    dense = [r for r in rows if r["sampler"] == "switch"
+             and r["n_traj"] >= 4 * r["T_s"] / r["dt_s"]]
+    assert dense
+    for r in dense:
+        ref = frs_polygon(r["T_s"], n=2000)
+        sagitta = 2.0 * (3 * r["dt_s"]) ** 2 / 8
+        assert r["area_error_pct_mean"] <= 100 * ref.length * sagitta / ref.area
+    assert d["findings"] and all(isinstance(f, str) for f in d["findings"])
     md = (tmp_path / "frs_mc.md").read_text()
     assert "sfe verify frs-mc --quick" in md and (tmp_path / "frs_mc.png").exists()
 
