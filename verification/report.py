@@ -14,6 +14,8 @@ from pathlib import Path
 
 from verification import io
 
+__all__ = ["Report", "fmt"]
+
 
 def fmt(value, spec: str = ".4g") -> str:
     """Cell text: numbers formatted, None as a dash, lists joined."""
@@ -30,15 +32,34 @@ def fmt(value, spec: str = ".4g") -> str:
 
 @dataclass
 class Report:
-    """Ordered blocks: ("h", level, text), ("p", text), ("table", columns, rows), ("fig", ...)."""
+    """A document of ordered blocks rendered to Markdown and HTML.
+
+    Blocks are ``("h", level, text)``, ``("p", text)``, ``("table", headers, rows of cell
+    text)`` and ``("fig", name, png bytes, caption)``.
+
+    >>> r = Report("Demo")
+    >>> r.text("area `2 T^3 / 3`")
+    >>> r.table([{"T [s]": 1.0, "area": 0.6667}])
+    >>> print(r.markdown())
+    # Demo
+    <BLANKLINE>
+    area `2 T^3 / 3`
+    <BLANKLINE>
+    | T [s] | area |
+    |---|---|
+    | 1 | 0.6667 |
+    <BLANKLINE>
+    """
 
     title: str
     blocks: list = field(default_factory=list)
 
     def heading(self, text: str, level: int = 2) -> None:
+        """Add a heading of ``level`` (2 = section)."""
         self.blocks.append(("h", level, text))
 
     def text(self, text: str) -> None:
+        """Add a paragraph (backticks mark code)."""
         self.blocks.append(("p", text))
 
     def table(self, rows: list[dict], columns: list[tuple[str, str]] | None = None,
@@ -49,6 +70,7 @@ class Report:
         self.blocks.append(("table", [h for _, h in cols], body))
 
     def figure(self, name: str, png: bytes, caption: str = "") -> None:
+        """Add a PNG image (written as ``figures/NAME`` beside the Markdown)."""
         self.blocks.append(("fig", name, png, caption))
 
     def add_figure(self, name: str, fig, caption: str = "") -> None:
@@ -62,6 +84,7 @@ class Report:
 
     # --- rendering --------------------------------------------------------------------
     def markdown(self) -> str:
+        """The report as Markdown (figures linked from ``figures/``)."""
         out = [f"# {self.title}", ""]
         for b in self.blocks:
             if b[0] == "h":
@@ -80,6 +103,7 @@ class Report:
         return "\n".join(out)
 
     def html(self) -> str:
+        """The report as one self-contained HTML page (figures embedded)."""
         e = html.escape
         parts = ["<!DOCTYPE html>", "<html lang='en'><head><meta charset='utf-8'>",
                  f"<title>{e(self.title)}</title>", "<style>",
@@ -109,7 +133,8 @@ class Report:
         return "\n".join(parts)
 
     def write(self, out: Path, stem: str = "report") -> dict[str, Path]:
-        """Write ``stem.md``, ``stem.html`` and ``figures/*.png`` atomically."""
+        """Write ``stem.md``, ``stem.html`` and ``figures/*.png`` (each file atomically; stage
+        the directory with :func:`verification.io.staged` to move them in together)."""
         out = Path(out)
         for b in self.blocks:
             if b[0] == "fig":
