@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from reach.geometry import compare_sets  # noqa: E402
+from reach import compare_sets  # noqa: E402
 from reach.levelset import (  # noqa: E402
     Ball,
     DoubleIntegratorDynamics,
