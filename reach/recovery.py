@@ -216,22 +216,25 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     steps = int(steps)
     warn_if_not_si("return_times", theta=theta0, q=q0, a=a0)
     theta = np.array(theta0, dtype=float, ndmin=1).ravel()
+    n = theta.size
     try:
         q = np.broadcast_to(np.asarray(q0, float), theta.shape).copy()
+        a = np.broadcast_to(np.asarray(a0, float), (n,)).copy()
+        if isinstance(plant, PitchModel):
+            w = np.broadcast_to(plant.hover if w0 is None else np.asarray(w0, float),
+                                (n, 4)).copy()
     except ValueError:
-        raise InputError(f"q0 of shape {np.shape(q0)} does not match theta0 of shape "
-                         f"{np.shape(theta0)}") from None
-    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q))):
-        raise InputError("initial states must be finite (theta, q)")
-    n = theta.size
+        raise InputError(f"initial states of shapes theta0 {np.shape(theta0)}, q0 "
+                         f"{np.shape(q0)}, a0 {np.shape(a0)}, w0 {np.shape(w0)} do not fit "
+                         f"{n} states: need (n,) or scalars, and (4,) or (n, 4) rotor speeds"
+                         ) from None
+    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(a))):
+        raise InputError("initial states must be finite (theta, q, a)")
     time = np.full(n, np.nan)
     target_k = np.full(n, np.nan)
     if isinstance(plant, PitchModel):
         stepper = Plant(plant, dt, scheme)
-        w = np.broadcast_to(plant.hover if w0 is None else np.asarray(w0, float), (n, 4)).copy()
         accel = stepper.accel
-    else:
-        a = np.broadcast_to(np.asarray(a0, float), (n,)).copy()
     active = np.arange(n)
     planner = hasattr(law, "plan")
     replan = max(1, int(round(getattr(law, "replan", dt) / dt)))
