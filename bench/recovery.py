@@ -1,6 +1,9 @@
 """Recovery benchmarks: exact solver throughput and `sfe brs` per law.
 
 Run: ``python -m bench.recovery``
+
+Target (issue 13): ``ocp.min_time`` >= 1e5 states/s with wraps on (the default,
+``ocp.target.DEFAULT_WRAPS``), on 100,000 random lumped states of neutral.
 """
 
 from __future__ import annotations
@@ -8,11 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from bench.common import median_time
-from ocp.feedback import ExactLaw, ThesisLaw
-from ocp.lumped import min_time
+from ocp import DEFAULT_WRAPS, ExactLaw, ThesisLaw, min_time
 from reach.frs import sample
 from reach.recovery import return_times
 from sysid.models import load_model
+
+#: the throughput target of the exact solver with wraps on [states/s]
+TARGET_STATES_PER_S = 1e5
 
 
 def main() -> None:
@@ -22,10 +27,12 @@ def main() -> None:
     n = 100_000
     th, q = rng.uniform(-2.5, 2.5, n), rng.uniform(-45, 45, n)
     a = rng.uniform(lm.u_lo, lm.u_hi, n)
-    for wraps in (0, 1):
+    for wraps in sorted({0, DEFAULT_WRAPS, 2}):
         t = median_time(lambda w=wraps: min_time(lm, th, q, a, wraps=w), repeat=3)
+        met = "met" if n / t >= TARGET_STATES_PER_S else "NOT met"
+        verdict = "" if wraps == 0 else f" (target {TARGET_STATES_PER_S:.0e}: {met})"
         print(f"exact solver, {n} states, wraps={wraps}: median {t:.3f} s = "
-              f"{n / t:,.0f} states/s")
+              f"{n / t:,.0f} states/s{verdict}")
     s = sample(model, 0.1, 1000)
     for law in (ThesisLaw(lm, 0.001), ExactLaw(lm, 0.001)):
         t = median_time(lambda lw=law: return_times(model, lw, s.theta, s.q, w0=s.w),
