@@ -51,3 +51,20 @@ def test_failed_write_leaves_no_partial_set(capsys, tmp_path):
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert sorted(p.name for p in out.iterdir()) == ["frs.png"]       # nothing else written
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_empty_out_is_refused(capsys, tmp_path, monkeypatch, command):
+    monkeypatch.chdir(tmp_path)                   # '' must not mean the current directory
+    code = main(COMMANDS[command] + ["--model", "neutral", "--out", ""])
+    err = capsys.readouterr().err
+    assert code == 2 and "--out is empty" in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_empty_out_is_refused_by_the_sweep(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code = main(["frs-sweep", "--models", "neutral", "--actuators", "none", "--T", "0.05",
+                 "--n-traj", "20", "--out", ""])
+    assert code == 2 and "--out is empty" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []

@@ -76,7 +76,7 @@ def _check_size(model, args) -> None:
     from reach.recovery import recovery_work
 
     mem, steps = sample_work(args.n_traj, args.T, args.dt)
-    laws = LAWS if args.out else (args.law,)        # --out also runs the other law
+    laws = LAWS if args.out is not None else (args.law,)   # --out also runs the other law
     for name in laws:
         law, plant = _setup(model, name, args)
         m, st = recovery_work(args.n_traj, args.dt, args.t_max, law, plant)
@@ -106,7 +106,7 @@ def run(args) -> None:
               "plant": rec.plant, "law_model": "lumped" if model.tau_s else "double integrator",
               "wraps": args.wraps if args.law == "optimal" else None, "target": TARGET,
               "t_max_s": args.t_max, "frs": s.params}
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import return_time_figure
 
         other = "thesis" if args.law == "optimal" else "optimal"

@@ -157,7 +157,7 @@ def run(args) -> None:
               "wraps": wraps if args.law == "optimal" else None,
               "targets_deg": {f"{360 * int(v)}": int(c)
                               for v, c in zip(*np.unique(k, return_counts=True))}}
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import return_time_map_figure
 
         with io.staged(args.out) as d:

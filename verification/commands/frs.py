@@ -162,7 +162,7 @@ def run(args) -> None:
         s, region, summary = _one(m, args, bar)
         sets.append((f"{m.name} ({m.actuator})", s, region))
         summaries.append(summary)
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         write_outputs(args.out, sets, summaries, args)
     result = summaries[0] if len(summaries) == 1 else {"sets": summaries}
     lines = [f"{s['params']['model']:>13} ({s['params']['actuator']}): area "

@@ -51,7 +51,7 @@ def run(args) -> None:
                  dt=args.dt, seed=args.seed, boundary_method=args.boundary, alpha=args.alpha,
                  p_c=args.pc, n_switch=args.n_switch,
                  progress=lambda it: progress(it, args, desc="frs-sweep"))
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import sweep_figure
 
         with io.staged(args.out) as d:

@@ -52,7 +52,7 @@ def run(args) -> None:
     res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
                pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
                progress=lambda it: progress(it, args, desc=f"frs-tune {m.name}"))
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import tuning_figure
 
         with io.staged(args.out) as d:

@@ -25,12 +25,12 @@ def run(args) -> None:
     from verification.plots import surface_slices_figure, switching_curves_figure
 
     lumped = load_model(args.model, args.actuator).lumped()
-    out = Path(args.out if args.out is not None else ".")
+    out = args.out if args.out is not None else "."     # staged refuses an empty --out
     names = ["switching_curves.png", io.safe_name(f"surface_slices_{lumped.name}.png")]
     with io.staged(out) as d:
         io.write_figure(d / names[0], switching_curves_figure(
             [load_model(n, "none") for n in CONFIG_NAMES]))
         io.write_figure(d / names[1], surface_slices_figure(
             lumped, [0.5 * lumped.u_lo, 0.0, 0.5 * lumped.u_hi]))
-    paths = [str(out / n) for n in names]
+    paths = [str(Path(out) / n) for n in names]
     emit(args, {"figures": paths}, f"wrote {paths[0]} and {paths[1]}")

@@ -104,7 +104,7 @@ def run(args) -> dict:
                            "spacing": list(cfg["spacing"]), "dt_s": list(cfg["dt"]),
                            "margins_dt": list(cfg["margin"]), "target_box": "|x1|,|x2| < dt",
                            "t_max_s": t_max, "bounds": [-1.0, 1.0]}}
-    if args.out:
+    if args.out is not None:                 # an empty --out is refused by io.staged
         with io.staged(args.out) as d:
             write_report(d, result, maps, args)
     return result
