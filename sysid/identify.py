@@ -91,7 +91,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     lag : {"identify", "default", "updated", "none"} or 4 floats
         Rotor lag of a motor-command log (no speed telemetry): identified from the gyro
         (:func:`sysid.lag.fit_lag`), a thesis set, none, or given [s]. Logs with measured
-        rotor speeds use them directly and fit the lags from commands and speeds.
+        rotor speeds use them directly and fit the lags from commands and speeds (anything
+        but ``"identify"`` is then an InputError).
     config : PrepConfig, optional
         Processing parameters; its ``I_yy`` is replaced by the ``I_yy`` argument.
     covariance : {"hac", "ols"}
@@ -130,6 +131,9 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
                          "or give 4 time constants")
     log = path_or_log if isinstance(path_or_log, FlightLog) else \
         read_log(path_or_log, fmt, input, log_index)
+    if log.input == "rpm" and not (isinstance(lag, str) and lag == "identify"):
+        raise InputError(f"{log.source}: the log has measured rotor speeds; a rotor lag "
+                         "(--lag) applies to motor-command logs only")
     cfg = replace(config or PrepConfig(), I_yy=I_yy)
     prep = prepare(log, cfg)
     lag_fit = None

@@ -72,6 +72,10 @@ def test_ixx_minus_izz_not_finite(good_csv, capsys):
         PrepConfig(ixx_minus_izz=1e-4)
 
 
+def test_lag_option_on_a_speed_log_refused(good_csv, capsys):
+    _fails(["sysid", "fit", str(good_csv), "--lag", "default"], capsys, "motor-command logs")
+
+
 def test_work_size_refused_up_front(good_csv, tmp_path, capsys):
     out = tmp_path / "big.csv"
     _fails(["sysid", "synth", "--model", "neutral", "--duration", "1e9", "--out", str(out)],
