@@ -63,10 +63,12 @@ def sweep(models: Iterable[str] = CONFIG_NAMES,
         ``pct_vs_neutral_<key>`` / ``pct_vs_no_actuator_<key>`` for the keys in
         :data:`COMPARED` (None where the base is not in the sweep).
     """
+    # every model loads (or fails) before any set is sampled
+    loaded = {(m, a): load_model(m, a) for m in models for a in actuators}
     combos = [(m, a, T) for m in models for a in actuators for T in windows]
     rows = []
     for name, act, T in progress(combos):
-        model = load_model(name, act)
+        model = loaded[(name, act)]
         s = sample(model, T, n_traj, sampler=sampler, dt=dt, seed=seed, p_c=p_c,
                    n_switch=n_switch)
         _, mt = estimate(s, boundary_method, alpha)

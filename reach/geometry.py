@@ -78,8 +78,9 @@ def boundary(points: np.ndarray, method: str = "hull", alpha: float = THESIS_ALP
         raise InputError(
             f"alpha = {alpha:g} gives an alpha shape without area (every triangle of the end "
             "states is rejected): choose a smaller alpha" if method == "alpha" else
-            f"the {pts.shape[0]} end states span no area (they lie on a line): sample more "
-            "trajectories or a longer window")
+            f"the {pts.shape[0]} end states ({np.unique(pts, axis=0).shape[0]} distinct) span no "
+            "area (they lie on a line): sample more trajectories, more steps or more switch "
+            "occasions")
     return region
 
 
