@@ -1,14 +1,25 @@
-"""Checks on files named by the user: inputs must be regular files, never devices or FIFOs."""
+"""Files named by the user: inputs must be regular files (never devices or FIFOs), and outputs
+are written atomically with the permissions the umask gives."""
 
 from __future__ import annotations
 
 import os
 import stat
+import tempfile
 from pathlib import Path
 
 from sysid.errors import InputError
 
-__all__ = ["regular_input", "check_output_target"]
+__all__ = ["regular_input", "check_output_target", "write_atomic"]
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+_FILE_MODE = 0o666 & ~_umask()
 
 
 def regular_input(path: str | Path, what: str = "file") -> Path:
@@ -54,3 +65,29 @@ def check_output_target(path: str | Path) -> Path:
     if not stat.S_ISREG(mode):
         raise InputError(f"output {p} exists and is not a regular file; refusing to replace it")
     return p
+
+
+def write_atomic(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temp file + rename); returns the path.
+
+    The file gets the mode a plain ``open()`` would give (``0o666`` less the umask); a reader
+    sees the old content or the new one, never a part.
+
+    Raises
+    ------
+    InputError
+        If ``path`` exists and is not a regular file.
+    """
+    path = check_output_target(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, _FILE_MODE)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

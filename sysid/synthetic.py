@@ -42,6 +42,7 @@ import numpy as np
 
 from sysid.blackbox_writer import encode_blackbox
 from sysid.errors import InputError
+from sysid.files import write_atomic
 from sysid.models import UQ_SIGNS, PitchModel
 
 __all__ = ["SynthConfig", "SynthLog", "synthesize", "write_synth", "synth_truth"]
@@ -429,7 +430,6 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
     -------
     Path of the written file.
     """
-    from verification.io import write_bytes
 
     if fmt not in ("csv", "blackbox"):
         raise InputError(f"fmt = {fmt!r} is invalid: choose csv or blackbox")
@@ -440,7 +440,7 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
     data = (log.csv_text(0).encode() if fmt == "csv"
             else log.blackbox_bytes(0, speeds=speeds, corrupt_frac=corrupt_frac,
                                     corrupt_seed=seed))
-    return write_bytes(Path(path), data)
+    return write_atomic(Path(path), data)
 
 
 def synth_truth(model: PitchModel) -> dict[str, float]:

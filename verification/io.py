@@ -27,42 +27,15 @@ from pathlib import Path
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.files import check_output_target
+from sysid.files import check_output_target, write_atomic
 
 MANIFEST = "sfe-manifest.json"
 _STAGING_PREFIX = ".sfe-staging-"
 
 
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-_FILE_MODE = 0o666 & ~_umask()
-
-
 def write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` atomically; returns ``path``.
-
-    Raises
-    ------
-    InputError
-        If ``path`` exists and is not a regular file.
-    """
-    path = check_output_target(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        os.fchmod(fd, _FILE_MODE)
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    """Write ``data`` to ``path`` atomically (:func:`sysid.files.write_atomic`)."""
+    return write_atomic(path, data)
 
 
 def safe_name(text: str) -> str:
