@@ -3,8 +3,10 @@
 Run: ``python -m bench.ocp``
 
 Reports the NLP build time (CasADi graph + both IPOPT instances) separately from the solve times;
-solve times are wall times of the IPOPT call per state (median over T = 0.1 s FRS states of the
-neutral configuration, default actuator set). Target: median warm-start solve <= 0.1 s.
+solve times are wall times of the IPOPT calls per state (median over T = 0.1 s FRS states of the
+neutral configuration, default actuator set), with the default angle wraps: the lumped problem
+solves only the candidate targets its exact lower bound cannot rule out, the per-motor problem
+all three. Target: median warm-start solve <= 0.1 s.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import time
 
 import numpy as np
 
-from ocp.shooting import ShootingProblem, solve_recovery
+from ocp import ShootingProblem, solve_recovery
 from reach.frs import sample
 from reach.simulate import constant_input
 from sysid.models import CONFIG_NAMES, load_model
@@ -61,7 +63,8 @@ def main(n: int = 50, N: int = 80) -> None:
             r = constant_input(m, sign, 0.1, 0.001)
             times.append(p6.solve(np.concatenate([[r.theta[0], r.q[0]], r.w[0]])).solve_s)
     print(f"per-motor N={N}: median build {statistics.median(builds) * 1e3:.0f} ms, median warm "
-          f"solve at the 10 FRS corners {statistics.median(times) * 1e3:.1f} ms")
+          f"solve at the 10 FRS corners {statistics.median(times) * 1e3:.1f} ms "
+          "(all 3 candidate targets)")
 
 
 if __name__ == "__main__":
