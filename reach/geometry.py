@@ -208,7 +208,52 @@ def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> flo
     x0, y0, x1, y1 = a.union(b).bounds
     step = resolution * float(np.hypot(x1 - x0, y1 - y0))
     ba, bb = shapely.segmentize(a.boundary, step), shapely.segmentize(b.boundary, step)
-    return float(shapely.hausdorff_distance(ba, bb))
+    # the same value as shapely.hausdorff_distance(ba, bb) (vertices of one boundary to the
+    # segments of the other, both ways), found with a k-d tree instead of all pairs
+    return max(_directed_hausdorff(shapely.get_coordinates(ba), *_segments(bb)),
+               _directed_hausdorff(shapely.get_coordinates(bb), *_segments(ba)))
+
+
+def _segments(line: BaseGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points (m, 2) of the segments of a (Multi)LineString."""
+    parts = [np.asarray(g.coords)[:, :2] for g in getattr(line, "geoms", [line])]
+    return (np.concatenate([c[:-1] for c in parts]), np.concatenate([c[1:] for c in parts]))
+
+
+def _directed_hausdorff(pts: np.ndarray, s0: np.ndarray, s1: np.ndarray, k: int = 8) -> float:
+    """``max over pts of min over segments [s0, s1] of the distance`` (exact).
+
+    Each point's distance to its ``k`` segments of nearest midpoint is exact when every other
+    midpoint is farther than that distance plus half the longest segment (any nearer segment
+    would have its midpoint that close), else an upper bound; only points whose bound exceeds
+    the largest exact distance found so far are refined, largest bound first.
+    """
+    from scipy.spatial import cKDTree
+
+    d = s1 - s0
+    half = 0.5 * float(np.max(np.hypot(d[:, 0], d[:, 1])))
+    tree = cKDTree(0.5 * (s0 + s1))
+    k = min(k, len(s0))
+
+    def dist_to(p: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        rel, dd = p[..., None, :] - s0[idx], d[idx]
+        n2 = np.einsum("...j,...j->...", dd, dd)
+        t = np.clip(np.einsum("...j,...j->...", rel, dd) / np.where(n2 > 0, n2, 1.0), 0, 1)
+        return np.linalg.norm(rel - t[..., None] * dd, axis=-1).min(axis=-1)
+
+    dm, idx = tree.query(pts, k=k)
+    dm, idx = dm.reshape(len(pts), k), idx.reshape(len(pts), k)
+    dist = dist_to(pts, idx)
+    sure = (dm[:, -1] > dist + half) | (k == len(s0))
+    best = -np.inf
+    for i in np.argsort(-dist, kind="stable"):
+        if dist[i] <= best:
+            break
+        if not sure[i]:
+            near = np.asarray(tree.query_ball_point(pts[i], dist[i] + half), dtype=int)
+            dist[i] = min(dist[i], float(dist_to(pts[i], near)))
+        best = max(best, float(dist[i]))
+    return best
 
 
 def hausdorff_normalized(estimate: BaseGeometry, reference: BaseGeometry) -> float:

@@ -114,3 +114,43 @@ def test_bad_domain_is_an_input_error(dom):
 def test_bad_set_name_is_an_input_error():
     with pytest.raises(InputError, match="brs or frs"):
         disk_reachable_set("tube", 1.0, 0.1)
+
+
+def test_hausdorff_equals_shapelys_all_pairs_value():
+    """The k-d tree Hausdorff distance against GEOS' all-pairs discrete one, on hulls of MC
+    sets against the closed form (long hull edges, dense reference) and on disjoint parts."""
+    from shapely.geometry import Point
+
+    from reach.frs import estimate, sample
+    from reach.geometry import hausdorff
+    from sysid.models import DoubleIntegrator
+
+    def geos(a, b, resolution=1e-3):
+        x0, y0, x1, y1 = a.union(b).bounds
+        step = resolution * float(np.hypot(x1 - x0, y1 - y0))
+        return float(shapely.hausdorff_distance(shapely.segmentize(a.boundary, step),
+                                                shapely.segmentize(b.boundary, step)))
+
+    cases = [(box(0, 0, 1, 1), box(0.5, 0, 1.5, 1)),
+             (Point(0, 0).buffer(1), box(-0.2, -3, 0.3, 0.1).union(box(2, 2, 3, 3)))]
+    for T, smp, scheme in ((1.0, "thesis", "euler"), (2.5, "switch", "exact")):
+        s = sample(DoubleIntegrator(-1.0, 1.0), T, 200, sampler=smp, dt=0.01, scheme=scheme)
+        cases.append((estimate(s, "hull")[0], frs_polygon(T, n=2000)))
+    for a, b in cases:
+        assert hausdorff(a, b) == pytest.approx(geos(a, b), rel=1e-10)   # rounding only
+
+
+def test_directed_hausdorff_finds_a_long_segment_behind_a_cluster():
+    """Points whose nearest midpoints all belong to a cluster of tiny segments, while the
+    nearest segment is a long one with a far midpoint: the refinement must find it."""
+    from reach.geometry import _directed_hausdorff
+
+    rng = np.random.default_rng(0)
+    cluster = np.array([0.9, 0.4]) + 1e-3 * rng.standard_normal((20, 2))
+    s0 = np.vstack([[-1.0, 0.0], cluster])
+    s1 = np.vstack([[1.0, 0.0], cluster + 1e-3])
+    pts = np.vstack([[0.9, 0.1], rng.uniform(-1, 1, (200, 2))])
+    lines = shapely.multilinestrings([np.stack([a, b]) for a, b in zip(s0, s1)])
+    expected = float(shapely.distance(shapely.points(pts), lines).max())   # all pairs
+    assert _directed_hausdorff(pts, s0, s1) == pytest.approx(expected, rel=1e-12)
+    assert _directed_hausdorff(pts[:1], s0, s1) == pytest.approx(0.1, rel=1e-12)
