@@ -12,9 +12,10 @@ from verification.cli_common import check_work, emit, progress
 def register(sub) -> None:
     p = sub.add_parser("study", help="run the whole study and write the report (main job)",
                        description="FRS per configuration, time windows, actuator effect, "
-                       "MC tuning, return times (thesis vs exact law), OCP vs analytic and a "
-                       "verification summary; writes report.html, report.md, tables/*.csv "
-                       "and summary.json. Finished parts are cached and reused.")
+                       "MC tuning, return times (thesis law, exact law without and with angle "
+                       "flips), grid BRS maps, OCP vs analytic and a verification summary; "
+                       "writes report.html, report.md, figures/, tables/*.csv and summary.json "
+                       "together with sfe-manifest.json. Finished parts are cached and reused.")
     p.add_argument("--out", default="sfe-study", help="output directory (sfe-study)")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", action="store_true", help="small sizes, <= 60 s (default)")
