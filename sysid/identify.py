@@ -28,13 +28,12 @@ from sysid.estimate import (
 )
 from sysid.lag import LagFit, fit_lag
 from sysid.logs import FlightLog, read_log
-from sysid.models import ACTUATOR_SETS, PitchModel, load_tau_set
+from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
 
 __all__ = ["FitReport", "fit_log", "LAG_CHOICES"]
 
 #: how the rotor lag of a motor-command log is obtained
-LAG_CHOICES: tuple[str, ...] = ("identify", *ACTUATOR_SETS)
 
 
 @dataclass(frozen=True)

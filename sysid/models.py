@@ -34,6 +34,8 @@ else:  # pragma: no cover
 
 CONFIG_NAMES: tuple[str, ...] = ("aft", "half-aft", "neutral", "half-forward", "forward")
 ACTUATOR_SETS: tuple[str, ...] = ("default", "updated", "none")
+#: rotor-lag choices of identification: identify it from the gyro, or one of the tau sets
+LAG_CHOICES: tuple[str, ...] = ("identify", *ACTUATOR_SETS)
 
 #: sign of each motor in Uq (front +, aft -), motors 1-4
 UQ_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])

@@ -135,7 +135,7 @@ def emit(args, result: dict, text: str | None = None) -> None:
 
 def progress(iterable: Iterable, args=None, **kw):
     """A tqdm bar on a terminal; silent with --quiet/--json or when stderr is not a TTY."""
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     quiet = args is not None and (getattr(args, "quiet", False) or getattr(args, "json", False))
     return tqdm(iterable, disable=quiet or not sys.stderr.isatty(), file=sys.stderr,

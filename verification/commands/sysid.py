@@ -18,6 +18,7 @@ from verification.cli_common import (
     add_output_args,
     check_work,
     emit,
+    finite_float,
     int_at_least,
     nonneg_float,
     positive_float,
@@ -25,16 +26,6 @@ from verification.cli_common import (
 
 #: bytes per uniform sample that identification holds (about 20 channels, a few copies each)
 BYTES_PER_SAMPLE = 20 * 8 * 6
-
-
-def _finite_number(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
-    return v
 
 
 def _fraction(text: str) -> float:
@@ -65,7 +56,7 @@ def _window(text: str) -> tuple[float, float] | None:
 
 
 def _add_log_args(p, processing: bool = True) -> None:
-    from sysid.identify import LAG_CHOICES
+    from sysid.models import LAG_CHOICES
 
     p.add_argument("log", metavar="LOG", help="flight log: .csv (workbench schema) or "
                    "Betaflight blackbox .bbl/.bfl")
@@ -86,7 +77,7 @@ def _add_log_args(p, processing: bool = True) -> None:
     p.add_argument("--inertia", type=positive_float, default=None,
                    help="pitch inertia I_yy [kg m^2]; without it the model is identified per "
                    "unit inertia (I_yy = 1, labelled inertia_convention = per-unit)")
-    p.add_argument("--ixx-minus-izz", type=_finite_number, default=0.0,
+    p.add_argument("--ixx-minus-izz", type=finite_float, default=0.0,
                    help="I_xx - I_zz [kg m^2] for the gyroscopic term (p r); 0 = off; needs "
                    "--inertia")
     p.add_argument("--cutoff", type=positive_float, default=100.0,
