@@ -113,11 +113,20 @@ def check_work(args, what: str, *, memory_bytes: float = 0.0, steps: float = 0.0
                             f"{limit_steps:.3g} (raise it with --max-steps)")
 
 
+def out_dir(text: str) -> str:
+    """A non-empty output directory name (argparse type), checked before any work starts."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("--out is empty: give a directory")
+    return text
+
+
 def add_output_args(p: argparse.ArgumentParser, out: bool = True) -> None:
+    """``--json``, ``--quiet`` and (if ``out``) ``--out DIR``."""
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout only")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     if out:
-        p.add_argument("--out", default=None, help="directory for arrays, tables and figures")
+        p.add_argument("--out", type=out_dir, default=None,
+                       help="directory for arrays, tables and figures")
 
 
 def models_from_args(args) -> list[PitchModel]:
