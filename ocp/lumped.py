@@ -271,34 +271,24 @@ def _pattern_terms(T, y0, p0, a0, uA, uB, tau):
 
 
 def _illinois(fun, lo, hi, flo, fhi, iters: int = 40, xtol: float = 1e-13):
-    """Vectorized Illinois (modified regula falsi) on brackets with ``flo * fhi <= 0``.
-
-    ``fun(x, idx)`` evaluates the function of the brackets ``idx`` at ``x``; brackets that
-    have converged (width below ``xtol`` relative, or an exact zero) leave the iteration.
-    """
-    lo, hi, flo, fhi = (np.array(v, float) for v in (lo, hi, flo, fhi))
+    """Vectorized Illinois (modified regula falsi) on brackets with ``flo * fhi <= 0``."""
     side = np.zeros(lo.shape, np.int8)
-    act = np.arange(lo.size)
     for _ in range(iters):
-        if act.size == 0:
-            break
-        a_, b_, fl, fh, sd = lo[act], hi[act], flo[act], fhi[act], side[act]
         with np.errstate(divide="ignore", invalid="ignore"):
-            x = b_ - fh * (b_ - a_) / (fh - fl)
-        bad = ~np.isfinite(x) | (x <= np.minimum(a_, b_)) | (x >= np.maximum(a_, b_))
-        x = np.where(bad, 0.5 * (a_ + b_), x)
-        fx = fun(x, act)
-        fx = np.where(np.isfinite(fx), fx, fl)           # undefined: treat as the low side
-        same_lo = np.sign(fx) == np.sign(fl)
+            x = hi - fhi * (hi - lo) / (fhi - flo)
+        bad = ~np.isfinite(x) | (x <= np.minimum(lo, hi)) | (x >= np.maximum(lo, hi))
+        x = np.where(bad, 0.5 * (lo + hi), x)
+        fx = fun(x)
+        fx = np.where(np.isfinite(fx), fx, flo)          # undefined: treat as the low side
+        same_lo = np.sign(fx) == np.sign(flo)
         # replace the end with the same sign; halve the kept end's value if it is kept twice
-        a_, fl = np.where(same_lo, x, a_), np.where(same_lo, fx, fl)
-        b_, fh = np.where(same_lo, b_, x), np.where(same_lo, fx, fh)
-        fh = np.where(same_lo & (sd == 1), 0.5 * fh, fh)
-        fl = np.where(~same_lo & (sd == -1), 0.5 * fl, fl)
-        lo[act], hi[act], flo[act], fhi[act] = a_, b_, fl, fh
-        side[act] = np.where(same_lo, 1, -1)
-        done = (np.abs(b_ - a_) <= xtol * np.maximum(1.0, np.abs(b_))) | (fx == 0)
-        act = act[~done]
+        lo, flo = np.where(same_lo, x, lo), np.where(same_lo, fx, flo)
+        hi, fhi = np.where(same_lo, hi, x), np.where(same_lo, fx, fhi)
+        fhi = np.where(same_lo & (side == 1), 0.5 * fhi, fhi)
+        flo = np.where(~same_lo & (side == -1), 0.5 * flo, flo)
+        side = np.where(same_lo, 1, -1).astype(np.int8)
+        if np.all(np.abs(hi - lo) <= xtol * np.maximum(1.0, np.abs(hi))):
+            break
     return np.where(np.abs(fhi) < np.abs(flo), hi, lo)
 
 
@@ -319,8 +309,7 @@ def _solve_pattern(y0, p0, a0, uA, uB, tau, t_lo, span, n_grid):
     lo, hi = T[rows, cols], T[rows, cols + 1]
     flo, fhi = f[rows, cols], f[rows, cols + 1]
     sub = (y0[rows], p0[rows], a0[rows], uA, uB, tau)
-    root = _illinois(lambda t, i: _pattern_terms(t, y0[rows[i]], p0[rows[i]], a0[rows[i]],
-                                                 uA, uB, tau)[0], lo, hi, flo, fhi)
+    root = _illinois(lambda t: _pattern_terms(t, *sub)[0], lo, hi, flo, fhi)
     _, t1, t2, t3 = _pattern_terms(root, *sub)
     feas = (t1 >= -ARC_TOL) & (t2 >= -ARC_TOL) & (t3 >= -ARC_TOL)
     cand = np.where(feas, root, np.inf)
