@@ -56,6 +56,11 @@ def test_corners_solve_near_lumped_time(corner_results, name, sign):
     assert np.all(sol.x[:, 2:] >= m.rotor_min_eRPM - 1e-3)
     assert np.all(sol.x[:, 2:] <= m.rotor_max_eRPM + 1e-3)
     np.testing.assert_allclose(sol.x[-1, 2:], m.hover, atol=1e-4)
+    # trajectory(t) through the interval dynamics meets the nodes (shooting gaps are closed to
+    # the scaled constraint tolerance 1e-6: 1e-6 rad, ~1e-5 rad/s, ~1e-3 eRPM)
+    _, x, u = sol.trajectory(sol.t)
+    np.testing.assert_allclose(x, sol.x, atol=2e-3)
+    assert u.shape == (N + 1, 4)
     # the recovery is mostly bang-bang in Uq
     assert sol.at_bound_fraction > 0.8
     assert len(sol.switch_times) >= 1
