@@ -402,3 +402,34 @@ def test_code_hash_changes_with_any_source_file(tmp_path):
     touched = tmp_path / "reach" / "frs.py"
     touched.write_text(touched.read_text() + "\n# edited\n")
     assert code_hash(tmp_path) != code_hash(root)
+
+
+# --- importing the library has no side effects ------------------------------------------------
+
+def test_import_is_light_and_keeps_the_matplotlib_backend():
+    code = (
+        "import sys, matplotlib\n"
+        "matplotlib.use('svg')\n"
+        "import verification, verification.plots\n"
+        "print(matplotlib.get_backend())\n"
+        "import verification.plots as p\n"
+        "p.frs_figure([], 'x')\n"
+        "print(matplotlib.get_backend())\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       cwd=CHILD_CWD[0], timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["svg", "svg"]
+    r = subprocess.run([sys.executable, "-c", "import sys, verification; print(sorted(m for m in "
+                        "('numpy', 'matplotlib', 'casadi', 'shapely', 'scipy') if m in "
+                        "sys.modules))"], capture_output=True, text=True, cwd=CHILD_CWD[0])
+    assert r.stdout.strip() == "[]"
+
+
+def test_every_export_resolves_with_a_docstring():
+    import verification
+
+    for name in verification.__all__:
+        obj = getattr(verification, name)
+        if callable(obj) and not isinstance(obj, type(tuple[int])):
+            assert (obj.__doc__ or "").strip(), name
