@@ -80,6 +80,7 @@ def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
 
 
 def part_frs(cfg: StudyConfig) -> PartResult:
+    """FRS per configuration and actuator set at ``cfg.T``, against thesis Table XII."""
     names = _names(cfg)
     rows = sweep(cfg.models, cfg.actuators, [cfg.T], n_traj=cfg.n_traj, dt=cfg.dt,
                  seed=cfg.seed)
@@ -160,6 +161,7 @@ def part_frs(cfg: StudyConfig) -> PartResult:
 
 
 def part_windows(cfg: StudyConfig) -> PartResult:
+    """FRS areas and extremes against the time window."""
     acts = [a for a in cfg.actuators if a in ("none", "default")] or list(cfg.actuators)
     rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
     rep = Report("")
@@ -185,6 +187,7 @@ def part_windows(cfg: StudyConfig) -> PartResult:
 
 
 def part_tuning(cfg: StudyConfig) -> PartResult:
+    """The thesis sampler's (p_c, N_switch) tuning per model, against Table IX."""
     act = lag_set(cfg)
     best, all_rows, spreads, params = [], {}, [], {}
     for m, name in _names(cfg).items():
@@ -252,6 +255,7 @@ def _effect(before: np.ndarray, after: np.ndarray) -> dict:
 
 
 def part_brs(cfg: StudyConfig) -> PartResult:
+    """Return times of FRS end states: thesis law, exact law without and with flips."""
     act = lag_set(cfg)
     wraps_list = sorted({0, DEFAULT_WRAPS})
     rows, effects, rep = [], [], Report("")
@@ -335,6 +339,7 @@ def part_brs(cfg: StudyConfig) -> PartResult:
 
 
 def part_brs_maps(cfg: StudyConfig) -> PartResult:
+    """Grid return-time maps and BRS(T) areas: exact solver and thesis law."""
     from reach.grid_brs import exact_map, law_map
     from verification.plots import return_time_map_figure
 
@@ -395,6 +400,7 @@ def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None) -> dict
 
 
 def part_ocp(cfg: StudyConfig) -> PartResult:
+    """`sfe verify ocp` at the study's sizes, with its optimality check."""
     res = _verify("ocp", cfg, ["--n", str(cfg.ocp_n)])
     rep = Report("")
     rep.text(f"CasADi direct multiple shooting (N = {res['N_intervals']} intervals) against the "
@@ -437,6 +443,7 @@ def part_ocp(cfg: StudyConfig) -> PartResult:
 
 
 def part_verification(cfg: StudyConfig) -> PartResult:
+    """The double-integrator experiments (`sfe verify frs-mc/brs-grid/levelset`)."""
     from verification.commands.verify import experiments
 
     rep = Report("")

@@ -36,11 +36,13 @@ THESIS_PC, THESIS_NSWITCH = 0.1, 100.0
 
 
 def add_arguments(p) -> None:
+    """``--realizations``."""
     p.add_argument("--realizations", type=int_at_least(2), default=10,
                    help="sets per row, >= 2 for a spread (10)")
 
 
 def plan(args) -> dict:
+    """Sizes of the run: n_traj, T [s], dt [s] and realizations (smaller with ``--quick``)."""
     if args.quick:
         return {"n_traj": (100, 500, 1000), "T": (1.0, 2.5), "dt": (0.01,),
                 "realizations": min(args.realizations, 3)}
@@ -145,6 +147,7 @@ def findings(result: dict) -> list[str]:
 
 
 def figure(rows):
+    """Mean area error (+- std) against n_traj per sampler, one line per (T, dt)."""
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
@@ -171,6 +174,7 @@ def figure(rows):
 
 
 def write_report(out: Path, result: dict, args) -> None:
+    """Write frs_mc.{csv,json,png,md} into ``out``."""
     rows = result["rows"]
     io.write_csv(out / "frs_mc.csv", rows)
     io.write_json(out / "frs_mc.json", result)
