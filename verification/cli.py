@@ -22,6 +22,7 @@ import verification.commands as commands_pkg
 from sysid import __version__
 from sysid.errors import WorkbenchError
 from verification.cli_common import Parser, add_limit_args
+from verification.plots import use_agg
 
 
 def build_parser() -> Parser:
@@ -49,6 +50,7 @@ def _add_limits(sub) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``sfe`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    use_agg()  # figures are written to files; never open a window
     if (threading.current_thread() is threading.main_thread()
             and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
         signal.signal(signal.SIGINT, signal.default_int_handler)
