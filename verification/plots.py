@@ -151,7 +151,10 @@ def switching_curves_figure(models, q_max_deg: float = 2500.0):
 def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1500.0, 1500.0),
                           n: int = 241):
     """Slices at fixed ``a`` of the thesis surface (line) against the exact switching surface
-    (boundary between first-arc signs of the exact solver, shaded)."""
+    (boundary between first-arc signs of the exact solver, shaded).
+
+    Both surfaces lead to theta = 0 itself: the exact solver is run with ``wraps=0``, since
+    the thesis surface has no flips through 360 deg."""
     import matplotlib.pyplot as plt
 
     from ocp.feedback import thesis_surface_q
@@ -162,7 +165,7 @@ def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1
     TH, Q = np.meshgrid(th, q)
     fig, axes = plt.subplots(1, len(a_values), figsize=(5.2 * len(a_values), 4.4), squeeze=False)
     for ax, a in zip(axes[0], a_values):
-        sol = min_time(lumped, TH.ravel(), Q.ravel(), a)
+        sol = min_time(lumped, TH.ravel(), Q.ravel(), a, wraps=0)
         first = (sol.first_u > 0).reshape(TH.shape).astype(float)
         ax.contourf(np.degrees(TH), np.degrees(Q), first, levels=[-0.5, 0.5, 1.5],
                     colors=["#f4d6d6", "#d6e4f4"])
@@ -173,7 +176,7 @@ def surface_slices_figure(lumped, a_values, theta_deg=(-60.0, 60.0), q_deg_s=(-1
         ax.set_title(f"a = {a:.0f} rad/s^2", fontsize=10)
         ax.set_xlabel("theta [deg]")
         ax.set_ylabel("q [deg/s]")
-    axes[0, 0].plot([], [], "k-", label="exact switching surface")
+    axes[0, 0].plot([], [], "k-", label="exact switching surface (to 0 deg)")
     axes[0, 0].plot([], [], "r--", label="thesis surface")
     axes[0, 0].legend(fontsize=8, loc="upper right")
     fig.suptitle(f"{lumped.name}: blue = exact law starts with pitch up, red = pitch down "
