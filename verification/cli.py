@@ -57,7 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     command = "sfe"
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # usage errors (status 2), --help and --version (0)
+            return exc.code if isinstance(exc.code, int) else 0
         command = f"sfe {args.command}"
         args.func(args)
     except WorkbenchError as exc:
