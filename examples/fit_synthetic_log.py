@@ -18,7 +18,8 @@ import tempfile
 from pathlib import Path
 
 import reach
-from sysid import SynthConfig, fit_log, load_model, write_synth
+from reach import SynthConfig, write_synth
+from sysid import fit_log, load_model
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else
            os.environ.get("SFE_EXAMPLE_OUT") or tempfile.mkdtemp(prefix="sfe-example-"))

@@ -78,6 +78,12 @@ _EXPORTS = {
     "grid_axes": "reach.grid_brs",
     "law_map": "reach.grid_brs",
     "map_work": "reach.grid_brs",
+    # synthetic flight logs (the identification round trip, sysid.fit_log)
+    "SynthConfig": "reach.synthetic_log",
+    "SynthLog": "reach.synthetic_log",
+    "synthesize": "reach.synthetic_log",
+    "synth_truth": "reach.synthetic_log",
+    "write_synth": "reach.synthetic_log",
 }
 
 __all__ = sorted([*_EXPORTS, "simulate"])

@@ -1,6 +1,6 @@
 """Models of the workbench: model types, the thesis configurations, and identification.
 
-Identification (:func:`fit_log`, :func:`read_log`, :func:`synthesize`, ...) is loaded on first
+Identification (:func:`fit_log`, :func:`read_log`, ...) is loaded on first
 use, so that ``import sysid`` stays fast for the commands that only need the models.
 """
 
@@ -39,11 +39,6 @@ _LAZY = {
     "PhaseConfig": "sysid.phases",
     "LagFit": "sysid.lag",
     "fit_lag": "sysid.lag",
-    "SynthConfig": "sysid.synthetic",
-    "SynthLog": "sysid.synthetic",
-    "synthesize": "sysid.synthetic",
-    "write_synth": "sysid.synthetic",
-    "synth_truth": "sysid.synthetic",
     "report_files": "sysid.report",
 }
 
@@ -73,8 +68,6 @@ __all__ = [
     "PitchModel",
     "PrepConfig",
     "Prepared",
-    "SynthConfig",
-    "SynthLog",
     "UntrimmedHoverWarning",
     "WorkSizeError",
     "WorkbenchError",
@@ -87,8 +80,5 @@ __all__ = [
     "read_log",
     "report_files",
     "state_from_deg",
-    "synth_truth",
-    "synthesize",
     "warn_if_not_si",
-    "write_synth",
 ]

@@ -115,7 +115,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
 
     Examples
     --------
-    >>> from sysid import load_model, synthesize, SynthConfig
+    >>> from reach import SynthConfig, synthesize
+    >>> from sysid import load_model
     >>> syn = synthesize(load_model("neutral"), 0, SynthConfig(duration_s=8.0))
     >>> log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.w[:, 0],
     ...                 cmd=syn.cmd[:, 0], source="syn")

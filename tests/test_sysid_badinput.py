@@ -5,11 +5,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reach.synthetic_log import SynthConfig, write_synth
 from sysid.errors import InputError, LogError
 from sysid.logs import read_csv
 from sysid.models import load_model
 from sysid.preprocess import PrepConfig
-from sysid.synthetic import SynthConfig, write_synth
 from verification.cli import main
 
 

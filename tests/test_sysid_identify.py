@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reach.synthetic_log import SynthConfig, synthesize
 from sysid.identify import fit_log
 from sysid.models import load_model
-from sysid.synthetic import SynthConfig, synthesize
 from verification.cli import main
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"

@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from reach.synthetic_log import SynthConfig, write_synth
 from sysid.logs import LogError, read_blackbox, read_csv, read_log
 from sysid.models import load_model
 from sysid.preprocess import gyro_bias, hold_means, resample
-from sysid.synthetic import SynthConfig, write_synth
 from verification.cli import main
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from reach.synthetic_log import SynthConfig, synthesize
 from sysid.estimate import fit_actuators, fit_moment
 from sysid.logs import FlightLog
 from sysid.models import load_model
 from sysid.preprocess import PrepConfig, prepare
-from sysid.synthetic import SynthConfig, synthesize
 from verification.cli import main
 
 SEEDS = list(range(20))

@@ -3,7 +3,7 @@
 Subcommands: ``synth`` (synthetic log), ``fit`` (flight phases, rotor lag, moment model,
 optional model file and report), ``actuator`` (rotor time constants) and ``stepwise``
 (structure search). The science lives in :mod:`sysid` (:func:`sysid.identify.fit_log`,
-:mod:`sysid.synthetic`); this module parses options, checks the size of the work up front and
+:mod:`reach.synthetic_log`); this module parses options, checks the size of the work up front and
 writes the outputs atomically after all computation has succeeded.
 """
 
@@ -199,9 +199,9 @@ def _prep_config(args):
 def run_synth(args) -> None:
     from dataclasses import replace
 
+    from reach.synthetic_log import SynthConfig, synth_truth, write_synth
     from sysid.files import check_output_target
     from sysid.models import load_model
-    from sysid.synthetic import SynthConfig, synth_truth, write_synth
 
     fmt = args.format or ("blackbox" if Path(args.out).suffix.lower() in (".bfl", ".bbl")
                           else "csv")

@@ -1,4 +1,6 @@
-"""Synthetic flight logs for identification round trips (`sfe sysid synth`).
+"""Synthetic flight logs for identification round trips (`sfe sysid synth`,
+:func:`sysid.fit_log`). They live in ``reach`` because they fly a model with the simulator;
+``sysid`` (the lowest layer) only reads and fits logs.
 
 The pitch model is flown open loop with :func:`reach.simulate.simulate` (explicit rotor
 commands, per-motor lags, exact ZOH scheme) under an excitation schedule that cycles through
@@ -292,7 +294,7 @@ def synthesize(model: PitchModel, seeds: list[int] | int = 0,
     >>> log.t.shape, log.w.shape, float(log.t[-1])
     ((2001,), (2001, 1, 4), 2.0)
     """
-    from reach.simulate import simulate  # reach imports sysid: import it only when needed
+    from reach.simulate import simulate
 
     cfg = config or SynthConfig()
     seeds = [seeds] if isinstance(seeds, int) else list(seeds)
