@@ -1,7 +1,8 @@
 """Identify a pitch model from a (synthetic) flight log, then use the identified model.
 
 A synthetic CSV log of the thesis' `forward` configuration (open-loop doublets, multisine and
-throttle pulses with gyro and rotor-speed noise, default rotor lags) stands in for a flight log.
+throttle pulses with gyro and rotor-speed noise, default rotor lags), flown by the workbench's
+simulator (`reach.write_synth`), stands in for a flight log.
 `fit_log` runs the whole identification (resampling, bias removal, zero-phase low-pass,
 excitation segments, OLS of M_y = M0 + M1 Uq_plus + M2 Uq_minus, rotor lags) and returns a
 model every other function and `sfe` command accepts, plus a report. The identified model is
