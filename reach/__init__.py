@@ -84,6 +84,8 @@ _EXPORTS = {
     "synthesize": "reach.synthetic_log",
     "synth_truth": "reach.synthetic_log",
     "write_synth": "reach.synthetic_log",
+    "ManoeuvreConfig": "reach.synthetic_log",
+    "fly_manoeuvres": "reach.synthetic_log",
 }
 
 __all__ = sorted([*_EXPORTS, "simulate"])

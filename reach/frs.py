@@ -194,8 +194,9 @@ def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
 
 
 def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
-               scheme: str = "euler"):
-    """End states of bang-bang runs from hover.
+               scheme: str = "euler", *, theta0: float = 0.0, q0: float = 0.0,
+               w0: np.ndarray | None = None):
+    """End states of bang-bang runs from hover (or from a given initial state).
 
     Parameters
     ----------
@@ -205,6 +206,11 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
     dt : float
         Step [s].
     scheme : {"euler", "exact"}
+    theta0, q0 : float
+        Initial angle [rad] and rate [rad/s] of every run (default hover: 0, 0; ``x1, x2`` of a
+        double integrator).
+    w0 : array (4,), optional
+        Initial rotor speeds [eRPM] (default hover trim; a double integrator has none).
 
     Returns
     -------
@@ -216,17 +222,20 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
     """
     _check_model(model, "end_states")
     if isinstance(model, DoubleIntegrator):
-        x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme)
+        if w0 is not None:
+            raise InputError("a double integrator has no rotors: w0 must be None")
+        x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme, x1=theta0, x2=q0)
         last = signs[-1]
         return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0)), None
-    r = simulate(model, signs, dt, scheme=scheme)
+    r = simulate(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0, w0=w0)
     return r.theta, r.q, r.moment / model.I_yy, r.w
 
 
 def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT_N_TRAJ, *,
            sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = "euler", seed: int = 0,
-           p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> FrsSample:
-    """Monte Carlo end states of the FRS from hover.
+           p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1,
+           theta0: float = 0.0, q0: float = 0.0, w0: np.ndarray | None = None) -> FrsSample:
+    """Monte Carlo end states of the FRS from hover (or from a given initial state).
 
     Parameters
     ----------
@@ -246,6 +255,11 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
         Thesis sampler settings (SPEC §2).
     switches : {1, 2}
         Switch sampler: switches per trajectory.
+    theta0, q0 : float
+        Initial angle [rad] and rate [rad/s] (default hover: 0, 0).
+    w0 : array (4,), optional
+        Initial rotor speeds [eRPM] (default hover trim). A non-default initial state is
+        recorded in ``params["initial_state"]``.
 
     Examples
     --------
@@ -260,7 +274,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)
-    theta, q, a, w = end_states(model, signs, dt, scheme)
+    theta, q, a, w = end_states(model, signs, dt, scheme, theta0=theta0, q0=q0, w0=w0)
     name = getattr(model, "name", "double-integrator")
     params = {"model": name, "actuator": getattr(model, "actuator", "none"), "T_s": k * dt,
               "dt_s": dt, "n_traj": n_traj, "sampler": sampler, "scheme": scheme, "seed": seed}
@@ -268,6 +282,10 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
         params.update(p_c=p_c, n_switch_pct=n_switch)
     else:
         params.update(switches=switches)
+    if theta0 != 0.0 or q0 != 0.0 or w0 is not None:
+        params["initial_state"] = {"theta0_rad": float(theta0), "q0_rad_s": float(q0),
+                                   "w0_eRPM": None if w0 is None else
+                                   np.asarray(w0, float).tolist()}
     return FrsSample(theta, q, a, w, params)
 
 

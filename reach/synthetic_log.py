@@ -29,6 +29,12 @@ the rotor speeds, so ``q = q_sim + cumsum(d) dt / I_yy`` is the exact response t
 disturbance without a second simulator. The flight part depends only on the seed, whatever
 the phases around it.
 
+Manoeuvre logs (:func:`fly_manoeuvres`, ``sfe sysid synth --manoeuvres N``) fly the model
+closed loop instead: a rate-mode PID loop tracks ``stick x setpoint_deg_s`` (2000 deg/s at full
+stick, as the thesis' validation flights), the pilot levels the vehicle between manoeuvres with
+small stick inputs and then flies full-stick pitch-up and pitch-down manoeuvres in turn. They log
+the pitch stick and the attitude besides the rates and rotors.
+
 Logs are written as CSV (:meth:`SynthLog.csv_text`) or as Betaflight blackbox files
 (:meth:`SynthLog.blackbox_bytes`, optionally without speed channels and with corrupt frames).
 """
@@ -47,7 +53,8 @@ from sysid.errors import InputError
 from sysid.files import write_atomic
 from sysid.models import UQ_SIGNS, PitchModel
 
-__all__ = ["SynthConfig", "SynthLog", "synthesize", "write_synth", "synth_truth"]
+__all__ = ["ManoeuvreConfig", "SynthConfig", "SynthLog", "fly_manoeuvres", "synthesize",
+           "write_synth", "synth_truth"]
 
 CSV_COLUMNS: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4", "cmd1", "cmd2", "cmd3",
                                 "cmd4", "throttle", "ax", "ay", "az", "armed")
@@ -182,7 +189,8 @@ class SynthLog:
     cmd : (K, n, 4) commands [eRPM]; throttle : (K, n) in [0, 1]; acc : (K, n, 3) [g], or
     None on a stand (a fixed stand holds the vehicle: no flight evidence to log);
     q_true : (K, n) [rad/s]; moment_true : (K, n) [N m] (NaN off the flight);
-    airborne : (K,) bool, True on the flight samples
+    airborne : (K,) bool, True on the flight samples; stick : (K, n) pitch stick in [-1, 1]
+    (positive nose up) and theta : (K, n) true attitude [rad], or None (open-loop logs)
     """
 
     t: np.ndarray
@@ -195,8 +203,10 @@ class SynthLog:
     moment_true: np.ndarray
     airborne: np.ndarray
     model: PitchModel
-    config: SynthConfig
+    config: SynthConfig | ManoeuvreConfig
     seeds: tuple[int, ...]
+    stick: np.ndarray | None = None
+    theta: np.ndarray | None = None
 
     def _provenance(self, j: int) -> str:
         m = self.model
@@ -208,12 +218,17 @@ class SynthLog:
         buf = io.StringIO()
         buf.write(f"# {self._provenance(j)}\n# config: {asdict(self.config)}\n")
         cols = [c for c in CSV_COLUMNS if self.acc is not None or c not in ("ax", "ay", "az")]
-        buf.write(",".join(cols) + "\n")
         acc = [] if self.acc is None else [self.acc[:, j]]
+        extra, fmt = [], []
+        if self.stick is not None:
+            # the onboard attitude wraps to [-180, 180) deg
+            att = (np.degrees(self.theta[:, j]) + 180.0) % 360.0 - 180.0
+            cols, extra, fmt = cols + ["stick", "theta"], [self.stick[:, j], att], ["%.4f"] * 2
+        buf.write(",".join(cols) + "\n")
         data = np.column_stack([self.t, self.q_deg_s[:, j], self.w[:, j], self.cmd[:, j],
-                                self.throttle[:, j], *acc, np.ones(self.t.shape)])
+                                self.throttle[:, j], *acc, np.ones(self.t.shape), *extra])
         np.savetxt(buf, data, delimiter=",", fmt=["%.6f", "%.5f"] + ["%.3f"] * 8 + ["%.4f"]
-                   * (1 + 3 * len(acc)) + ["%d"])
+                   * (1 + 3 * len(acc)) + ["%d"] + fmt)
         return buf.getvalue()
 
     def blackbox_bytes(self, j: int = 0, speeds: bool = True, corrupt_frac: float = 0.0,
@@ -241,6 +256,8 @@ class SynthLog:
         main["gyroADC[1]"] = np.round(-self.q_deg_s[:, j]).astype(np.int64)   # nose down +
         main["gyroADC[2]"] = np.zeros(n, dtype=np.int64)
         main["rcCommand[3]"] = np.round(1000 + 1000 * self.throttle[:, j]).astype(np.int64)
+        if self.stick is not None:   # Betaflight: positive rcCommand[1] is nose down
+            main["rcCommand[1]"] = np.round(-500 * self.stick[:, j]).astype(np.int64)
         for i in range(4):
             main[f"motor[{i}]"] = np.round(self.cmd[:, j, i]).astype(np.int64)
         if speeds:
@@ -414,9 +431,181 @@ def _lag(cmd: np.ndarray, model: PitchModel, dt: float, w0: np.ndarray) -> np.nd
     return out
 
 
+@dataclass(frozen=True)
+class ManoeuvreConfig:
+    """Full-stick manoeuvres flown through a rate-mode PID loop (:func:`fly_manoeuvres`).
+
+    Attributes
+    ----------
+    n : manoeuvres, alternating pitch up (first) and pitch down
+    dt : simulation and logging step [s]
+    ground_s : time on a stand at hover trim before the flight (gyro bias window) [s]
+    settle_s : levelled flight before each manoeuvre and after the last [s]
+    hold_s : full stick held [s]
+    ramp_s : stick travel from centre to full deflection [s] (0 = a step)
+    setpoint_deg_s : pitch-rate setpoint at full stick [deg/s]
+    kp : proportional gain [eRPM of Uq per rad/s of rate error]
+    ki : integral gain [eRPM per rad]
+    kd : derivative gain on the measured rate [eRPM per rad/s^2]
+    level_gain : the pilot's levelling between manoeuvres, rate per angle [1/s]
+    level_stick : largest stick of the levelling, fraction of full deflection
+    hover_throttle : throttle channel at hover, in (0, 1]
+    gyro_noise_deg_s, gyro_bias_deg_s, rotor_noise_eRPM, disturbance_Nm : as
+        :class:`SynthConfig` (the loop sees the noisy gyro)
+    """
+
+    n: int = 10
+    dt: float = 0.001
+    ground_s: float = 1.0
+    settle_s: float = 2.5
+    hold_s: float = 0.3
+    ramp_s: float = 0.0
+    setpoint_deg_s: float = 2000.0
+    kp: float = 500.0
+    ki: float = 1000.0
+    kd: float = 10.0
+    level_gain: float = 4.0
+    level_stick: float = 0.1
+    hover_throttle: float = 0.4
+    gyro_noise_deg_s: float = 0.3
+    gyro_bias_deg_s: float = 1.5
+    rotor_noise_eRPM: float = 10.0
+    disturbance_Nm: float = 0.002
+
+    def __post_init__(self) -> None:
+        if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
+            raise InputError(f"n = {self.n!r} is invalid: need an integer >= 1 manoeuvres")
+        for k in ("dt", "settle_s", "hold_s", "setpoint_deg_s"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"{k} = {v!r} is invalid: must be a finite number > 0")
+        for k in ("ground_s", "ramp_s", "kp", "ki", "kd", "level_gain", "gyro_noise_deg_s",
+                  "rotor_noise_eRPM", "disturbance_Nm"):
+            v = getattr(self, k)
+            if not (math.isfinite(v) and v >= 0):
+                raise InputError(f"{k} = {v!r} is invalid: must be a finite number >= 0")
+        if not 0 < self.level_stick < 1:
+            raise InputError(f"level_stick = {self.level_stick!r} is invalid: must lie in (0, 1)")
+        if not 0 < self.hover_throttle <= 1:
+            raise InputError(f"hover_throttle = {self.hover_throttle!r} is invalid: must lie "
+                             "in (0, 1]")
+
+    @property
+    def n_samples(self) -> float:
+        """Samples of the log, as a float (no overflow for absurd settings)."""
+        k = [v / self.dt for v in (self.ground_s, self.settle_s, self.ramp_s, self.hold_s)]
+        if not all(math.isfinite(v) for v in k):
+            return math.inf
+        g, st, r, h = (round(v) for v in k)
+        return float(g + self.n * (st + r + h) + st + 1)
+
+
+def _stick_plan(cfg: ManoeuvreConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Per flight step: the manoeuvre stick (0 while levelling) and a levelling flag."""
+    k_set, k_ramp, k_hold = (int(round(v / cfg.dt)) for v in (cfg.settle_s, cfg.ramp_s,
+                                                               cfg.hold_s))
+    stick, level = [], []
+    for m in range(cfg.n):
+        d = 1.0 if m % 2 == 0 else -1.0
+        stick += [np.zeros(k_set), d * np.arange(1, k_ramp + 1) / max(k_ramp, 1),
+                  np.full(k_hold, d)]
+        level += [np.ones(k_set, bool), np.zeros(k_ramp + k_hold, bool)]
+    stick.append(np.zeros(k_set))
+    level.append(np.ones(k_set, bool))
+    return np.concatenate(stick), np.concatenate(level)
+
+
+def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | None = None
+                   ) -> SynthLog:
+    """Simulate a log of full-stick manoeuvres flown in rate mode (module docstring).
+
+    The flight controller tracks the setpoint ``stick x setpoint_deg_s`` with a PID loop on the
+    measured rate (derivative on the measurement); its output ``Uq`` is mixed as
+    ``hover + Uq sign_i / 4`` and clipped to the rotor limits, so a large rate error commands
+    the bang input (front rotors at the maximum, aft at the minimum, or the reverse). The model
+    flies with the exact ZOH scheme. Between manoeuvres the pilot levels the vehicle (angle
+    wrapped to [-180, 180) deg) with at most ``level_stick`` of stick.
+
+    Parameters
+    ----------
+    model : PitchModel
+    seed : int
+        Seeds the sensor noise and the disturbance.
+    config : ManoeuvreConfig, optional
+
+    Returns
+    -------
+    SynthLog
+        One log (``n = 1``) with ``stick`` and ``theta``; ``acc`` is None (the flight starts on
+        a stand).
+
+    Examples
+    --------
+    >>> from sysid.models import load_model
+    >>> log = fly_manoeuvres(load_model("neutral"), 0, ManoeuvreConfig(n=1, settle_s=0.5))
+    >>> float(log.stick.max()), bool(log.q_true.max() > np.radians(1500))
+    (1.0, True)
+    """
+    from reach.simulate import Plant
+
+    cfg = config or ManoeuvreConfig()
+    rng = np.random.default_rng(seed)
+    plant = Plant(model, cfg.dt, "exact")
+    hover = model.hover
+    lo, hi = model.rotor_min_eRPM, model.rotor_max_eRPM
+    sp_full = math.radians(cfg.setpoint_deg_s)
+    plan, level = _stick_plan(cfg)
+    k_fly = plan.size
+    noise = np.radians(rng.normal(0.0, cfg.gyro_noise_deg_s, k_fly + 1))
+    dist = rng.normal(0.0, cfg.disturbance_Nm, k_fly)
+    theta, q, w = np.zeros(1), np.zeros(1), hover[None, :].copy()
+    th_h, q_h, w_h = np.empty(k_fly + 1), np.empty(k_fly + 1), np.empty((k_fly + 1, 4))
+    c_h, s_h = np.empty((k_fly + 1, 4)), np.empty(k_fly + 1)
+    integ, q_prev = 0.0, 0.0
+    for i in range(k_fly):
+        q_meas = float(q[0]) + noise[i]               # the FC's calibrated gyro
+        if level[i]:
+            wrapped = (float(theta[0]) + math.pi) % (2 * math.pi) - math.pi
+            stick = float(np.clip(-cfg.level_gain * wrapped / sp_full, -cfg.level_stick,
+                                  cfg.level_stick))
+        else:
+            stick = float(plan[i])
+        err = stick * sp_full - q_meas
+        duq = cfg.kp * err + cfg.ki * integ - cfg.kd * (q_meas - q_prev) / cfg.dt
+        cmd = np.clip(hover + duq * UQ_SIGNS / 4.0, lo, hi)
+        if np.all((cmd > lo) & (cmd < hi)):           # anti-windup: integrate unsaturated
+            integ += err * cfg.dt
+        q_prev = q_meas
+        th_h[i], q_h[i], w_h[i], c_h[i], s_h[i] = theta[0], q[0], w[0], cmd, stick
+        theta, q, w = plant.step(theta, q, w, cmd[None, :])
+        q = q + dist[i] * cfg.dt / model.I_yy
+    th_h[-1], q_h[-1], w_h[-1], c_h[-1], s_h[-1] = theta[0], q[0], w[0], c_h[-2], s_h[-2]
+    k_gnd = int(round(cfg.ground_s / cfg.dt))
+    K = k_gnd + k_fly + 1
+    t = np.arange(K) * cfg.dt
+    q_all = np.concatenate([np.zeros(k_gnd), q_h])
+    th_all = np.concatenate([np.zeros(k_gnd), th_h])
+    w_all = np.concatenate([np.broadcast_to(hover, (k_gnd, 4)), w_h])
+    c_all = np.concatenate([np.broadcast_to(hover, (k_gnd, 4)), c_h])
+    stick_all = np.concatenate([np.zeros(k_gnd), s_h])
+    m_all = np.full(K, np.nan)
+    m_all[k_gnd:] = model.moment(w_h)
+    q_noise = np.concatenate([rng.normal(0.0, cfg.gyro_noise_deg_s, k_gnd),
+                              np.degrees(noise)])
+    q_meas = np.degrees(q_all) + cfg.gyro_bias_deg_s + q_noise
+    w_meas = w_all + rng.normal(0.0, cfg.rotor_noise_eRPM, (K, 4))
+    airborne = np.concatenate([np.zeros(k_gnd, bool), np.ones(k_fly + 1, bool)])
+    idle = lo + 0.05 * (hi - lo)
+    throttle = np.clip(cfg.hover_throttle * (c_all.mean(axis=1) - idle)
+                       / (float(hover.mean()) - idle), 0.0, 1.0)
+    return SynthLog(t, q_meas[:, None], w_meas[:, None], c_all[:, None], throttle[:, None],
+                    None, q_all[:, None], m_all[:, None], airborne, model, cfg, (int(seed),),
+                    stick=stick_all[:, None], theta=th_all[:, None])
+
+
 def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
-                config: SynthConfig | None = None, fmt: str = "csv", speeds: bool = True,
-                corrupt_frac: float = 0.0) -> Path:
+                config: SynthConfig | ManoeuvreConfig | None = None, fmt: str = "csv",
+                speeds: bool = True, corrupt_frac: float = 0.0) -> Path:
     """Simulate one synthetic log and write it atomically.
 
     Parameters
@@ -424,7 +613,8 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
     path : str or Path
     model : PitchModel
     seed : int
-    config : SynthConfig, optional
+    config : SynthConfig or ManoeuvreConfig, optional
+        A :class:`ManoeuvreConfig` flies full-stick manoeuvres (:func:`fly_manoeuvres`).
     fmt : {"csv", "blackbox"}
     speeds, corrupt_frac : see :meth:`SynthLog.blackbox_bytes` (blackbox only)
 
@@ -438,7 +628,8 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
     if fmt == "csv" and (not speeds or corrupt_frac):
         raise InputError("a CSV log always holds the rotor speeds and no corrupt frames: use "
                          "fmt='blackbox' for speeds=False or corrupt_frac > 0")
-    log = synthesize(model, seed, config)
+    log = (fly_manoeuvres(model, seed, config) if isinstance(config, ManoeuvreConfig)
+           else synthesize(model, seed, config))
     data = (log.csv_text(0).encode() if fmt == "csv"
             else log.blackbox_bytes(0, speeds=speeds, corrupt_frac=corrupt_frac,
                                     corrupt_seed=seed))

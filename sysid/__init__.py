@@ -40,6 +40,8 @@ _LAZY = {
     "LagFit": "sysid.lag",
     "fit_lag": "sysid.lag",
     "report_files": "sysid.report",
+    "DetectConfig": "sysid.manoeuvres",
+    "detect_manoeuvres": "sysid.manoeuvres",
 }
 
 
@@ -64,6 +66,7 @@ __all__ = [
     "LogError",
     "LumpedModel",
     "ModelError",
+    "DetectConfig",
     "PhaseConfig",
     "PitchModel",
     "PrepConfig",
@@ -73,6 +76,7 @@ __all__ = [
     "WorkbenchError",
     "as_lumped",
     "builtin_models",
+    "detect_manoeuvres",
     "fit_lag",
     "fit_log",
     "load_model",

@@ -19,10 +19,14 @@ cmd1 .. 4   eRPM     optional commanded rotor speeds (needed for the actuator fi
 throttle    1        optional pilot throttle, 0 (idle) to 1 (full)
 ax, ay, az  g        optional specific force (accelerometer), body axes
 armed       0/1      optional arming state
+stick       1        optional pitch stick, fraction of full deflection in [-1, 1],
+                     positive nose up (manoeuvre detection)
+theta       deg      optional pitch attitude, positive nose up (manoeuvre start angle)
 =========== ======== ==========================================================
 
 Blackbox: ``time`` [us], ``gyroADC[0..2]`` [deg/s], ``motor[0..3]`` (commands), and when present
-``eRPM[0..3]``, ``rcCommand[3]`` (throttle, 1000-2000), ``accSmooth[0..2]`` (``acc_1G`` per g)
+``eRPM[0..3]``, ``rcCommand[3]`` (throttle, 1000-2000), ``rcCommand[1]`` (pitch stick, -500 to
+500, positive nose *down*: ``stick = -rcCommand[1] / 500``), ``accSmooth[0..2]`` (``acc_1G`` per g)
 and ``flightModeFlags`` (bit 0 = the arm switch). Betaflight's gyro pitch axis is positive
 nose *down* (its PID output raises the rear motors for a positive pitch rate error), so
 ``q = -gyroADC[1]``; roll ``p = gyroADC[0]`` and yaw ``r = -gyroADC[2]`` follow Betaflight's
@@ -56,7 +60,7 @@ FORMATS: tuple[str, ...] = ("csv", "blackbox")
 BLACKBOX_SUFFIXES: tuple[str, ...] = (".bbl", ".bfl", ".txt")
 CSV_REQUIRED: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4")
 CSV_OPTIONAL: tuple[str, ...] = ("p", "r", "cmd1", "cmd2", "cmd3", "cmd4", "throttle", "ax",
-                                 "ay", "az", "armed")
+                                 "ay", "az", "armed", "stick", "theta")
 
 #: plausible sample rates [Hz] and span [s] of a flight log: outside them the time column is
 #: in the wrong unit (ms, us) or broken, and resampling would need absurd memory
@@ -71,6 +75,7 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "motor": (0.0, 2100.0),
     "eRPM": (0.0, 1e6),
     "rcCommand[3]": (0.0, 2100.0),
+    "rcCommand[1]": (-500.0, 500.0),
     "accSmooth": (-70000.0, 70000.0),
 }
 WRAP = 2 ** 32
@@ -104,6 +109,10 @@ class FlightLog:
         Specific force from the accelerometer [g], body axes, if logged.
     armed : array of bool, shape (N,), or None
         Arming state, if logged.
+    stick : array, shape (N,), or None
+        Pitch stick as a fraction of full deflection, in [-1, 1], positive nose up, if logged.
+    theta : array, shape (N,), or None
+        Pitch attitude [rad], positive nose up, if logged.
 
     Examples
     --------
@@ -125,6 +134,8 @@ class FlightLog:
     throttle: np.ndarray | None = None
     acc: np.ndarray | None = None
     armed: np.ndarray | None = None
+    stick: np.ndarray | None = None
+    theta: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         validate(self)
@@ -188,9 +199,10 @@ def validate(log: FlightLog) -> None:
         raise LogError(f"{src}: needs at least 10 samples, got {t.shape[0] if t.ndim else 0}")
     n = t.shape[0]
     arrays = {"time": t, "q": log.q, "w": log.w, "cmd": log.cmd, "p": log.p, "r": log.r,
-              "throttle": log.throttle, "acc": log.acc, "armed": log.armed}
+              "throttle": log.throttle, "acc": log.acc, "armed": log.armed, "stick": log.stick,
+              "theta": log.theta}
     shapes = {"time": (n,), "q": (n,), "w": (n, 4), "cmd": (n, 4), "p": (n,), "r": (n,),
-              "throttle": (n,), "acc": (n, 3), "armed": (n,)}
+              "throttle": (n,), "acc": (n, 3), "armed": (n,), "stick": (n,), "theta": (n,)}
     for name, a in arrays.items():
         if a is None:
             continue
@@ -289,6 +301,8 @@ def read_csv(path: str | Path) -> FlightLog:
         throttle=c.get("throttle"),
         acc=block(["ax", "ay", "az"]),
         armed=None if armed is None else armed > 0.5,
+        stick=c.get("stick"),
+        theta=c["theta"] * deg if "theta" in c else None,
     )
 
 
@@ -398,6 +412,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     erpm = _field_block(names, "eRPM", 4)
     acc = _field_block(names, "accSmooth", 3)
     thr = ["rcCommand[3]"] if "rcCommand[3]" in names else []
+    pitch_stick = ["rcCommand[1]"] if "rcCommand[1]" in names else []
     flags = ["flightModeFlags"] if "flightModeFlags" in names else []
     if "time" not in names:
         raise LogError(f"{src}: log {log_index} has no 'time' field")
@@ -411,7 +426,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     if motor is None and (input == "motor" or erpm is None):
         raise LogError(f"{src}: log {log_index} has no motor fields motor[0..3]")
     wanted = (["time", *gyro] + (erpm if input == "rpm" else []) + (motor or []) + thr
-              + (acc or []) + flags)
+              + pitch_stick + (acc or []) + flags)
     index = {n: i for i, n in enumerate(names)}
     cols = [index[n] for n in wanted]
     rows: list = []
@@ -452,6 +467,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     throttle = None
     if thr:
         throttle = np.clip((col["rcCommand[3]"] - 1000.0) / 1000.0, 0.0, 1.0)
+    stick = -col["rcCommand[1]"] / 500.0 if pitch_stick else None
     acc_g = None
     if acc:
         one_g = float(headers.get("acc_1G", 0) or 0)
@@ -478,7 +494,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     }
     return FlightLog(t=(t_us - t_us[0]) * 1e-6, q=-g[:, 1], w=w, cmd=cmd, p=g[:, 0],
                      r=-g[:, 2], input=input, source=src, meta=meta, throttle=throttle,
-                     acc=acc_g, armed=armed)
+                     acc=acc_g, armed=armed, stick=stick)
 
 
 # --- dispatch -----------------------------------------------------------------------------
@@ -531,5 +547,6 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
             raise LogError(f"{path}: --input motor needs the cmd1..cmd4 columns")
         return FlightLog(t=log.t, q=log.q, w=log.cmd, cmd=None, p=log.p, r=log.r,
                          input="motor", source=log.source, meta=log.meta,
-                         throttle=log.throttle, acc=log.acc, armed=log.armed)
+                         throttle=log.throttle, acc=log.acc, armed=log.armed,
+                         stick=log.stick, theta=log.theta)
     return log

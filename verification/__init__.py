@@ -41,6 +41,10 @@ _EXPORTS = {
     "sweep_figure": "verification.plots",
     "switching_curves_figure": "verification.plots",
     "surface_slices_figure": "verification.plots",
+    # validation of the envelope against flight manoeuvres (SPEC §8)
+    "ValidationConfig": "verification.validation",
+    "validate": "verification.validation",
+    "validate_log": "verification.validation",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -110,8 +110,12 @@ def register(sub) -> None:
     ps.add_argument("--model", required=True, help="model name or model .toml path")
     ps.add_argument("--actuator", choices=("default", "updated", "none"), default=None,
                     help="rotor lag set (default: the model file's tau_s, else default)")
-    ps.add_argument("--duration", type=positive_float, default=30.0,
-                    help="flight duration [s] (default 30)")
+    ps.add_argument("--duration", type=positive_float, default=None,
+                    help="flight duration [s] (default 30; not with --manoeuvres)")
+    ps.add_argument("--manoeuvres", type=int_at_least(1), default=None, metavar="N",
+                    help="fly N full-stick manoeuvres (pitch up and down in turn) through a "
+                    "rate-mode PID loop with a 2000 deg/s setpoint instead of the open-loop "
+                    "excitation; the log holds the pitch stick and the attitude")
     ps.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
     ps.add_argument("--out", required=True, help="output file (.csv or .bfl)")
     ps.add_argument("--format", choices=("csv", "blackbox"), default=None,
@@ -210,7 +214,16 @@ def run_synth(args) -> None:
                          "blackbox or an --out ending in .bfl)")
     check_output_target(args.out)
     model = load_model(args.model, args.actuator)
-    cfg = SynthConfig(duration_s=args.duration, ground=args.ground, landing_s=args.landing)
+    if args.manoeuvres is not None:
+        from reach.synthetic_log import ManoeuvreConfig
+
+        if args.duration is not None or args.ground != "stand" or args.landing:
+            raise InputError("--duration, --ground idle and --landing do not apply to "
+                             "--manoeuvres (the flight starts on a stand and ends in flight)")
+        cfg = ManoeuvreConfig(n=args.manoeuvres)
+    else:
+        cfg = SynthConfig(duration_s=args.duration or 30.0, ground=args.ground,
+                          landing_s=args.landing)
     for opt, fld in (("gyro_noise", "gyro_noise_deg_s"), ("rotor_noise", "rotor_noise_eRPM"),
                      ("disturbance", "disturbance_Nm")):
         if getattr(args, opt) is not None:
@@ -224,7 +237,7 @@ def run_synth(args) -> None:
            "duration_s": (n - 1) * cfg.dt, "rate_hz": 1.0 / cfg.dt, "seed": args.seed,
            "truth": synth_truth(model), "model": model.name, "actuator": model.actuator,
            "ground": args.ground, "landing_s": args.landing, "speeds": not args.no_speeds,
-           "corrupt_frac": args.corrupt}
+           "corrupt_frac": args.corrupt, "manoeuvres": args.manoeuvres}
     emit(args, out, f"wrote {path}: {out['n_samples']} samples, {out['duration_s']:.1f} s "
          f"({model.name}, actuator {model.actuator}, seed {args.seed})")
 

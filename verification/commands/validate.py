@@ -1,0 +1,193 @@
+"""`sfe validate`: the predicted envelope against the full-stick manoeuvres of a flight log
+(SPEC §8, thesis Chapter IX).
+
+The science lives in :mod:`sysid.manoeuvres` (detection) and :mod:`verification.validation`
+(prediction and metrics); this module parses options, checks the size of the work once the
+manoeuvres are known (before any set is simulated) and writes the outputs atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from verification.cli_common import (
+    InputError,
+    add_output_args,
+    check_work,
+    emit,
+    int_at_least,
+    positive_float,
+    progress,
+)
+
+
+def _fraction_open(text: str) -> float:
+    v = positive_float(text)
+    if not v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must lie in (0, 1)")
+    return v
+
+
+def _windows(text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(positive_float(x) for x in text.split(","))
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of windows "
+                                         "> 0 s") from None
+    return vals
+
+
+def register(sub) -> None:
+    from verification.commands.sysid import _add_log_args
+
+    p = sub.add_parser(
+        "validate", help="compare the predicted envelope with a log's full-stick manoeuvres",
+        description="Detect full-stick pitch manoeuvres in a flight log, predict the FRS of a "
+        "model (or of the model identified from the log, --fit) from hover with the measured "
+        "rotor range and from each manoeuvre's measured initial state, and report the thesis' "
+        "validation errors, containment and tightness.")
+    _add_log_args(p)
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--model", help="model name or model .toml path (units of the log's rotor "
+                     "signals)")
+    src.add_argument("--fit", action="store_true",
+                     help="identify the model from the log first (the sysid fit options apply)")
+    p.add_argument("--actuator", choices=("default", "updated", "none"), default=None,
+                   help="with --model: rotor lag set (default: the file's tau_s, else default)")
+    p.add_argument("--name", default=None, help="with --fit: model name (default: log stem)")
+    g = p.add_argument_group("manoeuvre detection")
+    g.add_argument("--full-stick", type=_fraction_open, default=0.9,
+                   help="stick deflection that counts as full, fraction of its range (0.9)")
+    g.add_argument("--min-hold", type=positive_float, default=0.05,
+                   help="shortest full-stick hold [s] (0.05)")
+    g.add_argument("--start-stick", type=_fraction_open, default=0.05,
+                   help="deflection where the stick's move begins, fraction (0.05)")
+    g.add_argument("--max-rise", type=positive_float, default=0.5,
+                   help="longest stick travel looked back from full deflection [s] (0.5)")
+    g.add_argument("--max-start-rate", type=positive_float, default=100.0,
+                   help="reject manoeuvres starting faster than this [deg/s] (100)")
+    g.add_argument("--max-start-angle", type=positive_float, default=30.0,
+                   help="reject manoeuvres starting beyond this angle, when the attitude is "
+                   "logged [deg] (30)")
+    g.add_argument("--steady-frac", type=_fraction_open, default=0.1,
+                   help="the rate stopped growing when the acceleration falls below this "
+                   "fraction of its peak (0.1)")
+    v = p.add_argument_group("prediction")
+    v.add_argument("--windows", type=_windows, default=None,
+                   help="windows T [s], comma separated (default the thesis' "
+                   "0.04,0.08,0.1,0.14,0.18,0.2)")
+    v.add_argument("--n-traj", type=int_at_least(3), default=1000,
+                   help="trajectories per predicted set (1000)")
+    v.add_argument("--dt", type=positive_float, default=0.001, help="simulation step [s]")
+    v.add_argument("--scheme", choices=("exact", "euler"), default="exact",
+                   help="integration scheme (exact)")
+    v.add_argument("--seed", type=int_at_least(0), default=0, help="sampler seed (0)")
+    v.add_argument("--tol-deg", type=positive_float, default=0.5,
+                   help="containment tolerance in angle [deg] (0.5)")
+    v.add_argument("--tol-deg-s", type=positive_float, default=10.0,
+                   help="containment tolerance in rate [deg/s] (10)")
+    add_output_args(p)
+    p.set_defaults(func=run)
+
+
+def _text(summary: dict) -> str:
+    if summary["n_manoeuvres"] == 0:
+        return f"0 manoeuvres: {summary['reason']}"
+    parts = [f"{summary['n_manoeuvres']} manoeuvres ({summary['n_up']} up, "
+             f"{summary['n_down']} down; {len(summary['rejected'])} rejected)"]
+    for name, s in summary["predictions"].items():
+        parts.append(f"{name}: containment {100 * s['containment']:.1f} % (largest violation "
+                     f"{s['max_violation_deg']:.2f} deg, {s['max_violation_deg_s']:.1f} deg/s)")
+    return "; ".join(parts)
+
+
+def run(args) -> None:
+    from reach.simulate import BYTES_PER_TRAJECTORY, step_count
+    from sysid.errors import ModelError
+    from sysid.files import check_output_target
+    from sysid.manoeuvres import DetectConfig
+    from sysid.models import load_model
+    from verification import io
+    from verification.commands.sysid import _prep_config, _read
+    from verification.validation import (
+        THESIS_WINDOWS,
+        ValidationConfig,
+        error_table,
+        format_table,
+        frs_windows_figure,
+        rotor_state_log,
+        trace_figure,
+        validate,
+    )
+
+    if args.fit and args.actuator is not None:
+        raise InputError("--actuator applies to --model; with --fit the lag comes from the log")
+    if args.out is not None:
+        check_output_target(args.out)
+    cfg = ValidationConfig(windows_s=args.windows or THESIS_WINDOWS, n_traj=args.n_traj,
+                           dt=args.dt, scheme=args.scheme, seed=args.seed, tol_deg=args.tol_deg,
+                           tol_deg_s=args.tol_deg_s)
+    k = step_count(cfg.horizon_s, cfg.dt)
+    if args.start_stick >= args.full_stick:
+        raise InputError(f"--start-stick {args.start_stick:g} must be below --full-stick "
+                         f"{args.full_stick:g}")
+    det_cfg = DetectConfig(full_frac=args.full_stick, min_hold_s=args.min_hold,
+                           start_frac=args.start_stick, max_rise_s=args.max_rise,
+                           window_s=cfg.horizon_s, steady_frac=args.steady_frac,
+                           max_start_rate_deg_s=args.max_start_rate,
+                           max_start_angle_deg=args.max_start_angle,
+                           bias_window_s=args.bias_window)
+    # one history set per manoeuvre and prediction: (k + 1) x n x 6 floats and the signs
+    check_work(args, f"one predicted set of {args.n_traj} trajectories x {k:.3g} steps",
+               memory_bytes=args.n_traj * (k + 1) * 48 + args.n_traj * BYTES_PER_TRAJECTORY,
+               steps=k * (args.n_traj + 500))
+    log = _read(args)
+    fit_summary = None
+    if args.fit:
+        from sysid.identify import fit_log
+
+        model, rep = fit_log(log, args.inertia, lag=args.lag, config=_prep_config(args),
+                             name=args.name or Path(args.log).stem)
+        if model is None:
+            raise ModelError(rep.model_error or "the fit gives no valid model")
+        fit_summary = {key: rep.summary[key] for key in ("coefficients", "std", "r2", "nrmse",
+                                                         "metrics_on", "tau_s", "tau_note",
+                                                         "inertia_convention", "units",
+                                                         "samples")}
+    else:
+        model = load_model(args.model, args.actuator)
+    from sysid.manoeuvres import detect_manoeuvres
+
+    detection = detect_manoeuvres(rotor_state_log(log, model), det_cfg)
+    n_sets = 2 * len(detection.manoeuvres)
+    check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
+               memory_bytes=args.n_traj * (k + 1) * 48 + args.n_traj * BYTES_PER_TRAJECTORY,
+               steps=n_sets * k * (args.n_traj + 500))
+    val = validate(model, detection, cfg, progress=lambda it: progress(it, args,
+                                                                       desc="manoeuvres"))
+    out = dict(val.summary)
+    out["log"] = {"source": log.source, "input": log.input, "duration_s": log.duration_s}
+    if fit_summary is not None:
+        out["fit"] = fit_summary
+    if args.out is not None:
+        out["out"] = str(args.out)
+        with io.staged(args.out) as d:
+            io.write_json(d / "summary.json", out)
+            if fit_summary is not None:
+                io.write_text(d / f"{io.safe_name(model.name)}.toml", model.to_toml())
+            if val.results:
+                io.write_csv(d / "manoeuvres.csv", out["manoeuvres"])
+                text = []
+                for pred in val.tables:
+                    rows = error_table([r for r in val.results if r.prediction == pred],
+                                       cfg.windows_s)
+                    io.write_csv(d / f"errors_{pred}.csv", rows)
+                    io.write_csv(d / f"errors_{pred}_per_manoeuvre.csv",
+                                 out["predictions"][pred]["errors"])
+                    text += [f"prediction {pred}: error = direction x (predicted extreme - "
+                             "measured); negative = underestimation", format_table(rows), ""]
+                    io.write_figure(d / f"traces_{pred}.png", trace_figure(val.results, pred))
+                    io.write_figure(d / f"frs_{pred}.png", frs_windows_figure(val.results, pred))
+                io.write_text(d / "tables.txt", "\n".join(text))
+    emit(args, out, _text(out))
