@@ -144,3 +144,29 @@ def test_real_log_manoeuvres_and_fit(capsys):
     assert s["n_manoeuvres"] == 10
     assert all(m["theta0_source"] == "assumed 0" for m in s["manoeuvres"])
     assert 0.0 < s["predictions"]["initial"]["containment"] <= 1.0
+
+
+def test_both_predictions_against_closed_form_manoeuvres():
+    # without lag a saturated manoeuvre is theta0 + q0 t + u t^2 / 2: prediction (b) starts
+    # there and must match it (round-off), prediction (a) starts at hover and must be short by
+    # exactly theta0 + q0 T and q0 -- an underestimation, so negative in both directions
+    from sysid.manoeuvres import Detection
+    from verification.validation import validate
+
+    m = load_model("neutral", "none")
+    t = np.arange(201) * 0.001
+    mans = []
+    for i, (d, u) in enumerate(((1, m.u_hi), (-1, m.u_lo))):
+        th0, q0 = 0.02 * d, 3.0 * d
+        cmd = np.tile(m.bang_commands(d), (t.size, 1))
+        mans.append(Manoeuvre(i + 1, d, 1.0 + i, 1.0 + i, 0.3, 0.2, 0.2, t,
+                              th0 + q0 * t + 0.5 * u * t * t, q0 + u * t, cmd, cmd, "attitude"))
+    val = validate(m, Detection(mans), ValidationConfig(n_traj=50))
+    for r in val.summary["predictions"]["initial"]["errors"]:
+        assert abs(r["err_theta_deg"]) < 1e-9 and abs(r["err_q_deg_s"]) < 1e-7
+    for r in val.summary["predictions"]["hover"]["errors"]:
+        mm = mans[r["manoeuvre"] - 1]
+        assert r["err_theta_deg"] == pytest.approx(
+            -math.degrees(abs(mm.theta[0]) + abs(mm.q[0]) * r["T_s"]), rel=1e-9)
+        assert r["err_q_deg_s"] == pytest.approx(-math.degrees(abs(mm.q[0])), rel=1e-9)
+    assert val.summary["predictions"]["initial"]["containment"] == 1.0

@@ -97,3 +97,14 @@ def test_synth_manoeuvres_cli(tmp_path, capsys):
                  "--out", str(tmp_path / "x.csv")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--manoeuvres" in err
+
+
+def test_start_is_where_the_stick_begins_its_move():
+    # a 20 ms stick ramp (steps of 5 %): the start is the first sample beyond start_frac = 5 %,
+    # i.e. the ramp's second sample, 19 samples before full deflection (>= 90 % at 18/20)
+    cfg = ManoeuvreConfig(n=1, settle_s=0.5, ramp_s=0.02)
+    syn = fly_manoeuvres(load_model("neutral"), 0, cfg)
+    (m,) = detect_manoeuvres(_log(syn)).manoeuvres
+    planned = cfg.ground_s + cfg.settle_s
+    assert m.t_start == pytest.approx(planned + cfg.dt, abs=1e-9)
+    assert m.t_full == pytest.approx(planned + 17 * cfg.dt, abs=1e-9)
