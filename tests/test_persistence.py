@@ -260,6 +260,7 @@ CHEAP = {
     "sysid fit": LOG,
     "sysid actuator": LOG,
     "sysid stepwise": LOG + " --max-order 2",
+    "validate": LOG + " --model neutral --n-traj 20",
     "verify brs-grid": "--quick",
     "verify frs-mc": "--quick --realizations 2",
     "verify levelset": "--quick",
