@@ -253,10 +253,12 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
             j = _start_index(s, t, a, cfg)
             where = {"t_full_s": float(t[a]), "direction": "up" if direction > 0 else "down",
                      "hold_s": hold}
-            if t[j] + cfg.window_s > t[-1]:
+            if t[j] + cfg.window_s + dt > t[-1]:
                 rejected.append({**where, "reason": "the log ends within the window"})
                 continue
-            tg = t[j] + np.arange(int(round(cfg.window_s / dt)) + 1) * dt
+            # the grid covers the whole window (the log's step rarely divides it)
+            rel = np.arange(int(math.ceil(cfg.window_s / dt - 1e-9)) + 1) * dt
+            tg = t[j] + rel
             qg = np.interp(tg, t, q)
             if abs(qg[0]) > math.radians(cfg.max_start_rate_deg_s):
                 rejected.append({**where, "reason": f"starts at {math.degrees(qg[0]):.0f} "
@@ -274,7 +276,6 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
             wg = np.column_stack([np.interp(tg, t, log.w[:, i]) for i in range(4)])
             cg = (None if log.cmd is None else
                   np.column_stack([np.interp(tg, t, log.cmd[:, i]) for i in range(4)]))
-            rel = tg - tg[0]
             uq = direction * ((wg if cg is None else cg) @ UQ_SIGNS)
             found.append(Manoeuvre(0, direction, float(t[j]), float(t[a]), hold,
                                    _steady_time(rel, direction * qg, cfg),
