@@ -107,9 +107,11 @@ class ManoeuvreResult:
     manoeuvre : the measured manoeuvre; prediction : ``"hover"`` or ``"initial"``
     t : (K + 1,) simulation times [s]; theta, q : (K + 1, n) predicted states [rad, rad/s]
     theta_meas, q_meas : (K + 1,) measured states on the same times (NaN past the window)
-    inside : (K + 1,) bool, within the set (tolerances applied); offset : (K + 1, 2) offset
-        to the nearest point of the set [deg, deg/s] (0 inside for containment; for tightness
-        the offset to the boundary); compared : (K + 1,) bool, the steps compared
+    inside : (K + 1,) bool, within the set (tolerances applied)
+    offset : (K + 1, 2) offset of an outside state to the nearest point of the set [rad, rad/s]
+        (0 inside)
+    depth : (K + 1, 2) offset of an inside state to the set's boundary [rad, rad/s] (0 outside)
+    compared : (K + 1,) bool, the steps compared (0 < t <= the steady-state time)
     errors : per window, a dict of the error in deg / deg/s and %
     range_eRPM : (lo, hi) rotor range of the prediction
     """

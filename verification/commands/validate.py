@@ -103,7 +103,8 @@ def _text(summary: dict) -> str:
 
 
 def run(args) -> None:
-    from reach.simulate import BYTES_PER_TRAJECTORY, step_count
+    from reach.frs import BYTES_PER_SIGN
+    from reach.simulate import simulation_work, step_count
     from sysid.errors import ModelError
     from sysid.files import check_output_target
     from sysid.manoeuvres import DetectConfig
@@ -138,10 +139,11 @@ def run(args) -> None:
                            max_start_rate_deg_s=args.max_start_rate,
                            max_start_angle_deg=args.max_start_angle,
                            bias_window_s=args.bias_window)
-    # one history set per manoeuvre and prediction: (k + 1) x n x 6 floats and the signs
+    # one set with its histories per manoeuvre and prediction, and its signs
+    mem, steps = simulation_work(args.n_traj, k, history=True)
+    mem += args.n_traj * k * BYTES_PER_SIGN
     check_work(args, f"one predicted set of {args.n_traj} trajectories x {k:.3g} steps",
-               memory_bytes=args.n_traj * (k + 1) * 48 + args.n_traj * BYTES_PER_TRAJECTORY,
-               steps=k * (args.n_traj + 500))
+               memory_bytes=mem, steps=steps)
     log = _read(args)
     fit_summary = None
     if args.fit:
@@ -162,8 +164,7 @@ def run(args) -> None:
     detection = detect_manoeuvres(rotor_state_log(log, model), det_cfg)
     n_sets = 2 * len(detection.manoeuvres)
     check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
-               memory_bytes=args.n_traj * (k + 1) * 48 + args.n_traj * BYTES_PER_TRAJECTORY,
-               steps=n_sets * k * (args.n_traj + 500))
+               memory_bytes=mem, steps=n_sets * steps)
     val = validate(model, detection, cfg, progress=lambda it: progress(it, args,
                                                                        desc="manoeuvres"))
     out = dict(val.summary)
