@@ -1,5 +1,5 @@
 """Optimal control of the pitch axis: exact minimum-time recovery, feedback laws, switching
-curves and direct multiple shooting (SPEC §3-4). SI units throughout (rad, rad/s, rad/s^2, s;
+curves and direct multiple shooting (science §3-4). SI units throughout (rad, rad/s, rad/s^2, s;
 rotor speeds in eRPM).
 
 Every recovery solver answers with a :class:`RecoverySolution` (time, arcs, switch times,

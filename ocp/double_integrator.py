@@ -1,17 +1,17 @@
 """Closed-form minimum-time control of the double integrator with asymmetric bounds.
 
-System ``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]``, ``u_lo < 0 < u_hi`` (SPEC 1.1, 3.1); it is
+System ``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]``, ``u_lo < 0 < u_hi`` (science §1.1, 3.1); it is
 also the quadcopter pitch axis without actuator dynamics (``x1 = theta``, ``x2 = q``).
 
 Switching curve through the origin (the states that reach the origin on one arc)::
 
     x1 = Gamma(x2) = -x2 |x2| / (2 |u_stop|),  u_stop = u_hi for x2 < 0, u_lo for x2 > 0
 
-(SPEC 3.1 writes ``2 u_stop``; with the signed ``u_lo < 0`` the magnitude is what is meant: a
+(science §3.1 writes ``2 u_stop``; with the signed ``u_lo < 0`` the magnitude is what is meant: a
 state moving right must stop to the left of the origin). With ``s = x1 - Gamma(x2)``, states with
 ``s > 0`` apply ``u_lo`` until they meet the ``u_hi`` branch of the curve, then ``u_hi``; states
 with ``s < 0`` the mirror. For ``u_lo = -1, u_hi = 1`` this is Athans & Falb's
-``s = x1 + x2 |x2| / 2``; the thesis' ``x1 > x2 |x2| / 2`` is a typo (SPEC 1.1).
+``s = x1 + x2 |x2| / 2``; the thesis' ``x1 > x2 |x2| / 2`` is a typo (science §1.1).
 
 The law is exactly time-optimal for this system (Pontryagin: bang-bang, at most one switch,
 and the synthesis is unique). Sampled at a fixed ``dt`` it chatters on the curve and loses

@@ -7,7 +7,7 @@ Where each law is optimal
 -------------------------
 * :class:`ThesisLaw` without lag (double integrator): the classic switching-curve law, which is
   time-optimal in continuous time; sampled at ``dt`` with a margin it loses O(dt) per switch.
-* :class:`ThesisLaw` with lag (SPEC 3.2): bang toward the thesis surface, then trim and coast.
+* :class:`ThesisLaw` with lag (science §3.2): bang toward the thesis surface, then trim and coast.
   The surface is the set from which *one bang arc followed by coasting* ends at rest; coasting
   (``u = 0``) wastes authority, so the law is **not** time-optimal, and near the surface it
   chatters (sliding mode) because coasting drifts off the surface.
@@ -18,7 +18,7 @@ Where each law is optimal
 
 The thesis surface in closed form. With ``y = theta + tau q`` and ``p = q + tau a`` the
 lumped model is ``y' = p, p' = u``: after one bang arc ``u`` of length ``t_s`` that ends with
-``p = y = 0``, coasting keeps ``p = 0, y = 0`` while ``a`` decays (SPEC 3.2's phase-2 conditions
+``p = y = 0``, coasting keeps ``p = 0, y = 0`` while ``a`` decays (science §3.2's phase-2 conditions
 ``q_s + tau a_s = 0``, ``theta_s - tau^2 a_s = 0``). So the surface is the double-integrator
 switching curve in ``(y, p)``: ``y = Gamma(p)``.
 """
@@ -75,7 +75,7 @@ def thesis_surface_points(model: Model, a0: np.ndarray,
 
 
 class ThesisLaw:
-    """The thesis' recovery law (SPEC 3.2; 3.1 without lag).
+    """The thesis' recovery law (science §3.2; 3.1 without lag).
 
     Parameters
     ----------

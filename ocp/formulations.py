@@ -1,9 +1,9 @@
 """The shooting formulations: states, controls, dynamics, bounds and scaling per model type.
 
 ``"no-lag"`` (:class:`~sysid.models.DoubleIntegrator`)
-    ``x = (theta, q)``, ``u`` [rad/s^2] in ``[u_lo, u_hi]``: SPEC 1.1 / 3.1.
+    ``x = (theta, q)``, ``u`` [rad/s^2] in ``[u_lo, u_hi]``: science §1.1 / 3.1.
 ``"lumped"`` (:class:`~sysid.models.LumpedModel`)
-    ``x = (theta, q, a)``, ``a' = (u - a) / tau``: SPEC 1.3 / 3.3.
+    ``x = (theta, q, a)``, ``a' = (u - a) / tau``: science §1.3 / 3.3.
 ``"per-motor"``, ``"per-motor-nolag"`` (:class:`~sysid.models.PitchModel`)
     See :mod:`ocp.per_motor`.
 

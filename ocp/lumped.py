@@ -1,4 +1,4 @@
-"""Exact time-optimal recovery of the lumped lag model (SPEC 1.3, 3.3).
+"""Exact time-optimal recovery of the lumped lag model (science §1.3, 3.3).
 
 Model ``theta' = q, q' = a, a' = (u - a) / tau``, ``u in [u_lo, u_hi]``, target the origin.
 
@@ -38,7 +38,7 @@ ARC_TOL = 1e-9
 
 def flow(theta: np.ndarray, q: np.ndarray, a: np.ndarray, u: np.ndarray, t: np.ndarray,
          tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact state after holding the command ``u`` for ``t`` seconds (SPEC 3.2 phase 1).
+    """Exact state after holding the command ``u`` for ``t`` seconds (science §3.2 phase 1).
 
     All arguments broadcast; angles in rad, rates in rad/s, ``a`` and ``u`` in rad/s^2,
     ``t`` and ``tau`` in s.

@@ -1,4 +1,4 @@
-"""The per-motor shooting formulation (SPEC 1.2): four rotor lags and the kinked moment.
+"""The per-motor shooting formulation (science §1.2): four rotor lags and the kinked moment.
 
 ``x = (theta, q, w1, w2, w3, w4)`` [rad, rad/s, eRPM], four rotor commands ``c_i`` in
 ``[rotor_min, rotor_max]`` [eRPM], ``tau_i w_i' = c_i - w_i``, rotor speeds bounded by the same

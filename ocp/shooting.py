@@ -1,4 +1,4 @@
-"""Direct multiple shooting for minimum-time pitch recovery (SPEC §4), with CasADi and IPOPT.
+"""Direct multiple shooting for minimum-time pitch recovery (science §4), with CasADi and IPOPT.
 
 The problem, for any formulation (:mod:`ocp.formulations`, :mod:`ocp.per_motor`)::
 

@@ -1,5 +1,5 @@
 """Sets of the pitch axis: trajectory simulation, Monte Carlo forward reachable sets, set
-geometry, closed-loop return times and grid backward reachable sets (SPEC §2-3). SI units
+geometry, closed-loop return times and grid backward reachable sets (science §2-3). SI units
 throughout (rad, rad/s, rad/s^2, s; rotor speeds in eRPM; set areas in rad^2/s).
 
 The exports are loaded on first use, so ``import reach`` stays fast; the level-set solvers are

@@ -1,4 +1,4 @@
-"""FRS sweeps over models, actuator sets and time windows (SPEC §2), with the thesis' % changes.
+"""FRS sweeps over models, actuator sets and time windows (science §2), with the thesis' % changes.
 
 Each row holds the set metrics of one (model, actuator, T); the derived columns are the %
 change of the area and extremes versus the neutral configuration (same actuator and T) and

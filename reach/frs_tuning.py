@@ -1,4 +1,4 @@
-"""The thesis' MC-parameter tuning routine for the thesis sampler (SPEC §2).
+"""The thesis' MC-parameter tuning routine for the thesis sampler (science §2).
 
 For every setting ``(p_c, N_switch)`` and realization the FRS is estimated; per setting the mean
 and spread of the area and of the four extremes are reported. A setting counts as converged when
@@ -21,7 +21,7 @@ from sysid.models import DoubleIntegrator, PitchModel
 
 __all__ = ["EXTREMES", "NSWITCH_GRID", "PC_GRID", "corners", "tune", "tune_work"]
 
-#: thesis grid (SPEC §2)
+#: thesis grid (science §2)
 PC_GRID = (0.001, 0.01, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 NSWITCH_GRID = (10, 20, 30, 40, 50, 60, 70, 80, 90, 100)
 EXTREMES = ("theta_min", "theta_max", "q_min", "q_max")

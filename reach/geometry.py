@@ -1,4 +1,4 @@
-"""Set geometry: boundaries of point clouds and set metrics (SPEC §2).
+"""Set geometry: boundaries of point clouds and set metrics (science §2).
 
 Sets live in the (theta, q) plane in SI units (rad, rad/s); areas are rad*rad/s.
 """

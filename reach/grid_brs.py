@@ -1,4 +1,4 @@
-"""Grid-based backward reachable sets: return-time maps over a state grid (SPEC 3.4).
+"""Grid-based backward reachable sets: return-time maps over a state grid (science §3.4).
 
 ``BRS(T) = {x : t(x) <= T}`` for a return-time map ``t``. Maps come from
 

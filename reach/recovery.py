@@ -1,4 +1,4 @@
-"""Closed-loop recovery: return times of states under a feedback law (SPEC §3).
+"""Closed-loop recovery: return times of states under a feedback law (science §3).
 
 The law acts on the lumped state ``(theta, q, a)``; the simulated plant is either the per-motor
 pitch model (:class:`~sysid.models.PitchModel`, the thesis' plant), the lumped model itself

@@ -1,7 +1,7 @@
-"""Estimation (SPEC §7): OLS pitching-moment model, actuator time constants, stepwise
+"""Estimation (science §7): OLS pitching-moment model, actuator time constants, stepwise
 regression, residual autocorrelation, and the export of an identified :class:`PitchModel`.
 
-Metrics follow SPEC §7: ``NRMSE = RMSE / (y_max - y_min)``, ``R^2 = 1 - RSS / TSS`` and
+Metrics follow science §7: ``NRMSE = RMSE / (y_max - y_min)``, ``R^2 = 1 - RSS / TSS`` and
 ``R^2_adj = 1 - (1 - R^2) (N - 1) / (N - k - 1)`` with ``k`` the number of regressors
 *excluding* the bias column.
 """
@@ -20,7 +20,7 @@ from sysid.models import FRONT, UQ_SIGNS, PitchModel
 from sysid.preprocess import Prepared, concat, derivative, first_order_lag, lowpass, resample
 
 COEFFS: tuple[str, ...] = ("M0", "M1", "M2")
-#: moment structures: the thesis' linear form in Uq (SPEC §7) and the rotor-thrust form
+#: moment structures: the thesis' linear form in Uq (science §7) and the rotor-thrust form
 STRUCTURES: dict[str, tuple[str, ...]] = {"linear": COEFFS, "thrust": ("M0", "kF", "kA")}
 
 
@@ -108,7 +108,7 @@ def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int) -> np.ndarray:
 
 def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
         has_bias: bool = True, hac_lags: int | None = None) -> OLSResult:
-    """OLS estimate ``theta = (A^T A)^-1 A^T z`` with the SPEC §7 covariance.
+    """OLS estimate ``theta = (A^T A)^-1 A^T z`` with the science §7 covariance.
 
     Parameters
     ----------
@@ -197,7 +197,7 @@ def regressors(prep: Prepared, structure: str, segs: list[tuple[int, int]]) -> n
 class MomentFit:
     """OLS fit of the pitching moment on the training segments.
 
-    ``structure = "linear"``: ``M_y = M0 + M1 Uq_plus + M2 Uq_minus`` (SPEC §7);
+    ``structure = "linear"``: ``M_y = M0 + M1 Uq_plus + M2 Uq_minus`` (science §7);
     ``"thrust"``: ``M_y = M0 + kF (w2^2 + w4^2) - kA (w1^2 + w3^2)`` (:func:`thrust_regressors`).
 
     Attributes
@@ -226,7 +226,7 @@ class MomentFit:
 
     @property
     def std(self) -> dict[str, float]:
-        """SPEC §7 (white-residual) standard deviations by name."""
+        """science §7 (white-residual) standard deviations by name."""
         return {n: float(v) for n, v in zip(self.names, self.ols.std, strict=True)}
 
     @property
@@ -243,7 +243,7 @@ class MomentFit:
 
 def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50,
                structure: str = "linear") -> MomentFit:
-    """OLS of the measured moment on the regressors of ``structure`` (SPEC §7).
+    """OLS of the measured moment on the regressors of ``structure`` (science §7).
 
     Parameters
     ----------
@@ -314,7 +314,7 @@ class ActuatorFit:
 
 def fit_actuators(log: FlightLog, rate_hz: float = 500.0, cutoff_rad_s: float = 10.0,
                   order: int = 4, trim_s: float = 0.5) -> ActuatorFit:
-    """Per-motor time constants from logged commands ``u`` and rotor speeds ``y`` (SPEC §7).
+    """Per-motor time constants from logged commands ``u`` and rotor speeds ``y`` (science §7).
 
     Both signals are resampled, low-passed forward-backward at ``cutoff_rad_s``, ``y`` is
     differentiated and ``1/tau`` is the OLS slope of ``y'`` on ``u - y`` (no intercept).
@@ -440,7 +440,7 @@ def _rss(X: np.ndarray, y: np.ndarray) -> float:
 def stepwise(X: np.ndarray, y: np.ndarray, names: list[str], max_terms: int = 15,
              f_in: float = 4.0, f_out: float = 3.9, X_val: np.ndarray | None = None,
              y_val: np.ndarray | None = None) -> StepwiseResult:
-    """Forward-backward stepwise regression with an always-present bias (SPEC §7).
+    """Forward-backward stepwise regression with an always-present bias (science §7).
 
     Each forward step adds the candidate with the largest RSS reduction if its partial F
     exceeds ``f_in``; each backward step drops the selected term with the smallest partial F
@@ -590,7 +590,7 @@ def hover_trim(fit: MomentFit, prep: Prepared, limits: tuple[float, float]
 
 def rotor_limits(log: FlightLog) -> tuple[float, float]:
     """Rotor limits for the model: the blackbox ``motorOutput`` range for motor-command proxies,
-    else the SPEC 1.2 eRPM limits [200, 2100]."""
+    else the science §1.2 eRPM limits [200, 2100]."""
     mo = log.meta.get("motor_output")
     if log.input == "motor" and isinstance(mo, list) and len(mo) == 2:
         return float(mo[0]), float(mo[1])
@@ -614,7 +614,7 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
         Rotor lags [s] for the model file.
     covariance : {"hac", "ols"}
         Which parameter covariance goes into the model file: Newey-West (robust to the
-        correlated residuals that filtering and differentiation produce) or the SPEC §7 OLS
+        correlated residuals that filtering and differentiation produce) or the science §7 OLS
         formula ``eps^T eps / (N - k) (A^T A)^-1``.
 
     Raises
@@ -646,7 +646,7 @@ def model_toml(model: PitchModel, provenance: dict, inertia_convention: str = "g
     ``inertia_convention = "per-unit"`` adds that key to the file (``I_yy = 1`` by convention,
     moments per unit inertia), so that no reader mistakes the coefficients for N m.
     """
-    head = ["# Identified by `sfe sysid fit` (SPEC §7)."]
+    head = ["# Identified by `sfe sysid fit` (science §7)."]
     head += [f"# {k}: {v}" for k, v in provenance.items()]
     text = model.to_toml()
     if inertia_convention == "per-unit":

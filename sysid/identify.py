@@ -95,7 +95,7 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     config : PrepConfig, optional
         Processing parameters; its ``I_yy`` is replaced by the ``I_yy`` argument.
     covariance : {"hac", "ols"}
-        Covariance reported and written to the model (Newey-West or the SPEC §7 formula).
+        Covariance reported and written to the model (Newey-West or the science §7 formula).
     name : str, optional
         Model name (default: the log's file stem).
 

@@ -1,11 +1,11 @@
 """Model types of the workbench and the loading of model files.
 
-Three immutable systems (SPEC §1):
+Three immutable systems (science §1):
 
 * :class:`DoubleIntegrator` -- ``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]``.
 * :class:`PitchModel` -- the quadcopter pitch axis with four rotors, each an optional
   first-order lag, rotor limits and hover trim.
-* :class:`LumpedModel` -- one lag on the angular acceleration (SPEC 1.3), derived from a
+* :class:`LumpedModel` -- one lag on the angular acceleration (science §1.3), derived from a
   :class:`PitchModel` by :meth:`PitchModel.lumped`, never typed in by hand.
 
 Motors are numbered as Betaflight quad-X: 1 rear-right, 2 front-right, 3 rear-left,
@@ -119,7 +119,7 @@ class LumpedModel:
 
 @dataclass(frozen=True)
 class PitchModel:
-    """Quadcopter pitch axis (SPEC 1.2).
+    """Quadcopter pitch axis (science §1.2).
 
     Parameters
     ----------
@@ -265,12 +265,12 @@ class PitchModel:
 
     @property
     def u_hi(self) -> float:
-        """Pitch-up angular acceleration [rad/s^2] (SPEC 1.3)."""
+        """Pitch-up angular acceleration [rad/s^2] (science §1.3)."""
         return (self.M0 + self.M1 * self.uq_max) / self.I_yy
 
     @property
     def u_lo(self) -> float:
-        """Pitch-down angular acceleration [rad/s^2] (SPEC 1.3), < 0."""
+        """Pitch-down angular acceleration [rad/s^2] (science §1.3), < 0."""
         return (self.M0 - self.M2 * self.uq_max) / self.I_yy
 
     @property
@@ -278,7 +278,7 @@ class PitchModel:
         return None if self.tau_s is None else float(np.mean(self.tau_s))
 
     def lumped(self) -> LumpedModel | DoubleIntegrator:
-        """The lumped model of SPEC 1.3 (a :class:`DoubleIntegrator` without actuator lag)."""
+        """The lumped model of science §1.3 (a :class:`DoubleIntegrator` without actuator lag)."""
         if self.tau_s is None:
             return DoubleIntegrator(self.u_lo, self.u_hi)
         return LumpedModel(self.u_lo, self.u_hi, self.tau_mean, name=self.name)
@@ -448,7 +448,7 @@ def builtin_models(actuator: str = "default") -> list[PitchModel]:
 
 
 def as_lumped(model: PitchModel | LumpedModel | DoubleIntegrator) -> LumpedModel | DoubleIntegrator:
-    """The model as the solvers of SPEC 1.3 take it, converting a :class:`PitchModel`.
+    """The model as the solvers of science §1.3 take it, converting a :class:`PitchModel`.
 
     A pitch model becomes its lumped model with its mean lag (:meth:`PitchModel.lumped`), or
     the asymmetric double integrator without a lag; a lumped model or double integrator is

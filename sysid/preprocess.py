@@ -1,4 +1,4 @@
-"""Preprocessing of flight logs for identification (SPEC §7), one function per step.
+"""Preprocessing of flight logs for identification (science §7), one function per step.
 
 :func:`prepare` chains them with the parameters of :class:`PrepConfig`: :func:`resample` to a
 uniform rate (after checking the span and rate, so an absurd log is refused before anything is
@@ -196,7 +196,7 @@ def concat(segments: list[tuple[int, int]], *arrays: np.ndarray) -> list[np.ndar
 
 @dataclass(frozen=True)
 class PrepConfig:
-    """Parameters of :func:`prepare` (SPEC §7 defaults).
+    """Parameters of :func:`prepare` (science §7 defaults).
 
     Attributes
     ----------
@@ -359,7 +359,7 @@ def hold_means(t: np.ndarray, u: np.ndarray, tu: np.ndarray) -> np.ndarray:
 
 
 def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
-    """Run the SPEC §7 chain on a log: resample, de-bias, filter, differentiate, moment, phases.
+    """Run the science §7 chain on a log: resample, de-bias, filter, differentiate, moment, phases.
 
     Parameters
     ----------

@@ -124,7 +124,8 @@ def report_markdown(rep: FitReport) -> str:
               f"{s['excitation_threshold']:.4g} (a percentile over the usable airborne "
               "samples).", "", "![timeline](timeline.png)", "",
               "## Linear model (model file)", "",
-              "| parameter | estimate | std (" + s["std_method"] + ") | std (SPEC §7 OLS) | unit |",
+              "| parameter | estimate | std (" + s["std_method"] + ") | std (OLS, science §7) "
+              "| unit |",
               "|---|---|---|---|---|"]
     lines += [f"| {k} | {c[k]:.6g} | {sd[k]:.3g} | {so[k]:.3g} | {u[k]} |" for k in c]
     lines += ["", "| structure | data | N | R^2 | adj. R^2 | NRMSE |", "|---|---|---|---|---|---|"]

@@ -13,7 +13,7 @@ from ocp.double_integrator import (
 
 
 def spec_tb(x1, x2):
-    """SPEC 1.1 (Athans & Falb) for |u| <= 1, written out independently."""
+    """science §1.1 (Athans & Falb) for |u| <= 1, written out independently."""
     s = x1 + x2 * np.abs(x2) / 2
     with np.errstate(invalid="ignore"):
         pos = x2 + np.sqrt(4 * x1 + 2 * x2**2)

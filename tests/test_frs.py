@@ -15,7 +15,7 @@ from reach.geometry import (
 from reach.simulate import constant_input
 from sysid.models import CONFIG_NAMES, DoubleIntegrator, load_model
 
-# SPEC 1.4, thesis Table XII (without actuator dynamics), T = 0.1 s, area [rad*rad/s]
+# science §1.4, thesis Table XII (without actuator dynamics), T = 0.1 s, area [rad*rad/s]
 AREA_XII = {"aft": 68.11, "half-aft": 107.32, "neutral": 116.52, "half-forward": 95.59,
             "forward": 42.90}
 
@@ -69,7 +69,7 @@ def test_switch_sampler_matches_double_integrator_closed_form(T):
 
 
 def test_thesis_sampler_euler_error_is_first_order():
-    # SPEC §6 reports the thesis' Euler error against the exact set. Isolated from sampling
+    # science §6 reports the thesis' Euler error against the exact set. Isolated from sampling
     # (the exact flow on the same sign sequences, same seed), semi-implicit Euler moves every
     # end state by O(dt) (x1 gains dt T u / 2 under a constant input), so the hulls' symmetric
     # difference shrinks 10x for a 10x finer step; 5..20 separates first order from 0.5 or 2

@@ -12,7 +12,7 @@ from sysid.models import (
     load_model,
 )
 
-# SPEC 1.4 trim check: Uq at hover [eRPM]
+# science §1.4 trim check: Uq at hover [eRPM]
 UQ_HOVER = {"aft": -589.14, "half-aft": -313.94, "neutral": -20.58, "half-forward": 287.18,
             "forward": 788.24}
 
@@ -30,7 +30,7 @@ def test_tau_sets_and_lumped():
     lm = m.lumped()
     assert isinstance(lm, LumpedModel)
     assert lm.tau == pytest.approx(np.mean([0.0262, 0.0332, 0.0229, 0.0256]))
-    # SPEC 1.3 by hand: (M0 + M1 3800) / I, (M0 - M2 3800) / I
+    # science §1.3 by hand: (M0 + M1 3800) / I, (M0 - M2 3800) / I
     assert lm.u_hi == pytest.approx((0.001716 + 0.000098 * 3800) / 0.000916)
     assert lm.u_lo == pytest.approx((0.001716 - 0.000104 * 3800) / 0.000916)
     nolag = load_model("neutral", "none").lumped()

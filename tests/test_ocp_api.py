@@ -68,7 +68,7 @@ def test_min_time_of_a_pitch_model_has_its_lag():
     pm = load_model("neutral", "default")
     th, q = np.radians(30.0), np.radians(500.0)
     t = float(ocp.min_time(pm, th, q, wraps=0).time[0])
-    tau = float(np.mean(pm.tau_s))                       # the lumped model's lag, SPEC 1.3
+    tau = float(np.mean(pm.tau_s))                       # the lumped model's lag, science §1.3
     x0 = np.array([th, q, 0.0])
     # the LP over every input on a 200-step grid: no faster input, and one within the grid's
     # resolution (3 %: one step of 1 ms around each switch)
@@ -128,7 +128,7 @@ def test_exact_trajectory_against_matrix_exponential():
 
 def test_double_integrator_trajectory_has_two_states():
     sol = ocp.min_time(DoubleIntegrator(-1.0, 1.0), 0.0, 1.0)[0]
-    assert sol.time == pytest.approx(1 + np.sqrt(2))                 # SPEC 1.1 closed form
+    assert sol.time == pytest.approx(1 + np.sqrt(2))                 # science §1.1 closed form
     t, x, u = sol.trajectory()
     assert sol.state_names == ("theta", "q") and x.shape == (201, 2)
     # x1 = t - t^2 / 2 on the first (u = -1) arc, closed form
@@ -162,7 +162,7 @@ def test_ocp_and_exact_share_the_result_type(ocp_and_exact, wraps):
     o, e = ocp_and_exact[wraps]
     assert isinstance(o, ocp.RecoverySolution) and isinstance(e, ocp.RecoverySolution)
     assert o.success and o.target_theta == e.target_theta
-    # N = 80 intervals: the OCP is at most one interval's impulse slower (0.5 %, SPEC §4)
+    # N = 80 intervals: the OCP is at most one interval's impulse slower (0.5 %, science §4)
     assert e.time <= o.time <= e.time * 1.005
     assert len(o.switch_times) == len(e.switch_times)
     assert np.max(np.abs(np.subtract(o.switch_times, e.switch_times))) <= o.time / 80

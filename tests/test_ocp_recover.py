@@ -37,7 +37,7 @@ def test_same_time_and_target_through_every_entry_point(capsys, wraps):
         for key in ("time_s", "switch_times_s", "status", "wall_s"):
             assert key in d
     assert an["time_s"] == pytest.approx(ref.time, rel=1e-12)
-    # the OCP on 80 intervals is at most 0.5 % slower than the exact time (SPEC §4)
+    # the OCP on 80 intervals is at most 0.5 % slower than the exact time (science §4)
     assert ref.time <= oc["time_s"] <= 1.005 * ref.time
     assert oc["analytic_time_s"] == pytest.approx(ref.time, rel=1e-12)
     # issue 13's figures: 0.231 s through 360 deg with wraps, 0.375 s to 0 deg without

@@ -100,7 +100,7 @@ def test_no_lag_matches_closed_form(N_int):
 
 
 def test_unit_double_integrator_textbook_point():
-    """From (0, 1) with |u| <= 1: t = 1 + sqrt(2) (SPEC 1.1), switch at 1 + sqrt(2)/2."""
+    """From (0, 1) with |u| <= 1: t = 1 + sqrt(2) (science §1.1), switch at 1 + sqrt(2)/2."""
     prob = ShootingProblem(DoubleIntegrator(), N=100)
     sol = prob.solve([0.0, 1.0])
     assert sol.success and sol.status == "Solve_Succeeded"

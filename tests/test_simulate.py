@@ -5,7 +5,7 @@ import pytest
 from reach.simulate import Plant, constant_input, n_steps, simulate
 from sysid.models import CONFIG_NAMES, PitchModel, load_model
 
-# SPEC 1.4 (thesis Table XII, model without actuator dynamics), T = 0.1 s, dt = 0.001 s:
+# science §1.4 (thesis Table XII, model without actuator dynamics), T = 0.1 s, dt = 0.001 s:
 # theta min/max [deg], q min/max [deg/s]
 TABLE_XII = {
     "aft": (-64.23, 120.91, -1271.92, 2394.18),
@@ -26,7 +26,7 @@ def test_constant_input_extremes_reproduce_thesis(name):
 
 @pytest.mark.parametrize("name", CONFIG_NAMES)
 def test_actuator_dynamics_shrink_extremes_as_thesis(name):
-    # SPEC 1.4: about 60 % (angle) and 47 % (rate) smaller with the default lags
+    # science §1.4: about 60 % (angle) and 47 % (rate) smaller with the default lags
     lag, nolag = load_model(name, "default"), load_model(name, "none")
     for s in (1, -1):
         r_th = 1 - constant_input(lag, s, 0.1).theta[0] / constant_input(nolag, s, 0.1).theta[0]

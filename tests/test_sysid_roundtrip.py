@@ -65,7 +65,7 @@ def test_reported_std_matches_scatter(fits):
 
 
 def test_spec_ols_std_is_optimistic_for_colored_residuals(fits):
-    """Documented property: the SPEC §7 formula assumes white residuals; after the 100 Hz
+    """Documented property: the science §7 formula assumes white residuals; after the 100 Hz
     low-pass the residuals are correlated and it understates the scatter (seen here > 1.3x)."""
     est = np.array([f.ols.theta for _, f in fits])
     sd_ols = np.array([f.ols.std for _, f in fits])

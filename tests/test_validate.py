@@ -1,4 +1,4 @@
-"""Validation of the predicted envelope against full-stick manoeuvres (SPEC §8): synthetic
+"""Validation of the predicted envelope against full-stick manoeuvres (science §8): synthetic
 truth, the under-estimating lag and its fit, metrics, and `sfe validate`."""
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ import importlib
 #: exported name -> the module that defines it (imported on first access)
 _EXPORTS = {
     "__version__": "sysid",      # the workbench's one version
-    # closed-form references of the double integrator (SPEC 1.1, §6)
+    # closed-form references of the double integrator (science §1.1, §6)
     "Domain": "verification.references",
     "brs_polygon": "verification.references",
     "frs_polygon": "verification.references",
@@ -41,7 +41,7 @@ _EXPORTS = {
     "sweep_figure": "verification.plots",
     "switching_curves_figure": "verification.plots",
     "surface_slices_figure": "verification.plots",
-    # validation of the envelope against flight manoeuvres (SPEC §8)
+    # validation of the envelope against flight manoeuvres (science §8)
     "ValidationConfig": "verification.validation",
     "validate": "verification.validation",
     "validate_log": "verification.validation",

@@ -200,7 +200,7 @@ class ControlAffineDynamics(Dynamics):
 
 
 class DoubleIntegratorDynamics(ControlAffineDynamics):
-    """``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]`` (SPEC 1.1; the no-lag quadcopter).
+    """``x1' = x2, x2' = u``, ``u in [u_lo, u_hi]`` (science §1.1; the no-lag quadcopter).
 
     Parameters
     ----------
@@ -236,7 +236,7 @@ class DoubleIntegratorDynamics(ControlAffineDynamics):
 
 
 class LumpedLagDynamics(ControlAffineDynamics):
-    """``theta' = q, q' = a, a' = (u - a) / tau`` (SPEC 1.3), states (theta, q, a).
+    """``theta' = q, q' = a, a' = (u - a) / tau`` (science §1.3), states (theta, q, a).
 
     Parameters
     ----------
@@ -258,7 +258,7 @@ class LumpedLagDynamics(ControlAffineDynamics):
         return ((0.0,), (0.0,), (1.0 / self.tau,))
 
     def flow(self, x, u, dt, substeps: int = 1):
-        """Exact flow of SPEC 3.2 phase 1 (:func:`ocp.lumped.flow`)."""
+        """Exact flow of science §3.2 phase 1 (:func:`ocp.lumped.flow`)."""
         u = float(np.asarray(u).reshape(-1)[0])
         th, q, a = (np.asarray(v, float) for v in x)
         return flow(th, q, a, u, np.asarray(dt, float), self.tau)

@@ -1,4 +1,4 @@
-"""Time-dependent Hamilton-Jacobi reachability solver (SPEC §5).
+"""Time-dependent Hamilton-Jacobi reachability solver (science §5).
 
 The solver integrates, forward in a time variable ``t`` from 0 to ``T`` (for the BRS ``t`` is
 the time-to-go ``T_final - t_physical``)::

@@ -1,4 +1,4 @@
-"""`sfe brs`: return times of FRS end states under a recovery law (SPEC §3)."""
+"""`sfe brs`: return times of FRS end states under a recovery law (science §3)."""
 
 from __future__ import annotations
 
@@ -29,8 +29,8 @@ TARGET = f"safe box {BOX} (theta wrapped: any 2 pi k)"
 def register(sub) -> None:
     p = sub.add_parser("brs", help="return times of FRS end states (the thesis' BRS)",
                        description=f"Return times of T-window FRS end states until the safe "
-                       f"box {BOX} under the thesis law or the exact time-optimal law (SPEC §3). "
-                       "The law uses the lumped model.")
+                       f"box {BOX} under the thesis law or the exact time-optimal law "
+                       "(science §3). The law uses the lumped model.")
     add_model_args(p)
     p.add_argument("--T", type=positive_float, default=0.1, help="FRS window [s] (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,

@@ -1,4 +1,4 @@
-"""`sfe frs`: Monte Carlo forward reachable set from hover (SPEC §2)."""
+"""`sfe frs`: Monte Carlo forward reachable set from hover (science §2)."""
 
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
 
 def register(sub) -> None:
     p = sub.add_parser("frs", help="Monte Carlo forward reachable set from hover",
-                       description="Monte Carlo FRS of bang-bang inputs from hover (SPEC §2).")
+                       description="Monte Carlo FRS of bang-bang inputs from hover (science §2).")
     add_model_args(p, multiple=True)
     p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,

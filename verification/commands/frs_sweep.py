@@ -20,7 +20,7 @@ from verification.commands.frs import add_sampler_args
 def register(sub) -> None:
     p = sub.add_parser("frs-sweep", help="FRS over models x actuator sets x windows",
                        description="FRS sweep with % change vs neutral and vs no actuator "
-                       "dynamics (SPEC §2).")
+                       "dynamics (science §2).")
     p.add_argument("--models", nargs="+", default=list(CONFIG_NAMES), help="models (all five)")
     p.add_argument("--actuators", nargs="+", choices=ACTUATOR_SETS,
                    default=list(ACTUATOR_SETS), help="tau sets (none default updated)")

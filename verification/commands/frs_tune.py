@@ -1,4 +1,4 @@
-"""`sfe frs-tune`: the thesis' MC-parameter tuning routine (SPEC §2)."""
+"""`sfe frs-tune`: the thesis' MC-parameter tuning routine (science §2)."""
 
 from __future__ import annotations
 

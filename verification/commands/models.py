@@ -11,7 +11,7 @@ LAG_SETS: tuple[str, ...] = tuple(a for a in ACTUATOR_SETS if a != "none")
 
 def register(sub) -> None:
     p = sub.add_parser("models", help="list the thesis configurations and their parameters",
-                       description="List the five thesis configurations (SPEC 1.4).")
+                       description="List the five thesis configurations (science §1.4).")
     p.add_argument("--actuator", choices=LAG_SETS, default="default",
                    help="tau set to list (default: default)")
     add_output_args(p, out=False)

@@ -1,4 +1,4 @@
-"""`sfe recover`: minimum-time recovery of one lumped state (SPEC 1.3, 3, 4)."""
+"""`sfe recover`: minimum-time recovery of one lumped state (science §1.3, 3, 4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`sfe surfaces`: figures of the switching curves and surfaces (SPEC 3.1-3.3)."""
+"""`sfe surfaces`: figures of the switching curves and surfaces (science §3.1-3.3)."""
 
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ def experiments() -> dict:
 
 def register(sub) -> None:
     p = sub.add_parser("verify", help="verification experiments against closed forms",
-                       description="Run a verification experiment (SPEC §6).")
+                       description="Run a verification experiment (science §6).")
     names = p.add_subparsers(dest="experiment", metavar="NAME", parser_class=Parser)
     names.required = True
     for name, mod in experiments().items():

@@ -1,10 +1,10 @@
-"""`sfe verify brs-grid`: grid BRS of the double integrator against the closed form (SPEC 3.4).
+"""`sfe verify brs-grid`: grid BRS of the double integrator against the closed form (science §3.4).
 
 The thesis protocol: on a grid over [-3, 3]^2 every state is recovered by a law; it counts as
 wrong when ``(t_sim <= T) != (t_B <= T)`` for the sets T = 1, 1.5, 2, 2.5 s.
 
 Laws:
-* ``thesis``: the switching-curve law sampled at dt with margin n dt (SPEC 3.1/3.4); a state has
+* ``thesis``: the switching-curve law sampled at dt with margin n dt (science §3.1/3.4); a state has
   returned when it is within ``|x1| < dt, |x2| < dt`` of the origin (one step of the unit
   double integrator).
 * ``optimal``: the exact solver's arcs integrated event-based with the exact flow (switch times

@@ -1,4 +1,4 @@
-"""`sfe verify frs-mc`: Monte Carlo FRS against the double integrator's closed form (SPEC §6).
+"""`sfe verify frs-mc`: Monte Carlo FRS against the double integrator's closed form (science §6).
 
 The thesis sampler (p_c = 0.1, N_switch = 100 %) is run as the thesis did, with semi-implicit
 Euler at each dt; the switch sampler with exact integration. Each row is ``realizations``

@@ -1,4 +1,4 @@
-"""`sfe verify ocp`: direct multiple shooting against the exact minimum-time solutions (SPEC §4).
+"""`sfe verify ocp`: direct multiple shooting against the exact minimum-time solutions (science §4).
 
 States are end states of the FRS of the model at ``T_FRS`` (switch sampler, step ``--dt``; its
 two constant-input corners are the first two). For each state the lumped (or, without actuator
@@ -41,7 +41,7 @@ T_FRS = 0.1
 #: relative tolerance of "the OCP time is not below the exact time": IPOPT's tolerance (1e-9,
 #: scaled) and the RK4 defect (below 1e-6 of the state scale at these steps) are far below it
 NOT_BELOW_TOL = 1e-6
-#: acceptance of the OCP time, relative to the exact time (SPEC §4 acceptance)
+#: acceptance of the OCP time, relative to the exact time (science §4 acceptance)
 ACCEPT_REL = 5e-3
 #: memory of one result row (a dict of numbers) beside the trajectories [bytes]
 ROW_BYTES = 4096
@@ -571,7 +571,7 @@ def _per_motor_markdown(res: dict, pm: list[dict]) -> list[str]:
         f"Per-motor success {res['per_motor_success_rate']:.0%}; ratio per-motor / lumped "
         f"from {_f(rr[0] if rr else None, '.3f')} to {_f(rr[1] if rr else None, '.3f')}.",
         "",
-        "The lumped model (SPEC 1.3) replaces the four rotor lags by one lag with the mean "
+        "The lumped model (science §1.3) replaces the four rotor lags by one lag with the mean "
         "time constant and treats the moment as linear in the lagging rotor speeds. The "
         "per-motor model differs by (i) individual time constants ("
         + (f"{taus[0]:.3f}-{taus[1]:.3f} s in this set" if taus else "none: no actuator lag")
