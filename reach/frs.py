@@ -1,9 +1,9 @@
-"""Forward reachable sets by Monte Carlo (SPEC §2).
+"""Forward reachable sets by Monte Carlo (science §2).
 
 Samplers produce bang-bang sign sequences, shape (n_steps, n_traj):
 
 ``thesis``
-    The thesis sampler as SPEC §2 reads it: stride ``s = round(100 / N_switch)`` steps,
+    The thesis sampler as science §2 reads it: stride ``s = round(100 / N_switch)`` steps,
     occasions at steps 0, s, 2s, ... (``N`` occasions); the first input is +-1 with equal
     probability and at every later occasion the input flips with probability ``p_s``, where
     ``p_c = (1 - p_s)^N``.
@@ -252,7 +252,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     seed : int
         Seed (>= 0) of the numpy Generator.
     p_c, n_switch : float
-        Thesis sampler settings (SPEC §2).
+        Thesis sampler settings (science §2).
     switches : {1, 2}
         Switch sampler: switches per trajectory.
     theta0, q0 : float

@@ -1,4 +1,4 @@
-"""Trajectory simulator of the pitch model (SPEC 1.2), vectorized over trajectories.
+"""Trajectory simulator of the pitch model (science §1.2), vectorized over trajectories.
 
 State of ``n`` trajectories: pitch angle ``theta`` (n,) [rad, unwrapped], pitch rate ``q`` (n,)
 [rad/s] and rotor speeds ``w`` (n, 4) [eRPM]. Inputs per step are bang-bang signs (+1 pitch up,

@@ -1,4 +1,4 @@
-"""Flight-log readers: the workbench CSV schema and Betaflight blackbox files (SPEC §7).
+"""Flight-log readers: the workbench CSV schema and Betaflight blackbox files (science §7).
 
 Every reader returns a :class:`FlightLog` in SI units (time [s], rates [rad/s]) with the four
 rotor signals of motors 1-4 in the units of the log (eRPM, or motor-command units when the

@@ -1,4 +1,4 @@
-"""Full-stick pitch manoeuvres in a flight log (SPEC §8, thesis Chapter IX).
+"""Full-stick pitch manoeuvres in a flight log (science §8, thesis Chapter IX).
 
 A manoeuvre is a stretch where the pitch stick is at or beyond ``full_frac`` of its range in one
 direction for at least ``min_hold_s``. Its **start** is where the stick began that move: walking

@@ -1,4 +1,4 @@
-"""Validation of predicted reachable sets against flight manoeuvres (SPEC §8, thesis Ch. IX).
+"""Validation of predicted reachable sets against flight manoeuvres (science §8, thesis Ch. IX).
 
 For every manoeuvre found by :func:`sysid.manoeuvres.detect_manoeuvres` the model predicts the
 forward reachable set FRS(t) over the analysed window in two ways:

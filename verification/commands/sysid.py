@@ -1,4 +1,4 @@
-"""`sfe sysid`: system identification from flight logs (SPEC §7).
+"""`sfe sysid`: system identification from flight logs (science §7).
 
 Subcommands: ``synth`` (synthetic log), ``fit`` (flight phases, rotor lag, moment model,
 optional model file and report), ``actuator`` (rotor time constants) and ``stepwise``
@@ -73,7 +73,7 @@ def _add_log_args(p, processing: bool = True) -> None:
         return
     p.add_argument("--lag", choices=LAG_CHOICES, default="identify",
                    help="rotor lag of motor commands without speed telemetry: identify it from "
-                   "the gyro (default), a thesis set (SPEC 1.4), or none")
+                   "the gyro (default), a thesis set (science §1.4), or none")
     p.add_argument("--inertia", type=positive_float, default=None,
                    help="pitch inertia I_yy [kg m^2]; without it the model is identified per "
                    "unit inertia (I_yy = 1, labelled inertia_convention = per-unit)")
@@ -100,7 +100,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("sysid", help="system identification from flight logs",
                        description="Identify the pitching-moment model and rotor lags from "
-                       "flight logs (SPEC §7).")
+                       "flight logs (science §7).")
     s = p.add_subparsers(dest="sysid_command", metavar="SUBCOMMAND", parser_class=Parser)
     s.required = True
 
@@ -150,7 +150,7 @@ def register(sub) -> None:
                     help="write report.md, summary.json and PNG figures into DIR")
     pf.add_argument("--covariance", choices=("hac", "ols"), default="hac",
                     help="covariance reported as std and written to the model: hac = "
-                    "Newey-West (robust to correlated residuals, default), ols = SPEC §7 formula")
+                    "Newey-West (robust to correlated residuals, default), ols = science §7 formula")
     add_output_args(pf, out=False)
     pf.set_defaults(func=run_fit)
 

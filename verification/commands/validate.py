@@ -1,5 +1,5 @@
 """`sfe validate`: the predicted envelope against the full-stick manoeuvres of a flight log
-(SPEC §8, thesis Chapter IX).
+(science §8, thesis Chapter IX).
 
 The science lives in :mod:`sysid.manoeuvres` (detection) and :mod:`verification.validation`
 (prediction and metrics); this module parses options, checks the size of the work once the
