@@ -150,7 +150,8 @@ def register(sub) -> None:
                     help="write report.md, summary.json and PNG figures into DIR")
     pf.add_argument("--covariance", choices=("hac", "ols"), default="hac",
                     help="covariance reported as std and written to the model: hac = "
-                    "Newey-West (robust to correlated residuals, default), ols = science §7 formula")
+                    "Newey-West (robust to correlated residuals, default), ols = the science §7 "
+                    "formula")
     add_output_args(pf, out=False)
     pf.set_defaults(func=run_fit)
 
