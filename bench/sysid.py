@@ -15,30 +15,28 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
+from bench.common import REAL_LOG
 from sysid.logs import read_blackbox
 
-REAL = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
-        / "LOG00016.BFL")
 
 
 def main() -> None:
-    if not REAL.exists():
-        print(f"real log not found at {REAL}: skipped")
+    if not REAL_LOG.exists():
+        print(f"real log not found at {REAL_LOG}: skipped")
         return
     t0, c0 = time.perf_counter(), time.process_time()
-    log = read_blackbox(REAL)
-    print(f"read {REAL.name} ({REAL.stat().st_size / 1e6:.1f} MB, {log.n} frames): "
+    log = read_blackbox(REAL_LOG)
+    print(f"read {REAL_LOG.name} ({REAL_LOG.stat().st_size / 1e6:.1f} MB, {log.n} frames): "
           f"{time.perf_counter() - t0:.1f} s wall, {time.process_time() - c0:.1f} s CPU "
           "(target <= 15 s)")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import sys; from verification.cli import main; "
-                        "sys.exit(main())", "sysid", "fit", str(REAL),
+                        "sys.exit(main())", "sysid", "fit", str(REAL_LOG),
                         "--model-out", f"{d}/m.toml", "--report", f"{d}/rep"], check=True,
                        stdout=subprocess.DEVNULL)
-        print(f"sfe sysid fit {REAL.name} --model-out --report: "
+        print(f"sfe sysid fit {REAL_LOG.name} --model-out --report: "
               f"{time.perf_counter() - t0:.1f} s wall (target <= 30 s)")
 
 

@@ -15,24 +15,23 @@ import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
-REAL = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
-        / "LOG00016.BFL")
+from bench.common import REAL_LOG
+
 
 
 def main() -> None:
-    if not REAL.exists():
-        print(f"real log not found at {REAL}: skipped")
+    if not REAL_LOG.exists():
+        print(f"real log not found at {REAL_LOG}: skipped")
         return
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         res = subprocess.run([sys.executable, "-c", "import sys; from verification.cli import "
-                              "main; sys.exit(main())", "validate", str(REAL), "--fit", "--out",
+                              "main; sys.exit(main())", "validate", str(REAL_LOG), "--fit", "--out",
                               f"{d}/val", "--json"], check=True, capture_output=True, text=True)
         wall = time.perf_counter() - t0
     s = json.loads(res.stdout)
-    print(f"sfe validate {REAL.name} --fit --out: {wall:.1f} s wall (target <= 60 s); "
+    print(f"sfe validate {REAL_LOG.name} --fit --out: {wall:.1f} s wall (target <= 60 s); "
           f"{s['n_manoeuvres']} manoeuvres, containment "
           + ", ".join(f"{k} {100 * v['containment']:.1f} %" for k, v in s["predictions"].items()))
 
