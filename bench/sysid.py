@@ -20,7 +20,6 @@ from bench.common import REAL_LOG
 from sysid.logs import read_blackbox
 
 
-
 def main() -> None:
     if not REAL_LOG.exists():
         print(f"real log not found at {REAL_LOG}: skipped")

@@ -19,7 +19,6 @@ import time
 from bench.common import REAL_LOG
 
 
-
 def main() -> None:
     if not REAL_LOG.exists():
         print(f"real log not found at {REAL_LOG}: skipped")
