@@ -72,10 +72,13 @@ CHILD_CWD: list[Path] = []
 
 
 def popen(argv, **kw) -> subprocess.Popen:
-    """Start ``sfe argv`` in a child process (pipes for stdout and stderr)."""
+    """Start ``sfe argv`` in a child process (pipes for stdout and stderr), with Ctrl-C at its
+    default as in a terminal: a run from a background job inherits SIGINT ignored, which ``sfe``
+    rightly keeps."""
     kw.setdefault("cwd", CHILD_CWD[0])
     return subprocess.Popen(SFE + [str(a) for a in argv], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kw)
 
 
 def sfe(argv, *, env=None, umask=None, timeout=600, **kw) -> subprocess.CompletedProcess:
