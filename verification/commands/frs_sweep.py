@@ -23,7 +23,8 @@ def register(sub) -> None:
                        "dynamics (science §2).")
     p.add_argument("--models", nargs="+", default=list(CONFIG_NAMES), help="models (all five)")
     p.add_argument("--actuators", nargs="+", choices=ACTUATOR_SETS,
-                   default=list(ACTUATOR_SETS), help="tau sets (none default updated)")
+                   default=list(ACTUATOR_SETS),
+                   help=f"tau sets ({' '.join(ACTUATOR_SETS)})")
     p.add_argument("--T", type=positive_float, nargs="+", default=list(WINDOWS),
                    help="windows [s] (0.05 0.1 0.15 0.2)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
