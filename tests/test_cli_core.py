@@ -32,10 +32,7 @@ def test_simulate_all(capsys, model, act):
 
 
 def exit_code(argv) -> int:
-    try:
-        return main(argv)
-    except SystemExit as exc:  # argparse errors
-        return exc.code
+    return main(argv)
 
 
 @pytest.mark.parametrize("extra,needle", [

@@ -7,10 +7,7 @@ from verification.cli import main
 
 
 def run(argv, capsys):
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exc:               # argparse errors
-        code = exc.code
+    code = main([str(a) for a in argv])
     return code, capsys.readouterr().err
 
 

@@ -10,10 +10,7 @@ FRS_KEYS = {"area_rad2_s", "area_deg2_s", "theta_min_deg", "theta_max_deg", "q_m
 
 
 def exit_code(argv) -> int:
-    try:
-        return main(argv)
-    except SystemExit as exc:
-        return exc.code
+    return main(argv)
 
 
 def test_frs_contract_and_outputs(capsys, tmp_path):

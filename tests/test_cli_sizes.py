@@ -40,10 +40,7 @@ CASES = [
 
 @pytest.mark.parametrize("argv,needle", CASES, ids=[" ".join(c[0]) for c in CASES])
 def test_refused_up_front(capsys, argv, needle):
-    try:
-        code = main(argv)
-    except SystemExit as exc:           # argparse
-        code = exc.code
+    code = main(argv)
     err = capsys.readouterr().err
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and needle in err

@@ -9,10 +9,7 @@ from verification.cli import main
 
 
 def exit_code(argv) -> int:
-    try:
-        return main(argv)
-    except SystemExit as exc:  # argparse errors
-        return exc.code
+    return main(argv)
 
 
 def test_levelset_json_and_outputs(capsys, tmp_path):

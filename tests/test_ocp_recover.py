@@ -14,10 +14,7 @@ CORNER = ["--theta", "47.19", "--q", "1231", "--a", "331.78"]     # neutral's FR
 
 
 def run(capsys, *argv):
-    try:
-        code = main(["recover", "--model", "neutral", *CORNER, "--json", *argv])
-    except SystemExit as exc:
-        code = exc.code
+    code = main(["recover", "--model", "neutral", *CORNER, "--json", *argv])
     out, err = capsys.readouterr()
     return code, (json.loads(out) if code == 0 else None), err
 

@@ -14,10 +14,7 @@ from verification.cli import main
 
 
 def exit_code(argv):
-    try:
-        return main(argv)
-    except SystemExit as exc:
-        return exc.code
+    return main(argv)
 
 
 def test_thesis_surface_parametric_and_closed_form_agree():

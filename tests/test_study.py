@@ -28,10 +28,7 @@ ocp_n = 3
 
 
 def exit_code(argv):
-    try:
-        return main(argv)
-    except SystemExit as exc:
-        return exc.code
+    return main(argv)
 
 
 class ImgCollector(HTMLParser):

@@ -34,10 +34,7 @@ def _retimed(good: Path, tmp: Path, name: str, f) -> Path:
 
 
 def _fails(argv, capsys, needle):
-    try:
-        code = main(argv)
-    except SystemExit as exc:      # argparse refuses the option itself
-        code = exc.code
+    code = main(argv)
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
