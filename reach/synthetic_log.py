@@ -440,6 +440,11 @@ class ManoeuvreConfig:
     n : manoeuvres, alternating pitch up (first) and pitch down
     dt : simulation and logging step [s]
     ground_s : time on a stand at hover trim before the flight (gyro bias window) [s]
+    free_s : free flight before the first manoeuvre: rate commands of random size (at most
+        ``free_stick`` of full deflection, zero mean) held for random 0.05-0.3 s, as a pilot
+        flies between manoeuvres; data an identification can use when the manoeuvres are
+        held out [s]
+    free_stick : largest stick of the free flight, fraction of full deflection
     settle_s : levelled flight before each manoeuvre and after the last [s]
     hold_s : full stick held [s]
     ramp_s : stick travel from centre to full deflection [s] (0 = a step)
@@ -457,6 +462,8 @@ class ManoeuvreConfig:
     n: int = 10
     dt: float = 0.001
     ground_s: float = 1.0
+    free_s: float = 0.0
+    free_stick: float = 0.3
     settle_s: float = 2.5
     hold_s: float = 0.3
     ramp_s: float = 0.0
@@ -479,11 +486,13 @@ class ManoeuvreConfig:
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number > 0")
-        for k in ("ground_s", "ramp_s", "kp", "ki", "kd", "level_gain", "gyro_noise_deg_s",
+        for k in ("ground_s", "free_s", "ramp_s", "kp", "ki", "kd", "level_gain", "gyro_noise_deg_s",
                   "rotor_noise_eRPM", "disturbance_Nm"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number >= 0")
+        if not 0 < self.free_stick < 1:
+            raise InputError(f"free_stick = {self.free_stick!r} is invalid: must lie in (0, 1)")
         if not 0 < self.level_stick < 1:
             raise InputError(f"level_stick = {self.level_stick!r} is invalid: must lie in (0, 1)")
         if not 0 < self.hover_throttle <= 1:
@@ -493,18 +502,26 @@ class ManoeuvreConfig:
     @property
     def n_samples(self) -> float:
         """Samples of the log, as a float (no overflow for absurd settings)."""
-        k = [v / self.dt for v in (self.ground_s, self.settle_s, self.ramp_s, self.hold_s)]
+        k = [v / self.dt for v in (self.ground_s, self.settle_s, self.ramp_s, self.hold_s,
+                                   self.free_s)]
         if not all(math.isfinite(v) for v in k):
             return math.inf
-        g, st, r, h = (round(v) for v in k)
-        return float(g + self.n * (st + r + h) + st + 1)
+        g, st, r, h, f = (round(v) for v in k)
+        return float(g + f + self.n * (st + r + h) + st + 1)
 
 
-def _stick_plan(cfg: ManoeuvreConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Per flight step: the manoeuvre stick (0 while levelling) and a levelling flag."""
-    k_set, k_ramp, k_hold = (int(round(v / cfg.dt)) for v in (cfg.settle_s, cfg.ramp_s,
-                                                               cfg.hold_s))
-    stick, level = [], []
+def _stick_plan(cfg: ManoeuvreConfig, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per flight step: the pilot's stick (0 while levelling) and a levelling flag."""
+    k_set, k_ramp, k_hold, k_free = (int(round(v / cfg.dt)) for v in (
+        cfg.settle_s, cfg.ramp_s, cfg.hold_s, cfg.free_s))
+    # its own stream, so the noise of a log without free flight does not change
+    rng = np.random.default_rng([int(seed), 1])
+    free: list[np.ndarray] = []
+    while sum(map(len, free)) < k_free:
+        k = max(1, int(round(rng.uniform(0.05, 0.3) / cfg.dt)))
+        free.append(np.full(k, rng.uniform(-cfg.free_stick, cfg.free_stick)))
+    stick = [np.concatenate(free)[:k_free] if free else np.zeros(0)]
+    level = [np.zeros(k_free, bool)]
     for m in range(cfg.n):
         d = 1.0 if m % 2 == 0 else -1.0
         stick += [np.zeros(k_set), d * np.arange(1, k_ramp + 1) / max(k_ramp, 1),
@@ -524,7 +541,8 @@ def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | N
     ``hover + Uq sign_i / 4`` and clipped to the rotor limits, so a large rate error commands
     the bang input (front rotors at the maximum, aft at the minimum, or the reverse). The model
     flies with the exact ZOH scheme. Between manoeuvres the pilot levels the vehicle (angle
-    wrapped to [-180, 180) deg) with at most ``level_stick`` of stick.
+    wrapped to [-180, 180) deg) with at most ``level_stick`` of stick; before the first one
+    the pilot flies freely for ``free_s`` (partial-stick rate commands).
 
     Parameters
     ----------
@@ -554,7 +572,7 @@ def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | N
     hover = model.hover
     lo, hi = model.rotor_min_eRPM, model.rotor_max_eRPM
     sp_full = math.radians(cfg.setpoint_deg_s)
-    plan, level = _stick_plan(cfg)
+    plan, level = _stick_plan(cfg, seed)
     k_fly = plan.size
     noise = np.radians(rng.normal(0.0, cfg.gyro_noise_deg_s, k_fly + 1))
     dist = rng.normal(0.0, cfg.disturbance_Nm, k_fly)

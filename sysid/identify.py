@@ -215,6 +215,7 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit |
         "train_segments_s": prep.segment_times(prep.train),
         "validation_segments_s": prep.segment_times(prep.validation),
         "samples": sample_accounting(prep),
+        "held_out_s": [list(span) for span in prep.config.holdout_s],
         "flights_s": [[float(prep.t[a]), float(prep.t[b - 1])] for a, b in prep.phases.flights],
         "phase_evidence": prep.phases.evidence,
         "excitation_threshold": prep.phases.threshold,

@@ -160,6 +160,11 @@ class Detection:
     config: DetectConfig = field(default_factory=DetectConfig)
     bias_deg_s: float = 0.0
 
+    def spans(self) -> tuple[tuple[float, float], ...]:
+        """Log-time span ``(start, end)`` [s] of each manoeuvre's window, for holding the
+        manoeuvres out of an identification (:attr:`sysid.preprocess.PrepConfig.holdout_s`)."""
+        return tuple((m.t_start, m.t_start + float(m.t[-1])) for m in self.manoeuvres)
+
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """Half-open index runs ``[a, b)`` where ``mask`` is True."""

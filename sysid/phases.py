@@ -12,6 +12,9 @@ Every sample of the uniform grid gets one label of :data:`LABELS`:
 ``impact``
     within ``impact_margin_s`` of an angular-acceleration spike far above the flight's own
     robust level (a crash or a hard touchdown: the ground, not the rotors, moves the frame);
+``held out``
+    airborne, but inside a span the caller keeps out of the fit (the manoeuvres a validation
+    compares with, so the model is not fitted on the data it is judged on);
 ``not excited``
     airborne and usable, but the pitch axis is quiet there (below the excitation threshold);
 ``train``, ``validation``
@@ -39,9 +42,9 @@ from sysid.errors import InputError, LogError
 
 __all__ = ["LABELS", "PhaseConfig", "Phases", "detect_phases"]
 
-LABELS: tuple[str, ...] = ("gap", "ground", "take-off", "landing", "impact", "not excited",
-                           "train", "validation")
-GAP, GROUND, TAKEOFF, LANDING, IMPACT, QUIET, TRAIN, VALID = range(len(LABELS))
+LABELS: tuple[str, ...] = ("gap", "ground", "take-off", "landing", "impact", "held out",
+                           "not excited", "train", "validation")
+GAP, GROUND, TAKEOFF, LANDING, IMPACT, HELD, QUIET, TRAIN, VALID = range(len(LABELS))
 
 
 @dataclass(frozen=True)
@@ -160,8 +163,8 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
                   throttle: np.ndarray | None = None, motor: np.ndarray | None = None,
                   motor_limits: tuple[float, float] | None = None,
                   acc_norm: np.ndarray | None = None, armed: np.ndarray | None = None,
-                  gap: np.ndarray | None = None, config: PhaseConfig | None = None,
-                  source: str = "log") -> Phases:
+                  gap: np.ndarray | None = None, held: np.ndarray | None = None,
+                  config: PhaseConfig | None = None, source: str = "log") -> Phases:
     """Label the samples of a uniform grid (module docstring).
 
     Parameters
@@ -184,6 +187,8 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     armed : bool array (K,), optional
     gap : bool array (K,), optional
         Samples interpolated across a gap.
+    held : bool array (K,), optional
+        Samples kept out of the fit by the caller (labelled ``held out`` where airborne).
     config : PhaseConfig, optional
     source : str
         Log name for the messages.
@@ -251,6 +256,8 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     hit = binary_dilation(spikes, iterations=sec(c.impact_margin_s)) & inside
     label[hit & (label == QUIET)] = IMPACT
     evidence["impacts"] = len(runs(spikes))
+    if held is not None:
+        label[held & (label == QUIET)] = HELD
     label[gap] = GAP
     usable = label == QUIET
     if usable.sum() < c.min_samples:

@@ -208,6 +208,8 @@ class PrepConfig:
     ixx_minus_izz : ``I_xx - I_zz`` for the gyroscopic term [kg m^2] (0 = off; needs ``I_yy``)
     phases : :class:`sysid.phases.PhaseConfig` (flight phases, excitation, validation split)
     max_samples : most uniform samples to allocate (a larger log or rate is refused)
+    holdout_s : time spans ``(start, end)`` [s, log time] kept out of training and validation
+        (labelled ``held out``), e.g. the manoeuvres a validation compares the model with
 
     Examples
     --------
@@ -223,8 +225,14 @@ class PrepConfig:
     ixx_minus_izz: float = 0.0
     phases: PhaseConfig = field(default_factory=PhaseConfig)
     max_samples: float = MAX_SAMPLES
+    holdout_s: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
+        spans = tuple((float(a), float(b)) for a, b in self.holdout_s)
+        if not all(math.isfinite(a) and math.isfinite(b) and a <= b for a, b in spans):
+            raise InputError(f"holdout_s = {self.holdout_s!r} is invalid: every span must be a "
+                             "finite (start, end) with start <= end [s]")
+        object.__setattr__(self, "holdout_s", spans)
         if self.I_yy is not None and not (math.isfinite(self.I_yy) and self.I_yy > 0):
             raise InputError(f"I_yy = {self.I_yy!r} is invalid: must be a finite number > 0 "
                              "kg m^2, or None for per-unit inertia")
@@ -408,6 +416,9 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
     angacc = np.abs(derivative(rates, dt)).max(axis=1)
     moment = pitch_moment(qdot, c.inertia, f.get("p"), f.get("r"), c.ixx_minus_izz)
     motor = sig["cmd"] if "cmd" in sig else sig["w"]
+    held = np.zeros(t.size, bool)
+    for a, b in c.holdout_s:
+        held |= (t >= a) & (t <= b)
     mo = log.meta.get("motor_output")
     w = f["w"]
     phases = detect_phases(
@@ -417,7 +428,7 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
         motor_limits=(float(mo[0]), float(mo[1])) if isinstance(mo, list) else None,
         acc_norm=np.linalg.norm(sig["acc"], axis=1) if "acc" in sig else None,
         armed=sig["armed"] > 0.5 if "armed" in sig else None,
-        gap=gap_mask(log.t, t), config=c.phases, source=log.source or "log")
+        gap=gap_mask(log.t, t), held=held, config=c.phases, source=log.source or "log")
     return Prepared(t=t, q=q, qdot=qdot, w=w, cmd=f.get("cmd"), uq=w @ UQ_SIGNS,
                     moment=moment, bias=bias, phases=phases,
                     train=runs(phases.mask("train")), validation=runs(phases.mask("validation")),

@@ -18,7 +18,7 @@ __all__ = ["report_files"]
 
 #: timeline colour of each sample label
 COLORS = {"gap": "black", "ground": "0.85", "take-off": "C4", "landing": "C6", "impact": "C3",
-          "not excited": "0.6", "train": "C2", "validation": "C1"}
+          "held out": "C9", "not excited": "0.6", "train": "C2", "validation": "C1"}
 
 
 def _png(fig) -> bytes:

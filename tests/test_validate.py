@@ -28,7 +28,8 @@ def logs(tmp_path_factory):
     d = tmp_path_factory.mktemp("logs")
     half = replace(TRUE, tau_s=tuple(0.5 * t for t in TRUE.tau_s))
     return {"true": write_synth(d / "true.csv", TRUE, 0, CFG),
-            "half": write_synth(d / "half.csv", half, 1, CFG)}
+            # free flight before the manoeuvres: identification data once they are held out
+            "half": write_synth(d / "half.csv", half, 1, replace(CFG, free_s=6.0))}
 
 
 @pytest.fixture(scope="module")
@@ -85,6 +86,31 @@ def test_half_lags_underestimate_and_fit_removes_most(logs, capsys):
     after = np.mean([abs(r["err_q_pct"]) for r in fs["errors"] if r["saturated"]])
     assert after < 0.2 * before
     np.testing.assert_allclose(fitted["fit"]["tau_s"], [0.5 * t for t in TRUE.tau_s], rtol=0.1)
+    # the manoeuvres the model is judged on did not identify it: each window is held out
+    spans = fitted["fit"]["held_out_s"]
+    starts = [m["t_start_s"] for m in fitted["manoeuvres"]]
+    assert len(spans) == CFG.n and [s[0] for s in spans] == pytest.approx(starts)
+    assert all(s[1] - s[0] == pytest.approx(max(VCFG.windows_s), abs=2e-3) for s in spans)
+    assert fitted["fit"]["samples"]["by_label"]["held out"] >= 0.99 * CFG.n * 0.2 * 500
+
+
+def test_held_out_spans_never_train_or_validate(logs):
+    from sysid.identify import fit_log
+    from sysid.preprocess import PrepConfig
+
+    log = read_log(logs["half"])
+    spans = ((9.5, 9.7), (12.3, 12.5))
+    _, rep = fit_log(log, config=PrepConfig(holdout_s=spans))
+    prep = rep.prep
+    used = prep.phases.mask("train", "validation")
+    held = prep.phases.mask("held out")
+    inside = np.zeros(prep.t.size, bool)
+    for a, b in spans:
+        inside |= (prep.t >= a) & (prep.t <= b)
+    assert not np.any(used & inside)
+    assert np.array_equal(held, inside)          # the spans lie inside the flight
+    with pytest.raises(ValueError, match="holdout_s"):
+        PrepConfig(holdout_s=((2.0, 1.0),))
 
 
 def test_rotor_range_is_the_mean_of_the_measured_extremes():

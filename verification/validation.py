@@ -49,7 +49,7 @@ from sysid.models import FRONT, PitchModel
 
 __all__ = ["PREDICTIONS", "THESIS_WINDOWS", "ManoeuvreResult", "Validation", "ValidationConfig",
            "error_table", "format_table", "frs_windows_figure", "rotor_ranges",
-           "rotor_state_log", "trace_figure", "validate", "validate_log"]
+           "fit_held_out", "rotor_state_log", "trace_figure", "validate", "validate_log"]
 
 #: the thesis' validation windows [s]
 THESIS_WINDOWS: tuple[float, ...] = (0.04, 0.08, 0.1, 0.14, 0.18, 0.2)
@@ -317,6 +317,47 @@ def validate_log(log: FlightLog, model: PitchModel, detect: DetectConfig | None 
     :func:`validate` ``model`` against them."""
     detection = detect_manoeuvres(rotor_state_log(log, model), detect)
     return detection, validate(model, detection, config, progress)
+
+
+def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float | None = None,
+                 *, lag="identify", config=None, name: str | None = None):
+    """Identify the model of ``log`` with its manoeuvres held out of the fit.
+
+    The manoeuvres' times depend on the stick and the gyro only, so they are found on the log
+    as logged; their windows (:meth:`sysid.manoeuvres.Detection.spans`) are labelled ``held
+    out`` and neither train nor validate the model that is then compared with them.
+
+    Parameters
+    ----------
+    log : FlightLog
+    detect : DetectConfig, optional
+        Manoeuvre thresholds (as :func:`validate_log` will use them).
+    I_yy, lag, config, name
+        As :func:`sysid.identify.fit_log` (``config.holdout_s`` is replaced).
+
+    Returns
+    -------
+    model : PitchModel
+    report : sysid.identify.FitReport
+        Its ``summary["held_out_s"]`` lists the spans, ``summary["samples"]`` counts them.
+
+    Raises
+    ------
+    ModelError
+        When the fit gives no valid model (the reason from the fit).
+    LogError
+        As :func:`sysid.identify.fit_log`.
+    """
+    from sysid.errors import ModelError
+    from sysid.identify import fit_log
+    from sysid.preprocess import PrepConfig
+
+    spans = detect_manoeuvres(log, detect).spans()
+    model, rep = fit_log(log, I_yy, lag=lag, config=replace(config or PrepConfig(),
+                                                              holdout_s=spans), name=name)
+    if model is None:
+        raise ModelError(rep.model_error or "the fit gives no valid model")
+    return model, rep
 
 
 def _mean_sd(x: list[float]) -> tuple[float, float]:

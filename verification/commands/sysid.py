@@ -116,6 +116,9 @@ def register(sub) -> None:
                     help="fly N full-stick manoeuvres (pitch up and down in turn) through a "
                     "rate-mode PID loop with a 2000 deg/s setpoint instead of the open-loop "
                     "excitation; the log holds the pitch stick and the attitude")
+    ps.add_argument("--free-flight", type=nonneg_float, default=None, metavar="S",
+                    help="with --manoeuvres: S seconds of partial-stick free flight before "
+                    "the first manoeuvre (identification data outside the manoeuvres; 0)")
     ps.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
     ps.add_argument("--out", required=True, help="output file (.csv or .bfl)")
     ps.add_argument("--format", choices=("csv", "blackbox"), default=None,
@@ -221,8 +224,10 @@ def run_synth(args) -> None:
         if args.duration is not None or args.ground != "stand" or args.landing:
             raise InputError("--duration, --ground idle and --landing do not apply to "
                              "--manoeuvres (the flight starts on a stand and ends in flight)")
-        cfg = ManoeuvreConfig(n=args.manoeuvres)
+        cfg = ManoeuvreConfig(n=args.manoeuvres, free_s=args.free_flight or 0.0)
     else:
+        if args.free_flight is not None:
+            raise InputError("--free-flight applies to --manoeuvres")
         cfg = SynthConfig(duration_s=args.duration or 30.0, ground=args.ground,
                           landing_s=args.landing)
     for opt, fld in (("gyro_noise", "gyro_noise_deg_s"), ("rotor_noise", "rotor_noise_eRPM"),

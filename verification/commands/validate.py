@@ -21,6 +21,10 @@ from verification.cli_common import (
     progress,
 )
 
+#: the parts of the fit's summary that `sfe validate --fit` reports
+FIT_KEYS = ("coefficients", "std", "r2", "nrmse", "metrics_on", "tau_s", "tau_note",
+            "inertia_convention", "units", "samples", "held_out_s")
+
 
 def _fraction_open(text: str) -> float:
     v = positive_float(text)
@@ -105,7 +109,6 @@ def _text(summary: dict) -> str:
 def run(args) -> None:
     from reach.frs import BYTES_PER_SIGN
     from reach.simulate import simulation_work, step_count
-    from sysid.errors import ModelError
     from sysid.files import check_output_target
     from sysid.manoeuvres import DetectConfig
     from sysid.models import load_model
@@ -147,16 +150,12 @@ def run(args) -> None:
     log = _read(args)
     fit_summary = None
     if args.fit:
-        from sysid.identify import fit_log
+        from verification.validation import fit_held_out
 
-        model, rep = fit_log(log, args.inertia, lag=args.lag, config=_prep_config(args),
-                             name=args.name or Path(args.log).stem)
-        if model is None:
-            raise ModelError(rep.model_error or "the fit gives no valid model")
-        fit_summary = {key: rep.summary[key] for key in ("coefficients", "std", "r2", "nrmse",
-                                                         "metrics_on", "tau_s", "tau_note",
-                                                         "inertia_convention", "units",
-                                                         "samples")}
+        model, rep = fit_held_out(log, det_cfg, args.inertia, lag=args.lag,
+                                  config=_prep_config(args),
+                                  name=args.name or Path(args.log).stem)
+        fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
     else:
         model = load_model(args.model, args.actuator)
     from sysid.manoeuvres import detect_manoeuvres
