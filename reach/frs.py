@@ -195,7 +195,8 @@ def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
 
 def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
                scheme: str = "euler", *, theta0: float = 0.0, q0: float = 0.0,
-               w0: np.ndarray | None = None):
+               w0: np.ndarray | None = None, coeffs: np.ndarray | None = None,
+               tau: np.ndarray | None = None):
     """End states of bang-bang runs from hover (or from a given initial state).
 
     Parameters
@@ -211,6 +212,9 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
         double integrator).
     w0 : array (4,), optional
         Initial rotor speeds [eRPM] (default hover trim; a double integrator has none).
+    coeffs, tau : arrays (n, 3) and (n, 4), optional
+        Per-run moment coefficients ``(M0, M1, M2)`` and rotor lags [s] of a pitch model
+        (parameter draws; see :func:`reach.simulate.simulate`).
 
     Returns
     -------
@@ -222,12 +226,14 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
     """
     _check_model(model, "end_states")
     if isinstance(model, DoubleIntegrator):
-        if w0 is not None:
-            raise InputError("a double integrator has no rotors: w0 must be None")
+        if w0 is not None or coeffs is not None or tau is not None:
+            raise InputError("a double integrator has no rotors: w0, coeffs and tau must be "
+                             "None")
         x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme, x1=theta0, x2=q0)
         last = signs[-1]
         return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0)), None
-    r = simulate(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0, w0=w0)
+    r = simulate(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0, w0=w0, coeffs=coeffs,
+                 tau=tau)
     return r.theta, r.q, r.moment / model.I_yy, r.w
 
 

@@ -110,9 +110,17 @@ class Plant:
     dt : float
         Step [s], > 0.
     scheme : {"euler", "exact"}
+    coeffs : array (n, 3), optional
+        Moment coefficients ``(M0, M1, M2)`` of each of ``n`` trajectories [N m, N m/eRPM]
+        instead of the model's (parameter draws, :mod:`reach.uncertain`); not validated as a
+        model is, so any values (also unit vectors) may be given. The plant then steps
+        exactly ``n`` trajectories.
+    tau : array (n, 4), optional
+        Rotor lags [s] (> 0) of each trajectory instead of the model's (which must have lags).
     """
 
-    def __init__(self, model: PitchModel, dt: float, scheme: str = "euler") -> None:
+    def __init__(self, model: PitchModel, dt: float, scheme: str = "euler", *,
+                 coeffs: np.ndarray | None = None, tau: np.ndarray | None = None) -> None:
         _require_pitch_model(model, "Plant")
         if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
@@ -121,8 +129,14 @@ class Plant:
         self.w_lo, self.w_hi = model.rotor_min_eRPM, model.rotor_max_eRPM
         # rows: sign -1, 0, +1
         self._table = np.stack([model.bang_commands(s) for s in (-1, 0, 1)])
+        self._coeffs = None if coeffs is None else _per_trajectory(coeffs, 3, "coeffs")
+        if self._coeffs is not None and not np.all(np.isfinite(self._coeffs)):
+            raise InputError("coeffs must be finite")
+        if tau is not None and model.tau_s is None:
+            raise InputError("per-trajectory tau needs a model with rotor lags (tau_s)")
         if model.tau_s is not None:
-            self.tau = np.asarray(model.tau_s, dtype=float)
+            self.tau = (np.asarray(model.tau_s, dtype=float) if tau is None
+                        else _per_trajectory(tau, 4, "tau"))
             self._ad, self._bd = lag_discretization(self.tau, self.dt)
             self._gain = self.dt / self.tau
             # Euler stays a convex combination (inside the limits) when dt <= tau
@@ -133,9 +147,18 @@ class Plant:
         """Rotor commands (n, 4) [eRPM] for bang signs (n,) in {-1, 0, +1}."""
         return self._table[np.sign(sign).astype(np.intp) + 1]
 
+    def moment(self, w: np.ndarray) -> np.ndarray:
+        """Pitching moment ``M_y`` [N m] for rotor speeds (..., n, 4), with the per-trajectory
+        coefficients if given."""
+        if self._coeffs is None:
+            return self.model.moment(w)
+        uq = np.asarray(w) @ UQ_SIGNS
+        m0, m1, m2 = self._coeffs.T
+        return m0 + m1 * np.maximum(uq, 0.0) + m2 * np.minimum(uq, 0.0)
+
     def accel(self, w: np.ndarray) -> np.ndarray:
         """Angular acceleration ``M_y / I_yy`` [rad/s^2] for rotor speeds (n, 4)."""
-        return self.model.moment(w) / self.model.I_yy
+        return self.moment(w) / self.model.I_yy
 
     # --- one step ---------------------------------------------------------------------
     def step(self, theta: np.ndarray, q: np.ndarray, w: np.ndarray, cmd: np.ndarray
@@ -158,7 +181,9 @@ class Plant:
         return self._exact_lag_step(theta, q, w, cmd)
 
     def _exact_lag_step(self, theta, q, w, cmd):
-        m, dt, tau = self.model, self.dt, self.tau
+        dt, tau, i_yy = self.dt, self.tau, self.model.I_yy
+        m0, m1, m2 = ((self.model.M0, self.model.M1, self.model.M2) if self._coeffs is None
+                      else self._coeffs.T)
         d = w - cmd                                  # (n, 4), w(s) = cmd + d exp(-s/tau)
         c_uq = cmd @ UQ_SIGNS                        # (n,)
         sd = d * UQ_SIGNS                            # signed lag amplitudes
@@ -175,9 +200,10 @@ class Plant:
             lo, hi = zero[cross], full[cross]
             f_lo = u0[cross] > 0
             sd_c, c_c = sd[cross], c_uq[cross]
+            tau_c = tau[cross] if tau.ndim == 2 else tau
             for _ in range(60):                      # bisection to round-off
                 mid = 0.5 * (lo + hi)
-                f_mid = (c_c + (sd_c * np.exp(-mid[:, None] / tau)).sum(axis=1)) > 0
+                f_mid = (c_c + (sd_c * np.exp(-mid[:, None] / tau_c)).sum(axis=1)) > 0
                 same = f_mid == f_lo
                 lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
             split[cross] = 0.5 * (lo + hi)
@@ -185,16 +211,24 @@ class Plant:
         j1 = np.zeros(n)
         j2 = np.zeros(n)
         for alpha, beta in ((zero, split), (split, full)):
-            slope = np.where(uq_at(0.5 * (alpha + beta)) >= 0, m.M1, m.M2)
+            slope = np.where(uq_at(0.5 * (alpha + beta)) >= 0, m1, m2)
             length = beta - alpha
             lever = dt * length - 0.5 * (beta**2 - alpha**2)   # int (dt - s) ds
             ea, eb = np.exp(-alpha[:, None] / tau), np.exp(-beta[:, None] / tau)
             e1 = tau * (ea - eb)                                # int exp(-s/tau) ds
             s1 = tau * ((alpha[:, None] + tau) * ea - (beta[:, None] + tau) * eb)
-            j1 += m.M0 * length + slope * (c_uq * length + (sd * e1).sum(axis=1))
-            j2 += m.M0 * lever + slope * (c_uq * lever + (sd * (dt * e1 - s1)).sum(axis=1))
+            j1 += m0 * length + slope * (c_uq * length + (sd * e1).sum(axis=1))
+            j2 += m0 * lever + slope * (c_uq * lever + (sd * (dt * e1 - s1)).sum(axis=1))
         w_new = np.clip(self._ad * w + self._bd * cmd, self.w_lo, self.w_hi)
-        return theta + dt * q + j2 / m.I_yy, q + j1 / m.I_yy, w_new
+        return theta + dt * q + j2 / i_yy, q + j1 / i_yy, w_new
+
+
+def _per_trajectory(values, width: int, name: str) -> np.ndarray:
+    """``values`` as a float array (n, width), else InputError."""
+    a = np.asarray(values, dtype=float)
+    if a.ndim != 2 or a.shape[1] != width:
+        raise InputError(f"{name} has shape {a.shape}: need (n, {width}), one row per trajectory")
+    return a
 
 
 def _check_scheme(scheme: str) -> None:
@@ -267,7 +301,8 @@ def simulation_work(n: int, k: float, history: bool = False) -> tuple[float, flo
 
 def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = "euler",
              history: bool = False, theta0: np.ndarray | float = 0.0,
-             q0: np.ndarray | float = 0.0, w0: np.ndarray | None = None) -> SimResult:
+             q0: np.ndarray | float = 0.0, w0: np.ndarray | None = None,
+             coeffs: np.ndarray | None = None, tau: np.ndarray | None = None) -> SimResult:
     """Simulate ``n`` open-loop trajectories from hover trim (or a given state).
 
     Parameters
@@ -287,6 +322,9 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
         Initial angle [rad] and rate [rad/s]; default hover (0, 0).
     w0 : array (4,) or (n, 4), optional
         Initial rotor speeds [eRPM]; default hover trim.
+    coeffs, tau : arrays (n, 3) and (n, 4), optional
+        Per-trajectory moment coefficients ``(M0, M1, M2)`` and rotor lags [s] instead of the
+        model's (see :class:`Plant`): each trajectory is then flown with its own parameters.
 
     Returns
     -------
@@ -310,8 +348,11 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
                          "(n_steps, n, 4) rotor commands")
     if inputs.dtype.kind == "f" and not np.all(np.isfinite(inputs)):
         raise InputError("inputs must be finite")
-    plant = Plant(model, dt, scheme)
+    plant = Plant(model, dt, scheme, coeffs=coeffs, tau=tau)
     k, n = inputs.shape[:2]
+    for name, per in (("coeffs", coeffs), ("tau", tau)):
+        if per is not None and np.shape(per)[0] != n:
+            raise InputError(f"{name} has {np.shape(per)[0]} rows for {n} trajectories")
     warn_if_not_si("simulate", theta=theta0, q=q0)
     try:
         theta = np.broadcast_to(np.asarray(theta0, dtype=float), (n,)).copy()
@@ -333,8 +374,8 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
         if history:
             th_h[i + 1], q_h[i + 1], w_h[i + 1] = theta, q, w
     if history:
-        return SimResult(th_h, q_h, w_h, model.moment(w_h), dt * np.arange(k + 1))
-    return SimResult(theta, q, w, model.moment(w), np.array([k * dt]))
+        return SimResult(th_h, q_h, w_h, plant.moment(w_h), dt * np.arange(k + 1))
+    return SimResult(theta, q, w, plant.moment(w), np.array([k * dt]))
 
 
 def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_DT,
