@@ -12,7 +12,8 @@ from sysid.errors import InputError, WorkSizeError
 from sysid.models import ACTUATOR_SETS, PitchModel, load_model
 from verification.io import dumps
 
-__all__ = ["InputError", "WorkSizeError", "Parser", "add_limit_args", "check_work"]
+__all__ = ["InputError", "WorkSizeError", "Parser", "add_executor_args", "add_limit_args",
+           "check_work", "executor_from_args"]
 
 #: default work limits; ``--max-memory-gb`` and ``--max-steps`` raise them
 MAX_MEMORY_GB = 4.0
@@ -127,6 +128,50 @@ def add_output_args(p: argparse.ArgumentParser, out: bool = True) -> None:
     if out:
         p.add_argument("--out", type=out_dir, default=None,
                        help="directory for arrays, tables and figures")
+
+
+def _address(text: str) -> str:
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the scheduler address is empty: give tcp://HOST:PORT")
+    return text
+
+
+def add_executor_args(p: argparse.ArgumentParser, checkpoint: bool = False) -> None:
+    """``--workers N`` or ``--scheduler ADDR`` (where the tasks run, :mod:`reach.executor`)
+    and, if ``checkpoint``, ``--checkpoint FILE`` (finished tasks kept for a rerun)."""
+    from reach.executor import SCHEDULER_ENV
+
+    g = p.add_argument_group("execution (docs/executor.md)")
+    where = g.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int_at_least(1), default=None,
+                       help="run the tasks on a local Dask cluster of N worker processes "
+                       "(default: in this process)")
+    where.add_argument("--scheduler", type=_address, default=None, metavar="ADDR",
+                       help="run the tasks on the Dask scheduler at ADDR (tcp://HOST:PORT; "
+                       f"default: ${SCHEDULER_ENV} if set)")
+    if checkpoint:
+        g.add_argument("--checkpoint", default=None, metavar="FILE",
+                       help="keep finished tasks in FILE (JSON, rewritten atomically as tasks "
+                       "complete); a rerun with the same FILE computes only the missing ones")
+
+
+def executor_from_args(args):
+    """The :class:`reach.executor.Executor` of ``--workers``/``--scheduler`` (else
+    ``$SFE_SCHEDULER``, else serial), with a progress bar unless ``--quiet``/``--json`` or
+    stderr is not a terminal. Use it as a context manager: the local cluster stops at exit."""
+    from reach.executor import Executor
+
+    quiet = getattr(args, "quiet", False) or getattr(args, "json", False)
+    return Executor.from_env(getattr(args, "workers", None), getattr(args, "scheduler", None),
+                             progress=not quiet and sys.stderr.isatty())
+
+
+def store_from_args(args):
+    """The results file of ``--checkpoint`` (checked before any work), or None."""
+    from reach.executor import ResultStore
+
+    path = getattr(args, "checkpoint", None)
+    return None if path is None else ResultStore(path)
 
 
 def models_from_args(args) -> list[PitchModel]:

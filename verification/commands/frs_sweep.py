@@ -7,12 +7,14 @@ from reach.frs_sweep import WINDOWS, sweep, sweep_work
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES
 from verification import io
 from verification.cli_common import (
+    add_executor_args,
     add_output_args,
     check_work,
     emit,
+    executor_from_args,
     int_at_least,
     positive_float,
-    progress,
+    store_from_args,
 )
 from verification.commands.frs import add_sampler_args
 
@@ -31,6 +33,7 @@ def register(sub) -> None:
                    help=f"trajectories ({DEFAULT_N_TRAJ})")
     add_sampler_args(p)
     add_output_args(p)
+    add_executor_args(p, checkpoint=True)
     p.set_defaults(func=run)
 
 
@@ -48,10 +51,12 @@ def run(args) -> None:
     check_work(args, f"{len(args.models)} models x {len(args.actuators)} actuator sets x "
                f"{len(args.T)} windows x {args.n_traj} trajectories",
                memory_bytes=mem, steps=steps)
-    rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj, sampler=args.sampler,
-                 dt=args.dt, seed=args.seed, boundary_method=args.boundary, alpha=args.alpha,
-                 p_c=args.pc, n_switch=args.n_switch,
-                 progress=lambda it: progress(it, args, desc="frs-sweep"))
+    store = store_from_args(args)
+    with executor_from_args(args) as ex:
+        rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj,
+                     sampler=args.sampler, dt=args.dt, seed=args.seed,
+                     boundary_method=args.boundary, alpha=args.alpha, p_c=args.pc,
+                     n_switch=args.n_switch, executor=ex, store=store)
     if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import sweep_figure
 

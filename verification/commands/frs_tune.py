@@ -8,14 +8,16 @@ from reach.geometry import DEG2
 from reach.simulate import DEFAULT_DT
 from verification import io
 from verification.cli_common import (
+    add_executor_args,
     add_model_args,
     add_output_args,
     check_work,
     emit,
+    executor_from_args,
     int_at_least,
     models_from_args,
     positive_float,
-    progress,
+    store_from_args,
 )
 from verification.commands.frs import percent, probability
 
@@ -40,6 +42,7 @@ def register(sub) -> None:
                    help="relative tolerance of converged extremes (0.01)")
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
     add_output_args(p)
+    add_executor_args(p, checkpoint=True)
     p.set_defaults(func=run)
 
 
@@ -49,9 +52,11 @@ def run(args) -> None:
     mem, steps = tune_work(args.n_traj, args.realizations, n_settings, args.T, args.dt)
     check_work(args, f"{n_settings} settings x {args.realizations} realizations x "
                f"{args.n_traj} trajectories", memory_bytes=mem, steps=steps)
-    res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
-               pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
-               progress=lambda it: progress(it, args, desc=f"frs-tune {m.name}"))
+    store = store_from_args(args)
+    with executor_from_args(args) as ex:
+        res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
+                   pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
+                   executor=ex, store=store)
     if args.out is not None:                 # an empty --out is refused by io.staged
         from verification.plots import tuning_figure
 

@@ -15,6 +15,7 @@ Laws:
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 
@@ -24,7 +25,12 @@ from ocp.feedback import ExactLaw, ThesisLaw
 from reach.grid_brs import exact_map, grid_axes, law_map, map_work
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import check_work, positive_float, progress
+from verification.cli_common import (
+    add_executor_args,
+    check_work,
+    executor_from_args,
+    positive_float,
+)
 
 NAME = "brs-grid"
 HELP = "grid BRS (thesis law, exact law) vs the double-integrator closed form"
@@ -37,6 +43,7 @@ SETS = (1.0, 1.5, 2.0, 2.5)
 def add_arguments(p) -> None:
     p.add_argument("--domain", type=positive_float, default=3.0,
                    help="grid over [-D, D]^2 (3)")
+    add_executor_args(p)
 
 
 def plan(args) -> dict:
@@ -72,33 +79,56 @@ def _check_size(args, cfg, di, t_max) -> None:
     check_work(args, f"grid BRS over [-{D:g}, {D:g}]^2", memory_bytes=mem, steps=steps)
 
 
-def run(args) -> dict:
+@functools.lru_cache(maxsize=4)
+def _grid(D: float, spacing: float):
+    """Axes, meshgrid and closed-form BRS(T) masks of one spacing (cached per process)."""
     from verification.references import brs_mask  # shapely: only when the experiment runs
 
+    x1, x2 = grid_axes((-D, -D), (D, D), spacing)
+    X1, X2 = np.meshgrid(x1, x2, indexing="ij")      # axis 0 = x1, as the maps
+    return x1, x2, X1, X2, {T: brs_mask(X1, X2, T) for T in SETS}
+
+
+@functools.lru_cache(maxsize=4)
+def _exact(D: float, spacing: float):
+    x1, x2 = _grid(D, spacing)[:2]
+    return exact_map(DoubleIntegrator(-1.0, 1.0), x1, x2, wraps=0)  # x1 a position: no wraps
+
+
+def _case(law: str, spacing: float, dt: float, margin: int | None, *, domain: float,
+          t_max: float) -> tuple[dict, object]:
+    """One row (and the thesis law's map, for the figure): a law's grid BRS against the
+    closed form on the grid of ``spacing`` over ``[-domain, domain]^2``."""
+    di = DoubleIntegrator(-1.0, 1.0)
+    x1, x2, _, _, refs = _grid(domain, spacing)
+    if law == "optimal":
+        return _row(law, spacing, dt, None, _exact(domain, spacing), refs), None
+    ctl = ExactLaw(di, dt, wraps=0) if law == "optimal-sampled" else \
+        ThesisLaw(di, dt, margin, wrap=False)
+    tmap = law_map(di, ctl, x1, x2, dt=dt, t_max=t_max, box=(dt, dt), wrap=False)
+    return _row(law, spacing, dt, margin, tmap, refs), tmap if law == "thesis" else None
+
+
+def run(args) -> dict:
+    """Run the experiment; every row is one task on the executor of ``--workers``/
+    ``--scheduler``."""
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
     D = args.domain
-    rows, maps = [], {}
     t_all = time.perf_counter()
     t_max = max(SETS) + 0.5        # states slower than this are outside every set
     _check_size(args, cfg, di, t_max)
-    jobs = [(sp, dt, n) for sp in cfg["spacing"] for dt in cfg["dt"] for n in cfg["margin"]]
+    cases = []
     for sp in cfg["spacing"]:
-        x1, x2 = grid_axes((-D, -D), (D, D), sp)
-        X1, X2 = np.meshgrid(x1, x2, indexing="ij")      # axis 0 = x1, as the maps
-        refs = {T: brs_mask(X1, X2, T) for T in SETS}
-        ex = exact_map(di, x1, x2, wraps=0)              # x1 is a position: no wraps
         for dt in cfg["dt"]:
-            rows.append(_row("optimal", sp, dt, None, ex, refs))
-            sampled = law_map(di, ExactLaw(di, dt, wraps=0), x1, x2, dt=dt, t_max=t_max,
-                              box=(dt, dt), wrap=False)
-            rows.append(_row("optimal-sampled", sp, dt, None, sampled, refs))
-        for sp_j, dt, n in progress([j for j in jobs if j[0] == sp], args,
-                                    desc=f"brs-grid h={sp:g}"):
-            tmap = law_map(di, ThesisLaw(di, dt, n, wrap=False), x1, x2, dt=dt, t_max=t_max,
-                           box=(dt, dt), wrap=False)
-            rows.append(_row("thesis", sp_j, dt, n, tmap, refs))
-            maps[(sp_j, dt, n)] = (X1, X2, tmap, refs)
+            cases += [("optimal", sp, dt, None), ("optimal-sampled", sp, dt, None)]
+        cases += [("thesis", sp, dt, n) for dt in cfg["dt"] for n in cfg["margin"]]
+    with executor_from_args(args) as ex:
+        out = ex.map(_case, [dict(zip(("law", "spacing", "dt", "margin"), c)) for c in cases],
+                     shared={"domain": D, "t_max": t_max}, desc="verify brs-grid")
+    rows = [row for row, _ in out]
+    maps = {(sp, dt, n): (*_grid(D, sp)[2:], tmap)
+            for (law, sp, dt, n), (_, tmap) in zip(cases, out) if law == "thesis"}
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {"domain": [-D, D], "sets_T_s": list(SETS),
                            "spacing": list(cfg["spacing"]), "dt_s": list(cfg["dt"]),
@@ -118,7 +148,7 @@ def figure(maps):
     rows_n = int(np.ceil(len(keys) / cols))
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 3.9 * rows_n), squeeze=False)
     for ax, key in zip(axes.ravel(), keys):
-        X1, X2, tmap, refs = maps[key]
+        X1, X2, refs, tmap = maps[key]
         wrong = np.zeros(X1.shape, bool)
         for T, ref in refs.items():
             wrong |= tmap.brs(T) != ref

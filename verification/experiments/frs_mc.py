@@ -7,6 +7,7 @@ independent sets (seeds seed..seed+R-1) compared with the closed-form FRS polygo
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from pathlib import Path
@@ -18,7 +19,13 @@ from reach.frs_sweep import pct_change
 from reach.geometry import area_error_pct, hausdorff_normalized
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import check_work, int_at_least, progress
+from verification.cli_common import (
+    add_executor_args,
+    check_work,
+    executor_from_args,
+    int_at_least,
+    store_from_args,
+)
 from verification.references import frs_polygon
 
 NAME = "frs-mc"
@@ -36,9 +43,10 @@ THESIS_PC, THESIS_NSWITCH = 0.1, 100.0
 
 
 def add_arguments(p) -> None:
-    """``--realizations``."""
+    """``--realizations`` and the executor options."""
     p.add_argument("--realizations", type=int_at_least(2), default=10,
                    help="sets per row, >= 2 for a spread (10)")
+    add_executor_args(p, checkpoint=True)
 
 
 def plan(args) -> dict:
@@ -64,31 +72,50 @@ def check(args) -> list[tuple]:
     return combos
 
 
+@functools.lru_cache(maxsize=8)
+def _reference(T: float):
+    """The closed-form FRS polygon over ``T`` [s] (cached per process: a worker builds it once)."""
+    return frs_polygon(T, n=N_REF)
+
+
+def _row(sampler: str, scheme: str, n_traj: int, T: float, dt: float, *, realizations: int,
+         seed: int) -> dict:
+    """One row: ``realizations`` sets (seeds ``seed .. seed + R - 1``, the same for every row:
+    common random numbers) against the closed form."""
+    di = DoubleIntegrator(-1.0, 1.0)
+    ref = _reference(T)
+    errs, hds, walls = [], [], []
+    for r in range(realizations):
+        t0 = time.perf_counter()
+        s = sample(di, T, n_traj, sampler=sampler, dt=dt, scheme=scheme, seed=seed + r,
+                   p_c=THESIS_PC, n_switch=THESIS_NSWITCH)
+        region, _ = estimate(s, "hull")
+        walls.append(time.perf_counter() - t0)
+        errs.append(area_error_pct(region, ref))
+        hds.append(hausdorff_normalized(region, ref))
+    return {"sampler": sampler, "scheme": scheme, "n_traj": n_traj, "T_s": T, "dt_s": dt,
+            "area_error_pct_mean": float(np.mean(errs)),
+            "area_error_pct_std": float(np.std(errs, ddof=1)) if len(errs) > 1 else 0.0,
+            "hausdorff_norm_mean": float(np.mean(hds)),
+            "wall_s_mean": float(np.mean(walls)),
+            "command": f"sfe frs --model <double integrator> --sampler {sampler} "
+            f"--n-traj {n_traj} --T {T:g} --dt {dt:g} --scheme {scheme}"}
+
+
 def run(args) -> dict:
-    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``."""
+    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``.
+
+    The rows run on the executor of ``--workers``/``--scheduler`` (one task each) and are
+    kept in ``--checkpoint`` if given."""
     cfg = plan(args)
     combos = check(args)
-    di = DoubleIntegrator(-1.0, 1.0)
-    refs = {T: frs_polygon(T, n=N_REF) for T in cfg["T"]}
-    rows = []
+    store = store_from_args(args)
     t_all = time.perf_counter()
-    for smp, scheme, n, T, dt in progress(combos, args, desc="verify frs-mc"):
-        errs, hds, walls = [], [], []
-        for r in range(cfg["realizations"]):
-            t0 = time.perf_counter()
-            s = sample(di, T, n, sampler=smp, dt=dt, scheme=scheme, seed=args.seed + r,
-                       p_c=THESIS_PC, n_switch=THESIS_NSWITCH)
-            region, _ = estimate(s, "hull")
-            walls.append(time.perf_counter() - t0)
-            errs.append(area_error_pct(region, refs[T]))
-            hds.append(hausdorff_normalized(region, refs[T]))
-        rows.append({"sampler": smp, "scheme": scheme, "n_traj": n, "T_s": T, "dt_s": dt,
-                     "area_error_pct_mean": float(np.mean(errs)),
-                     "area_error_pct_std": float(np.std(errs, ddof=1)) if len(errs) > 1 else 0.0,
-                     "hausdorff_norm_mean": float(np.mean(hds)),
-                     "wall_s_mean": float(np.mean(walls)),
-                     "command": f"sfe frs --model <double integrator> --sampler {smp} "
-                     f"--n-traj {n} --T {T:g} --dt {dt:g} --scheme {scheme}"})
+    with executor_from_args(args) as ex:
+        rows = ex.map(_row, [dict(zip(("sampler", "scheme", "n_traj", "T", "dt"), c))
+                             for c in combos],
+                      shared={"realizations": cfg["realizations"], "seed": args.seed},
+                      store=store, desc="verify frs-mc")
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {**{k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
                            "seed": args.seed, "boundary": "convex hull",

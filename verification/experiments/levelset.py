@@ -27,7 +27,12 @@ from reach.levelset import (
 )
 from sysid.models import DoubleIntegrator
 from verification import io
-from verification.cli_common import InputError, check_work, progress
+from verification.cli_common import (
+    InputError,
+    add_executor_args,
+    check_work,
+    executor_from_args,
+)
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
@@ -47,6 +52,7 @@ def add_arguments(p) -> None:
     p.add_argument("--grids", type=int, nargs="+", default=None,
                    help=f"grid sizes N ({' '.join(map(str, GRIDS))}; --quick: "
                    f"{' '.join(map(str, QUICK_GRIDS))})")
+    add_executor_args(p)
 
 
 def plan(args) -> dict:
@@ -71,64 +77,105 @@ def _check_size(args, cfg, dyn, settings) -> None:
                memory_bytes=memory, steps=steps)
 
 
-def run(args) -> dict:
-    from shapely import affinity
+def _windowed(geom_fn, T: float):
     from shapely.geometry import box
 
-    from reach.frs import estimate, sample
+    return geom_fn(T).intersection(box(-DOMAIN, -DOMAIN, DOMAIN, DOMAIN))
+
+
+def _grid_case(n: int, *, windows: tuple[float, ...], seed: int, threads: int
+               ) -> tuple[list[dict], dict]:
+    """Rows of grid size ``n`` (both level-set solvers and the exact grid BRS at every
+    window) and the level-set polygons by ``(method, n, T)``; ``threads`` of the solver
+    (0: its default; the results do not depend on it)."""
     from reach.geometry import compare_sets
     from reach.grid_brs import exact_map
     from reach.levelset import sublevel_polygon
     from verification.references import brs_polygon, disk_reachable_set
 
+    di = DoubleIntegrator(-1.0, 1.0)
+    dyn, settings = DoubleIntegratorDynamics(di), SolverSettings(threads=threads)
+    grid = Grid.from_bounds(-DOMAIN, DOMAIN, n, ndim=2)
+    target = Ball((0.0, 0.0), RADIUS)
+    target.on_grid(grid)                  # InputError if no node is inside (even N)
+    t_max = max(windows)
+    td = solve(grid, dyn, target, t_max, mode="brs", tube=True, settings=settings,
+               save_times=windows)
+    mt = solve_min_time(grid, dyn, target, t_max, mode="brs")
+    x1, x2 = grid.axes
+    ex = exact_map(di, x1, x2, wraps=0)   # x1 is a position: no 2 pi wraps
+    rows, shapes = [], {}
+    for T in windows:
+        ref = _windowed(lambda t: disk_reachable_set("brs", t, RADIUS), T)
+        origin = _windowed(brs_polygon, T)
+        for method, values, wall, steps in (
+                ("time-dependent", td.snapshots[T], td.wall_s, td.n_steps),
+                ("min-time", mt.value(T), mt.wall_s, mt.n_iter)):
+            est = sublevel_polygon(grid, values)
+            rows.append({"method": method, "N": n, "T_s": T, **compare_sets(est, ref),
+                         "wall_s": wall, "n_steps": steps, "reference": f"disk r={RADIUS:g}"})
+            shapes[(method, n, T)] = est
+        area = ex.brs_area(T)
+        rows.append({"method": "exact grid BRS", "N": n, "T_s": T, "area": area,
+                     "area_true": origin.area,
+                     "area_error_pct": abs(area - origin.area) / origin.area * 100,
+                     "underestimate_pct": None, "wall_s": None, "n_steps": None,
+                     "reference": "origin (closed form), |area difference|"})
+    return rows, shapes
+
+
+def _mc_case(T: float, *, windows: tuple[float, ...], seed: int, threads: int
+             ) -> tuple[list[dict], dict]:
+    """The Monte Carlo row of window ``T`` (the BRS as the FRS mirrored in x2)."""
+    from shapely import affinity
+
+    from reach.frs import estimate, sample
+    from reach.geometry import compare_sets
+    from verification.references import brs_polygon
+
+    t0 = time.perf_counter()
+    s = sample(DoubleIntegrator(-1.0, 1.0), T, N_MC, scheme="exact", dt=MC_DT, seed=seed)
+    region = _windowed(lambda t: affinity.scale(estimate(s)[0], 1.0, -1.0, origin=(0.0, 0.0)),
+                       T)
+    return [{"method": "MC switch sampler", "N": N_MC, "T_s": T,
+             **compare_sets(region, _windowed(brs_polygon, T)),
+             "wall_s": time.perf_counter() - t0, "n_steps": None,
+             "reference": "origin (closed form); N = trajectories"}], {}
+
+
+def _case(kind: str, value: float, *, windows: tuple[float, ...], seed: int, threads: int):
+    """One task: a grid size (``kind="grid"``) or a Monte Carlo window (``"mc"``)."""
+    return (_grid_case if kind == "grid" else _mc_case)(value, windows=windows, seed=seed,
+                                                        threads=threads)
+
+
+def run(args) -> dict:
+    """Run the experiment; each grid size and each Monte Carlo window is one task on the
+    executor of ``--workers``/``--scheduler`` (the largest grid dominates the time)."""
+    from verification.references import disk_reachable_set
+
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
-    dyn = DoubleIntegratorDynamics(di)
-    settings = SolverSettings()
-    _check_size(args, cfg, dyn, settings)
-    window = box(-DOMAIN, -DOMAIN, DOMAIN, DOMAIN)
-    refs = {T: disk_reachable_set("brs", T, RADIUS).intersection(window) for T in cfg["T"]}
-    origin = {T: brs_polygon(T).intersection(window) for T in cfg["T"]}
-    t_max = max(cfg["T"])
-    rows, shapes = [], {}
+    _check_size(args, cfg, DoubleIntegratorDynamics(di), SolverSettings())
     t_all = time.perf_counter()
-    for n in progress(cfg["grids"], args, desc="verify levelset"):
-        grid = Grid.from_bounds(-DOMAIN, DOMAIN, n, ndim=2)
-        target = Ball((0.0, 0.0), RADIUS)
-        target.on_grid(grid)                  # InputError if no node is inside (even N)
-        td = solve(grid, dyn, target, t_max, mode="brs", tube=True, settings=settings,
-                   save_times=cfg["T"])
-        mt = solve_min_time(grid, dyn, target, t_max, mode="brs")
-        x1, x2 = grid.axes
-        ex = exact_map(di, x1, x2, wraps=0)   # x1 is a position: no 2 pi wraps
-        for T in cfg["T"]:
-            for method, values, wall, steps in (
-                    ("time-dependent", td.snapshots[T], td.wall_s, td.n_steps),
-                    ("min-time", mt.value(T), mt.wall_s, mt.n_iter)):
-                est = sublevel_polygon(grid, values)
-                rows.append({"method": method, "N": n, "T_s": T, **compare_sets(est, refs[T]),
-                             "wall_s": wall, "n_steps": steps,
-                             "reference": f"disk r={RADIUS:g}"})
-                shapes[(method, n, T)] = est
-            area = ex.brs_area(T)
-            rows.append({"method": "exact grid BRS", "N": n, "T_s": T, "area": area,
-                         "area_true": origin[T].area,
-                         "area_error_pct": abs(area - origin[T].area) / origin[T].area * 100,
-                         "underestimate_pct": None, "wall_s": None, "n_steps": None,
-                         "reference": "origin (closed form), |area difference|"})
-    for T in cfg["T"]:
-        t0 = time.perf_counter()
-        s = sample(di, T, N_MC, scheme="exact", dt=MC_DT, seed=args.seed)
-        region = affinity.scale(estimate(s)[0], 1.0, -1.0, origin=(0.0, 0.0)).intersection(window)
-        rows.append({"method": "MC switch sampler", "N": N_MC, "T_s": T,
-                     **compare_sets(region, origin[T]),
-                     "wall_s": time.perf_counter() - t0, "n_steps": None,
-                     "reference": "origin (closed form); N = trajectories"})
+    cases = [{"kind": "grid", "value": n} for n in sorted(cfg["grids"], reverse=True)]
+    cases += [{"kind": "mc", "value": T} for T in cfg["T"]]   # largest grid first: balance
+    with executor_from_args(args) as ex:
+        # serially the solver uses every core itself; on workers each task has one
+        threads = 0 if ex.backend == "serial" else 1
+        out = ex.map(_case, cases, shared={"windows": tuple(cfg["T"]), "seed": args.seed,
+                                           "threads": threads}, desc="verify levelset")
+    by = {(c["kind"], c["value"]): o for c, o in zip(cases, out)}
+    rows, shapes = [], {}
+    for key in [("grid", n) for n in cfg["grids"]] + [("mc", T) for T in cfg["T"]]:
+        rows += by[key][0]
+        shapes.update(by[key][1])
+    refs = {T: _windowed(lambda t: disk_reachable_set("brs", t, RADIUS), T) for T in cfg["T"]}
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {"grids": list(cfg["grids"]), "T_s": list(cfg["T"]),
                            "target_radius": RADIUS, "domain": [-DOMAIN, DOMAIN],
-                           "time_dependent": _numerics(settings), "mc_trajectories": N_MC,
-                           "mc_dt_s": MC_DT, "seed": args.seed},
+                           "time_dependent": _numerics(SolverSettings()),
+                           "mc_trajectories": N_MC, "mc_dt_s": MC_DT, "seed": args.seed},
               "checks": checks(rows, cfg)}
     if args.out:
         with io.staged(args.out) as d:
