@@ -486,8 +486,8 @@ class ManoeuvreConfig:
             v = getattr(self, k)
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number > 0")
-        for k in ("ground_s", "free_s", "ramp_s", "kp", "ki", "kd", "level_gain", "gyro_noise_deg_s",
-                  "rotor_noise_eRPM", "disturbance_Nm"):
+        for k in ("ground_s", "free_s", "ramp_s", "kp", "ki", "kd", "level_gain",
+                  "gyro_noise_deg_s", "rotor_noise_eRPM", "disturbance_Nm"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number >= 0")

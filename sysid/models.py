@@ -404,9 +404,10 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
     ----------
     spec : str or Path
         One of :data:`CONFIG_NAMES`, or a path to a model file in the same schema.
-    actuator : {"default", "updated", "none"} or None
+    actuator : {"default", "updated", "none", "own"} or None
         Tau set to use. ``None`` (the default, as in the CLI) keeps the file's own ``tau_s``
-        (provenance ``"file"``), or uses ``"default"`` when the file has none.
+        (provenance ``"file"``), or uses ``"default"`` when the file has none; ``"own"``
+        keeps the file's own ``tau_s`` and refuses a file without one.
 
     Raises
     ------
@@ -437,6 +438,10 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
         except OSError as exc:
             raise ModelError(f"cannot read model file {spec_s}: {exc.strerror}") from None
         model = model_from_dict(_read_toml(text, spec_s), spec_s)
+    if actuator == "own":
+        if model.tau_s is None:
+            raise ModelError(f"{spec_s}: the model has no tau_s of its own (actuator 'own')")
+        return model
     if actuator is None:
         return model if model.tau_s is not None else model.with_actuator("default")
     return model.with_actuator(actuator)

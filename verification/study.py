@@ -25,15 +25,20 @@ from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 from verification import io
 from verification.report import Report
 
-__all__ = ["PART_NAMES", "StudyConfig", "PartResult", "load_study_config", "run_study",
-           "study_work", "code_hash"]
+__all__ = ["PART_NAMES", "LOG_PART_NAMES", "StudyConfig", "PartResult", "load_study_config",
+           "run_study", "study_work", "code_hash"]
 
 PACKAGES = ("sysid", "ocp", "reach", "verification")
 #: the study's parts, in the order they run and report (see :mod:`verification.study_parts`)
 PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "ocp", "verification")
+#: the parts of a study of flight logs (``logs`` set), in order: the envelope parts run on
+#: the models identified from the logs (:mod:`verification.study_log`)
+LOG_PART_NAMES = ("identification", "frs", "windows", "brs", "brs_maps", "validation")
+#: actuator sets of a study: the tau sets, and ``own`` (a model file's own lags)
+STUDY_ACTUATORS = (*ACTUATOR_SETS, "own")
 #: files of the final set that are known before the run (checked up front)
 FINAL_FILES = ("report.md", "report.html", "summary.json", io.MANIFEST)
-FINAL_DIRS = ("tables", "figures")
+FINAL_DIRS = ("tables", "figures", "models")
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -46,8 +51,10 @@ class StudyConfig:
     """Settings of a study (``--quick`` sizes by default; :meth:`full` gives the thesis').
 
     Times in [s]; ``models`` are built-in names or model files; ``parts`` selects which of
-    :data:`PART_NAMES` run (all by default). Every field but ``mode`` can be set in a study
-    TOML file (:func:`load_study_config`).
+    :data:`PART_NAMES` run (empty: all). With ``logs`` (flight log paths) the study is of the
+    logs' drones instead: :data:`LOG_PART_NAMES`, on the models identified from the logs with
+    their own lags (``models`` and ``actuators`` are then set from the identification). Every
+    field but ``mode`` can be set in a study TOML file (:func:`load_study_config`).
     """
 
     models: tuple[str, ...] = CONFIG_NAMES
@@ -65,7 +72,8 @@ class StudyConfig:
     brs_n_traj: int = 300
     ocp_n: int = 8
     verify_quick: bool = True
-    parts: tuple[str, ...] = PART_NAMES
+    parts: tuple[str, ...] = ()
+    logs: tuple[str, ...] = ()
     mode: str = "quick"
 
     @classmethod
@@ -88,12 +96,14 @@ class StudyConfig:
         """
         if not self.models:
             raise InputError("models: the list is empty")
-        for m in self.models:
+        for log in self.logs:
+            regular_input(log, "flight log")           # missing, a FIFO, a directory
+        for m in () if self.logs else self.models:
             load_model(m, "none")                       # raises "unknown model ..."
         for a in self.actuators:
-            if a not in ACTUATOR_SETS:
+            if a not in STUDY_ACTUATORS:
                 raise InputError(f"actuators: {a!r} is invalid: choose from "
-                                 f"{', '.join(ACTUATOR_SETS)}")
+                                 f"{', '.join(STUDY_ACTUATORS)}")
         if not self.actuators:
             raise InputError("actuators: the list is empty")
         for w in (self.T, *self.windows):
@@ -113,19 +123,34 @@ class StudyConfig:
         if not 0 < self.dt <= min(self.T, *self.windows):
             raise InputError(f"dt = {self.dt!r} is invalid: must be > 0 s and at most the "
                              "shortest window")
+        names = self.part_names
         for part in self.parts:
-            if part not in PART_NAMES:
-                raise InputError(f"parts: {part!r} is unknown: choose from "
-                                 f"{', '.join(PART_NAMES)}")
-        if not self.parts:
-            raise InputError("parts: the list is empty")
+            if part not in names:
+                where = " in a log study" if self.logs else ""
+                raise InputError(f"parts: {part!r} is unknown{where}: choose from "
+                                 f"{', '.join(names)}")
         return self
 
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        """The parts this study can run: :data:`LOG_PART_NAMES` with logs, else
+        :data:`PART_NAMES`."""
+        return LOG_PART_NAMES if self.logs else PART_NAMES
 
-def load_study_config(path: str | Path | None, full: bool = False) -> StudyConfig:
+    @property
+    def selected(self) -> tuple[str, ...]:
+        """The parts that run, in order (``parts``, or all of :attr:`part_names`); a log study
+        always identifies first (the other parts need its models)."""
+        return tuple(p for p in self.part_names if not self.parts or p in self.parts
+                     or p == "identification")
+
+
+def load_study_config(path: str | Path | None, full: bool = False,
+                      logs: list[str] | None = None) -> StudyConfig:
     """Study settings from a TOML file (top-level keys or a ``[study]`` table).
 
     Keys are the fields of :class:`StudyConfig`; ``laws`` may also be spelled ``methods``.
+    ``logs``, when given, replaces the file's ``logs``.
 
     Raises
     ------
@@ -134,6 +159,8 @@ def load_study_config(path: str | Path | None, full: bool = False) -> StudyConfi
         valid TOML, has an unknown key or a value of the wrong type or range.
     """
     cfg = StudyConfig.full() if full else StudyConfig()
+    if logs:
+        cfg = replace(cfg, logs=tuple(map(str, logs)))
     if path is None:
         return cfg.validate()
     path = regular_input(path, "study file")            # a FIFO would block the read
@@ -155,6 +182,8 @@ def load_study_config(path: str | Path | None, full: bool = False) -> StudyConfi
             raise InputError(f"study file {path}: unknown key {key!r} (allowed: "
                              f"{', '.join(k for k in known if k != 'mode')}, methods)")
         kw[key] = _typed(path, key, value, getattr(cfg, key))
+    if logs:
+        kw["logs"] = tuple(map(str, logs))
     return replace(cfg, **kw).validate()
 
 
@@ -216,13 +245,14 @@ def study_work(cfg: StudyConfig) -> tuple[float, float]:
     from reach.frs_sweep import sweep_work
     from reach.frs_tuning import tune_work
 
-    n_m, n_a = len(cfg.models), len(cfg.actuators)
+    # a log study: one identified model per log, with its own lags and without
+    n_m, n_a = (len(cfg.logs), 2) if cfg.logs else (len(cfg.models), len(cfg.actuators))
     sizes = [sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
              sweep_work(n_m, n_a, cfg.windows, cfg.n_traj, cfg.dt),
              tune_work(cfg.tune_n_traj, cfg.tune_realizations,
                        len(cfg.tune_pc) * len(cfg.tune_nswitch), cfg.T, cfg.dt),
              sample_work(cfg.brs_n_traj, cfg.T, cfg.dt, n_m)]
-    tune_steps = sizes[2][1] * n_m
+    tune_steps = sizes[2][1] * n_m if "tuning" in cfg.selected else 0.0
     return (max(m for m, _ in sizes),
             sizes[0][1] + sizes[1][1] + tune_steps + sizes[3][1])
 
@@ -290,18 +320,25 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         If ``out`` is empty, not a directory, or an output name exists as something other than
         a regular file; checked before any part runs.
     """
+    from verification.study_log import LOG_PARTS
     from verification.study_parts import PARTS
 
     out = _check_out(out)
     cache_dir = out / ".cache"
-    for stale in cache_dir.glob(".*.tmp"):                # left by a killed run's write
+    for stale in cache_dir.rglob(".*.tmp"):               # left by a killed run's write
         stale.unlink(missing_ok=True)
     code = code_hash()
+    # a log's content, not its path, keys the parts that read it
+    log_hashes = [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in cfg.logs]
     results: dict[str, PartResult] = {}
     reused = []
-    for name in progress([p for p in PARTS if p in cfg.parts], desc="study"):
-        title, fn, keys = PARTS[name]
+    models: dict[str, str] = {}
+    asked = cfg                                           # as given (models set below)
+    for name in progress(list(cfg.selected), desc="study"):
+        title, fn, keys = (PARTS | LOG_PARTS)[name]
         settings = {k: getattr(cfg, k) for k in keys}
+        if "logs" in keys:
+            settings["log_sha256"] = log_hashes
         key = hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
                                         default=str).encode()).hexdigest()[:16]
         cache = cache_dir / f"{name}-{key}.json"
@@ -309,18 +346,26 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
             results[name] = PartResult.from_json(json.loads(cache.read_text()))
             reused.append(name)
             log(f"{name}: reused from cache")
-            continue
-        log(f"{name}: running")
-        res = fn(cfg)
-        res.report.blocks.insert(0, ("h", 2, title))
-        io.write_json(cache, res.to_json())
-        results[name] = res
+        else:
+            log(f"{name}: running")
+            res = fn(cfg)
+            res.report.blocks.insert(0, ("h", 2, title))
+            io.write_json(cache, res.to_json())
+            results[name] = res
+        if name == "identification":
+            models = _identified(results[name], cache_dir / "models")
+            cfg = replace(cfg, models=tuple(models.values()), actuators=("own", "none"))
     report = Report("Safe flight envelope study: quadcopter pitch axis")
-    report.text(f"Generated by `sfe study --{cfg.mode}` (sfe-workbench, code {code}). "
-                "Settings: " + ", ".join(f"{k}={v}" for k, v in asdict(cfg).items()) + ". "
+    command = "sfe study " + " ".join(f"--log {p}" for p in cfg.logs) + f" --{cfg.mode}"
+    report.text(f"Generated by `{command.replace('  ', ' ')}` (sfe-workbench, code {code}). "
+                "Settings: " + ", ".join(f"{k}={v}" for k, v in asdict(asked).items()
+                                         if not (asked.logs and k in ("models", "actuators")))
+                + ". "
                 "Thesis numbers are the published values of the TU Delft MSc thesis (2023); "
                 "'ours' are computed here. Areas in rad*rad/s unless labelled deg*deg/s.")
-    summary: dict = {"config": asdict(cfg), "code": code, "reused_parts": reused}
+    summary: dict = {"config": asdict(asked), "code": code, "reused_parts": reused}
+    if models:
+        summary["models"] = {m: f"models/{io.safe_name(m)}.toml" for m in models}
     with io.staged(out) as stage:
         for res in results.values():
             report.blocks += res.report.blocks
@@ -328,9 +373,28 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
             for tname, rows in res.tables.items():
                 io.write_csv(stage / "tables" / f"{io.safe_name(tname)}.csv",
                              [_flat(r) for r in rows])
+        for mname, path in models.items():
+            io.write_text(stage / "models" / f"{io.safe_name(mname)}.toml",
+                          Path(path).read_text())
         report.write(stage)
         io.write_json(stage / "summary.json", summary)
     return summary
+
+
+def _identified(res: PartResult, directory: Path) -> dict[str, str]:
+    """Write the identification part's models as files named by their content; name -> path.
+
+    The content hash in the name makes the parts that use a model re-run when it changes
+    (their cache key holds the path).
+    """
+    paths = {}
+    for m in res.summary["identified_models"]:
+        digest = hashlib.sha256(m["toml"].encode()).hexdigest()[:12]
+        path = directory / f"{io.safe_name(m['name'])}-{digest}.toml"
+        if not path.exists():
+            io.write_text(path, m["toml"])
+        paths[m["name"]] = str(path)
+    return paths
 
 
 def _flat(row: dict) -> dict:

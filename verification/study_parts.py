@@ -64,7 +64,8 @@ def _names(cfg: StudyConfig) -> dict[str, str]:
 
 def lag_set(cfg: StudyConfig) -> str:
     """The actuator set of the lagged parts (tuning, returns, maps): ``default`` if studied,
-    else the first studied set other than ``none``, else ``none``."""
+    else the first studied set other than ``none`` (``own`` in a log study: the identified
+    lags), else ``none``."""
     if "default" in cfg.actuators:
         return "default"
     return next((a for a in cfg.actuators if a != "none"), "none")
@@ -122,8 +123,9 @@ def part_frs(cfg: StudyConfig) -> PartResult:
         rep.text(f"No comparison with thesis Table XII: it holds for T = 0.1 s and dt = "
                  f"0.001 s, this run used T = {cfg.T:g} s and dt = {cfg.dt:g} s.")
     shrink = []
+    lagged = lag_set(cfg)
     for name in names.values():
-        lag, nolag = by.get((name, "default")), by.get((name, "none"))
+        lag, nolag = by.get((name, lagged)), by.get((name, "none"))
         if lag and nolag:
             shrink.append({
                 "model": name,
@@ -135,11 +137,12 @@ def part_frs(cfg: StudyConfig) -> PartResult:
     if shrink:
         means = {k: float(np.mean([s[f"{k}_shrink_pct"] for s in shrink]))
                  for k in ("area", "theta", "q")}
-        rep.text("Effect of the default actuator dynamics on the area and the ranges of theta "
+        rep.text(f"Effect of the {lagged} actuator dynamics on the area and the ranges of theta "
                  f"and q: on average over the {len(shrink)} model(s) the set shrinks by "
                  f"{means['area']:.1f} % / {means['theta']:.1f} % / {means['q']:.1f} % (area / "
                  f"theta / q); the thesis reports about {THESIS_SHRINK['area']:g} % / "
-                 f"{THESIS_SHRINK['theta']:g} % / {THESIS_SHRINK['q']:g} %.")
+                 f"{THESIS_SHRINK['theta']:g} % / {THESIS_SHRINK['q']:g} % for its default "
+                 "set.")
         rep.table(shrink, [(k, k) for k in shrink[0]], ".3g")
     neutral = by.get(("neutral", "default"))
     if neutral and math.isclose(cfg.T, 0.1):
@@ -147,7 +150,7 @@ def part_frs(cfg: StudyConfig) -> PartResult:
                  f"{neutral['area_rad2_s']:.3f} rad^2/s against the thesis' "
                  f"{THESIS_NEUTRAL_AREA} "
                  f"({pct_change(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
-    for act in [a for a in ("none", "default") if a in cfg.actuators]:
+    for act in [a for a in ("none", lagged) if a in cfg.actuators]:
         sets = []
         for m, name in names.items():
             s = sample(load_model(m, act), cfg.T, cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
@@ -162,7 +165,7 @@ def part_frs(cfg: StudyConfig) -> PartResult:
 
 def part_windows(cfg: StudyConfig) -> PartResult:
     """FRS areas and extremes against the time window."""
-    acts = [a for a in cfg.actuators if a in ("none", "default")] or list(cfg.actuators)
+    acts = [a for a in cfg.actuators if a in ("none", lag_set(cfg))] or list(cfg.actuators)
     rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
     rep = Report("")
     rep.text(f"FRS areas and extremes for windows {', '.join(f'{w:g}' for w in cfg.windows)} s "

@@ -21,6 +21,10 @@ def register(sub) -> None:
     size.add_argument("--quick", action="store_true", help="small sizes, <= 60 s (default)")
     size.add_argument("--full", action="store_true", help="the thesis' sizes")
     p.add_argument("--config", default=None, help="study settings TOML (see README)")
+    p.add_argument("--log", action="append", default=None, metavar="LOG",
+                   help="study the drone of this flight log (repeatable): identification with "
+                   "its manoeuvres held out, envelope of the identified model, validation "
+                   "against the manoeuvres")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
     p.set_defaults(func=run)
@@ -29,7 +33,7 @@ def register(sub) -> None:
 def run(args) -> None:
     from verification.study import load_study_config, run_study, study_work
 
-    cfg = load_study_config(args.config, full=args.full)
+    cfg = load_study_config(args.config, full=args.full, logs=args.log)
     memory, steps = study_work(cfg)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()

@@ -1,0 +1,124 @@
+"""`sfe study --log`: identification with the manoeuvres held out, the envelope of the identified
+model, validation against the log's manoeuvres, caching keyed by the log's content."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import replace
+
+import pytest
+
+from reach.synthetic_log import ManoeuvreConfig, synth_truth, write_synth
+from sysid import load_model
+from verification.cli import main
+
+TRUE = load_model("neutral")
+SMALL = """
+[study]
+windows = [0.05, 0.1]
+n_traj = 300
+brs_n_traj = 30
+"""
+
+
+@pytest.fixture(scope="module", autouse=True)
+def fixed_code_hash():
+    """Edits to the sources while these tests run must not invalidate the cache they reuse."""
+    from verification import study
+
+    code = study.code_hash()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(study, "code_hash", lambda root=None: code)
+        yield code
+
+
+@pytest.fixture(scope="module")
+def log_study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("logstudy")
+    log = write_synth(root / "drone.csv", TRUE, 3, ManoeuvreConfig(n=2, free_s=6.0))
+    cfg = root / "study.toml"
+    cfg.write_text(SMALL)
+    out = root / "out"
+    assert main(["study", "--log", str(log), "--config", str(cfg), "--out", str(out),
+                 "--quiet"]) == 0
+    return log, cfg, out
+
+
+def test_log_study_identifies_validates_and_reports(log_study):
+    log, _, out = log_study
+    s = json.loads((out / "summary.json").read_text())
+    (ident,) = s["identification"]
+    # both manoeuvres were held out of the fit that the validation then judges
+    assert ident["manoeuvres_held_out"] == 2 and ident["held_out"] > 0
+    truth = synth_truth(TRUE)
+    # per unit inertia: the fit recovers M / I_yy of the model that flew the log (noise and
+    # the finite log leave well under 2 %)
+    assert ident["M1"] == pytest.approx(truth["M1"] / TRUE.I_yy, rel=0.02)
+    assert ident["M2"] == pytest.approx(truth["M2"] / TRUE.I_yy, rel=0.02)
+    model = load_model(out / s["models"]["drone"], "own")
+    assert model.I_yy == 1.0 and model.tau_s is not None          # per unit inertia
+    # the envelope parts ran on the identified model with its own lags and without
+    assert {r["actuator"] for r in s["frs"]} == {"own", "none"}
+    assert {r["model"] for r in s["brs"]} == {"drone"}
+    rows = {r["prediction"]: r for r in s["validation"]}
+    assert set(rows) == {"hover", "initial"} and rows["initial"]["manoeuvres"] == 2
+    md = (out / "report.md").read_text()
+    for title in ("Identification from the flight log", "FRS per configuration",
+                  "Validation against the flight's manoeuvres"):
+        assert title in md
+    assert "Tuning" not in md and "--log" in md
+    for name in ("identification", "validation", "frs"):
+        assert (out / "tables" / f"{name}.csv").exists()
+
+
+def test_identified_envelope_matches_the_flying_model(log_study):
+    # the FRS of the identified per-unit model against that of the model that flew the log,
+    # computed here with the same sampler settings: equal within the fit's errors
+    from reach.frs import estimate, sample
+
+    _, _, out = log_study
+    s = json.loads((out / "summary.json").read_text())
+    ours = next(r for r in s["frs"] if r["actuator"] == "own")
+    ref = estimate(sample(TRUE, 0.1, 300, dt=0.001, seed=0))[1]
+    # the lag fitted from commands and speeds is within a few % (its bias enters the area)
+    assert ours["area_rad2_s"] == pytest.approx(ref.area_rad2_s, rel=0.05)
+    nolag = next(r for r in s["frs"] if r["actuator"] == "none")
+    ref0 = estimate(sample(replace(TRUE).with_actuator("none"), 0.1, 300, dt=0.001,
+                           seed=0))[1]
+    assert nolag["area_rad2_s"] == pytest.approx(ref0.area_rad2_s, rel=0.02)
+
+
+def test_log_study_cache_follows_the_log_content(log_study, capsys, tmp_path):
+    log, cfg, out = log_study
+    assert main(["study", "--log", str(log), "--config", str(cfg), "--out", str(out),
+                 "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert set(s["reused_parts"]) == {"identification", "frs", "windows", "brs", "brs_maps",
+                                      "validation"}
+    # another flight at the same path: everything that depends on it runs again
+    copy = tmp_path / "out"
+    shutil.copytree(out, copy)
+    write_synth(log, TRUE, 4, ManoeuvreConfig(n=2, free_s=6.0))
+    assert main(["study", "--log", str(log), "--config", str(cfg), "--out", str(copy),
+                 "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["reused_parts"] == []
+
+
+@pytest.mark.parametrize("extra,needle", [
+    (["--log", "/nonexistent/flight.bfl"], "flight.bfl"),
+])
+def test_log_study_bad_input(tmp_path, capsys, extra, needle):
+    code = main(["study", "--out", str(tmp_path / "o")] + extra)
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_log_study_refuses_thesis_parts(tmp_path, capsys, log_study):
+    log, _, _ = log_study
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('parts = ["tuning"]\n')
+    code = main(["study", "--log", str(log), "--config", str(cfg), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "tuning" in err and "log study" in err
