@@ -19,7 +19,7 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
-from verification.commands.frs import add_sampler_args
+from verification.commands.frs import add_sampler_args, add_uncertain_args
 
 PLANTS = ("per-motor", "lumped")
 BOX = f"|theta| < {math.degrees(SAFE_THETA):g} deg, |q| < {math.degrees(SAFE_Q):g} deg/s"
@@ -46,6 +46,10 @@ def register(sub) -> None:
     p.add_argument("--t-max", type=positive_float, default=DEFAULT_T_MAX,
                    help=f"closed-loop time limit [s] ({DEFAULT_T_MAX:g})")
     add_sampler_args(p)
+    g = add_uncertain_args(p, 61)
+    g.add_argument("--T-back", type=positive_float, default=0.2,
+                   help="with --uncertain: back horizon T_B [s] of P(return time <= T_B) and "
+                   "of the SFE (0.2)")
     add_output_args(p)
     p.set_defaults(func=run)
 
@@ -98,6 +102,10 @@ def run(args) -> None:
     from verification import io
 
     model = load_model(args.model, args.actuator)
+    if args.uncertain is not None:
+        from verification.uncertainty import run_brs_command
+
+        return run_brs_command(args, model)
     _check_size(model, args)
     s = sample(model, args.T, args.n_traj, sampler=args.sampler, dt=args.dt, scheme=args.scheme,
                seed=args.seed, p_c=args.pc, n_switch=args.n_switch, switches=args.switches)

@@ -67,6 +67,20 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
 
 
+def add_uncertain_args(p: argparse.ArgumentParser, nodes: int):
+    """``--uncertain N`` and its options (parameter draws from the model's covariance); returns
+    the argument group."""
+    g = p.add_argument_group("parameter uncertainty (docs/uncertainty.md)")
+    g.add_argument("--uncertain", type=int_at_least(1), default=None, metavar="N",
+                   help="draw N parameter sets (M0, M1, M2) from the model's covariance and "
+                   "map the fraction of draws per (theta, q) node, with 5/50/95 %% contours")
+    g.add_argument("--tau-rel-sd", type=nonneg_float, default=0.0,
+                   help="with --uncertain: relative sd of each rotor lag (0: lags not drawn)")
+    g.add_argument("--grid", type=int_at_least(3), default=nodes,
+                   help=f"with --uncertain: grid nodes per axis over the draws' sets ({nodes})")
+    return g
+
+
 def register(sub) -> None:
     p = sub.add_parser("frs", help="Monte Carlo forward reachable set from hover",
                        description="Monte Carlo FRS of bang-bang inputs from hover (science §2).")
@@ -77,6 +91,7 @@ def register(sub) -> None:
     p.add_argument("--realizations", type=int_at_least(1), default=1,
                    help="independent sets (seeds seed..seed+R-1); metrics are their means")
     add_sampler_args(p)
+    add_uncertain_args(p, 101)
     add_output_args(p)
     p.set_defaults(func=run)
 
@@ -147,6 +162,10 @@ def write_outputs(out, sets, summaries, args) -> None:
 
 def run(args) -> None:
     models = models_from_args(args)
+    if args.uncertain is not None:
+        from verification.uncertainty import run_frs_command
+
+        return run_frs_command(args, models)
     mem, steps = sample_work(args.n_traj, args.T, args.dt, args.realizations)
     check_work(args, f"{len(models)} model(s) x {args.realizations} set(s) x {args.n_traj} "
                f"trajectories x {step_count(args.T, args.dt):.3g} steps",

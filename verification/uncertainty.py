@@ -1,0 +1,467 @@
+"""Probabilistic envelopes for reports: runs of :mod:`reach.probabilistic` summarized for
+``sfe frs --uncertain``, ``sfe brs --uncertain`` and the study, with their figures.
+
+Angles and rates are reported in degrees at this edge (``_deg``, ``_deg_s`` keys); areas in
+rad^2/s; Hausdorff distances in the (rad, rad/s) plane, as :func:`reach.geometry.hausdorff`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from reach.probabilistic import (
+    LEVELS,
+    ProbabilityMap,
+    brs_probability,
+    frs_grid,
+    frs_hulls,
+    return_time_draws,
+    sample_uncertain,
+    sfe_probability,
+    time_quantiles,
+)
+from reach.uncertain import draw_parameters
+from sysid.models import PitchModel
+
+__all__ = ["UncertainRun", "brs_summary", "contour_rows", "frs_summary",
+           "probability_figure", "run_uncertain", "part_uncertain", "STUDY_DRAWS",
+           "STUDY_RETURN_DRAWS", "STUDY_T_BACK", "STUDY_NODES", "STUDY_RETURN_NODES"]
+
+#: study sizes: draws and grid nodes per axis of the FRS maps, of the return-time maps, and
+#: the back horizon T_B [s] of the BRS and SFE maps
+STUDY_DRAWS, STUDY_NODES = 200, 101
+STUDY_RETURN_DRAWS, STUDY_RETURN_NODES = 60, 41
+STUDY_T_BACK = 0.2
+
+
+@dataclass
+class UncertainRun:
+    """One model's probabilistic run: the sample, the hulls and maps on one grid.
+
+    Attributes
+    ----------
+    model : PitchModel
+    u : reach.probabilistic.UncertainFrs
+    hulls : reach.probabilistic.Hulls
+        Every draw's hull.
+    frs : ProbabilityMap
+        ``P_FRS`` on the grid.
+    member : array (n_draws, n1, n2) of bool
+        Which draw's hull holds which node.
+    nominal : shapely Polygon
+        The nominal model's hull (same inputs).
+    wall_s : float
+        Time of the sample, hulls and map [s].
+    times, brs, sfe, quantiles
+        Return-time draws (n_draws, n1, n2) [s], ``P_BRS``, ``P_SFE`` and the time quantiles
+        (len(LEVELS), n1, n2) [s], once :meth:`add_return_times` ran (else None).
+    """
+
+    model: PitchModel
+    u: object
+    hulls: object
+    frs: ProbabilityMap
+    member: np.ndarray
+    nominal: object
+    wall_s: float
+    times: np.ndarray | None = None
+    brs: ProbabilityMap | None = None
+    sfe: ProbabilityMap | None = None
+    quantiles: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
+
+    def add_return_times(self, T_back: float, wraps: int | None = None,
+                         progress: Callable = lambda it: it) -> None:
+        """Exact-law return times of every draw on the grid (slice a = 0), ``P_BRS`` and
+        ``P_SFE`` for the back horizon ``T_back`` [s]."""
+        from ocp.target import DEFAULT_WRAPS
+
+        x1, x2 = self.frs.x1, self.frs.x2
+        wraps = DEFAULT_WRAPS if wraps is None else wraps
+        t0 = time.perf_counter()
+        self.times = return_time_draws(self.u.draws, x1, x2, 0.0, wraps, progress)
+        self.quantiles = time_quantiles(self.times)
+        self.brs = brs_probability(self.times, x1, x2, T_back)
+        self.sfe = sfe_probability(self.member, self.times, x1, x2, T_back,
+                                   self.u.params["T_s"])
+        self.extra.update(T_back_s=float(T_back), wraps=int(wraps))
+        self.extra["return_wall_s"] = time.perf_counter() - t0
+
+
+def run_uncertain(model: PitchModel, n_draws: int, T: float, n_traj: int, *, nodes: int = 101,
+                  tau_rel_sd: float = 0.0, seed: int = 0, progress: Callable = lambda it: it,
+                  **sampler) -> UncertainRun:
+    """Draw ``n_draws`` parameter sets, sample every draw's FRS at ``T`` [s] with ``n_traj``
+    trajectories and map ``P_FRS`` on a grid of ``nodes`` x ``nodes`` over the end states.
+
+    ``seed`` seeds both the draws and the inputs (separate streams); ``sampler`` holds the
+    sampler settings of :func:`reach.probabilistic.sample_uncertain` (``sampler``, ``dt``,
+    ``scheme``, ``p_c``, ``n_switch``, ``switches``).
+    """
+    from reach.geometry import boundary
+
+    draws = draw_parameters(model, n_draws, seed=seed, tau_rel_sd=tau_rel_sd)
+    t0 = time.perf_counter()
+    u = sample_uncertain(draws, T, n_traj, seed=seed, progress=progress, **sampler)
+    x1, x2 = frs_grid(u, nodes)
+    hulls = frs_hulls(u)
+    member = hulls.contains_grid(x1, x2)
+    frs = ProbabilityMap(x1, x2, member.mean(axis=0), draws.n, f"FRS({u.params['T_s']:g} s)")
+    wall = time.perf_counter() - t0
+    return UncertainRun(model, u, hulls, frs, member, boundary(u.nominal.points, "hull"), wall)
+
+
+def _grid(m: ProbabilityMap) -> dict:
+    return {"theta_deg": np.degrees([m.x1[0], m.x1[-1]]).tolist(),
+            "q_deg_s": np.degrees([m.x2[0], m.x2[-1]]).tolist(),
+            "nodes": [len(m.x1), len(m.x2)]}
+
+
+def frs_summary(run: UncertainRun) -> dict:
+    """JSON summary of the probabilistic FRS: draws, grid, nominal set, the regions of the
+    :data:`~reach.probabilistic.LEVELS` and the spread of the draws' hull areas."""
+    from reach.geometry import metrics
+
+    u = run.u
+    areas = run.hulls.areas()
+    return {"model": run.model.name, "actuator": run.model.actuator, "T_s": u.params["T_s"],
+            "n_traj": int(u.theta.shape[1]), "draws": u.draws.summary(), "grid": _grid(run.frs),
+            "nominal": metrics(run.nominal, u.nominal.points).to_dict(),
+            "levels": [run.frs.region_summary(p, run.nominal) for p in LEVELS],
+            "draw_area_rad2_s": {"mean": float(areas.mean()), "std": float(areas.std()),
+                                 "min": float(areas.min()), "max": float(areas.max())},
+            "wall_s": run.wall_s, "params": u.params}
+
+
+def brs_summary(run: UncertainRun) -> dict:
+    """JSON summary of the return times, ``P_BRS`` and ``P_SFE`` (after
+    :meth:`UncertainRun.add_return_times`)."""
+    inside = run.member.mean(axis=0) > 0        # nodes some draw's FRS holds
+    quant = {}
+    for p, q in zip(LEVELS, run.quantiles):
+        v = q[inside]
+        fin = v[np.isfinite(v)]
+        quant[f"{round(100 * p)}"] = {
+            "min": float(fin.min()) if fin.size else None,
+            "median": float(np.median(fin)) if fin.size else None,
+            "max": float(fin.max()) if fin.size else None,
+            "n_not_returned": int(v.size - fin.size)}
+    spread = run.quantiles[-1] - run.quantiles[0]
+    spread = spread[inside & np.isfinite(spread)]
+    nominal_sfe = _nominal_sfe(run)
+    return {"model": run.model.name, "actuator": run.model.actuator,
+            "T_s": run.u.params["T_s"], "T_back_s": run.extra["T_back_s"],
+            "wraps": run.extra["wraps"],
+            "n_traj": int(run.u.theta.shape[1]), "draws": run.u.draws.summary(),
+            "grid": _grid(run.frs), "slice_a_rad_s2": 0.0,
+            "return_time_quantiles_s": quant,
+            "n_frs_nodes": int(inside.sum()),
+            "max_spread_5_95_s": float(spread.max()) if spread.size else None,
+            "brs": [run.brs.region_summary(p) for p in LEVELS],
+            "sfe": [run.sfe.region_summary(p) for p in LEVELS],
+            "nominal_sfe_area_rad2_s": float(nominal_sfe.region(0.5).area),
+            "frs_wall_s": run.wall_s, "return_wall_s": run.extra["return_wall_s"],
+            "params": run.u.params}
+
+
+def _nominal_sfe(run: UncertainRun) -> ProbabilityMap:
+    """The nominal SFE on the grid (nominal hull and nominal exact return times)."""
+    import shapely
+
+    from reach.grid_brs import exact_map
+
+    x1, x2 = run.frs.x1, run.frs.x2
+    X1, X2 = np.meshgrid(x1, x2, indexing="ij")
+    inside = shapely.contains_xy(run.nominal, X1, X2)
+    t = exact_map(run.model.lumped(), x1, x2, 0.0, run.extra["wraps"]).time
+    back = np.nan_to_num(t, nan=np.inf) <= run.extra["T_back_s"]
+    return ProbabilityMap(x1, x2, (inside & back).astype(float), 1, "nominal SFE")
+
+
+def contour_rows(m: ProbabilityMap) -> list[dict]:
+    """Contour vertices of every level in degrees: rows of level, part, ring (0 = exterior),
+    theta_deg, q_deg_s."""
+    rows = []
+    for p in LEVELS:
+        region = m.region(p)
+        for part, poly in enumerate(getattr(region, "geoms", [region])):
+            if poly.is_empty:
+                continue
+            for ring_i, ring in enumerate([poly.exterior, *poly.interiors]):
+                rows += [{"level": p, "part": part, "ring": ring_i,
+                          "theta_deg": float(np.degrees(x)), "q_deg_s": float(np.degrees(y))}
+                         for x, y in ring.coords]
+    return rows
+
+
+def probability_figure(panels: list[tuple[str, ProbabilityMap, object]], title: str = ""):
+    """Probability maps (pcolormesh) with the level contours and, per panel, an optional
+    nominal region (dashed); ``panels`` = (label, map, region or None)."""
+    import matplotlib.pyplot as plt
+
+    from verification.plots import region_outline
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.4 * len(panels), 4.4), squeeze=False)
+    for ax, (label, m, region) in zip(axes[0], panels):
+        X1, X2 = np.meshgrid(np.degrees(m.x1), np.degrees(m.x2), indexing="ij")
+        pc = ax.pcolormesh(X1, X2, m.p, shading="auto", cmap="Blues", vmin=0, vmax=1)
+        if 0 < m.p.max() and m.p.min() < 1:
+            cs = ax.contour(X1, X2, m.p, levels=list(LEVELS), colors=["C1", "C3", "k"],
+                            linewidths=0.9)
+            ax.clabel(cs, fmt=lambda v: f"{100 * v:g} %", fontsize=7)
+        for ring in region_outline(region) if region is not None else []:
+            ax.plot(np.degrees(ring[:, 0]), np.degrees(ring[:, 1]), "--", color="C2", lw=0.9)
+        fig.colorbar(pc, ax=ax, label="fraction of draws")
+        ax.set_title(f"{label}, {m.n_draws} draws", fontsize=9)
+        ax.set_xlabel("theta [deg]")
+        ax.set_ylabel("q [deg/s]")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def part_uncertain(cfg) -> object:
+    """Study part "Probabilistic envelopes": ``P_FRS`` of every studied model at ``cfg.T``
+    with the lagged parts' actuator set, and for one model (neutral if studied) the
+    exact-law return-time quantiles, ``P_BRS`` and ``P_SFE`` at :data:`STUDY_T_BACK`.
+
+    Depends on the StudyConfig fields ``models``, ``actuators``, ``T``, ``n_traj``, ``dt``
+    and ``seed``.
+    """
+    from sysid.models import load_model
+    from verification.report import Report
+    from verification.study import PartResult
+    from verification.study_parts import lag_set
+
+    act = lag_set(cfg)
+    rows, runs = [], {}
+    for spec in cfg.models:
+        model = load_model(spec, act)
+        if model.covariance is None:
+            continue
+        run = run_uncertain(model, STUDY_DRAWS, cfg.T, cfg.n_traj, nodes=STUDY_NODES,
+                            seed=cfg.seed, dt=cfg.dt)
+        runs[model.name] = run
+        s = frs_summary(run)
+        row = {"model": model.name, "actuator": act, "n_draws": STUDY_DRAWS,
+               "n_rejected": s["draws"]["n_rejected"],
+               "nominal_area_rad2_s": s["nominal"]["area_rad2_s"]}
+        for lv in s["levels"]:
+            pct = round(100 * lv["level"])
+            row[f"area_{pct}pct_rad2_s"] = lv["area_rad2_s"]
+            row[f"hausdorff_{pct}pct"] = lv["hausdorff_to_nominal"]
+        rows.append(row)
+    skipped = [m for m in cfg.models if load_model(m, act).name not in runs]
+    rep = Report("")
+    if not runs:
+        rep.text("No studied model carries a parameter covariance: no probabilistic envelope.")
+        return PartResult({"uncertain": {"frs": [], "skipped": skipped}}, {}, rep)
+    show = "neutral" if "neutral" in runs else next(iter(runs))
+    run = runs[show]
+    back = _study_returns(run, cfg)
+    rep.text(f"Parameter uncertainty ({act} actuator set): {STUDY_DRAWS} draws of (M0, M1, M2) "
+             f"from each model's covariance (science §1.4), the FRS at T = {cfg.T:g} s of each "
+             f"draw with the same {cfg.n_traj} inputs, and the fraction of draws whose hull "
+             f"holds each node of a {STUDY_NODES} x {STUDY_NODES} grid. Rerun with "
+             f"`sfe frs --model M --uncertain {STUDY_DRAWS} --out DIR`.")
+    if skipped:
+        rep.text(f"Without a covariance, skipped: {', '.join(skipped)}.")
+    widest = max(rows, key=lambda r: r["hausdorff_50pct"] or 0.0)
+    rep.text(f"The 50 % contour lies within a Hausdorff distance of "
+             f"{widest['hausdorff_50pct']:.3g} (rad, rad/s) of the nominal set for every model "
+             f"(largest: {widest['model']}); the 5 % to 95 % areas span "
+             + ", ".join(f"{r['model']} {r['area_95pct_rad2_s']:.3g}-{r['area_5pct_rad2_s']:.3g}"
+                         for r in rows) + " rad^2/s.")
+    rep.table(rows, [(k, k) for k in rows[0]], ".4g")
+    rep.add_figure("uncertain_frs.png", probability_figure(
+        [(f"{show}: P_FRS({cfg.T:g} s)", run.frs, run.nominal)]),
+        f"Probabilistic FRS of {show}: fraction of draws, contours 5/50/95 %, nominal dashed")
+    rep.text(back["text"])
+    rep.add_figure("uncertain_sfe.png", probability_figure(
+        [(f"{show}: P(t <= {STUDY_T_BACK:g} s)", back["run"].brs, None),
+         (f"{show}: P_SFE", back["run"].sfe, back["run"].nominal)]),
+        f"Probabilistic BRS and SFE of {show} (slice a = 0)")
+    return PartResult({"uncertain": {"frs": rows, "returns": back["summary"],
+                                     "skipped": skipped}},
+                      {"uncertain_frs": rows}, rep)
+
+
+def _study_returns(run: UncertainRun, cfg) -> dict:
+    """Return times, P_BRS and P_SFE of a smaller run of the shown model (study sizes)."""
+    small = run_uncertain(run.model, STUDY_RETURN_DRAWS, cfg.T, cfg.n_traj,
+                          nodes=STUDY_RETURN_NODES, seed=cfg.seed, dt=cfg.dt)
+    small.add_return_times(STUDY_T_BACK)
+    s = brs_summary(small)
+    q50 = s["return_time_quantiles_s"]["50"]
+    med = {k: ("-" if q50[k] is None else f"{q50[k]:.3f}") for k in ("min", "max")}
+    text = (f"Return times of {run.model.name}: the exact law's time to hover of each of "
+            f"{STUDY_RETURN_DRAWS} draws on a {STUDY_RETURN_NODES} x {STUDY_RETURN_NODES} grid "
+            f"over the FRS (slice a = 0). Over the {s['n_frs_nodes']} nodes some draw's FRS "
+            f"holds, the median return time runs from {med['min']} to {med['max']} s "
+            f"({q50['n_not_returned']} nodes not returned) and the 5-95 % spread is at most "
+            f"{s['max_spread_5_95_s'] or float('nan'):.3g} s. The SFE with "
+            f"T_B = {STUDY_T_BACK:g} s has area {s['sfe'][1]['area_rad2_s']:.3g} rad^2/s at "
+            f"50 % (nominal {s['nominal_sfe_area_rad2_s']:.3g}), "
+            f"{s['sfe'][0]['area_rad2_s']:.3g} at 5 % and {s['sfe'][2]['area_rad2_s']:.3g} at "
+            "95 %.")
+    return {"run": small, "summary": s, "text": text}
+
+
+# --- the `sfe frs --uncertain` and `sfe brs --uncertain` commands --------------------------
+def _check_cli(args, models: list[PitchModel]) -> None:
+    """Refuse option combinations and models ``--uncertain`` cannot serve (InputError,
+    ModelError: status 2, one line)."""
+    from sysid.errors import InputError, ModelError
+
+    if getattr(args, "realizations", 1) > 1:
+        raise InputError("--uncertain samples one set per parameter draw: use --realizations 1")
+    if args.boundary != "hull":
+        raise InputError("--uncertain bounds every draw's set by its convex hull: "
+                         "--boundary alpha is not supported")
+    for m in models:
+        if m.covariance is None:
+            raise ModelError(f"model {m.name!r} has no covariance of (M0, M1, M2): --uncertain "
+                             "needs a [covariance] matrix in the model file")
+        if args.tau_rel_sd > 0 and m.tau_s is None:
+            raise InputError(f"model {m.name!r} has no rotor lags (actuator none): "
+                             "--tau-rel-sd needs them")
+
+
+def _sampler(args) -> dict:
+    return dict(sampler=args.sampler, dt=args.dt, scheme=args.scheme, p_c=args.pc,
+                n_switch=args.n_switch, switches=args.switches)
+
+
+def _run(args, model: PitchModel) -> UncertainRun:
+    from verification.cli_common import progress
+
+    return run_uncertain(model, args.uncertain, args.T, args.n_traj, nodes=args.grid,
+                         tau_rel_sd=args.tau_rel_sd, seed=args.seed,
+                         progress=lambda it: progress(it, args, desc=f"draws {model.name}"),
+                         **_sampler(args))
+
+
+def _frs_line(s: dict) -> str:
+    lv = {round(100 * r["level"]): r for r in s["levels"]}
+    d = s["draws"]
+    h = lv[50]["hausdorff_to_nominal"]
+    return (f"{s['model']:>13} ({s['actuator']}): {d['n_draws']} draws ({d['n_rejected']} "
+            f"rejected); area nominal {s['nominal']['area_rad2_s']:.3f}, 5 % "
+            f"{lv[5]['area_rad2_s']:.3f}, 50 % {lv[50]['area_rad2_s']:.3f}, 95 % "
+            f"{lv[95]['area_rad2_s']:.3f} rad^2/s; 50 % contour within "
+            f"{'-' if h is None else f'{h:.3g}'} of nominal; {s['wall_s']:.2f} s")
+
+
+def run_frs_command(args, models: list[PitchModel]) -> None:
+    """``sfe frs --uncertain N``: the probabilistic FRS of each model (JSON, ``--out``)."""
+    from reach.probabilistic import uncertain_work
+    from reach.simulate import step_count
+    from verification import io
+    from verification.cli_common import check_work, emit
+
+    _check_cli(args, models)
+    mem, steps = uncertain_work(args.uncertain, args.n_traj, args.T, args.dt,
+                                float(args.grid) ** 2, lags_drawn=args.tau_rel_sd > 0)
+    check_work(args, f"{len(models)} model(s) x {args.uncertain} draws x {args.n_traj} "
+               f"trajectories x {step_count(args.T, args.dt):.3g} steps, {args.grid}^2 nodes",
+               memory_bytes=mem, steps=steps * len(models))
+    runs = [_run(args, m) for m in models]
+    summaries = [frs_summary(r) for r in runs]
+    if args.out is not None:
+        with io.staged(args.out) as d:
+            used: set[str] = set()
+            for r, s in zip(runs, summaries):
+                stem = _stem(f"frs_uncertain_{r.model.name}_{r.model.actuator}", used)
+                io.write_npz(d / f"{stem}.npz", theta_rad=r.frs.x1, q_rad_s=r.frs.x2,
+                             p_frs=r.frs.p, coeffs=r.u.draws.coeffs,
+                             tau_s=np.zeros((0, 4)) if r.u.draws.tau is None else r.u.draws.tau,
+                             params=io.dumps(s["params"]))
+                io.write_csv(d / f"{stem}_contours.csv", contour_rows(r.frs), CONTOUR_COLUMNS)
+                io.write_json(d / f"{stem}.json", s)
+            io.write_figure(d / "frs_uncertain.png", probability_figure(
+                [(f"{r.model.name} ({r.model.actuator})", r.frs, r.nominal) for r in runs],
+                f"P_FRS, T = {args.T:g} s, {args.sampler} sampler, n = {args.n_traj}"))
+    emit(args, summaries[0] if len(summaries) == 1 else {"sets": summaries},
+         "\n".join(_frs_line(s) for s in summaries))
+
+
+#: columns of the contour CSV files
+CONTOUR_COLUMNS = ["level", "part", "ring", "theta_deg", "q_deg_s"]
+
+
+def _stem(text: str, used: set[str]) -> str:
+    from verification import io
+
+    stem = io.safe_name(text)
+    while stem in used:                          # two models of the same name
+        stem += "_"
+    used.add(stem)
+    return stem
+
+
+def run_brs_command(args, model: PitchModel) -> None:
+    """``sfe brs --uncertain N``: return-time quantiles, ``P_BRS`` and ``P_SFE``."""
+    from reach.grid_brs import ReturnTimeMap, map_work
+    from reach.probabilistic import uncertain_work
+    from sysid.errors import InputError
+    from verification import io
+    from verification.cli_common import check_work, emit, progress
+
+    if args.law != "optimal":
+        raise InputError("--uncertain maps the exact law's return times of every draw: use "
+                         "--law optimal")
+    if args.plant != "per-motor":
+        raise InputError("--uncertain solves the exact law on each draw's lumped model (no "
+                         "simulated plant): leave --plant at per-motor")
+    _check_cli(args, [model])
+    nodes = float(args.grid) ** 2
+    mem, steps = uncertain_work(args.uncertain, args.n_traj, args.T, args.dt, nodes,
+                                lags_drawn=args.tau_rel_sd > 0)
+    m_map, s_map = map_work(args.grid, args.grid, exact=True, wraps=args.wraps)
+    check_work(args, f"{args.uncertain} draws x ({args.n_traj} trajectories over {args.T:g} s "
+               f"and exact return times on {args.grid}^2 nodes with {args.wraps} wraps)",
+               memory_bytes=mem + m_map + 8.0 * args.uncertain * nodes,
+               steps=steps + args.uncertain * s_map)
+    run = _run(args, model)
+    run.add_return_times(args.T_back, args.wraps,
+                         lambda it: progress(it, args, desc=f"return times {model.name}"))
+    s = brs_summary(run)
+    if args.out is not None:
+        from verification.plots import return_time_map_figure
+
+        with io.staged(args.out) as d:
+            stem = io.safe_name(f"brs_uncertain_{model.name}_{model.actuator}")
+            io.write_npz(d / f"{stem}.npz", theta_rad=run.frs.x1, q_rad_s=run.frs.x2,
+                         p_frs=run.frs.p, p_brs=run.brs.p, p_sfe=run.sfe.p,
+                         time_quantiles_s=np.where(np.isinf(run.quantiles), np.nan,
+                                                   run.quantiles),
+                         levels=np.asarray(LEVELS), coeffs=run.u.draws.coeffs,
+                         params=io.dumps(s["params"]))
+            for name, m in (("brs", run.brs), ("sfe", run.sfe)):
+                io.write_csv(d / f"{stem}_{name}_contours.csv", contour_rows(m),
+                             CONTOUR_COLUMNS)
+            io.write_json(d / f"{stem}.json", s)
+            io.write_figure(d / f"{stem}.png", probability_figure(
+                [("P_FRS", run.frs, run.nominal), (f"P(t <= {args.T_back:g} s)", run.brs, None),
+                 ("P_SFE", run.sfe, run.nominal)],
+                f"{model.name} ({model.actuator}): FRS({args.T:g} s), exact-law return times "
+                "(slice a = 0)"))
+            q = np.where(np.isinf(run.quantiles), np.nan, run.quantiles)
+            io.write_figure(d / f"{stem}_times.png", return_time_map_figure(
+                [(f"{round(100 * p)} % quantile of the return time", ReturnTimeMap(
+                    run.frs.x1, run.frs.x2, q[i], 0.0, "quantile over draws"))
+                 for i, p in enumerate(LEVELS)], [args.T_back]))
+    q50 = s["return_time_quantiles_s"]["50"]
+    fmt = {k: "-" if q50[k] is None else f"{q50[k]:.3f}" for k in ("min", "median", "max")}
+    sfe = {round(100 * r["level"]): r["area_rad2_s"] for r in s["sfe"]}
+    emit(args, s, f"{model.name} ({model.actuator}): {args.uncertain} draws "
+         f"({s['draws']['n_rejected']} rejected); median return time over the FRS nodes min "
+         f"{fmt['min']} / median {fmt['median']} / max {fmt['max']} s, 5-95 % spread at most "
+         f"{s['max_spread_5_95_s'] or float('nan'):.3g} s; SFE(T_B = {args.T_back:g} s) area 5 % "
+         f"{sfe[5]:.3f}, 50 % {sfe[50]:.3f}, 95 % {sfe[95]:.3f} rad^2/s (nominal "
+         f"{s['nominal_sfe_area_rad2_s']:.3f}); {s['frs_wall_s'] + s['return_wall_s']:.2f} s")
