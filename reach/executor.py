@@ -305,8 +305,9 @@ class Executor:
     chunk : int, optional
         Tasks per chunk; default: sized from the measured task time so the overhead stays
         below :data:`OVERHEAD_FRACTION` of the work, with enough chunks to balance the load.
-    connect_timeout_s : float
-        Wait at most this long [s] for the scheduler to answer and to have a worker.
+    connect_timeout_s : float, optional
+        Wait at most this long [s] for the scheduler to answer and to have a worker
+        (default :data:`CONNECT_TIMEOUT_S`).
 
     The cluster starts on first use (or on ``with``) and is shut down by :meth:`close`
     (``with`` does it); one executor can run several maps.
@@ -321,7 +322,7 @@ class Executor:
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *,
                  progress: bool = False, chunk: int | None = None,
-                 connect_timeout_s: float = CONNECT_TIMEOUT_S):
+                 connect_timeout_s: float | None = None):
         if workers is not None and (isinstance(workers, bool) or not isinstance(
                 workers, (int, np.integer)) or workers < 1):
             raise InputError(f"workers = {workers!r} is invalid: need an integer >= 1")
@@ -382,13 +383,14 @@ class Executor:
         from distributed import Client, LocalCluster
 
         if self.workers:
-            # worker processes, one thread each: the tasks are numpy loops holding the GIL
+            # worker processes, one thread each: the tasks are numpy loops holding the GIL;
+            # the scheduler's HTTP server on a free port (8787 may be another cluster's)
             self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=None,
+                                         processes=True, dashboard_address=":0",
                                          silence_logs=logging.CRITICAL)
             self._client = Client(self._cluster)
             return self._client
-        t = self.connect_timeout_s
+        t = self.connect_timeout_s or CONNECT_TIMEOUT_S
         try:
             client = Client(self.scheduler, timeout=t)
         except OSError:
