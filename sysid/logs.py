@@ -32,6 +32,12 @@ nose *down* (its PID output raises the rear motors for a positive pitch rate err
 ``q = -gyroADC[1]``; roll ``p = gyroADC[0]`` and yaw ``r = -gyroADC[2]`` follow Betaflight's
 mixer convention (yaw reversed).
 
+Rotor speeds come from the ``eRPM[0..3]`` fields when logged, else from ``debug[0..3]`` when the
+header's ``debug_mode`` is one that carries them (:func:`debug_rpm`), else the motor commands
+proxy them; ``meta["rotor_source"]`` says which, ``meta["notes"]`` why debug fields were ignored.
+Betaflight logs ``eRPM[]`` in counts of 100 electrical rpm; the reader keeps that logged unit
+("eRPM" in this package) and converts RPM debug values to it.
+
 Decoding repairs and drops (counted in ``meta["frames"]``, never fatal on their own):
 orangebox 0.4.0 decodes an unsigned I-frame field that holds a negative difference to its
 predictor (``rcCommand[3]`` below ``minthrottle``) as ``2**32 + x``; such values are mapped back
@@ -43,6 +49,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 from dataclasses import dataclass, field
 from operator import itemgetter
 from pathlib import Path
@@ -53,7 +60,8 @@ from sysid.errors import LogError
 from sysid.files import regular_input
 from sysid.models import UQ_SIGNS
 
-__all__ = ["FlightLog", "read_log", "read_csv", "read_blackbox", "check_timing"]
+__all__ = ["FlightLog", "read_log", "read_csv", "read_blackbox", "check_timing", "debug_rpm",
+           "debug_mode_name", "firmware_version"]
 
 INPUTS: tuple[str, ...] = ("rpm", "motor")
 FORMATS: tuple[str, ...] = ("csv", "blackbox")
@@ -77,8 +85,61 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "rcCommand[3]": (0.0, 2100.0),
     "rcCommand[1]": (-500.0, 500.0),
     "accSmooth": (-70000.0, 70000.0),
+    # read only when they carry rotor speeds (int16 in the log): negative is invalid telemetry
+    "debug": (0.0, 32767.0),
 }
 WRAP = 2 ** 32
+
+#: Betaflight's debug mode names, all versions together (as ``debugModeNames`` in
+#: ``build/debug.c`` grew); :func:`debug_mode_name` removes and renames entries by version
+_DEBUG_NAMES: tuple[str, ...] = (
+    "NONE", "CYCLETIME", "BATTERY", "GYRO", "ACCELEROMETER", "MIXER", "AIRMODE", "PIDLOOP",
+    "NOTCH", "RC_INTERPOLATION", "VELOCITY", "DTERM_FILTER", "ANGLERATE", "ESC_SENSOR",
+    "SCHEDULER", "STACK", "ESC_SENSOR_RPM", "ESC_SENSOR_TMP", "ALTITUDE", "FFT", "FFT_TIME",
+    "FFT_FREQ", "RX_FRSKY_SPI", "GYRO_RAW", "DUAL_GYRO", "DUAL_GYRO_RAW", "DUAL_GYRO_COMBINED",
+    "DUAL_GYRO_DIFF", "MAX7456_SIGNAL", "MAX7456_SPICLOCK", "SBUS", "FPORT", "RANGEFINDER",
+    "RANGEFINDER_QUALITY", "LIDAR_TF", "ADC_INTERNAL", "RUNAWAY_TAKEOFF", "SDIO",
+    "CURRENT_SENSOR", "USB", "SMARTAUDIO", "RTH", "ITERM_RELAX", "ACRO_TRAINER", "RC_SMOOTHING",
+    "RX_SIGNAL_LOSS", "RC_SMOOTHING_RATE", "ANTI_GRAVITY", "DYN_LPF", "RX_SPECTRUM_SPI",
+    "DSHOT_RPM_TELEMETRY", "RPM_FILTER", "D_MIN", "AC_CORRECTION", "AC_ERROR",
+    "DUAL_GYRO_SCALED", "DSHOT_RPM_ERRORS", "CRSF_LINK_STATISTICS_UPLINK",
+    "CRSF_LINK_STATISTICS_PWR", "CRSF_LINK_STATISTICS_DOWN", "BARO", "GPS_RESCUE_THROTTLE_PID",
+    "DYN_IDLE", "FF_LIMIT", "FF_INTERPOLATED", "BLACKBOX_OUTPUT", "GYRO_SAMPLE", "RX_TIMING",
+    "D_LPF", "VTX_TRAMP", "GHST", "GHST_MSP", "SCHEDULER_DETERMINISM", "TIMING_ACCURACY",
+    "RX_EXPRESSLRS_SPI", "RX_EXPRESSLRS_PHASELOCK", "RX_STATE_TIME", "GPS_RESCUE_VELOCITY",
+    "GPS_RESCUE_HEADING", "GPS_RESCUE_TRACKING", "GPS_CONNECTION", "ATTITUDE", "VTX_MSP",
+    "GPS_DOP", "FAILSAFE", "GYRO_CALIBRATION", "ANGLE_MODE", "ANGLE_TARGET", "CURRENT_ANGLE",
+    "DSHOT_TELEMETRY_COUNTS", "RPM_LIMIT", "RC_STATS", "MAG_CALIB", "MAG_TASK_RATE",
+    "EZLANDING",
+)
+#: (first version, edit) of the name list: ("-", name) removes it, (old, new) renames it,
+#: ("+", name, before) inserts name before another ("" appends it)
+_DEBUG_EDITS: tuple[tuple[tuple[int, ...], tuple[str, ...]], ...] = (
+    ((3, 3), ("-", "MIXER")), ((3, 3), ("-", "AIRMODE")), ((3, 3), ("-", "VELOCITY")),
+    ((3, 3), ("-", "DTERM_FILTER")), ((3, 4), ("GYRO", "GYRO_FILTERED")),
+    ((3, 4), ("NOTCH", "GYRO_SCALED")), ((4, 0), ("+", "RX_SFHSS_SPI", "GYRO_RAW")),
+    ((4, 1), ("-", "DUAL_GYRO")), ((4, 1), ("-", "DUAL_GYRO_COMBINED")),
+    ((4, 3), ("FF_INTERPOLATED", "FEEDFORWARD")), ((4, 3), ("FF_LIMIT", "FEEDFORWARD_LIMIT")),
+    ((2025, 12), ("D_MIN", "D_MAX")), ((2025, 12), ("-", "GYRO_SCALED")),
+    ((2025, 12), ("+", "OPTICALFLOW", "LIDAR_TF")),
+    ((2025, 12), ("GPS_RESCUE_THROTTLE_PID", "AUTOPILOT_ALTITUDE")),
+    *(((2025, 12), ("+", n, "")) for n in ("TPA", "S_TERM", "SPA", "TASK", "GIMBAL",
+                                            "WING_SETPOINT", "AUTOPILOT_POSITION", "CHIRP",
+                                            "FLASH_TEST_PRBS", "MAVLINK_TELEMETRY")),
+)
+#: (version, last name): firmware older than version knows no mode after that name (3.x ends
+#: at RC_SMOOTHING_RATE; the RPM modes came with bidirectional DShot in 4.1)
+_DEBUG_LAST: tuple[tuple[tuple[int, ...], str], ...] = (((4, 0), "RC_SMOOTHING_RATE"),
+                                                       ((4, 1), "RX_SPECTRUM_SPI"))
+#: debug modes whose debug[0..3] are the speeds of motors 1-4, with the factor to the logged
+#: eRPM unit (100 eRPM per count). DSHOT_RPM_TELEMETRY: the decoded bidirectional-DShot value,
+#: already in that unit (dshot.c: 60e6 / 100 / period). RPM_FILTER: the rotation frequency of
+#: each motor [Hz] after the RPM filter's PT1 low-pass, rounded to 1 Hz; eRPM = Hz * 60 *
+#: poles / 2, so the factor is 60 * poles / 2 / 100 (needs the ``motor_poles`` header).
+RPM_DEBUG_MODES: dict[str, str] = {
+    "DSHOT_RPM_TELEMETRY": "decoded bidirectional-DShot telemetry, 100 eRPM per count",
+    "RPM_FILTER": "motor rotation frequency [Hz] after the RPM filter's low-pass",
+}
 
 
 @dataclass(frozen=True)
@@ -224,6 +285,94 @@ def validate(log: FlightLog) -> None:
                        f"{', '.join(INPUTS)}")
 
 
+# --- Betaflight debug modes ---------------------------------------------------------------
+def firmware_version(revision: str) -> tuple[int, ...] | None:
+    """Betaflight version from the ``Firmware revision`` header, None for other firmware.
+
+    >>> firmware_version("Betaflight 4.3.1 (8d4f005e9) STM32F7X2"), firmware_version("INAV 7.1")
+    ((4, 3, 1), None)
+    """
+    m = re.match(r"\s*Betaflight\s+(\d+)\.(\d+)(?:\.(\d+))?", revision or "")
+    return None if m is None else tuple(int(g or 0) for g in m.groups())
+
+
+def debug_mode_name(mode: int, version: tuple[int, ...]) -> str | None:
+    """Name of Betaflight debug mode number ``mode`` in firmware ``version`` (None if unknown).
+
+    The numbers shift between versions (modes were removed and inserted), so the same number
+    means different things: ESC_SENSOR_RPM is 16 before 3.3 and 12 from 3.3 on; RPM_FILTER is
+    46 from 4.1 on and does not exist in 3.x.
+
+    >>> debug_mode_name(45, (4, 3, 1)), debug_mode_name(46, (4, 1, 0)), debug_mode_name(12, (3, 4))
+    ('DSHOT_RPM_TELEMETRY', 'RPM_FILTER', 'ESC_SENSOR_RPM')
+    """
+    names = list(_DEBUG_NAMES)
+    for since, edit in _DEBUG_EDITS:
+        if version < since:
+            continue
+        if edit[0] == "-":
+            names.remove(edit[1])
+        elif edit[0] == "+":
+            names.insert(names.index(edit[2]) if edit[2] else len(names), edit[1])
+        else:
+            names[names.index(edit[0])] = edit[1]
+    for before, last in _DEBUG_LAST:
+        if version < before and last in names:
+            del names[names.index(last) + 1:]
+    return names[mode] if 0 <= mode < len(names) else None
+
+
+def debug_rpm(headers: dict, names: list[str]) -> tuple[float | None, str]:
+    """Whether ``debug[0..3]`` of a blackbox log carry the rotor speeds, and in what unit.
+
+    Parameters
+    ----------
+    headers : dict
+        Parsed ``H`` lines (``Firmware revision``, ``debug_mode``, ``motor_poles``).
+    names : list of str
+        Main-frame field names.
+
+    Returns
+    -------
+    scale : float or None
+        Factor from the debug value to the logged eRPM unit (100 eRPM per count,
+        :data:`RPM_DEBUG_MODES`), or None when the debug fields are not rotor speeds.
+    description : str
+        The mode, its number and unit, or why the fields are not rotor speeds.
+
+    Examples
+    --------
+    >>> hd = {"Firmware revision": "Betaflight 4.2.9", "debug_mode": 46, "motor_poles": 14}
+    >>> scale, what = debug_rpm(hd, [f"debug[{i}]" for i in range(4)])
+    >>> scale, what[:26]
+    (4.2, 'debug mode 46 (RPM_FILTER)')
+    """
+    if _field_block(names, "debug", 4) is None:
+        return None, "no debug[0..3] fields"
+    mode = headers.get("debug_mode")
+    if not isinstance(mode, int):
+        return None, "debug[0..3] logged, but no numeric debug_mode header"
+    revision = str(headers.get("Firmware revision", ""))
+    version = firmware_version(revision)
+    if version is None:
+        return None, (f"debug[0..3] logged in debug mode {mode} of firmware {revision!r}, which "
+                      "is not Betaflight: the mode's meaning is unknown")
+    name = debug_mode_name(mode, version)
+    what = f"debug mode {mode} ({name or 'unknown in Betaflight ' + '.'.join(map(str, version))})"
+    if name not in RPM_DEBUG_MODES:
+        why = (" (serial ESC telemetry, polled one motor at a time by a 100 Hz task: too slow "
+               "for the rotor dynamics)" if name == "ESC_SENSOR_RPM" else "")
+        return None, f"debug[0..3] hold {what}, not rotor speeds{why}"
+    if name == "DSHOT_RPM_TELEMETRY":
+        return 1.0, f"{what}: {RPM_DEBUG_MODES[name]}"
+    poles = headers.get("motor_poles")
+    if not (isinstance(poles, int) and poles >= 2):
+        return None, f"debug[0..3] hold {what}, but the motor_poles header is missing"
+    scale = 60.0 * poles / 2.0 / 100.0
+    return scale, (f"{what}: {RPM_DEBUG_MODES[name]}, x {scale:g} (60 s/min x {poles} poles / 2"
+                   " / 100)")
+
+
 # --- CSV ----------------------------------------------------------------------------------
 def read_csv(path: str | Path) -> FlightLog:
     """Read a log in the workbench CSV schema (module docstring).
@@ -297,7 +446,8 @@ def read_csv(path: str | Path) -> FlightLog:
         r=c["r"] * deg if "r" in c else None,
         input="rpm",
         source=str(path),
-        meta={"format": "csv", "columns": cols},
+        meta={"format": "csv", "columns": cols, "rotor_source": "CSV columns w1..w4",
+              "notes": []},
         throttle=c.get("throttle"),
         acc=block(["ax", "ay", "az"]),
         armed=None if armed is None else armed > 0.5,
@@ -348,6 +498,23 @@ def _clean_frames(data: np.ndarray, wanted: list[str]) -> tuple[np.ndarray, dict
     return data[keep], counts
 
 
+def _rotor_speeds(input: str | None, erpm: list[str] | None, debug_scale: float | None,
+                  debug_what: str) -> tuple[list[str] | None, str, list[str]]:
+    """The fields that hold the rotor speeds (eRPM, else RPM debug fields, else None), the
+    sentence that says so for ``meta["rotor_source"]``, and notes on debug fields not used."""
+    debug = [f"debug[{i}]" for i in range(4)]
+    has_debug = not debug_what.startswith("no debug")
+    if erpm is not None:
+        notes = ([f"debug[0..3] not used ({debug_what}): the eRPM[0..3] fields are"]
+                 if has_debug else [])
+        return erpm, "eRPM[0..3] fields (bidirectional-DShot telemetry)", notes
+    if debug_scale is not None:
+        if input == "motor":
+            return None, "", [f"debug[0..3] not used ({debug_what}): input motor was asked for"]
+        return debug, f"debug[0..3] fields, {debug_what}", []
+    return None, "", [f"debug[0..3] not used: {debug_what}"] if has_debug else []
+
+
 def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1) -> FlightLog:
     """Read one log of a Betaflight blackbox file (.bbl/.bfl) with orangebox 0.4.0.
 
@@ -355,9 +522,10 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     ----------
     path : str or Path
     input : {"rpm", "motor"} or None
-        ``"rpm"``: rotor speeds from the ``eRPM[0..3]`` telemetry fields (commands from
-        ``motor[0..3]``); ``"motor"``: the motor commands ``motor[0..3]`` proxy the rotor speeds
-        (no separate commands). ``None`` picks ``"rpm"`` when eRPM fields exist, else ``"motor"``.
+        ``"rpm"``: rotor speeds from the ``eRPM[0..3]`` telemetry fields, or from ``debug[0..3]``
+        when the debug mode carries them (:func:`debug_rpm`; commands from ``motor[0..3]``);
+        ``"motor"``: the motor commands ``motor[0..3]`` proxy the rotor speeds (no separate
+        commands). ``None`` picks ``"rpm"`` when rotor speeds are logged, else ``"motor"``.
     log_index : int
         1-based index of the log within the file.
 
@@ -368,7 +536,9 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         convention of the module docstring; ``throttle`` from ``rcCommand[3]`` mapped from
         1000-2000 to 0-1, ``acc`` from ``accSmooth`` [g], ``armed`` from ``flightModeFlags`` bit 0
         (each when logged). ``meta["frames"]`` counts decoded, wrap-corrected, dropped (by
-        reason) and kept frames.
+        reason) and kept frames; ``meta["rotor_source"]`` says where ``w`` came from,
+        ``meta["debug_mode"]`` is the header's number and ``meta["notes"]`` lists debug fields
+        that were logged but not used, and why.
 
     Raises
     ------
@@ -410,6 +580,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     gyro = _field_block(names, "gyroADC", 3)
     motor = _field_block(names, "motor", 4)
     erpm = _field_block(names, "eRPM", 4)
+    debug_scale, debug_what = debug_rpm(headers, names)
     acc = _field_block(names, "accSmooth", 3)
     thr = ["rcCommand[3]"] if "rcCommand[3]" in names else []
     pitch_stick = ["rcCommand[1]"] if "rcCommand[1]" in names else []
@@ -418,14 +589,18 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         raise LogError(f"{src}: log {log_index} has no 'time' field")
     if gyro is None:
         raise LogError(f"{src}: log {log_index} has no gyro fields gyroADC[0..2]")
+    speeds, rotor_source, notes = _rotor_speeds(input, erpm, debug_scale, debug_what)
     if input is None:
-        input = "rpm" if erpm is not None else "motor"
-    if input == "rpm" and erpm is None:
-        raise LogError(f"{src}: log {log_index} has no eRPM telemetry (eRPM[0..3]); use "
-                       "--input motor to proxy rotor speeds by the motor commands")
-    if motor is None and (input == "motor" or erpm is None):
+        input = "rpm" if speeds is not None else "motor"
+    if input == "rpm" and speeds is None:
+        raise LogError(f"{src}: log {log_index} has no eRPM telemetry (eRPM[0..3]) and no rotor "
+                       f"speeds in debug fields ({debug_what}); use --input motor to proxy "
+                       "rotor speeds by the motor commands")
+    if motor is None and (input == "motor" or speeds is None):
         raise LogError(f"{src}: log {log_index} has no motor fields motor[0..3]")
-    wanted = (["time", *gyro] + (erpm if input == "rpm" else []) + (motor or []) + thr
+    if input == "motor":
+        rotor_source = "none: the motor commands motor[0..3] proxy the rotor speeds"
+    wanted = (["time", *gyro] + (speeds if input == "rpm" else []) + (motor or []) + thr
               + pitch_stick + (acc or []) + flags)
     index = {n: i for i, n in enumerate(names)}
     cols = [index[n] for n in wanted]
@@ -461,7 +636,8 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     g = np.stack([col[n] for n in gyro], axis=1) * deg
     mot = np.stack([col[n] for n in motor], axis=1) if motor else None
     if input == "rpm":
-        w, cmd = np.stack([col[n] for n in erpm], axis=1), mot
+        scale = 1.0 if speeds is erpm else debug_scale
+        w, cmd = scale * np.stack([col[n] for n in speeds], axis=1), mot
     else:
         w, cmd = mot, None
     throttle = None
@@ -491,6 +667,9 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         "motor_output": mo if isinstance(mo, list) else None,
         "frames": frames,
         "t0_us": float(t_us[0]),
+        "rotor_source": rotor_source,
+        "debug_mode": headers.get("debug_mode"),
+        "notes": notes,
     }
     return FlightLog(t=(t_us - t_us[0]) * 1e-6, q=-g[:, 1], w=w, cmd=cmd, p=g[:, 0],
                      r=-g[:, 2], input=input, source=src, meta=meta, throttle=throttle,
@@ -545,8 +724,10 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
     if input == "motor":
         if log.cmd is None:
             raise LogError(f"{path}: --input motor needs the cmd1..cmd4 columns")
+        meta = {**log.meta, "rotor_source": "none: the CSV commands cmd1..cmd4 proxy the rotor "
+                "speeds"}
         return FlightLog(t=log.t, q=log.q, w=log.cmd, cmd=None, p=log.p, r=log.r,
-                         input="motor", source=log.source, meta=log.meta,
+                         input="motor", source=log.source, meta=meta,
                          throttle=log.throttle, acc=log.acc, armed=log.armed,
                          stick=log.stick, theta=log.theta)
     return log

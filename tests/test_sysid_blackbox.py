@@ -151,3 +151,96 @@ def test_fuzz_real_logs_only_log_errors(seed, tmp_path):
     except LogError:
         return
     assert np.all(np.diff(log.t) > 0) and np.all(np.isfinite(log.w))
+
+
+def _debug_log(path, mode, firmware, poles=None, erpm=True, rng=None):
+    """A Betaflight 4.x field set with debug[0..3] and the debug_mode header (no eRPM unless
+    asked); returns the path and the fields."""
+    f = _fields(rng=rng or np.random.default_rng(9))
+    if not erpm:
+        for i in range(4):
+            del f[f"eRPM[{i}]"]
+    for i in range(4):
+        f[f"debug[{i}]"] = (np.random.default_rng(10 + i).integers(150, 2000, N))
+    head = {**HEAD, "Firmware revision": firmware, "debug_mode": str(mode)}
+    if poles is not None:
+        head["motor_poles"] = str(poles)
+    path.write_bytes(encode_blackbox(f, {"flightModeFlags": np.ones(N, int)}, head))
+    return path, f
+
+
+def test_debug_dshot_rpm_telemetry_read_as_rotor_speeds(tmp_path):
+    """Betaflight 4.3, debug mode 45 = DSHOT_RPM_TELEMETRY: debug[0..3] are the bidirectional
+    DShot speeds in the unit of the eRPM[] fields (100 eRPM per count), read as they are."""
+    p, f = _debug_log(tmp_path / "dshot.bfl", 45, "Betaflight 4.3.1 (8d4f005e9) STM32F7X2",
+                      erpm=False)
+    log = read_blackbox(p)
+    assert log.input == "rpm"
+    assert log.w == pytest.approx(np.column_stack([f[f"debug[{i}]"] for i in range(4)]))
+    assert log.cmd == pytest.approx(np.column_stack([f[f"motor[{i}]"] for i in range(4)]))
+    assert "debug[0..3]" in log.meta["rotor_source"]
+    assert "DSHOT_RPM_TELEMETRY" in log.meta["rotor_source"] and log.meta["debug_mode"] == 45
+    assert log.meta["notes"] == []
+
+
+def test_debug_rpm_filter_frequency_scaled_to_erpm(tmp_path):
+    """Betaflight 4.1, mode 46 = RPM_FILTER: debug[] is the motor's rotation frequency in Hz.
+    By hand: 1000 Hz on a 14-pole motor (7 pole pairs) is 1000 * 60 * 7 = 420,000 electrical
+    rpm, i.e. 4200 in the logged unit of 100 eRPM."""
+    p, f = _debug_log(tmp_path / "rpmf.bfl", 46, "Betaflight 4.1.0 (a1b2c3) STM32F405", poles=14,
+                      erpm=False)
+    log = read_blackbox(p)
+    raw = np.column_stack([f[f"debug[{i}]"] for i in range(4)])
+    assert log.w == pytest.approx(raw * 4.2, rel=1e-12)
+    k = int(np.argmax(raw[:, 0] == raw[:, 0].max()))
+    assert log.w[k, 0] == pytest.approx(raw[k, 0] * 1000 * 60 * 7 / 1000 / 100)
+    assert "RPM_FILTER" in log.meta["rotor_source"]
+    # without the pole count the frequency cannot be converted: the commands proxy instead
+    p2, _ = _debug_log(tmp_path / "nopoles.bfl", 46, "Betaflight 4.1.0", erpm=False)
+    nopoles = read_blackbox(p2)
+    assert nopoles.input == "motor" and "motor_poles" in nopoles.meta["notes"][0]
+
+
+def test_debug_mode_numbers_depend_on_version(tmp_path):
+    """12 is ESC_SENSOR_RPM in 3.4 but DSHOT_RPM_TELEMETRY is 45 in 4.x (modes were removed and
+    inserted between versions); 12 in 3.4 is serial ESC telemetry, polled one motor at a time,
+    so it is ignored and the log says why."""
+    p, f = _debug_log(tmp_path / "bf34.bfl", 12, "Betaflight 3.4.0 (a5ba01666) OMNIBUSF4SD",
+                      poles=14, erpm=False)
+    log = read_blackbox(p)
+    assert log.input == "motor" and log.cmd is None
+    assert log.w == pytest.approx(np.column_stack([f[f"motor[{i}]"] for i in range(4)]))
+    assert log.meta["rotor_source"].startswith("none: the motor commands")
+    (note,) = log.meta["notes"]
+    assert "ESC_SENSOR_RPM" in note and "not rotor speeds" in note
+    with pytest.raises(LogError, match="ESC_SENSOR_RPM"):
+        read_blackbox(p, input="rpm")
+
+
+def test_non_rpm_debug_mode_ignored_beside_erpm(tmp_path):
+    """GYRO_FILTERED (3) debug fields next to eRPM: the eRPM fields are the rotor speeds, the
+    debug values (any numbers) are not used, and the note says why."""
+    p, f = _debug_log(tmp_path / "gyro.bfl", 3, "Betaflight 4.2.0", poles=14)
+    log = read_blackbox(p)
+    assert log.w == pytest.approx(np.column_stack([f[f"eRPM[{i}]"] for i in range(4)]))
+    assert log.meta["rotor_source"].startswith("eRPM[0..3]")
+    assert "GYRO_FILTERED" in log.meta["notes"][0]
+
+
+def test_debug_mode_names_against_betaflight_tables():
+    """Spot checks against the published name tables: 3.4 (ESC_SENSOR_RPM = 12, GYRO_FILTERED
+    = 3), 4.2 (DSHOT_RPM_TELEMETRY = 45, RPM_FILTER = 46, D_MIN = 47), 3.2 (before the 3.3
+    clean-up, ESC_SENSOR_RPM = 16), and 2025.12 (GYRO_SCALED removed, OPTICALFLOW inserted)."""
+    from sysid.logs import debug_mode_name
+
+    assert debug_mode_name(12, (3, 4, 0)) == "ESC_SENSOR_RPM"
+    assert debug_mode_name(3, (3, 4, 0)) == "GYRO_FILTERED"
+    assert debug_mode_name(3, (3, 3, 0)) == "GYRO"
+    assert [debug_mode_name(m, (4, 2, 0)) for m in (45, 46, 47)] == [
+        "DSHOT_RPM_TELEMETRY", "RPM_FILTER", "D_MIN"]
+    assert debug_mode_name(16, (3, 2, 0)) == "ESC_SENSOR_RPM"
+    assert debug_mode_name(45, (2025, 12, 0)) == "DSHOT_RPM_TELEMETRY"
+    assert debug_mode_name(6, (2025, 12, 0)) == "RC_INTERPOLATION"
+    assert debug_mode_name(500, (4, 2, 0)) is None
+    assert debug_mode_name(42, (3, 5, 0)) == "RC_SMOOTHING_RATE"   # the last mode of 3.x
+    assert debug_mode_name(46, (3, 5, 0)) is None
