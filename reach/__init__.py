@@ -58,6 +58,12 @@ _EXPORTS = {
     "hausdorff_normalized": "reach.geometry",
     "metrics": "reach.geometry",
     "underestimate_pct": "reach.geometry",
+    # the executor every sweep runs on (serial, local Dask cluster, Dask scheduler)
+    "Executor": "reach.executor",
+    "ResultStore": "reach.executor",
+    "TaskError": "reach.executor",
+    "TaskFailure": "reach.executor",
+    "task_seed": "reach.executor",
     # FRS sweeps and the thesis' tuning routine
     "pct_change": "reach.frs_sweep",
     "sweep": "reach.frs_sweep",

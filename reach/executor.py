@@ -36,7 +36,9 @@ import logging
 import math
 import os
 import pickle
+import signal
 import sys
+import threading
 import time
 import traceback
 from collections import deque
@@ -385,9 +387,17 @@ class Executor:
         if self.workers:
             # worker processes, one thread each: the tasks are numpy loops holding the GIL;
             # the scheduler's HTTP server on a free port (8787 may be another cluster's)
-            self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                         processes=True, dashboard_address=":0",
-                                         silence_logs=logging.CRITICAL)
+            # Ctrl-C is this process's to handle (it cancels, keeps the results file and stops
+            # the cluster): the workers start with SIGINT ignored, which they inherit
+            main = threading.current_thread() is threading.main_thread()
+            old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            try:
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=":0",
+                                             silence_logs=logging.CRITICAL)
+            finally:
+                if old is not None:
+                    signal.signal(signal.SIGINT, old)
             self._client = Client(self._cluster)
             return self._client
         t = self.connect_timeout_s or CONNECT_TIMEOUT_S

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from verification import io
+from verification.cli_common import add_executor_args, executor_from_args
 from verification.report import Report
 
 NAME = "all"
@@ -14,6 +15,7 @@ HELP = "run every verification experiment into one directory with an index page"
 
 def add_arguments(p) -> None:
     p.set_defaults(all_default_out="sfe-verify")
+    add_executor_args(p)
 
 
 def run(args) -> dict:
@@ -27,19 +29,25 @@ def run(args) -> dict:
     index.text("Each experiment's own report is in its folder; rerun one with the command "
                "shown.")
     results, rows = {}, []
-    for name in [n for n in experiments() if n != NAME]:
-        argv = ["verify", name, "--seed", str(args.seed)]
-        argv += ["--quick"] if args.quick else []
-        argv += ["--quiet"] if args.quiet or args.json else []
-        t0 = time.perf_counter()
-        sub_args = build_parser().parse_args(argv + ["--out", str(out / name)])
-        argv += ["--out", str(shown / name)]
-        res = experiments()[name].run(sub_args)
-        wall = time.perf_counter() - t0
-        results[name] = res
-        reports = sorted(p.name for p in (out / name).glob("*.md"))
-        rows.append({"experiment": name, "command": "sfe " + " ".join(argv), "wall_s": wall,
-                     "report": f"{name}/{reports[0]}" if reports else "-"})
+    # one cluster for every experiment that runs on an executor (--workers starts it once)
+    with executor_from_args(args) as ex:
+        for name in [n for n in experiments() if n != NAME]:
+            argv = ["verify", name, "--seed", str(args.seed)]
+            argv += ["--quick"] if args.quick else []
+            argv += ["--quiet"] if args.quiet or args.json else []
+            t0 = time.perf_counter()
+            sub_args = build_parser().parse_args(argv + ["--out", str(out / name)])
+            if hasattr(sub_args, "scheduler") and ex.backend != "serial":
+                sub_args.scheduler = ex.address
+                argv += ([f"--workers {ex.workers}"] if ex.workers
+                         else [f"--scheduler {ex.scheduler}"])
+            argv += ["--out", str(shown / name)]
+            res = experiments()[name].run(sub_args)
+            wall = time.perf_counter() - t0
+            results[name] = res
+            reports = sorted(p.name for p in (out / name).glob("*.md"))
+            rows.append({"experiment": name, "command": "sfe " + " ".join(argv),
+                         "wall_s": wall, "report": f"{name}/{reports[0]}" if reports else "-"})
     index.table(rows, [("experiment", "experiment"), ("command", "command"),
                        ("wall_s", "wall [s]"), ("report", "report")], ".3g")
     paths = index.write(out, "index")
