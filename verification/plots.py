@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
 __all__ = ["use_agg", "region_outline", "frs_figure", "tuning_figure", "return_time_figure",
            "switching_curves_figure", "surface_slices_figure", "sweep_figure",
-           "return_time_map_figure"]
+           "return_time_map_figure", "envelope_figure"]
 
 
 def use_agg() -> None:
@@ -229,5 +229,37 @@ def return_time_map_figure(maps: list[tuple[str, object]], T_levels, deg: bool =
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("theta [deg]" if deg else "x1")
         ax.set_ylabel("q [deg/s]" if deg else "x2")
+    fig.tight_layout()
+    return fig
+
+
+def envelope_figure(panels: list[tuple[str, object]], deg: bool = True):
+    """One panel per ``(title, reach.envelope.SafeEnvelope)``: FRS(T_F), the BRS(T_B) level
+    line, the SFE shaded (degrees unless ``deg`` is False, e.g. for a double integrator)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    from reach.envelope import brs_region
+
+    conv = np.degrees if deg else (lambda x: np.asarray(x))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.4), squeeze=False)
+    for ax, (title, env) in zip(axes[0], panels):
+        for ring in region_outline(env.frs):
+            ax.plot(conv(ring[:, 0]), conv(ring[:, 1]), "-", color="C0")
+        for ring in region_outline(brs_region(env.brs_map, env.T_back)):
+            ax.plot(conv(ring[:, 0]), conv(ring[:, 1]), "--", color="C1")
+        for ring in region_outline(env.region):
+            ax.fill(conv(ring[:, 0]), conv(ring[:, 1]), color="C2", alpha=0.4, lw=0)
+        m = env.brs_map
+        ax.set_xlim(conv(m.x1[0]), conv(m.x1[-1]))
+        ax.set_ylim(conv(m.x2[0]), conv(m.x2[-1]))
+        ax.set_xlabel("theta [deg]" if deg else "x1")
+        ax.set_ylabel("q [deg/s]" if deg else "x2")
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(handles=[
+        Patch(fill=False, edgecolor="C0", label="FRS(T_F)"),
+        Patch(fill=False, edgecolor="C1", linestyle="--", label="BRS(T_B) (a = 0)"),
+        Patch(color="C2", alpha=0.4, label="SFE")], fontsize=8, loc="lower right")
     fig.tight_layout()
     return fig
