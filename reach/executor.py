@@ -65,6 +65,11 @@ TASK_OVERHEAD_S = 0.005
 OVERHEAD_FRACTION = 0.1
 #: chunks kept in flight per worker thread (the next one is queued while one runs)
 IN_FLIGHT_PER_THREAD = 2
+#: Dask settings of the local workers: Dask starts them with ``MALLOC_TRIM_THRESHOLD_`` set,
+#: which switches off glibc's adaptive mmap threshold, so every large temporary array of a
+#: task is a fresh mmap and its pages fault in again (the tuning tasks ran 2.5x slower);
+#: unset it (docs/executor.md gives the same setting for the workers of a remote cluster)
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 # --------------------------------------------------------------------------------------------
@@ -382,6 +387,7 @@ class Executor:
     def _connect(self):
         if self._client is not None:
             return self._client
+        import dask
         from distributed import Client, LocalCluster
 
         if self.workers:
@@ -391,11 +397,15 @@ class Executor:
             # the cluster): the workers start with SIGINT ignored, which they inherit
             main = threading.current_thread() is threading.main_thread()
             old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+            environ = dict(os.environ)         # the nanny writes its variables in here
             try:
-                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                             processes=True, dashboard_address=":0",
-                                             silence_logs=logging.CRITICAL)
+                with dask.config.set(WORKER_CONFIG):
+                    self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                                 processes=True, dashboard_address=":0",
+                                                 silence_logs=logging.CRITICAL)
             finally:
+                os.environ.clear()
+                os.environ.update(environ)
                 if old is not None:
                     signal.signal(signal.SIGINT, old)
             self._client = Client(self._cluster)
