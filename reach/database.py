@@ -42,7 +42,7 @@ from ocp.target import DEFAULT_WRAPS
 from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, PitchModel, UntrimmedHoverWarning, load_model, load_tau_set
 
-__all__ = ["DbSettings", "Envelope", "build", "cell", "model_at", "node_models",
+__all__ = ["DbSettings", "Envelope", "blend", "build", "cell", "model_at", "node_models",
            "support_function", "polygon_of", "SCHEMA"]
 
 #: identifies a store written by this module (format version in the suffix)
@@ -109,12 +109,17 @@ def model_at(x_c: float, s: float = 1.0) -> PitchModel:
     xs = np.array(list(nodes))
     (i,), (w,) = _bracket(xs, np.array([x_c]), "x_c", " cm")
     a, b = nodes[xs[i]], nodes[xs[min(i + 1, xs.size - 1)]]
+    name = a.name if w == 0 else b.name if w == 1 else f"x_c={x_c:g}cm"
+    return blend(a, b, float(w), s, name)
 
+
+def blend(a: PitchModel, b: PitchModel, w: float, s: float, name: str) -> PitchModel:
+    """``(1 - w) a + w b`` parameter by parameter (``I_yy``, ``M0``, ``M1``, ``M2``, hover
+    speeds; ``a``'s rotor limits), with lags ``s`` x the default set's."""
     def mix(u, v):
         return (1 - w) * np.asarray(u, float) + w * np.asarray(v, float)
 
     tau = tuple(float(s * t) for t in load_tau_set("default"))
-    name = a.name if w == 0 else b.name if w == 1 else f"x_c={x_c:g}cm"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UntrimmedHoverWarning)
         return replace(a, name=name, I_yy=float(mix(a.I_yy, b.I_yy)),
@@ -166,6 +171,20 @@ def _inside_convex(v: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (cross >= -1e-12 * scale).reshape(x.shape)
 
 
+def _support_of(v: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Support function at directions ``d`` (K, 2) of the hull of points ``v`` (n, 2)."""
+    return (v @ d.T).max(axis=0)
+
+
+def _frame(h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and extent (2,) of a set from its support function at the axis directions
+    (``K`` divisible by 4: directions 0, pi/2, pi, 3 pi/2 are among them)."""
+    K = h.size
+    hi = np.array([h[0], h[K // 4]])
+    lo = -np.array([h[K // 2], h[3 * K // 4]])
+    return 0.5 * (hi + lo), np.maximum(hi - lo, 1e-12)
+
+
 def polygon_of(h: np.ndarray):
     """The convex polygon ``{x : d_k . x <= h_k}`` in (theta [rad], q [rad/s]): an outer
     approximation of the set, exact at the ``K`` directions."""
@@ -207,8 +226,8 @@ class DbSettings:
                     any(b <= a for a, b in zip(v, v[1:])):
                 raise InputError(f"{name} = {v!r} is invalid: need increasing windows > 0 s")
             object.__setattr__(self, name, v)
-        if self.K < 8 or self.nodes < 11 or self.n_traj < 3:
-            raise InputError("K >= 8, nodes >= 11 and n_traj >= 3 are needed")
+        if self.K < 8 or self.K % 4 or self.nodes < 11 or self.n_traj < 3:
+            raise InputError("K >= 8 divisible by 4, nodes >= 11 and n_traj >= 3 are needed")
 
     @property
     def grid(self) -> tuple[np.ndarray, np.ndarray]:
@@ -466,26 +485,41 @@ class Envelope:
                 "settings": self.settings}
 
     def support_at(self, x_c: float, s: float, T: float) -> np.ndarray:
-        """The support function (K,) at one parameter point (multilinear interpolation)."""
-        h = 0.0
-        for idx, w in self._corners(x_c, s, T):
-            h = h + w * self.support[idx]
-        return h
+        """The support function (K,) of FRS(T) at one parameter point, scaled coordinates.
 
-    def _corners(self, x_c, s, T):
+        In ``x_c`` and ``s``: linear blends of the support functions (Minkowski blends of the
+        sets). In ``T``, where the sets grow by powers of ``T``: each neighbouring window's set
+        is normalized by its own centre and extent (read off the support function at the axis
+        directions), the normalized shapes are blended linearly in ``log T`` and the result is
+        scaled back with the extent interpolated as a power law in ``T`` and the centre as a
+        fixed fraction of it. At a node this is the node's set exactly.
+        """
+        (k,), (wk,) = _bracket(self.T_F, np.array([T]), "T_F", " s")
+        h0 = self._blend(x_c, s, k)
+        if wk == 0 or self.T_F.size == 1:
+            return h0
+        h1 = self._blend(x_c, s, k + 1)
+        if wk == 1:
+            return h1
+        w = math.log(T / self.T_F[k]) / math.log(self.T_F[k + 1] / self.T_F[k])
+        (c0, e0), (c1, e1) = _frame(h0), _frame(h1)
+        shape = (1 - w) * _support_of((_vertices(h0) - c0) / e0, self._d) + \
+            w * _support_of((_vertices(h1) - c1) / e1, self._d)
+        e = np.exp((1 - w) * np.log(e0) + w * np.log(e1))
+        c = e * ((1 - w) * c0 / e0 + w * c1 / e1)
+        return _support_of(c + e * _vertices(shape), self._d)
+
+    def _blend(self, x_c: float, s: float, k: int) -> np.ndarray:
+        """Bilinear blend in ``(x_c, s)`` of the support functions at window node ``k``."""
         (i,), (wi,) = _bracket(self.x_c, np.array([x_c]), "x_c", " cm")
         (j,), (wj,) = _bracket(self.s, np.array([s]), "s", "")
-        (k,), (wk,) = _bracket(self.T_F, np.array([T]), "T_F", " s")
-        out = []
+        h = 0.0
         for di, a in ((0, 1 - wi), (1, wi)):
             for dj, b in ((0, 1 - wj), (1, wj)):
-                for dk, c in ((0, 1 - wk), (1, wk)):
-                    w = a * b * c
-                    if w > 0:
-                        out.append(((min(i + di, self.x_c.size - 1),
-                                     min(j + dj, self.s.size - 1),
-                                     min(k + dk, self.T_F.size - 1)), w))
-        return out
+                if a * b > 0:
+                    h = h + a * b * self.support[min(i + di, self.x_c.size - 1),
+                                                 min(j + dj, self.s.size - 1), k]
+        return h
 
     def polygon(self, x_c: float, s: float, T: float):
         """The (interpolated) FRS(T) as a shapely polygon in (theta [rad], q [rad/s])."""
