@@ -60,7 +60,8 @@ class OLSResult:
     Attributes
     ----------
     theta : (k,) estimates; cov : (k, k) ``eps^T eps / (N - k) (A^T A)^-1``; std : (k,)
-    cov_hac : (k, k) Newey-West (Bartlett kernel) covariance, robust to correlated residuals
+    cov_hac : (k, k) Newey-West (Bartlett kernel) covariance, robust to correlated residuals;
+    hac_lags : its lag window
     residuals : (N,); names : regressor names; metrics : :func:`fit_metrics` on the data
     """
 
@@ -82,11 +83,67 @@ class OLSResult:
 
 
 def newey_west_lags(n: int) -> int:
-    """Newey-West rule of thumb ``floor(4 (n / 100)^(2/9))`` for the HAC lag window."""
+    """Newey-West rule of thumb ``floor(4 (n / 100)^(2/9))`` for the HAC lag window (also the
+    pre-whitening window of :func:`newey_west_bandwidth`)."""
     return int(4 * (n / 100.0) ** (2.0 / 9.0))
 
 
-def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int) -> np.ndarray:
+def _lag_products(g: np.ndarray, lag: int, groups: np.ndarray | None) -> np.ndarray:
+    """``sum_t g[t] g[t - lag]^T`` over pairs in the same group (segment), shape (k, k)."""
+    if groups is None:
+        return g[lag:].T @ g[:-lag]
+    same = (groups[lag:] == groups[:-lag]).astype(float)
+    return (g[lag:] * same[:, None]).T @ g[:-lag]
+
+
+def newey_west_bandwidth(g: np.ndarray, groups: np.ndarray | None = None,
+                         skip: int = 1) -> int:
+    """Automatic Bartlett lag window of Newey & West (1994, Rev. Econ. Stud. 61, 631).
+
+    With ``h_t`` the sum of the standardized score columns (the bias column(s) ``skip``ped),
+    ``s0 = sum_{|j|<=n} sigma_j``, ``s1 = sum_{|j|<=n} |j| sigma_j`` over ``n =``
+    :func:`newey_west_lags` autocovariances ``sigma_j`` of ``h``, the lag is
+    ``floor(1.1447 ((s1 / s0)^2 N)^(1/3))``. It grows with the residual correlation, where the
+    rule of thumb stays at a fixed size (about 9 lags at 4,000 samples, however correlated).
+
+    Parameters
+    ----------
+    g : array, shape (N, k)
+        Scores ``A * e``.
+    groups : array of int, shape (N,), optional
+        Segment of each sample: only pairs within a segment enter the autocovariances.
+    skip : int
+        Leading columns left out of ``h`` (the bias).
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> white = rng.normal(size=(20000, 2))
+    >>> ar = np.zeros_like(white)
+    >>> for t in range(1, 20000):
+    ...     ar[t] = 0.9 * ar[t - 1] + white[t]
+    >>> newey_west_bandwidth(white, skip=0) < 30 < 60 < newey_west_bandwidth(ar, skip=0)
+    True
+    """
+    n_obs = g.shape[0]
+    cols = g[:, skip:] if g.shape[1] > skip else g
+    sd = cols.std(axis=0)
+    h = (cols / np.where(sd > 0, sd, 1.0)).sum(axis=1)
+    h = h - h.mean()
+    pre = max(1, newey_west_lags(n_obs))
+    sig = np.array([float(h @ h)] + [float(_lag_products(h[:, None], j, groups)[0, 0])
+                                     for j in range(1, pre + 1)]) / n_obs
+    j = np.arange(1, pre + 1)
+    s0 = sig[0] + 2.0 * sig[1:].sum()
+    s1 = 2.0 * (j * sig[1:]).sum()
+    if not s0 > 0:
+        return pre
+    lags = int(1.1447 * ((s1 / s0) ** 2 * n_obs) ** (1.0 / 3.0))
+    return int(min(max(lags, 1), n_obs // 4))
+
+
+def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int,
+                   groups: np.ndarray | None = None) -> np.ndarray:
     """Newey-West covariance ``(A^T A)^-1 S (A^T A)^-1`` with Bartlett weights.
 
     Parameters
@@ -96,18 +153,31 @@ def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int) -> np.ndarray:
         Residuals.
     lags : int
         Largest lag in ``S = sum_l w_l (Gamma_l + Gamma_l^T)``, ``w_l = 1 - l / (lags + 1)``.
+    groups : array of int, shape (N,), optional
+        Segment of each sample when ``A`` concatenates separate segments of a log: products of
+        samples from different segments (not neighbours in time) are left out of ``Gamma_l``.
     """
     g = A * e[:, None]
     s = g.T @ g
-    for lag in range(1, lags + 1):
-        gam = g[lag:].T @ g[:-lag]
+    for lag in range(1, min(lags, g.shape[0] - 1) + 1):
+        gam = _lag_products(g, lag, groups)
         s += (1.0 - lag / (lags + 1.0)) * (gam + gam.T)
     inv = np.linalg.inv(A.T @ A)
     return inv @ s @ inv
 
 
+def segment_groups(segments: list[tuple[int, int]]) -> np.ndarray:
+    """Segment index of each sample of the concatenation of ``segments`` (:func:`concat`).
+
+    >>> segment_groups([(0, 2), (5, 8)]).tolist()
+    [0, 0, 1, 1, 1]
+    """
+    return np.repeat(np.arange(len(segments)), [hi - lo for lo, hi in segments])
+
+
 def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
-        has_bias: bool = True, hac_lags: int | None = None) -> OLSResult:
+        has_bias: bool = True, hac_lags: int | None = None,
+        groups: np.ndarray | None = None) -> OLSResult:
     """OLS estimate ``theta = (A^T A)^-1 A^T z`` with the science §7 covariance.
 
     Parameters
@@ -120,7 +190,11 @@ def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
     has_bias : bool
         Whether column 0 is the bias (it is excluded from ``k`` in the adjusted R^2).
     hac_lags : int or None
-        Lags of the Newey-West covariance; None uses :func:`newey_west_lags`, 0 skips it.
+        Lags of the Newey-West covariance; None chooses them from the data
+        (:func:`newey_west_bandwidth`), 0 skips it.
+    groups : array of int, shape (N,), optional
+        Segment of each row when ``A`` concatenates separate segments (:func:`segment_groups`):
+        the Newey-West sums use only pairs of rows within a segment.
 
     Examples
     --------
@@ -143,8 +217,9 @@ def ols(A: np.ndarray, z: np.ndarray, names: tuple[str, ...] | None = None,
     theta = np.linalg.solve(ata, A.T @ z)
     e = z - A @ theta
     cov = float(e @ e) / (n - k) * np.linalg.inv(ata)
-    lags = newey_west_lags(n) if hac_lags is None else hac_lags
-    cov_hac = hac_covariance(A, e, lags) if lags > 0 else None
+    g = A * e[:, None]
+    lags = newey_west_bandwidth(g, groups, int(has_bias)) if hac_lags is None else hac_lags
+    cov_hac = hac_covariance(A, e, lags, groups) if lags > 0 else None
     names = names or tuple(f"x{i}" for i in range(k))
     return OLSResult(theta, cov, e, tuple(names), fit_metrics(z, A @ theta, k - int(has_bias)),
                      cov_hac, lags)
@@ -250,7 +325,8 @@ def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50,
     prep : Prepared
         Output of :func:`sysid.preprocess.prepare` (with the rotor lag applied, if any).
     hac_lags : int or None
-        Newey-West lags (None: rule of thumb).
+        Newey-West lags (None: chosen from the data, :func:`newey_west_bandwidth`, with lag
+        products only within each training segment).
     acf_lags : int
         Lags of the residual autocorrelation.
     structure : {"linear", "thrust"}
@@ -258,7 +334,7 @@ def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50,
     """
     (z,) = concat(prep.train, prep.moment)
     res = ols(regressors(prep, structure, prep.train), z, STRUCTURES[structure], has_bias=True,
-              hac_lags=hac_lags)
+              hac_lags=hac_lags, groups=segment_groups(prep.train))
     val: dict[str, float] = {}
     if prep.validation:
         (zv,) = concat(prep.validation, prep.moment)

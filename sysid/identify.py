@@ -205,6 +205,7 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit |
         "std_method": covariance if hac is not None else "ols",
         "std_ols": fit.std,
         "std_hac": hac,
+        "hac_lags": fit.ols.hac_lags,
         "r2": head["r2"], "r2_adj": head["r2_adj"], "nrmse": head["nrmse"],
         "metrics_on": "validation" if fit.validation else "train",
         "train": _finite(fit.train),
@@ -237,7 +238,8 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit |
         "log": {"source": log.source, "n_raw": log.n, "duration_s": log.duration_s,
                 "rate_hz": log.rate_hz, **{k: v for k, v in log.meta.items()
                                            if k in ("format", "log_index", "log_count",
-                                                    "firmware", "frames")}},
+                                                    "firmware", "frames", "rotor_source",
+                                                    "debug_mode", "notes")}},
     }
     out["residual_acf"]["acf"] = autocorrelation(fit.ols.residuals, 50)["acf"].tolist()
     return out

@@ -105,6 +105,10 @@ def report_markdown(rep: FitReport) -> str:
              f"Log: `{s['log']['source']}` ({s['log'].get('format', '?')}, "
              f"{s['log']['duration_s']:.2f} s, {s['log']['rate_hz']:.0f} Hz raw), input: "
              f"**{s['input']}**.", ""]
+    if s["log"].get("rotor_source"):
+        lines += [f"Rotor speeds: {s['log']['rotor_source']}."]
+        lines += [f"Note: {n}." for n in s["log"].get("notes") or []]
+        lines += [""]
     if s["log"].get("frames"):
         fr = s["log"]["frames"]
         lines += [f"Frames: {fr.get('decoded')} decoded, {fr.get('kept')} kept; wrap-corrected: "
@@ -128,6 +132,9 @@ def report_markdown(rep: FitReport) -> str:
               "| unit |",
               "|---|---|---|---|---|"]
     lines += [f"| {k} | {c[k]:.6g} | {sd[k]:.3g} | {so[k]:.3g} | {u[k]} |" for k in c]
+    if s.get("hac_lags"):
+        lines += ["", f"Newey-West lag window: {s['hac_lags']} samples (Newey-West 1994 automatic "
+                  "bandwidth; lag products only within each training segment)."]
     lines += ["", "| structure | data | N | R^2 | adj. R^2 | NRMSE |", "|---|---|---|---|---|---|"]
     for name, st in s["structures"].items():
         if not isinstance(st, dict):

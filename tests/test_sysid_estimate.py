@@ -58,6 +58,48 @@ def test_hac_lag0_is_white_sandwich():
     assert hac_covariance(A, e, 0) == pytest.approx(inv @ meat @ inv, rel=1e-10)
 
 
+def test_hac_groups_leave_out_products_across_segments():
+    """By hand: A = 1, e = (1, 2, 3, 4), one lag (Bartlett weight 1/2). One segment:
+    S = 30 + 2 * 0.5 * (2 + 6 + 12) = 50; two segments (0, 0, 1, 1): the pair (2, 3) spans the
+    boundary, S = 30 + 2 * 0.5 * (2 + 12) = 44; the covariance is S / N^2."""
+    from sysid.estimate import segment_groups
+
+    A, e = np.ones((4, 1)), np.array([1.0, 2.0, 3.0, 4.0])
+    assert hac_covariance(A, e, 1)[0, 0] == pytest.approx(50 / 16)
+    groups = segment_groups([(0, 2), (7, 9)])
+    assert hac_covariance(A, e, 1, groups)[0, 0] == pytest.approx(44 / 16)
+
+
+def test_hac_std_matches_closed_form_for_correlated_errors():
+    """y = 1 + 2 x + e with independent AR(1) x (phi = 0.9) and e (rho = 0.8), N = 2000, 300
+    replicates. Closed form: Var(b1) = (1 + phi rho) / (1 - phi rho) var(e) / (var(x) N) (the
+    long-run variance of the AR(1) product x e). The automatic Newey-West (1994) lag window
+    recovers it up to the Bartlett kernel's own bias (about -6% in std at the 20-30 lags it
+    picks: sum |l| r^|l| / ((m + 1) sum r^|l|) with r = phi rho); the rule-of-thumb window (7
+    lags) misses 20%. The Monte Carlo scatter checks the closed form (sample std of 300: 4%)."""
+    from scipy.signal import lfilter
+
+    from sysid.estimate import newey_west_lags
+
+    rng = np.random.default_rng(1)
+    n, reps, phi, rho = 2000, 300, 0.9, 0.8
+    u = rng.normal(size=(2, reps, n + 500))
+    x = lfilter([1.0], [1.0, -phi], u[0], axis=1)[:, 500:]   # 500 samples of burn-in
+    e = lfilter([1.0], [1.0, -rho], u[1], axis=1)[:, 500:]
+    b1, auto, thumb = [], [], []
+    for r in range(reps):
+        A = np.column_stack([np.ones(n), x[r]])
+        y = 1.0 + 2.0 * x[r] + e[r]
+        fit = ols(A, y)
+        b1.append(fit.theta[1])
+        auto.append(fit.std_hac[1])
+        thumb.append(ols(A, y, hac_lags=newey_west_lags(n)).std_hac[1])
+    closed = np.sqrt((1 + phi * rho) / (1 - phi * rho) * (1 - phi**2) / (1 - rho**2) / n)
+    assert np.std(b1, ddof=1) / closed == pytest.approx(1.0, abs=0.1)
+    assert 0.86 < np.mean(auto) / closed < 1.03
+    assert np.mean(thumb) / closed < 0.84
+
+
 def test_collinear_regressors_rejected():
     A = np.column_stack([np.ones(50), np.zeros(50), np.arange(50.0)])
     with pytest.raises(ValueError, match="collinear"):

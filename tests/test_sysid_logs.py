@@ -143,3 +143,46 @@ def test_truncated_blackbox(tmp_path, capsys):
         # orangebox fails on the frame cut in the middle: reported, nothing written
         assert code == 2 and "truncated" in err and len(err.strip().splitlines()) == 1, err
         assert not (tmp_path / f"{name}.toml").exists()
+
+
+def test_debug_rpm_blackbox_fit_states_rotor_source(tmp_path, capsys):
+    """A synthetic flight written as a Betaflight 4.3 blackbox with the rotor speeds only in
+    debug[0..3] (DSHOT_RPM_TELEMETRY): the fit uses them (M1 as simulated) and the summary and
+    report say where the rotor speeds came from; in a non-RPM debug mode the same fields are
+    ignored, the motor commands proxy the speeds, and the summary says why."""
+    import json
+
+    from reach.synthetic_log import synthesize
+    from sysid.blackbox_writer import encode_blackbox
+    from sysid.identify import fit_log
+    from sysid.report import report_markdown
+
+    model = load_model("neutral", "default")
+    syn = synthesize(model, 2, SynthConfig(duration_s=12.0))
+    n = syn.t.shape[0]
+    fields = {"loopIteration": np.arange(n), "time": np.round(syn.t * 1e6).astype(int),
+              "gyroADC[0]": np.zeros(n, int), "gyroADC[1]": np.round(-syn.q_deg_s[:, 0]),
+              "gyroADC[2]": np.zeros(n, int)}
+    for i in range(4):
+        fields[f"motor[{i}]"] = np.round(syn.cmd[:, 0, i])
+    for i in range(4):
+        fields[f"debug[{i}]"] = np.round(syn.w[:, 0, i])
+
+    def write(mode):
+        head = {"Firmware revision": "Betaflight 4.3.1 (8d4f005e9) STM32F7X2",
+                "debug_mode": str(mode), "motorOutput": "200,2100"}
+        p = tmp_path / f"mode{mode}.bfl"
+        p.write_bytes(encode_blackbox(fields, {"flightModeFlags": np.ones(n, int)}, head))
+        return p
+
+    _, rep = fit_log(write(45), I_yy=model.I_yy)
+    s = rep.summary
+    assert s["input"] == "rpm" and "DSHOT_RPM_TELEMETRY" in s["log"]["rotor_source"]
+    # the simulated rotor speeds, rounded to integers as logged: M1 within 5%
+    assert s["coefficients"]["M1"] == pytest.approx(model.M1, rel=0.05)
+    assert "Rotor speeds: debug[0..3] fields, debug mode 45 (DSHOT_RPM_TELEMETRY)" in \
+        report_markdown(rep)
+    assert main(["sysid", "fit", str(write(3)), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["input"] == "motor" and out["log"]["rotor_source"].startswith("none")
+    assert "debug mode 3 (GYRO_FILTERED), not rotor speeds" in out["log"]["notes"][0]

@@ -302,7 +302,8 @@ def run_fit(args) -> None:
             f"{sd['M1']:.2g}, M2 = {c['M2']:.4g} +- {sd['M2']:.2g} {u['M1']}; "
             f"{out['metrics_on']} R2 = {out['r2']:.3f}, NRMSE = {out['nrmse']:.3f}"
             + (f"; tau = {lag['tau_s']:.4f} s [{lag['interval_s'][0]:.4f}, "
-               f"{lag['interval_s'][1]:.4f}]" if lag else ""))
+               f"{lag['interval_s'][1]:.4f}]" if lag else "")
+            + f"; rotor speeds: {out['log'].get('rotor_source') or out['input']}")
     emit(args, out, text)
 
 
