@@ -13,9 +13,13 @@ For ``N`` draws of a pitch model's parameters:
   acceleration (science §9 with the BRS restricted to that slice; the FRS's end states carry
   their own accelerations, which the slice does not).
 
-Maps are :class:`ProbabilityMap` (axis 0 = theta, as every grid result); the region of level
-``p`` is where the bilinearly interpolated fraction exceeds ``p``, so the 5 % region is the
-widest (a state any draw might reach) and the 95 % region the narrowest.
+The region of level ``p`` holds the states held by at least a fraction ``p`` of the draws'
+sets, so the 5 % region is the widest (a state few draws reach) and the 95 % region the
+narrowest. For the FRS it is computed from the hulls themselves, exactly along q at
+:data:`LEVEL_COLUMNS` angles (:meth:`Hulls.level_region`). Grid maps are
+:class:`ProbabilityMap` (axis 0 = theta, as every grid result); their regions (BRS, SFE) are
+the contours of the bilinearly interpolated node fractions, located to about one grid cell:
+with no spread at all, a 0/1 map's 5 % and 95 % contours lie 0.9 cell apart.
 
 Vectorization: with the lags not drawn, the rotor speeds do not depend on ``(M0, M1, M2)`` and
 every end state is linear in them (the moment is ``M0 + M1 Uq+ + M2 Uq-``, integrated twice),
@@ -26,8 +30,10 @@ with its own parameters, in chunks.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,13 +46,16 @@ from sysid.errors import InputError
 if TYPE_CHECKING:  # shapely is imported where it is used
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["Hulls", "LEVELS", "ProbabilityMap", "UncertainFrs", "brs_probability", "frs_grid",
-           "frs_hulls", "frs_probability", "probability_at",
+__all__ = ["Hulls", "LEVELS", "LEVEL_COLUMNS", "ProbabilityMap", "UncertainFrs",
+           "brs_probability", "frs_grid", "frs_hulls", "frs_probability", "probability_at",
+           "region_summary",
            "return_time_draws", "sample_uncertain", "sfe_probability", "time_quantiles",
            "uncertain_work"]
 
 #: probability levels of the contours (fractions of the draws)
 LEVELS: tuple[float, ...] = (0.05, 0.5, 0.95)
+#: angles (columns) across the draws' sets at which :meth:`Hulls.level_region` is exact
+LEVEL_COLUMNS = 2001
 #: trajectories simulated at once when every draw is simulated (drawn lags)
 CHUNK_TRAJECTORIES = 1 << 15
 #: bytes per draw x trajectory of the end states (theta, q, a) and their hull coordinates
@@ -126,21 +135,27 @@ class ProbabilityMap:
         return shapely.union_all(polys) if polys else Polygon()
 
     def region_summary(self, level: float, nominal: BaseGeometry | None = None) -> dict:
-        """Area [rad^2/s], extremes [deg, deg/s] of :meth:`region` and, given the nominal set,
-        its Hausdorff distance to it (:func:`reach.geometry.hausdorff`, (rad, rad/s) units)."""
-        from reach.geometry import hausdorff
+        """:func:`region_summary` of :meth:`region`."""
+        return region_summary(self.region(level), level, nominal)
 
-        r = self.region(level)
-        out = {"level": float(level), "area_rad2_s": float(r.area)}
-        if r.is_empty:
-            return out | {"theta_deg": None, "q_deg_s": None, "hausdorff_to_nominal": None}
-        x0, y0, x1, y1 = r.bounds
-        out |= {"theta_deg": [float(np.degrees(x0)), float(np.degrees(x1))],
-                "q_deg_s": [float(np.degrees(y0)), float(np.degrees(y1))]}
-        if nominal is not None:
-            out["hausdorff_to_nominal"] = hausdorff(r, nominal)
-            out["area_vs_nominal"] = float(r.area / nominal.area)
-        return out
+
+def region_summary(region: BaseGeometry, level: float, nominal: BaseGeometry | None = None
+                   ) -> dict:
+    """Area [rad^2/s] and extremes [deg, deg/s] of a level's region and, given the nominal
+    set, its Hausdorff distance to it (:func:`reach.geometry.hausdorff`, (rad, rad/s) units)
+    and the area ratio."""
+    from reach.geometry import hausdorff
+
+    out = {"level": float(level), "area_rad2_s": float(region.area)}
+    if region.is_empty:
+        return out | {"theta_deg": None, "q_deg_s": None}
+    x0, y0, x1, y1 = region.bounds
+    out |= {"theta_deg": [float(np.degrees(x0)), float(np.degrees(x1))],
+            "q_deg_s": [float(np.degrees(y0)), float(np.degrees(y1))]}
+    if nominal is not None:
+        out["hausdorff_to_nominal"] = hausdorff(region, nominal)
+        out["area_vs_nominal"] = float(region.area / nominal.area)
+    return out
 
 
 def _steps_of_draws(n_draws: int, n_traj: int, k: float, lags_drawn: bool) -> float:
@@ -260,23 +275,76 @@ class Hulls:
 
         return shapely.area(self.polygons())
 
+    @cached_property
+    def chains(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Lower and upper chain of each hull, both by increasing angle (see :func:`_chains`)."""
+        return [_chains(r) for r in self.rings]
+
+    def _bounds(self, i: int, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        lower, upper = self.chains[i]
+        lo, hi = np.full(x.shape, np.nan), np.full(x.shape, np.nan)
+        cover = (x >= lower[0, 0]) & (x <= lower[-1, 0])
+        lo[cover] = np.interp(x[cover], lower[:, 0], lower[:, 1])
+        hi[cover] = np.interp(x[cover], upper[:, 0], upper[:, 1])
+        return lo, hi
+
     def bounds(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper boundary (n_draws, m) [rad/s] of every hull at the angles ``x``
         (m,) [rad]; NaN where ``x`` is outside a hull's angle range."""
-        x = np.asarray(x, float)
-        lo, hi = np.full((len(self), x.size), np.nan), np.full((len(self), x.size), np.nan)
-        for i, ring in enumerate(self.rings):
-            lower, upper = _chains(ring)
-            cover = (x >= lower[0, 0]) & (x <= lower[-1, 0])
-            lo[i, cover] = np.interp(x[cover], lower[:, 0], lower[:, 1])
-            hi[i, cover] = np.interp(x[cover], upper[:, 0], upper[:, 1])
-        return lo, hi
+        x = np.asarray(x, float).ravel()
+        pairs = [self._bounds(i, x) for i in range(len(self))]
+        return np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
 
-    def contains(self, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """Whether each hull holds each point: bools (n_draws, m) for points (m,)."""
-        theta, q = np.asarray(theta, float).ravel(), np.asarray(q, float).ravel()
-        lo, hi = self.bounds(theta)
-        return (lo <= q) & (q <= hi)                  # NaN compares False: outside
+    def count(self, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """How many hulls hold each point (theta [rad], q [rad/s]), in the points' shape
+        (memory of the points only)."""
+        theta, q = np.broadcast_arrays(np.asarray(theta, float), np.asarray(q, float))
+        x, y = theta.ravel(), q.ravel()
+        n = np.zeros(x.size, dtype=np.int64)
+        for i in range(len(self)):
+            lo, hi = self._bounds(i, x)
+            n += (lo <= y) & (y <= hi)                # NaN compares False: outside
+        return n.reshape(theta.shape)
+
+    def level_region(self, level: float, columns: int = LEVEL_COLUMNS
+                     ) -> tuple[BaseGeometry, int]:
+        """Region of the states held by at least a fraction ``level`` of the hulls.
+
+        Exact along q: at each of ``columns`` angles across the hulls, the states held by at
+        least ``k = ceil(level n)`` hulls run from the k-th lowest lower boundary to the k-th
+        highest upper boundary, whenever the intervals of the hulls there share a point (true
+        while the draws' sets overlap, as they do around hover); the region joins these
+        intervals from column to column.
+
+        Returns
+        -------
+        region : shapely Polygon or MultiPolygon (empty when no state is held that often)
+        n_superset : int
+            Columns whose intervals share no point: there the interval is the smallest one
+            holding the region's states, a superset of them.
+        """
+        import shapely
+        from shapely.geometry import Polygon
+
+        if not 0 < level <= 1:
+            raise InputError(f"level = {level!r} is invalid: must be in (0, 1]")
+        k = max(1, math.ceil(level * len(self) - 1e-9))
+        x_lo = min(float(r[:, 0].min()) for r in self.rings)
+        x_hi = max(float(r[:, 0].max()) for r in self.rings)
+        x = np.linspace(x_lo, x_hi, columns)
+        lo, hi = self.bounds(x)
+        low = np.sort(np.where(np.isnan(lo), np.inf, lo), axis=0)[k - 1]
+        high = -np.sort(np.where(np.isnan(hi), np.inf, -hi), axis=0)[k - 1]
+        ok = low <= high
+        n_superset = int(np.sum(ok & (np.nanmax(lo, axis=0) > np.nanmin(hi, axis=0))))
+        polys = []
+        for run in np.split(np.flatnonzero(ok), np.flatnonzero(np.diff(np.flatnonzero(ok)) > 1)
+                            + 1):
+            if run.size >= 2:
+                ring = np.concatenate([np.column_stack([x[run], low[run]]),
+                                       np.column_stack([x[run], high[run]])[::-1]])
+                polys.append(Polygon(ring).buffer(0))       # a pinched run: valid parts
+        return (shapely.union_all(polys) if polys else Polygon()), n_superset
 
     def contains_grid(self, x1: np.ndarray, x2: np.ndarray) -> np.ndarray:
         """Whether each hull holds each grid node: bools (n_draws, n1, n2), axis 1 = theta."""
@@ -321,9 +389,7 @@ def frs_hulls(u: UncertainFrs) -> Hulls:
     rest = np.setdiff1d(np.arange(pts.shape[1]), cand)
     for i in range(len(rings)):
         if rest.size:
-            lo, hi = Hulls([rings[i]]).bounds(pts[i, rest, 0])
-            q = pts[i, rest, 1]
-            out = rest[~((lo[0] <= q) & (q <= hi[0]))]
+            out = rest[Hulls([rings[i]]).count(pts[i, rest, 0], pts[i, rest, 1]) == 0]
             if out.size:
                 p = pts[i, np.concatenate([cand, out])]
                 rings[i] = p[_hull_vertices(p, f"draw {i}")]
@@ -358,8 +424,7 @@ def frs_grid(u: UncertainFrs, nodes: int = 101, pad: float = 0.05
 def probability_at(hulls: Hulls, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Fraction of the hulls that hold each point (theta [rad], q [rad/s]), in the shape of
     ``theta`` (points on a hull's boundary count as inside it)."""
-    theta, q = np.broadcast_arrays(np.asarray(theta, float), np.asarray(q, float))
-    return hulls.contains(theta, q).mean(axis=0).reshape(theta.shape)
+    return hulls.count(theta, q) / len(hulls)
 
 
 def frs_probability(u: UncertainFrs, x1: np.ndarray, x2: np.ndarray) -> ProbabilityMap:

@@ -18,6 +18,7 @@ from scipy.stats import norm
 from reach.frs import sample
 from reach.grid_brs import exact_map
 from reach.probabilistic import (
+    LEVEL_COLUMNS,
     LEVELS,
     ProbabilityMap,
     brs_probability,
@@ -172,20 +173,26 @@ def test_zero_covariance_gives_the_nominal_set():
     X1, X2 = np.meshgrid(x1, x2, indexing="ij")
     near = shapely.dwithin(hull.boundary, shapely.points(X1, X2), 1e-9)
     assert np.array_equal(p[~near], shapely.contains_xy(hull, X1, X2)[~near].astype(float))
-    region = ProbabilityMap(x1, x2, p, d.n, "FRS").region(0.5)
-    # every node is 0 or 1: the 50 % contour runs midway between the nodes in and out
-    cell = math.hypot(x1[1] - x1[0], x2[1] - x2[0])
-    assert region.symmetric_difference(hull).area < 0.05 * hull.area
     from reach.geometry import hausdorff
-    assert hausdorff(region, hull) <= cell
+    grid_region = ProbabilityMap(x1, x2, p, d.n, "FRS").region(0.5)
+    # every node is 0 or 1: the interpolated 50 % contour runs within a cell of the boundary
+    assert hausdorff(grid_region, hull) <= math.hypot(x1[1] - x1[0], x2[1] - x2[0])
+    # the level regions from the hulls are the nominal hull itself, up to the chords between
+    # the columns: within (steepest edge slope) x (column spacing) of it
+    ring = np.asarray(hull.exterior.coords)
+    d_th, d_q = np.diff(ring[:, 0]), np.diff(ring[:, 1])
+    slope = np.max(np.abs(d_q[d_th != 0] / d_th[d_th != 0]))
+    step = (ring[:, 0].max() - ring[:, 0].min()) / (LEVEL_COLUMNS - 1)
+    for level in LEVELS:
+        region, n_superset = frs_hulls(u).level_region(level)
+        assert n_superset == 0 and hausdorff(region, hull) <= slope * step
 
 
 def test_median_contour_lies_near_the_nominal_set():
-    """With the thesis' covariance the 50 % contour is within D of the nominal hull, with
-    D = h + 3 * 1.2533 * sigma / sqrt(N) in (rad, rad/s):
+    """With the thesis' covariance the 50 % region is within D of the nominal hull, with
+    D = c + 3 * 1.2533 * sigma / sqrt(N) in (rad, rad/s):
 
-    * h, one grid cell's diagonal: the contour is the 0.5 level of the bilinear interpolation
-      of node fractions, so it lies within one cell of where the draws' median boundary is;
+    * c, the chords between the region's columns: (steepest hull edge) x (column spacing);
     * the median's sampling error, at 3 sd, 1.2533 sigma / sqrt(N) for N draws: every end
       state is linear in (M0, M1, M2), its rate made of a pitch-up part M1 S1 and a pitch-down
       part M2 S2, each at most the corners' |q|, so a boundary point moves with an sd sigma of
@@ -196,19 +203,20 @@ def test_median_contour_lies_near_the_nominal_set():
     """
     n = 200
     d = draw_parameters(NEUTRAL, n)
-    u = sample_uncertain(d, 0.1, 1000)
-    x1, x2 = frs_grid(u, 201)
-    p = ProbabilityMap(x1, x2, frs_hulls(u).contains_grid(x1, x2).mean(axis=0), n, "FRS")
+    hulls = frs_hulls(sample_uncertain(d, 0.1, 1000))
     nominal = shapely.convex_hull(shapely.multipoints(sample(NEUTRAL, 0.1, 1000).points))
     cov = np.array(NEUTRAL.covariance)
     rel = max(math.sqrt(cov[1, 1]) / NEUTRAL.M1, math.sqrt(cov[2, 2]) / NEUTRAL.M2)
-    x0, y0, x1_, y1 = nominal.bounds
+    x0, y0, x1, y1 = nominal.bounds
     sigma = rel * (abs(y0) + abs(y1))
-    bound = math.hypot(x1[1] - x1[0], x2[1] - x2[0]) + 3 * 1.2533 * sigma / math.sqrt(n)
+    ring = np.asarray(nominal.exterior.coords)
+    d_th, d_q = np.diff(ring[:, 0]), np.diff(ring[:, 1])
+    chord = np.max(np.abs(d_q[d_th != 0] / d_th[d_th != 0])) * (x1 - x0) / (LEVEL_COLUMNS - 1)
+    bound = chord + 3 * 1.2533 * sigma / math.sqrt(n)
     from reach.geometry import hausdorff
-    assert hausdorff(p.region(0.5), nominal) <= bound, (hausdorff(p.region(0.5), nominal), bound)
-    # the contours are nested: 95 % inside 50 % inside 5 %
-    r5, r50, r95 = (p.region(v) for v in LEVELS)
+    r5, r50, r95 = (hulls.level_region(v)[0] for v in LEVELS)
+    assert hausdorff(r50, nominal) <= bound, (hausdorff(r50, nominal), bound)
+    # the regions are nested: 95 % inside 50 % inside 5 %
     assert r95.difference(r50).area < 1e-9 and r50.difference(r5).area < 1e-9
 
 
@@ -222,7 +230,8 @@ def test_true_sets_lie_inside_the_contours_as_often_as_the_levels_say():
     """Coverage on the synthetic model, whose sets are nested (draw g is g times the nominal
     set): a true set (gain g drawn independently) lies inside the region of level p -- every
     point of it held by at least a fraction p of the N draws' sets -- exactly when at least pN
-    draws have a gain >= g, which happens with probability 1 - p.
+    draws have a gain >= g, which happens with probability 1 - p. Checked on the map at points
+    of the true sets' boundaries and on the level regions themselves.
 
     Binomial bound: over M true sets the fraction has variance p(1-p)/M, and the N draws'
     empirical quantile adds p(1-p)/N; we allow 3 sd of the sum plus 1/N (the discrete levels).
@@ -242,9 +251,14 @@ def test_true_sets_lie_inside_the_contours_as_often_as_the_levels_say():
     g = _true_sets(n_true, np.random.default_rng(12345))
     pts = g[:, None, None] * ring[None]                          # (M, 16, 2)
     p_at = probability_at(hulls, pts[..., 0], pts[..., 1]).min(axis=1)
+    true_sets = shapely.polygons(g[:, None, None] * np.asarray(hull.exterior.coords)[None])
     for p in LEVELS:
-        inside = np.mean(p_at >= p)
         tol = 3 * math.sqrt(p * (1 - p) * (1 / n_true + 1 / n_draws)) + 1 / n_draws
+        inside = np.mean(p_at >= p)                    # the map evaluated at the true sets
+        assert abs(inside - (1 - p)) <= tol, (p, inside, tol)
+        region, _ = hulls.level_region(p)              # the region of level p itself
+        shapely.prepare(region)
+        inside = np.mean(shapely.covers(region, true_sets))
         assert abs(inside - (1 - p)) <= tol, (p, inside, tol)
 
 

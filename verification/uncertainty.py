@@ -19,6 +19,7 @@ from reach.probabilistic import (
     brs_probability,
     frs_grid,
     frs_hulls,
+    region_summary,
     return_time_draws,
     sample_uncertain,
     sfe_probability,
@@ -52,6 +53,8 @@ class UncertainRun:
         ``P_FRS`` on the grid.
     member : array (n_draws, n1, n2) of bool
         Which draw's hull holds which node.
+    regions : dict
+        Level -> (region, columns with a superset) of :meth:`Hulls.level_region`.
     nominal : shapely Polygon
         The nominal model's hull (same inputs).
     wall_s : float
@@ -66,6 +69,7 @@ class UncertainRun:
     hulls: object
     frs: ProbabilityMap
     member: np.ndarray
+    regions: dict
     nominal: object
     wall_s: float
     times: np.ndarray | None = None
@@ -111,8 +115,10 @@ def run_uncertain(model: PitchModel, n_draws: int, T: float, n_traj: int, *, nod
     hulls = frs_hulls(u)
     member = hulls.contains_grid(x1, x2)
     frs = ProbabilityMap(x1, x2, member.mean(axis=0), draws.n, f"FRS({u.params['T_s']:g} s)")
+    regions = {p: hulls.level_region(p) for p in LEVELS}
     wall = time.perf_counter() - t0
-    return UncertainRun(model, u, hulls, frs, member, boundary(u.nominal.points, "hull"), wall)
+    return UncertainRun(model, u, hulls, frs, member, regions,
+                        boundary(u.nominal.points, "hull"), wall)
 
 
 def _grid(m: ProbabilityMap) -> dict:
@@ -131,10 +137,16 @@ def frs_summary(run: UncertainRun) -> dict:
     return {"model": run.model.name, "actuator": run.model.actuator, "T_s": u.params["T_s"],
             "n_traj": int(u.theta.shape[1]), "draws": u.draws.summary(), "grid": _grid(run.frs),
             "nominal": metrics(run.nominal, u.nominal.points).to_dict(),
-            "levels": [run.frs.region_summary(p, run.nominal) for p in LEVELS],
+            "levels": [_level(run, p) for p in LEVELS],
             "draw_area_rad2_s": {"mean": float(areas.mean()), "std": float(areas.std()),
                                  "min": float(areas.min()), "max": float(areas.max())},
             "wall_s": run.wall_s, "params": u.params}
+
+
+def _level(run: UncertainRun, level: float) -> dict:
+    """Summary of the FRS region of a level (exact along q, from the hulls)."""
+    region, n_superset = run.regions[level]
+    return region_summary(region, level, run.nominal) | {"n_superset_columns": n_superset}
 
 
 def brs_summary(run: UncertainRun) -> dict:
@@ -182,12 +194,15 @@ def _nominal_sfe(run: UncertainRun) -> ProbabilityMap:
     return ProbabilityMap(x1, x2, (inside & back).astype(float), 1, "nominal SFE")
 
 
-def contour_rows(m: ProbabilityMap) -> list[dict]:
-    """Contour vertices of every level in degrees: rows of level, part, ring (0 = exterior),
-    theta_deg, q_deg_s."""
+def _regions(run: UncertainRun) -> dict:
+    return {p: reg for p, (reg, _) in run.regions.items()}
+
+
+def contour_rows(regions: dict) -> list[dict]:
+    """Boundary vertices of each level's region (level -> shapely region) in degrees: rows of
+    level, part, ring (0 = exterior), theta_deg, q_deg_s."""
     rows = []
-    for p in LEVELS:
-        region = m.region(p)
+    for p, region in regions.items():
         for part, poly in enumerate(getattr(region, "geoms", [region])):
             if poly.is_empty:
                 continue
@@ -198,18 +213,26 @@ def contour_rows(m: ProbabilityMap) -> list[dict]:
     return rows
 
 
-def probability_figure(panels: list[tuple[str, ProbabilityMap, object]], title: str = ""):
+def probability_figure(panels: list[tuple], title: str = ""):
     """Probability maps (pcolormesh) with the level contours and, per panel, an optional
-    nominal region (dashed); ``panels`` = (label, map, region or None)."""
+    nominal region (dashed); ``panels`` = (label, map, nominal region or None[, level ->
+    region]): given the regions, their outlines are drawn instead of the map's contours."""
     import matplotlib.pyplot as plt
 
     from verification.plots import region_outline
 
     fig, axes = plt.subplots(1, len(panels), figsize=(5.4 * len(panels), 4.4), squeeze=False)
-    for ax, (label, m, region) in zip(axes[0], panels):
+    colors = dict(zip(LEVELS, ["C1", "C3", "k"]))
+    for ax, (label, m, region, *levels) in zip(axes[0], panels):
         X1, X2 = np.meshgrid(np.degrees(m.x1), np.degrees(m.x2), indexing="ij")
         pc = ax.pcolormesh(X1, X2, m.p, shading="auto", cmap="Blues", vmin=0, vmax=1)
-        if 0 < m.p.max() and m.p.min() < 1:
+        for p, reg in (levels[0].items() if levels else []):
+            for i, ring in enumerate(region_outline(reg)):
+                ax.plot(np.degrees(ring[:, 0]), np.degrees(ring[:, 1]), "-", lw=0.9,
+                        color=colors[p], label=None if i else f"{100 * p:g} %")
+        if levels:
+            ax.legend(fontsize=7, loc="upper left")
+        elif 0 < m.p.max() and m.p.min() < 1:
             cs = ax.contour(X1, X2, m.p, levels=list(LEVELS), colors=["C1", "C3", "k"],
                             linewidths=0.9)
             ax.clabel(cs, fmt=lambda v: f"{100 * v:g} %", fontsize=7)
@@ -279,7 +302,7 @@ def part_uncertain(cfg) -> object:
                          for r in rows) + " rad^2/s.")
     rep.table(rows, [(k, k) for k in rows[0]], ".4g")
     rep.add_figure("uncertain_frs.png", probability_figure(
-        [(f"{show}: P_FRS({cfg.T:g} s)", run.frs, run.nominal)]),
+        [(f"{show}: P_FRS({cfg.T:g} s)", run.frs, run.nominal, _regions(run))]),
         f"Probabilistic FRS of {show}: fraction of draws, contours 5/50/95 %, nominal dashed")
     rep.text(back["text"])
     rep.add_figure("uncertain_sfe.png", probability_figure(
@@ -381,10 +404,12 @@ def run_frs_command(args, models: list[PitchModel]) -> None:
                              p_frs=r.frs.p, coeffs=r.u.draws.coeffs,
                              tau_s=np.zeros((0, 4)) if r.u.draws.tau is None else r.u.draws.tau,
                              params=io.dumps(s["params"]))
-                io.write_csv(d / f"{stem}_contours.csv", contour_rows(r.frs), CONTOUR_COLUMNS)
+                io.write_csv(d / f"{stem}_contours.csv", contour_rows(_regions(r)),
+                             CONTOUR_COLUMNS)
                 io.write_json(d / f"{stem}.json", s)
             io.write_figure(d / "frs_uncertain.png", probability_figure(
-                [(f"{r.model.name} ({r.model.actuator})", r.frs, r.nominal) for r in runs],
+                [(f"{r.model.name} ({r.model.actuator})", r.frs, r.nominal, _regions(r))
+                 for r in runs],
                 f"P_FRS, T = {args.T:g} s, {args.sampler} sampler, n = {args.n_traj}"))
     emit(args, summaries[0] if len(summaries) == 1 else {"sets": summaries},
          "\n".join(_frs_line(s) for s in summaries))
@@ -443,11 +468,12 @@ def run_brs_command(args, model: PitchModel) -> None:
                          levels=np.asarray(LEVELS), coeffs=run.u.draws.coeffs,
                          params=io.dumps(s["params"]))
             for name, m in (("brs", run.brs), ("sfe", run.sfe)):
-                io.write_csv(d / f"{stem}_{name}_contours.csv", contour_rows(m),
-                             CONTOUR_COLUMNS)
+                io.write_csv(d / f"{stem}_{name}_contours.csv",
+                             contour_rows({p: m.region(p) for p in LEVELS}), CONTOUR_COLUMNS)
             io.write_json(d / f"{stem}.json", s)
             io.write_figure(d / f"{stem}.png", probability_figure(
-                [("P_FRS", run.frs, run.nominal), (f"P(t <= {args.T_back:g} s)", run.brs, None),
+                [("P_FRS", run.frs, run.nominal, _regions(run)),
+                 (f"P(t <= {args.T_back:g} s)", run.brs, None),
                  ("P_SFE", run.sfe, run.nominal)],
                 f"{model.name} ({model.actuator}): FRS({args.T:g} s), exact-law return times "
                 "(slice a = 0)"))
