@@ -382,3 +382,23 @@ def test_bad_uncertain_input_is_status_2_one_line(tmp_path, capsys, argv, needle
     f.write_text(COV_FILE)
     code, out, err = run([f if a == "MODEL" else a for a in argv], capsys)
     assert code == 2 and needle in one_line(err) and out == ""
+
+
+def test_study_part_reports_what_it_computed(monkeypatch):
+    import verification.uncertainty as vu
+    from verification.study import StudyConfig
+
+    for name, value in (("STUDY_DRAWS", 40), ("STUDY_NODES", 41), ("STUDY_RETURN_DRAWS", 8),
+                        ("STUDY_RETURN_NODES", 15)):                 # smaller, same code
+        monkeypatch.setattr(vu, name, value)
+    part = vu.part_uncertain(StudyConfig(models=("neutral", "aft"), n_traj=150, seed=3))
+    json.dumps(part.to_json())                                  # cacheable
+    rows = part.summary["uncertain"]["frs"]
+    assert [r["model"] for r in rows] == ["neutral", "aft"]
+    text = " ".join(b[1] for b in part.report.blocks if b[0] == "p")
+    worst = max(r["hausdorff_50pct"] for r in rows)
+    assert f"{worst:.3g} (rad, rad/s)" in text and "40 draws" in text
+    for r in rows:
+        assert f"{r['model']} {r['area_95pct_rad2_s']:.3g}-{r['area_5pct_rad2_s']:.3g}" in text
+    ret = part.summary["uncertain"]["returns"]
+    assert f"{ret['sfe'][1]['area_rad2_s']:.3g} rad^2/s at 50 %" in text
