@@ -6,9 +6,11 @@ configuration the serial run and the run on the workers alternate (so a change o
 load hits both), and their rows must be identical. Target on a 2-core machine: speedup >= 1.7
 with 2 workers, cluster start included.
 
-Per-task overhead is reported two ways: the round trip of no-op tasks sent one per chunk
-(scheduler and client time per task), and the extra worker time per tuning task,
-``(workers x parallel wall - serial wall) / tasks``.
+Per-task overhead is reported three ways: the round trip of no-op tasks sent one per chunk
+(scheduler and client time per task); the extra wall time per tuning task,
+``(workers x parallel wall - serial wall) / tasks``; and the extra CPU time per tuning task
+(workers' and client's CPU seconds against the serial run's), which a busy machine does not
+distort the way it distorts wall times.
 
 Run: ``python -m bench.executor`` (options: ``--models aft``, ``--workers 2``). The machine's
 load average is printed before and after: on a busy machine the speedup is not meaningful.
@@ -27,6 +29,11 @@ from sysid.models import CONFIG_NAMES, load_model
 
 def load() -> str:
     return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def worker_cpu(ex: Executor) -> float:
+    """CPU seconds used so far by all worker processes."""
+    return sum(ex._connect().run(time.process_time).values())
 
 
 def noop_overhead(ex: Executor, n: int = 2000) -> float:
@@ -52,20 +59,25 @@ def main(argv: list[str] | None = None) -> None:
     try:
         per_noop = noop_overhead(ex)
         print(f"no-op round trip: {per_noop * 1e3:.2f} ms per task (one task per chunk)")
+        # the workers import the tuning code once (not counted)
+        tune(load_model("neutral"), pc_grid=[0.5], nswitch_grid=[100.0], executor=ex)
         serial_total, par_total = 0.0, 0.0
         for name in args.models:
             m = load_model(name)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             ref = tune(m)
-            ts = time.perf_counter() - t0
-            t0 = time.perf_counter()
+            ts, cs = time.perf_counter() - t0, time.process_time() - c0
+            t0, c0, w0 = time.perf_counter(), time.process_time(), worker_cpu(ex)
             par = tune(m, executor=ex)
-            tp = time.perf_counter() - t0
+            tp, cp = time.perf_counter() - t0, time.process_time() - c0 + worker_cpu(ex) - w0
             serial_total, par_total = serial_total + ts, par_total + tp
             extra = (args.workers * tp - ts) / n_tasks
+            extra_cpu = (cp - cs) / n_tasks
             print(f"{name:>13}: serial {ts:6.2f} s, {args.workers} workers {tp:6.2f} s, speedup "
-                  f"{ts / tp:4.2f}, extra worker time {extra * 1e3:6.2f} ms/task "
-                  f"({100 * extra / (ts / n_tasks):4.1f} % of a task), identical rows: "
+                  f"{ts / tp:4.2f}; extra wall {extra * 1e3:6.2f} ms/task "
+                  f"({100 * extra / (ts / n_tasks):4.1f} % of a task), extra CPU "
+                  f"{extra_cpu * 1e3:6.2f} ms/task ({100 * extra_cpu / (cs / n_tasks):4.1f} % of "
+                  f"its {cs / n_tasks * 1e3:.0f} ms); identical rows: "
                   f"{par['rows'] == ref['rows']}")
     finally:
         ex.close()

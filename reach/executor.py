@@ -68,8 +68,11 @@ IN_FLIGHT_PER_THREAD = 2
 #: Dask settings of the local workers: Dask starts them with ``MALLOC_TRIM_THRESHOLD_`` set,
 #: which switches off glibc's adaptive mmap threshold, so every large temporary array of a
 #: task is a fresh mmap and its pages fault in again (the tuning tasks ran 2.5x slower);
-#: unset it (docs/executor.md gives the same setting for the workers of a remote cluster)
-WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+#: unset it (docs/executor.md gives the same setting for the workers of a remote cluster).
+#: Their statistical profiler (stack samples every 10 ms, for a dashboard we do not start)
+#: is off too: it took CPU time from the tasks.
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
 
 
 # --------------------------------------------------------------------------------------------
