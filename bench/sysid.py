@@ -11,6 +11,7 @@ Run: ``python -m bench.sysid``
 
 from __future__ import annotations
 
+import resource
 import subprocess
 import sys
 import tempfile
@@ -31,12 +32,17 @@ def main() -> None:
           "(target <= 15 s)")
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
+        c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
         subprocess.run([sys.executable, "-c", "import sys; from verification.cli import main; "
                         "sys.exit(main())", "sysid", "fit", str(REAL_LOG),
                         "--model-out", f"{d}/m.toml", "--report", f"{d}/rep"], check=True,
                        stdout=subprocess.DEVNULL)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+        # CPU time beside the wall time: the machine is shared, and the wall time grows with
+        # the load of other jobs
         print(f"sfe sysid fit {REAL_LOG.name} --model-out --report: "
-              f"{time.perf_counter() - t0:.1f} s wall (target <= 30 s)")
+              f"{time.perf_counter() - t0:.1f} s wall, {cpu:.1f} s CPU (target <= 30 s)")
 
 
 if __name__ == "__main__":
