@@ -63,8 +63,9 @@ def _add_log_args(p, processing: bool = True) -> None:
     p.add_argument("--format", choices=("csv", "blackbox"), default=None,
                    help="log format (default: from the extension)")
     p.add_argument("--input", choices=("rpm", "motor"), default=None,
-                   help="rotor speeds from eRPM telemetry (rpm) or motor commands as a proxy "
-                   "(motor); default: rpm when the log has eRPM, else motor")
+                   help="rotor speeds from logged telemetry (rpm: eRPM fields, or debug fields "
+                   "in an RPM debug mode) or motor commands as a proxy (motor); default: rpm "
+                   "when the log has rotor speeds, else motor")
     p.add_argument("--log-index", type=int_at_least(1), default=1,
                    help="1-based log index within a multi-log blackbox file (default 1)")
     p.add_argument("--rate", type=positive_float, default=500.0,
