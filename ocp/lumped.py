@@ -36,31 +36,38 @@ __all__ = ["ExactRecovery", "MinTimeSolution", "arc_flow", "flow", "follow_arcs"
 ARC_TOL = 1e-9
 
 
-def flow(theta: np.ndarray, q: np.ndarray, a: np.ndarray, u: np.ndarray, t: np.ndarray,
-         tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def flow(theta, q, a, u, t, tau: float, exp=None):
     """Exact state after holding the command ``u`` for ``t`` seconds (science §3.2 phase 1).
 
     All arguments broadcast; angles in rad, rates in rad/s, ``a`` and ``u`` in rad/s^2,
-    ``t`` and ``tau`` in s.
+    ``t`` and ``tau`` in s. ``exp`` (default numpy's) may be ``casadi.exp`` to build the same
+    flow as a symbolic expression (the OCP's exact interval integrator).
     """
-    e = np.exp(-np.asarray(t, float) / tau)
-    d = np.asarray(a, float) - u
+    if exp is None:
+        t, a = np.asarray(t, float), np.asarray(a, float)
+        exp = np.exp
+    e = exp(-t / tau)
+    d = a - u
     a1 = u + d * e
     q1 = q + u * t + d * tau * (1 - e)
     th1 = theta + q * t + 0.5 * u * t**2 + d * tau * (t - tau * (1 - e))
     return th1, q1, a1
 
 
-def model_flow(model: LumpedModel | DoubleIntegrator | PitchModel, theta, q, a, u, t):
+def model_flow(model: LumpedModel | DoubleIntegrator | PitchModel, theta, q, a, u, t,
+               exp=None):
     """Exact flow of either model under a held command ``u`` [rad/s^2] for ``t`` [s].
 
     Returns ``(theta [rad], q [rad/s], a [rad/s^2])``. The lumped model uses :func:`flow`; the
     double integrator (no lag) has ``a = u``. A :class:`~sysid.models.PitchModel` is taken as
-    its lumped model (:func:`sysid.models.as_lumped`).
+    its lumped model (:func:`sysid.models.as_lumped`). ``exp = casadi.exp`` builds the flow as
+    a symbolic expression of symbolic arguments (see :func:`flow`).
     """
     model = as_lumped(model)
     if isinstance(model, LumpedModel):
-        return flow(theta, q, a, u, t, model.tau)
+        return flow(theta, q, a, u, t, model.tau, exp)
+    if exp is not None:                  # symbolic: no numpy arrays
+        return theta + q * t + 0.5 * u * t**2, q + u * t, u
     t = np.asarray(t, float)
     q1 = q + u * t
     return theta + q * t + 0.5 * u * t**2, q1, np.broadcast_to(u, np.shape(q1)).astype(float)
@@ -428,6 +435,9 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
             better = tk < t[idx]
             sel = idx[better]
             t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k0[sel] + k
+    # a state already at hover has no arcs (the bracketing needs a positive time)
+    home = (base == 0) & (q == 0) & ((a == 0) if lag else True)
+    t[home], au[home], at[home], kk[home] = 0.0, 0.0, 0.0, k0[home]
     x0 = np.column_stack([theta, q, a if lag else np.zeros_like(a)])
     return MinTimeSolution(t.reshape(shape), au.reshape(shape + (3,)),
                            at.reshape(shape + (3,)), kk.reshape(shape), model, x0)
