@@ -7,7 +7,9 @@ closes each log. Fields are signed variable-byte (zig-zag) integers with no pred
 ``rcCommand[3]``, which is written as Betaflight writes it in I frames: unsigned, relative to
 ``minthrottle``. A throttle below ``minthrottle`` is therefore stored as the 32-bit two's
 complement of a negative difference, which orangebox 0.4.0 decodes as ``2**32 + x`` -- the wrap
-:func:`sysid.logs.read_blackbox` corrects.
+:func:`sysid.logs.read_blackbox` corrects. Any field set and header can be written, e.g. the
+``debug[0..3]`` fields of a Betaflight 4.x log with its ``debug_mode``, ``motor_poles`` and
+``Firmware revision`` headers (how the reader's RPM-debug tests build their logs).
 """
 
 from __future__ import annotations
