@@ -139,6 +139,27 @@ def test_drawn_lags_are_flown_per_draw(scheme):
         np.testing.assert_array_equal(u.q[i], s.q)
 
 
+@pytest.mark.parametrize("actuator", ["default", "none"])
+@pytest.mark.parametrize("scheme", ["euler", "exact"])
+def test_per_trajectory_parameters_equal_to_the_models_change_nothing(actuator, scheme):
+    from reach.frs import make_signs
+    from reach.simulate import simulate
+
+    m = load_model("neutral", actuator)
+    signs = make_signs("switch", 50, 60, np.random.default_rng(0))
+    plain = simulate(m, signs, 0.001, scheme=scheme, history=True)
+    per = simulate(m, signs, 0.001, scheme=scheme, history=True,
+                   coeffs=np.tile([m.M0, m.M1, m.M2], (50, 1)),
+                   tau=None if m.tau_s is None else np.tile(m.tau_s, (50, 1)))
+    for a, b in zip((plain.theta, plain.q, plain.w, plain.moment),
+                    (per.theta, per.q, per.w, per.moment)):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(InputError, match="coeffs has shape"):
+        simulate(m, signs, 0.001, coeffs=np.ones((50, 2)))
+    with pytest.raises(InputError, match="rows for 50 trajectories"):
+        simulate(m, signs, 0.001, coeffs=np.ones((49, 3)))
+
+
 def test_hulls_and_containment_agree_with_shapely():
     d = draw_parameters(NEUTRAL, 30, seed=4, covariance=np.array(NEUTRAL.covariance) * 400,
                         tau_rel_sd=0.2)
