@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
 __all__ = ["use_agg", "region_outline", "frs_figure", "tuning_figure", "return_time_figure",
            "switching_curves_figure", "surface_slices_figure", "sweep_figure",
-           "return_time_map_figure", "envelope_figure"]
+           "return_time_map_figure", "envelope_figure", "interpolation_figure"]
 
 
 def use_agg() -> None:
@@ -262,4 +262,22 @@ def envelope_figure(panels: list[tuple[str, object]], deg: bool = True):
         Patch(fill=False, edgecolor="C1", linestyle="--", label="BRS(T_B) (a = 0)"),
         Patch(color="C2", alpha=0.4, label="SFE")], fontsize=8, loc="lower right")
     fig.tight_layout()
+    return fig
+
+
+def interpolation_figure(rows: list[dict]):
+    """Area error [%] of interpolated against direct sets, per check, against T_F [s]."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    for i, check in enumerate(dict.fromkeys(r["check"] for r in rows)):
+        pts = [(r["T_F_s"], r["area_error_pct"]) for r in rows if r["check"] == check]
+        t, e = np.array(pts).T
+        ax.semilogy(t, np.maximum(e, 1e-4), "o", ms=3, color=f"C{i}", label=check, alpha=0.7)
+    for level in (1.0, 5.0):
+        ax.axhline(level, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("T_F [s]")
+    ax.set_ylabel("area error [%]")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
     return fig
