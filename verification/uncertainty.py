@@ -29,14 +29,17 @@ from reach.uncertain import draw_parameters
 from sysid.models import PitchModel
 
 __all__ = ["UncertainRun", "brs_summary", "contour_rows", "frs_summary",
-           "probability_figure", "run_uncertain", "part_uncertain", "STUDY_DRAWS",
-           "STUDY_RETURN_DRAWS", "STUDY_T_BACK", "STUDY_NODES", "STUDY_RETURN_NODES"]
+           "probability_figure", "run_uncertain", "part_uncertain", "run_frs_command",
+           "run_brs_command", "FULL_SCALE", "STUDY_DRAWS", "STUDY_RETURN_DRAWS", "STUDY_T_BACK",
+           "STUDY_NODES", "STUDY_RETURN_NODES", "CONTOUR_COLUMNS"]
 
-#: study sizes: draws and grid nodes per axis of the FRS maps, of the return-time maps, and
-#: the back horizon T_B [s] of the BRS and SFE maps
+#: study sizes (quick study; the full study takes FULL_SCALE times the draws): draws and grid
+#: nodes per axis of the FRS maps, of the return-time maps, and the back horizon T_B [s] of
+#: the BRS and SFE maps
 STUDY_DRAWS, STUDY_NODES = 200, 101
 STUDY_RETURN_DRAWS, STUDY_RETURN_NODES = 60, 41
 STUDY_T_BACK = 0.2
+FULL_SCALE = 5
 
 
 @dataclass
@@ -253,8 +256,8 @@ def part_uncertain(cfg) -> object:
     with the lagged parts' actuator set, and for one model (neutral if studied) the
     exact-law return-time quantiles, ``P_BRS`` and ``P_SFE`` at :data:`STUDY_T_BACK`.
 
-    Depends on the StudyConfig fields ``models``, ``actuators``, ``T``, ``n_traj``, ``dt``
-    and ``seed``.
+    Depends on the StudyConfig fields ``models``, ``actuators``, ``T``, ``n_traj``, ``dt``,
+    ``seed`` and ``mode`` (the full study takes :data:`FULL_SCALE` times the draws).
     """
     from sysid.models import load_model
     from verification.report import Report
@@ -262,16 +265,18 @@ def part_uncertain(cfg) -> object:
     from verification.study_parts import lag_set
 
     act = lag_set(cfg)
+    scale = FULL_SCALE if cfg.mode == "full" else 1
+    n_draws = scale * STUDY_DRAWS
     rows, runs = [], {}
     for spec in cfg.models:
         model = load_model(spec, act)
         if model.covariance is None:
             continue
-        run = run_uncertain(model, STUDY_DRAWS, cfg.T, cfg.n_traj, nodes=STUDY_NODES,
+        run = run_uncertain(model, n_draws, cfg.T, cfg.n_traj, nodes=STUDY_NODES,
                             seed=cfg.seed, dt=cfg.dt)
         runs[model.name] = run
         s = frs_summary(run)
-        row = {"model": model.name, "actuator": act, "n_draws": STUDY_DRAWS,
+        row = {"model": model.name, "actuator": act, "n_draws": n_draws,
                "n_rejected": s["draws"]["n_rejected"],
                "nominal_area_rad2_s": s["nominal"]["area_rad2_s"]}
         for lv in s["levels"]:
@@ -286,16 +291,17 @@ def part_uncertain(cfg) -> object:
         return PartResult({"uncertain": {"frs": [], "skipped": skipped}}, {}, rep)
     show = "neutral" if "neutral" in runs else next(iter(runs))
     run = runs[show]
-    back = _study_returns(run, cfg)
-    rep.text(f"Parameter uncertainty ({act} actuator set): {STUDY_DRAWS} draws of (M0, M1, M2) "
-             f"from each model's covariance (science §1.4), the FRS at T = {cfg.T:g} s of each "
-             f"draw with the same {cfg.n_traj} inputs, and the fraction of draws whose hull "
-             f"holds each node of a {STUDY_NODES} x {STUDY_NODES} grid. Rerun with "
-             f"`sfe frs --model M --uncertain {STUDY_DRAWS} --out DIR`.")
+    back = _study_returns(run, cfg, scale * STUDY_RETURN_DRAWS)
+    rep.text(f"Parameter uncertainty ({act} actuator set): {n_draws} draws of (M0, M1, M2) "
+             f"from each model's covariance (for the built-in models the thesis', science "
+             f"§1.4), the FRS at T = {cfg.T:g} s of each draw with the same {cfg.n_traj} "
+             f"inputs, its convex hull, and the regions of the states held by at least 5, 50 "
+             f"and 95 % of the draws' sets. Rerun with "
+             f"`sfe frs --model M --uncertain {n_draws} --out DIR`.")
     if skipped:
         rep.text(f"Without a covariance, skipped: {', '.join(skipped)}.")
     widest = max(rows, key=lambda r: r["hausdorff_50pct"] or 0.0)
-    rep.text(f"The 50 % contour lies within a Hausdorff distance of "
+    rep.text(f"The 50 % region lies within a Hausdorff distance of "
              f"{widest['hausdorff_50pct']:.3g} (rad, rad/s) of the nominal set for every model "
              f"(largest: {widest['model']}); the 5 % to 95 % areas span "
              + ", ".join(f"{r['model']} {r['area_95pct_rad2_s']:.3g}-{r['area_5pct_rad2_s']:.3g}"
@@ -314,16 +320,16 @@ def part_uncertain(cfg) -> object:
                       {"uncertain_frs": rows}, rep)
 
 
-def _study_returns(run: UncertainRun, cfg) -> dict:
+def _study_returns(run: UncertainRun, cfg, n_draws: int) -> dict:
     """Return times, P_BRS and P_SFE of a smaller run of the shown model (study sizes)."""
-    small = run_uncertain(run.model, STUDY_RETURN_DRAWS, cfg.T, cfg.n_traj,
+    small = run_uncertain(run.model, n_draws, cfg.T, cfg.n_traj,
                           nodes=STUDY_RETURN_NODES, seed=cfg.seed, dt=cfg.dt)
     small.add_return_times(STUDY_T_BACK)
     s = brs_summary(small)
     q50 = s["return_time_quantiles_s"]["50"]
     med = {k: ("-" if q50[k] is None else f"{q50[k]:.3f}") for k in ("min", "max")}
     text = (f"Return times of {run.model.name}: the exact law's time to hover of each of "
-            f"{STUDY_RETURN_DRAWS} draws on a {STUDY_RETURN_NODES} x {STUDY_RETURN_NODES} grid "
+            f"{n_draws} draws on a {STUDY_RETURN_NODES} x {STUDY_RETURN_NODES} grid "
             f"over the FRS (slice a = 0). Over the {s['n_frs_nodes']} nodes some draw's FRS "
             f"holds, the median return time runs from {med['min']} to {med['max']} s "
             f"({q50['n_not_returned']} nodes not returned) and the 5-95 % spread is at most "
@@ -376,7 +382,7 @@ def _frs_line(s: dict) -> str:
     return (f"{s['model']:>13} ({s['actuator']}): {d['n_draws']} draws ({d['n_rejected']} "
             f"rejected); area nominal {s['nominal']['area_rad2_s']:.3f}, 5 % "
             f"{lv[5]['area_rad2_s']:.3f}, 50 % {lv[50]['area_rad2_s']:.3f}, 95 % "
-            f"{lv[95]['area_rad2_s']:.3f} rad^2/s; 50 % contour within "
+            f"{lv[95]['area_rad2_s']:.3f} rad^2/s; 50 % region within "
             f"{'-' if h is None else f'{h:.3g}'} of nominal; {s['wall_s']:.2f} s")
 
 
