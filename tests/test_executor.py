@@ -76,6 +76,14 @@ def test_verify_frs_mc_is_the_same_on_a_cluster(capsys, scheduler):
     assert without_timings(run_json(capsys, argv + ["--scheduler", scheduler])) == serial
 
 
+@pytest.mark.parametrize("argv", [["verify", "brs-grid", "--quick"],
+                                  ["verify", "levelset", "--quick", "--grids", "41", "61"]],
+                         ids=["brs-grid", "levelset"])
+def test_verify_grids_are_the_same_on_a_cluster(capsys, scheduler, argv):
+    serial = without_timings(run_json(capsys, argv))
+    assert without_timings(run_json(capsys, argv + ["--scheduler", scheduler])) == serial
+
+
 def test_many_small_tasks_come_back_complete_and_in_order(scheduler):
     # 600 tasks of microseconds are sent in chunks; the order must survive the reassembly
     tasks = [{"seed": i} for i in range(600)]
