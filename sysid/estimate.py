@@ -142,6 +142,24 @@ def newey_west_bandwidth(g: np.ndarray, groups: np.ndarray | None = None,
     return int(min(max(lags, 1), n_obs // 4))
 
 
+def effective_size(e: np.ndarray, groups: np.ndarray | None = None) -> float:
+    """Effective number of independent samples of correlated residuals ``e`` (N,):
+    ``N / (1 + 2 sum_l w_l rho_l)``, Bartlett weights over the automatic window of
+    :func:`newey_west_bandwidth`, products only within ``groups`` (segments).
+
+    >>> rng = np.random.default_rng(0)
+    >>> round(effective_size(rng.normal(size=4000)) / 4000, 1)
+    1.0
+    """
+    e = np.asarray(e, float) - np.mean(e)
+    lags = newey_west_bandwidth(e[:, None], groups, skip=0)
+    var = float(e @ e)
+    rho = np.array([float(_lag_products(e[:, None], j, groups)[0, 0]) / var
+                    for j in range(1, min(lags, e.size - 1) + 1)])
+    w = 1.0 - np.arange(1, rho.size + 1) / (lags + 1.0)
+    return e.size / max(1.0, 1.0 + 2.0 * float(np.sum(w * rho)))
+
+
 def hac_covariance(A: np.ndarray, e: np.ndarray, lags: int,
                    groups: np.ndarray | None = None) -> np.ndarray:
     """Newey-West covariance ``(A^T A)^-1 S (A^T A)^-1`` with Bartlett weights.

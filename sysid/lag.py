@@ -11,8 +11,9 @@ Interval: the profile likelihood of ``tau`` with Gaussian errors,
 ``LR(tau) = N_eff log(RSS(tau) / RSS_min)``, against the chi^2(1) quantile. The residuals of
 filtered, differentiated data are correlated, so ``N`` is replaced by an effective sample size
 ``N_eff = N / (1 + 2 sum_l (1 - l/(L+1)) rho_l)`` with the residual autocorrelation ``rho_l``
-and the Bartlett window of the Newey-West covariance (``L`` lags, :func:`sysid.estimate.
-newey_west_lags`). The coefficients' covariance is conditional on ``tau``.
+within the training segments and the Bartlett window of the Newey-West covariance (``L``
+lags by the automatic bandwidth, :func:`sysid.estimate.effective_size`). The coefficients'
+covariance is conditional on ``tau``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from scipy.optimize import brentq, minimize_scalar
 from scipy.stats import chi2
 
 from sysid.errors import InputError
-from sysid.estimate import autocorrelation, newey_west_lags, regressors
+from sysid.estimate import effective_size, regressors, segment_groups
 from sysid.preprocess import Prepared, concat
 
 __all__ = ["LagFit", "fit_lag"]
@@ -107,10 +108,7 @@ def fit_lag(prep: Prepared, structure: str = "linear", tau_max_s: float = 0.2,
         tau_hat, rss_min = float(grid[i]), float(rss[i])
     _, e = _rss(prep, tau_hat, structure, z)
     n = int(z.size)
-    lags = newey_west_lags(n)
-    rho = autocorrelation(e, lags)["acf"][1:]
-    w = 1.0 - np.arange(1, lags + 1) / (lags + 1.0)
-    n_eff = n / max(1.0, 1.0 + 2.0 * float(np.sum(w * rho)))
+    n_eff = effective_size(e, segment_groups(prep.train))
     crit = float(chi2.ppf(level, 1))
 
     def excess(tau: float) -> float:
