@@ -63,6 +63,7 @@ _EXPORTS = {
     "ResultStore": "reach.executor",
     "TaskError": "reach.executor",
     "TaskFailure": "reach.executor",
+    "TaskFault": "reach.executor",
     "task_seed": "reach.executor",
     # FRS sweeps and the thesis' tuning routine
     "pct_change": "reach.frs_sweep",

@@ -51,8 +51,8 @@ import numpy as np
 from sysid.errors import InputError, WorkbenchError
 from sysid.files import check_output_target, regular_input, write_atomic
 
-__all__ = ["SCHEDULER_ENV", "Executor", "ResultStore", "TaskError", "TaskFailure", "task_key",
-           "task_seed"]
+__all__ = ["SCHEDULER_ENV", "Executor", "ResultStore", "TaskError", "TaskFailure", "TaskFault",
+           "task_key", "task_seed"]
 
 #: environment variable naming a running Dask scheduler (``tcp://HOST:PORT``)
 SCHEDULER_ENV = "SFE_SCHEDULER"
@@ -190,13 +190,19 @@ class TaskError(RuntimeError):
                          f"{failures[0].describe()}{more}")
 
 
-class TaskInputError(TaskError, InputError):
-    """A :class:`TaskError` whose tasks all failed on bad input (a WorkbenchError)."""
+class TaskFault(TaskError, WorkbenchError):
+    """A :class:`TaskError` whose tasks all failed on bad input or a fault of the machine (out
+    of memory, a file, a worker lost again and again), not on a bug: `sfe` reports it as
+    status 2 and one line. A :class:`TaskError` of any other exception keeps its traceback."""
+
+
+def _is_fault(exc: BaseException) -> bool:
+    return (isinstance(exc, (WorkbenchError, MemoryError, OSError))
+            or type(exc).__name__ == "KilledWorker")
 
 
 def _task_error(failures: list[TaskFailure], n: int, kept: str | None) -> TaskError:
-    cls = (TaskInputError if all(isinstance(f.error, WorkbenchError) for f in failures)
-           else TaskError)
+    cls = TaskFault if all(_is_fault(f.error) for f in failures) else TaskError
     return cls(failures, n, kept)
 
 
@@ -476,8 +482,8 @@ class Executor:
         ------
         TaskError
             After every task has run, if any failed: the failures with their parameters
-            (:class:`TaskInputError`, a :class:`~sysid.errors.InputError`, when all failed
-            on bad input). The finished results are in ``store``.
+            (:class:`TaskFault`, a :class:`~sysid.errors.WorkbenchError`, when all failed
+            on bad input or a fault of the machine). The finished results are in ``store``.
         """
         from tqdm import tqdm
 

@@ -153,6 +153,28 @@ def test_a_rerun_after_a_partial_results_file_computes_only_the_missing(capsys, 
     assert len(calls) == 2 and len(json.loads(ck.read_text())["entries"]) == 4
 
 
+@pytest.mark.parametrize("error", [MemoryError, ZeroDivisionError])
+def test_a_failed_setting_of_sfe_frs_tune(capsys, monkeypatch, error):
+    # a fault of the machine is status 2 and one line naming the task; a bug keeps its traceback
+    @functools.wraps(frs_tuning._setting)
+    def failing(*a, **kw):
+        if kw["p_c"] == 0.5 and kw["n_switch"] == 50.0:
+            raise error("injected")
+        return failing.__wrapped__(*a, **kw)
+
+    monkeypatch.setattr(frs_tuning, "_setting", failing)
+    if error is MemoryError:
+        code = main(TUNE)
+        err = capsys.readouterr().err
+        assert code == 2 and len(err.strip().splitlines()) == 1
+        assert "1 of 4 tasks failed (3 finished)" in err
+        assert "p_c=0.5, n_switch=50.0: MemoryError: injected" in err
+    else:
+        with pytest.raises(TaskError, match="p_c=0.5, n_switch=50.0") as exc:
+            main(TUNE)
+        assert isinstance(exc.value.__cause__, ZeroDivisionError)
+
+
 def _interrupt_at_3(x: int) -> int:
     if x == 3:
         raise KeyboardInterrupt
