@@ -141,8 +141,16 @@ def task_key(fn: Callable, shared: Mapping[str, Any], task: Mapping[str, Any]) -
     >>> task_key(f, {"y": 1}, {"x": 2.0}) == task_key(f, {"y": 1}, {"x": 2.0})
     True
     """
-    return hashlib.sha256(_text({"fn": _fn_id(fn), "shared": shared, "task": task}).encode()
-                          ).hexdigest()
+    return _key(_key_head(fn, shared), task)
+
+
+def _key_head(fn: Callable, shared: Mapping[str, Any]) -> str:
+    """The part of every task's key that a map shares (computed once per map)."""
+    return f"{_fn_id(fn)}\n{_text(shared)}\n"
+
+
+def _key(head: str, task: Mapping[str, Any]) -> str:
+    return hashlib.sha256((head + _text(task)).encode()).hexdigest()
 
 
 # --------------------------------------------------------------------------------------------
@@ -494,9 +502,10 @@ class Executor:
         results: list = [None] * len(tasks)
         keys: list[str | None] = [None] * len(tasks)
         todo = []
+        head = _key_head(fn, shared) if store is not None else ""
         for i, task in enumerate(tasks):
             if store is not None:
-                keys[i] = task_key(fn, shared, task)
+                keys[i] = _key(head, task)
                 if keys[i] in store:
                     results[i] = store.get(keys[i])
                     continue
