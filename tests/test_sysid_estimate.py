@@ -168,3 +168,26 @@ def test_stepwise_stops_at_max_terms():
     y = X @ rng.uniform(1, 2, 30) + rng.normal(0, 0.01, 3000)
     res = stepwise(X, y, [f"x{i}" for i in range(30)], max_terms=15)
     assert len(res.terms) == 15 and "15 terms" in res.stop_reason
+
+
+def test_actuator_output_error_is_unbiased_and_unit_free():
+    # commands in another unit than the speeds (y = 2 u + 100 in steady state, as motor
+    # outputs against eRPM) and noisy speeds: the output-error fit recovers tau and the gain;
+    # the derivative regression (which assumes equal units) cannot
+    dt, n = 0.001, 30000
+    rng = np.random.default_rng(8)
+    taus = np.array([0.03, 0.05, 0.07, 0.09])
+    u = np.repeat(rng.uniform(200, 900, (n // 150, 4)), 150, axis=0)
+    z = np.empty_like(u)
+    z[0] = u[0]
+    a = np.exp(-dt / taus)
+    for k in range(n - 1):
+        z[k + 1] = a * z[k] + (1 - a) * u[k]
+    y = 2.0 * z + 100.0 + rng.normal(0, 20, u.shape)
+    log = FlightLog(t=np.arange(n) * dt, q=np.zeros(n), w=y, cmd=u, source="units")
+    fit = fit_actuators(log, rate_hz=1000.0)
+    # 3 standard deviations of the reported std, and the std itself is small
+    assert np.all(np.abs(fit.tau_s - taus) < 3 * fit.std_s) and np.all(fit.std_s < 0.01 * taus)
+    np.testing.assert_allclose(fit.gain, np.tile([2.0, 100.0], (4, 1)), rtol=0.01, atol=2.0)
+    deriv = fit_actuators(log, rate_hz=1000.0, method="derivative")
+    assert np.all(np.abs(deriv.tau_s / taus - 1) > 0.2)

@@ -160,10 +160,16 @@ def register(sub) -> None:
     pf.set_defaults(func=run_fit)
 
     pa = s.add_parser("actuator", help="rotor time constants tau y' + y = u per motor",
-                      description="Fit a first-order lag per motor from commands and speeds.")
+                      description="Fit a first-order lag per motor from commands and speeds: "
+                      "output error with an affine gain from command to speed units (default), "
+                      "or the thesis' regression of the filtered y' on u - y.")
     _add_log_args(pa, processing=False)
+    pa.add_argument("--method", choices=("output-error", "derivative"), default="output-error",
+                    help="output-error (default; unbiased by speed noise, any units) or "
+                    "derivative (the thesis; equal units)")
     pa.add_argument("--cutoff-rad-s", type=positive_float, default=10.0,
-                    help="low-pass cut-off [rad/s] (default 10, as the thesis)")
+                    help="derivative method: low-pass cut-off [rad/s] (default 10, as the "
+                    "thesis)")
     add_output_args(pa, out=False)
     pa.set_defaults(func=run_actuator)
 
@@ -313,10 +319,12 @@ def run_actuator(args) -> None:
     from sysid.estimate import fit_actuators
 
     log = _read(args)
-    act = fit_actuators(log, rate_hz=args.rate, cutoff_rad_s=args.cutoff_rad_s)
-    out = {"tau_s": act.tau_s.tolist(), "std_s": act.std_s.tolist(),
+    act = fit_actuators(log, rate_hz=args.rate, cutoff_rad_s=args.cutoff_rad_s,
+                        method=args.method)
+    out = {"tau_s": act.tau_s.tolist(), "std_s": act.std_s.tolist(), "method": act.method,
+           "gain": act.gain.tolist(),
            "r2": [d["r2"] for d in act.sim], "nrmse": [d["nrmse"] for d in act.sim],
-           "deriv_r2": [d["r2"] for d in act.deriv], "n_samples": act.sim[0]["n"],
+           "n_samples": act.sim[0]["n"],
            "metrics_on": "lag simulated from the commands vs measured speeds",
            "input": log.input}
     emit(args, out, "tau_s (motors 1-4) = " + ", ".join(f"{t:.4f}" for t in act.tau_s)
