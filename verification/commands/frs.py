@@ -73,7 +73,8 @@ def add_uncertain_args(p: argparse.ArgumentParser, nodes: int):
     g = p.add_argument_group("parameter uncertainty (docs/uncertainty.md)")
     g.add_argument("--uncertain", type=int_at_least(1), default=None, metavar="N",
                    help="draw N parameter sets (M0, M1, M2) from the model's covariance and "
-                   "map the fraction of draws per (theta, q) node, with 5/50/95 %% contours")
+                   "map the fraction of draws per (theta, q) node and the regions held by at "
+                   "least 5, 50 and 95 %% of them")
     g.add_argument("--tau-rel-sd", type=nonneg_float, default=0.0,
                    help="with --uncertain: relative sd of each rotor lag (0: lags not drawn)")
     g.add_argument("--grid", type=int_at_least(3), default=nodes,
