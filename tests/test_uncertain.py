@@ -423,3 +423,14 @@ def test_study_part_reports_what_it_computed(monkeypatch):
         assert f"{r['model']} {r['area_95pct_rad2_s']:.3g}-{r['area_5pct_rad2_s']:.3g}" in text
     ret = part.summary["uncertain"]["returns"]
     assert f"{ret['sfe'][1]['area_rad2_s']:.3g} rad^2/s at 50 %" in text
+
+
+def test_the_same_seed_gives_the_same_numbers(capsys):
+    argv = ["frs", "--model", "neutral", "--uncertain", 6, "--n-traj", 60, "--grid", 21,
+            "--json", "--seed", 4]
+    first, second = (json.loads(run(argv, capsys)[1]) for _ in range(2))
+    for res in (first, second):
+        res.pop("wall_s")
+    assert first == second
+    other = json.loads(run(argv[:-1] + [5], capsys)[1])
+    assert other["draws"]["coeff_mean"] != first["draws"]["coeff_mean"]
