@@ -3,8 +3,8 @@
 Target (issue: probabilistic envelopes): the draws, every draw's FRS end states, their hulls,
 the fraction map on the default 101 x 101 grid and the 5/50/95 % regions <= 10 s (median).
 Also timed: the same with drawn lags (every draw x trajectory simulated), and the exact-law
-return times of 100 draws on the `sfe brs --uncertain` default 61 x 61 grid. The machine's load (``uptime``) is printed
-before and after, since the timings depend on it.
+return times of 100 draws on the `sfe brs --uncertain` default 61 x 61 grid. The machine's
+load (``uptime``) is printed before and after, since the timings depend on it.
 
 Run: ``python -m bench.uncertain``
 """
