@@ -81,8 +81,9 @@ def test_identified_envelope_matches_the_flying_model(log_study):
     s = json.loads((out / "summary.json").read_text())
     ours = next(r for r in s["frs"] if r["actuator"] == "own")
     ref = estimate(sample(TRUE, 0.1, 300, dt=0.001, seed=0))[1]
-    # the lag fitted from commands and speeds is within a few % (its bias enters the area)
-    assert ours["area_rad2_s"] == pytest.approx(ref.area_rad2_s, rel=0.05)
+    # the lags fitted from commands and speeds are within 0.1 %, M1 and M2 within 2 %: the
+    # area follows within 3 %
+    assert ours["area_rad2_s"] == pytest.approx(ref.area_rad2_s, rel=0.03)
     nolag = next(r for r in s["frs"] if r["actuator"] == "none")
     ref0 = estimate(sample(replace(TRUE).with_actuator("none"), 0.1, 300, dt=0.001,
                            seed=0))[1]

@@ -79,13 +79,14 @@ def test_half_lags_underestimate_and_fit_removes_most(logs, capsys):
     assert main(["validate", str(logs["half"]), "--fit", "--n-traj", "300", "--json"]) == 0
     fitted = json.loads(capsys.readouterr().out)
     fs = fitted["predictions"]["initial"]
-    # the fitted lags come out ~3 % slow (actuator fit), enough to leave states just beyond
-    # the 10 deg/s tolerance: containment rises a lot but not to 100 %
-    assert fs["containment"] > nominal["containment"] + 0.4
+    # the fitted lags are within 0.1 % of the log's (output-error actuator fit), so from the
+    # measured initial state the fitted envelope contains the flight again (tolerances 0.5
+    # deg, 10 deg/s, above the noise)
+    assert fs["containment"] >= 0.99 > nominal["containment"] + 0.4
     before = np.mean([abs(r["err_q_pct"]) for r in rows])
     after = np.mean([abs(r["err_q_pct"]) for r in fs["errors"] if r["saturated"]])
     assert after < 0.2 * before
-    np.testing.assert_allclose(fitted["fit"]["tau_s"], [0.5 * t for t in TRUE.tau_s], rtol=0.1)
+    np.testing.assert_allclose(fitted["fit"]["tau_s"], [0.5 * t for t in TRUE.tau_s], rtol=0.01)
     # the manoeuvres the model is judged on did not identify it: each window is held out
     spans = fitted["fit"]["held_out_s"]
     starts = [m["t_start_s"] for m in fitted["manoeuvres"]]
