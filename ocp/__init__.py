@@ -35,7 +35,17 @@ from ocp.feedback import (
     thesis_surface_q,
 )
 from ocp.lumped import ExactRecovery, MinTimeSolution, arc_flow, follow_arcs, min_time, model_flow
-from ocp.settings import INTEGRATORS, TERMINALS, WARM_STARTS, IpoptSettings
+from ocp.methods import ALLOWED_METHODS, OcpMethod, parse_method, parse_methods
+from ocp.settings import (
+    COLLOCATION_SCHEMES,
+    INTEGRATORS,
+    SOLVERS,
+    TERMINALS,
+    TRANSCRIPTIONS,
+    WARM_STARTS,
+    IpoptSettings,
+    SqpSettings,
+)
 from ocp.solution import RecoverySolution, box_entry_time, wrap_angle
 from ocp.switches import bang_arcs, switch_times
 from ocp.target import DEFAULT_WRAPS, SAFE_BOX, SAFE_Q, SAFE_THETA
@@ -51,6 +61,8 @@ _LAZY = {
 }
 
 __all__ = [
+    "ALLOWED_METHODS", "COLLOCATION_SCHEMES", "OcpMethod", "SOLVERS", "SqpSettings",
+    "TRANSCRIPTIONS", "parse_method", "parse_methods",
     "DEFAULT_WRAPS", "ExactLaw", "ExactRecovery", "INTEGRATORS", "IpoptSettings",
     "KINK_WIDTH_ERPM", "LAWS", "MinTimeSolution", "OcpSolution", "RecoverySolution",
     "SAFE_BOX", "SAFE_Q", "SAFE_THETA", "ShootingProblem", "TERMINALS", "ThesisLaw",

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ocp.lumped import model_flow
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 
 __all__ = ["Formulation", "formulation_of"]
@@ -50,6 +51,8 @@ class Formulation:
     t_char: float                      # time scale [s]
     terminal_g: Callable[[ca.SX], ca.SX] | None = None  # extra terminal function (scaled)
     terminal_g_name: str = ""
+    #: closed-form flow ``(x, u, h) -> x(h)`` under a held control, where the model has one
+    exact_flow: Callable[[ca.SX, ca.SX, ca.SX], ca.SX] | None = None
 
     @property
     def nx(self) -> int:
@@ -85,7 +88,9 @@ def no_lag(model: DoubleIntegrator) -> Formulation:
         u_lo=np.array([model.u_lo]), u_hi=np.array([model.u_hi]),
         x_lo=np.array([-inf, -inf]), x_hi=np.array([inf, inf]),
         target=np.zeros(2),
-        bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc)
+        bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc,
+        exact_flow=lambda x, u, h: ca.vertcat(
+            *model_flow(model, x[0], x[1], 0.0, u[0], h, exp=ca.exp)[:2]))
 
 
 def lumped(model: LumpedModel) -> Formulation:
@@ -101,7 +106,9 @@ def lumped(model: LumpedModel) -> Formulation:
         u_lo=np.array([model.u_lo]), u_hi=np.array([model.u_hi]),
         x_lo=np.full(3, -inf), x_hi=np.full(3, inf),
         target=np.zeros(3),
-        bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc)
+        bang_lo=model.u_lo, bang_hi=model.u_hi, bang_signal=lambda u: u[:, 0], t_char=tc,
+        exact_flow=lambda x, u, h: ca.vertcat(
+            *model_flow(model, x[0], x[1], x[2], u[0], h, exp=ca.exp)))
 
 
 def formulation_of(model: DoubleIntegrator | LumpedModel | PitchModel,

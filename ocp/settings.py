@@ -4,16 +4,28 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["CONVERGED", "INTEGRATORS", "IpoptSettings", "TERMINALS", "WARM_STARTS",
+__all__ = ["COLLOCATION_SCHEMES", "CONVERGED", "INTEGRATORS", "IpoptSettings", "QP_SOLVERS",
+           "SOLVERS", "SqpSettings", "TERMINALS", "TRANSCRIPTIONS", "WARM_STARTS",
            "shooting_work"]
 
-#: integrators accepted by :class:`ocp.shooting.ShootingProblem`
-INTEGRATORS = ("rk4", "cvodes", "rk", "collocation")
+#: transcriptions of :class:`ocp.shooting.ShootingProblem`
+TRANSCRIPTIONS = ("multiple-shooting", "single-shooting", "collocation")
+#: interval integrators of the shooting transcriptions: RK4 with sub-steps, the closed-form
+#: flow (no-lag and lumped models), or a CasADi ``integrator`` plugin
+INTEGRATORS = ("rk4", "exact", "cvodes", "rk", "collocation")
+#: collocation point families of the direct collocation transcription (``casadi``'s names)
+COLLOCATION_SCHEMES = ("legendre", "radau")
+#: NLP solvers (CasADi plugins)
+SOLVERS = ("ipopt", "sqpmethod")
+#: QP solvers of the SQP method that ship with the casadi wheel (daqp: dense active set, the
+#: fastest here; qrqp: CasADi's own sparse active set, slow at N = 80; osqp: ADMM)
+QP_SOLVERS = ("daqp", "qrqp", "osqp")
 #: initial guesses accepted by :meth:`ocp.shooting.ShootingProblem.solve`
-WARM_STARTS = ("analytic", "naive")
+WARM_STARTS = ("analytic", "naive", "previous")
 #: terminal conditions: hover exactly, or the safe box around it
 TERMINALS = ("origin", "box")
-#: IPOPT statuses that count as converged (the constraint check must also pass)
+#: solver statuses that count as converged (the constraint check must also pass); IPOPT's
+#: and the SQP method's share these names
 CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -51,6 +63,57 @@ class IpoptSettings:
                        "bound_frac": self.warm_bound_push, "mu_init": 1e-3})
         ip.update(dict(self.extra))
         return {"ipopt": ip, "print_time": False, "error_on_fail": False}
+
+
+@dataclass(frozen=True)
+class SqpSettings:
+    """Options of CasADi's SQP method (``sqpmethod``) with a QP solver from the casadi wheel.
+
+    Parameters
+    ----------
+    max_iter : int
+        SQP iteration limit.
+    tol_pr, tol_du : float
+        Primal (constraint) and dual (optimality) tolerances of the scaled NLP.
+    qpsol : {"daqp", "qrqp", "osqp"}
+        QP solver of each SQP step (:data:`QP_SOLVERS`).
+    hessian : {"exact", "limited-memory"}
+        Exact Lagrangian Hessian (regularized to be convex) or BFGS.
+    constr_check : float
+        Largest scaled constraint residual accepted after the solve (as
+        :attr:`IpoptSettings.constr_check`).
+    extra : tuple of (name, value)
+        More ``sqpmethod`` options, passed unchanged.
+    """
+
+    max_iter: int = 100
+    tol_pr: float = 1e-9
+    tol_du: float = 1e-9
+    qpsol: str = "daqp"
+    hessian: str = "exact"
+    constr_check: float = 1e-6
+    extra: tuple[tuple[str, object], ...] = ()
+
+    def options(self, warm: bool) -> dict:
+        """Options dict for ``casadi.nlpsol(..., "sqpmethod", ...)`` (quiet; ``warm`` unused:
+        the SQP method has no barrier to warm-start)."""
+        qp_opts = {"error_on_fail": False, "print_time": False}
+        if self.qpsol == "qrqp":
+            qp_opts.update({"print_iter": False, "print_header": False, "print_info": False})
+        if self.qpsol == "daqp":
+            qp_opts.update({"daqp": {"primal_tol": 1e-10, "dual_tol": 1e-12}})
+        if self.qpsol == "osqp":
+            qp_opts.update({"osqp": {"verbose": False, "eps_abs": 1e-10, "eps_rel": 1e-10,
+                                     "max_iter": 20000, "polish": True}})
+        opts = {"qpsol": self.qpsol, "qpsol_options": qp_opts, "max_iter": int(self.max_iter),
+                "tol_pr": self.tol_pr, "tol_du": self.tol_du,
+                "hessian_approximation": self.hessian, "print_header": False,
+                "print_iteration": False, "print_status": False, "print_time": False,
+                "error_on_fail": False}
+        if self.hessian == "exact":
+            opts["convexify_strategy"] = "regularize"
+        opts.update(dict(self.extra))
+        return opts
 
 
 #: memory of the NLP build and IPOPT per interval and per state or control [bytes]

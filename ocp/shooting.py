@@ -1,16 +1,21 @@
-"""Direct multiple shooting for minimum-time pitch recovery (science §4), with CasADi and IPOPT.
+"""Direct transcriptions of minimum-time pitch recovery (science §4), with CasADi.
 
 The problem, for any formulation (:mod:`ocp.formulations`, :mod:`ocp.per_motor`)::
 
     minimize    t_f
     subject to  x_0 = x0                                   (x0 is an NLP *parameter*)
-                x_{k+1} = F(x_k, u_k, t_f / N),  k = 0..N-1 (RK4, or a CasADi integrator)
+                x_{k+1} = F(x_k, u_k, t_f / N),  k = 0..N-1 (RK4, the exact flow, or a
+                                                            CasADi integrator)
                 u_lo <= u_k <= u_hi,  x_lo <= x_k <= x_hi
                 x_N in the target (hover at theta = 2 pi k, or the safe box around it)
 
-with piecewise-constant controls on ``N`` intervals of equal length ``t_f / N``. The NLP
-(:mod:`ocp.nlp`) is built once per (model, N, integrator) and solved for any number of initial
-states; :mod:`ocp.starts` gives the initial guesses. Angle wraps: the problem is solved towards
+with piecewise-constant controls on ``N`` intervals of equal length ``t_f / N``. The methods
+are settings of the one builder :class:`ShootingProblem`: the transcription (multiple
+shooting as above, single shooting, direct collocation with Legendre or Radau points), the
+interval integrator of shooting, the NLP solver (IPOPT, or CasADi's SQP method with a QP
+solver from the casadi wheel) and, per solve, the start. The NLP (:mod:`ocp.nlp`) is built once
+per problem and solved for any number of initial states; :mod:`ocp.starts` gives the initial
+guesses. Angle wraps: the problem is solved towards
 each candidate attitude ``2 pi k`` and the fastest success is kept (:meth:`ShootingProblem.solve`).
 All quantities are SI (rotor speeds and commands in eRPM).
 
@@ -37,7 +42,18 @@ from ocp.formulations import formulation_of
 from ocp.lumped import min_time
 from ocp.nlp import build_nlp, interval_function
 from ocp.per_motor import KINK_WIDTH_ERPM
-from ocp.settings import CONVERGED, INTEGRATORS, TERMINALS, WARM_STARTS, IpoptSettings
+from ocp.settings import (
+    COLLOCATION_SCHEMES,
+    CONVERGED,
+    INTEGRATORS,
+    QP_SOLVERS,
+    SOLVERS,
+    TERMINALS,
+    TRANSCRIPTIONS,
+    WARM_STARTS,
+    IpoptSettings,
+    SqpSettings,
+)
 from ocp.solution import check_times, solution_summary, switch_times_of
 from ocp.starts import analytic_guess, feasibility_phase, naive_guess
 from ocp.switches import bang_arcs
@@ -46,8 +62,14 @@ from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
 
-__all__ = ["IpoptSettings", "OcpSolution", "ShootingProblem", "shooting_problem",
+__all__ = ["IpoptSettings", "OcpSolution", "ShootingProblem", "SqpSettings", "shooting_problem",
            "solve_recovery"]
+
+#: status recorded when the solver returns no statistics (CasADi's SQP method after some QP
+#: failures)
+NO_STATUS = "No_Status_Returned"
+#: RK4 steps per interval of the trajectory sampler of a collocation solution
+COLLOCATION_REPLAY_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -61,13 +83,14 @@ class OcpSolution:
     t_f : float
         ``t_f`` of IPOPT's last iterate [s] (a result only when ``success``).
     success : bool
-        IPOPT converged (:data:`ocp.settings.CONVERGED`) *and* the scaled constraint residual
-        is below :attr:`IpoptSettings.constr_check`.
+        The solver converged (:data:`ocp.settings.CONVERGED`) *and* the scaled constraint
+        residual is below the settings' ``constr_check``.
     status : str
-        IPOPT's return status (e.g. ``"Solve_Succeeded"``, ``"Maximum_Iterations_Exceeded"``,
-        ``"Infeasible_Problem_Detected"``).
+        The solver's return status (IPOPT: e.g. ``"Solve_Succeeded"``,
+        ``"Maximum_Iterations_Exceeded"``, ``"Infeasible_Problem_Detected"``; SQP method:
+        e.g. ``"Solve_Succeeded"``, ``"Search_Direction_Becomes_Too_Small"``).
     iterations : int
-        IPOPT iterations, summed over the phases and the targets solved.
+        Solver iterations, summed over the phases and the targets solved.
     solve_s : float
         Wall time of the solver calls [s] (excluding the build and the initial guesses).
     arcs : tuple of (float, float)
@@ -85,10 +108,13 @@ class OcpSolution:
     constraint_violation : float
         Largest scaled constraint residual of the last iterate.
     warm : str
-        The initial guess used: ``"analytic"``, ``"naive"``, ``"naive-direct"`` or ``"given"``.
+        The initial guess used: ``"analytic"``, ``"naive"``, ``"naive-direct"``,
+        ``"previous"`` or ``"given"``.
     formulation, terminal : str
     target_theta : float
         Attitude ``2 pi k`` [rad] of the kept target.
+    method : str
+        The problem's method (:attr:`ShootingProblem.method`), e.g. ``"ms-rk4"``.
     state_names : tuple of str
     """
 
@@ -108,6 +134,7 @@ class OcpSolution:
     formulation: str
     terminal: str
     target_theta: float = 0.0
+    method: str = "ms-rk4"
     state_names: tuple[str, ...] = field(default=(), repr=False)
     interval_flow: Callable | None = field(default=None, repr=False, compare=False)
 
@@ -157,12 +184,13 @@ class OcpSolution:
         out.update({"t_f_last_s": num(self.t_f), "iterations": self.iterations,
                     "solve_s": self.solve_s, "at_bound_fraction": self.at_bound_fraction,
                     "constraint_violation": self.constraint_violation, "warm": self.warm,
-                    "formulation": self.formulation, "terminal": self.terminal, "N": self.N})
+                    "formulation": self.formulation, "terminal": self.terminal, "N": self.N,
+                    "method": self.method})
         return out
 
 
 class ShootingProblem:
-    """Minimum-time direct multiple shooting NLP, built once, solved for many initial states.
+    """Minimum-time direct transcription NLP, built once, solved for many initial states.
 
     Parameters
     ----------
@@ -171,12 +199,24 @@ class ShootingProblem:
         (6-state with rotor lags; 2-state when the pitch model has no ``tau_s``). Use
         :func:`solve_recovery` (or ``as_lumped(model)``) for the lumped problem of a pitch model.
     N : int
-        Number of shooting intervals (>= 2), each ``t_f / N`` long.
-    integrator : {"rk4", "cvodes", "rk", "collocation"}
-        ``"rk4"``: ``steps`` classic Runge-Kutta steps per interval (expanded to SX; fastest).
-        Otherwise a CasADi ``integrator`` plugin per interval (slower; for cross-checks).
-    steps : int
-        RK4 steps per interval (``"rk4"`` only).
+        Number of intervals (>= 2), each ``t_f / N`` long.
+    transcription : {"multiple-shooting", "single-shooting", "collocation"}
+        Multiple shooting (states at the nodes are variables), single shooting (controls only;
+        the states are the rollout) or direct collocation (``degree`` polynomial states per
+        interval).
+    integrator : {"rk4", "exact", "cvodes", "rk", "collocation"}, optional
+        Shooting only (default ``"rk4"``). ``"rk4"``: ``steps`` classic Runge-Kutta steps per
+        interval (expanded to SX; fastest). ``"exact"``: the closed-form flow under a held
+        control (no-lag and lumped models; :func:`ocp.lumped.model_flow`). Otherwise a CasADi
+        ``integrator`` plugin per interval (slower; for cross-checks).
+    steps : int, optional
+        RK4 steps per interval (``"rk4"`` only; default 1).
+    collocation : {"legendre", "radau"}, optional
+        Collocation points (collocation only; default ``"legendre"``).
+    degree : int, optional
+        Collocation points per interval, 1..9 (collocation only; default 3).
+    solver : {"ipopt", "sqpmethod"}
+        IPOPT, or CasADi's SQP method with the QP solver of its :class:`SqpSettings`.
     terminal : {"origin", "box"}
         Default terminal condition of :meth:`solve`: exactly the target (hover; rotors at trim
         for the per-motor model), or the safe box :data:`ocp.target.SAFE_BOX` around it with the
@@ -186,11 +226,19 @@ class ShootingProblem:
         pitching moment.
     kink_width : float
         Width of the smoothed ``max(Uq, 0)`` [eRPM] (per-motor only).
-    settings : IpoptSettings
+    settings : IpoptSettings or SqpSettings, optional
+        Options of ``solver`` (default: its defaults).
     t_max : float, optional
         Upper bound of ``t_f`` [s]; default ``100 T_c`` (5 s for the thesis models).
     naive_tf : float, optional
         ``t_f`` guess of the naive start [s]; default ``4 T_c`` (0.2 s for the thesis models).
+
+    Raises
+    ------
+    InputError
+        For an unknown option, or an invalid combination (an integrator or steps with
+        collocation, collocation points with shooting, ``"exact"`` for the per-motor model,
+        settings of the other solver).
 
     Examples
     --------
@@ -199,20 +247,22 @@ class ShootingProblem:
     >>> sol = prob.solve([0.0, 1.0])
     >>> bool(sol.success and abs(sol.time - (1 + 2 ** 0.5)) < 5e-3)
     True
+    >>> col = ShootingProblem(DoubleIntegrator(), N=60, transcription="collocation",
+    ...                       collocation="radau", degree=2)
+    >>> col.method, bool(abs(col.solve([0.0, 1.0]).time - (1 + 2 ** 0.5)) < 5e-3)
+    ('col-radau2', True)
     """
 
     def __init__(self, model: DoubleIntegrator | LumpedModel | PitchModel, N: int = 80, *,
-                 integrator: str = "rk4", steps: int = 1, terminal: str = "origin",
+                 transcription: str = "multiple-shooting", integrator: str | None = None,
+                 steps: int | None = None, collocation: str | None = None,
+                 degree: int | None = None, solver: str = "ipopt", terminal: str = "origin",
                  rotor_terminal: str = "trim", kink_width: float = KINK_WIDTH_ERPM,
-                 settings: IpoptSettings | None = None, t_max: float | None = None,
-                 naive_tf: float | None = None) -> None:
+                 settings: IpoptSettings | SqpSettings | None = None,
+                 t_max: float | None = None, naive_tf: float | None = None) -> None:
         if isinstance(N, bool) or int(N) != N or N < 2:
             raise InputError(f"N = {N!r} is invalid: need an integer >= 2 intervals")
-        if integrator not in INTEGRATORS:
-            raise InputError(f"integrator = {integrator!r} is invalid: choose one of "
-                             f"{', '.join(INTEGRATORS)}")
-        if int(steps) != steps or steps < 1:
-            raise InputError(f"steps = {steps!r} is invalid: need an integer >= 1")
+        _check_method(transcription, integrator, steps, collocation, degree, solver, settings)
         if terminal not in TERMINALS:
             raise InputError(f"terminal = {terminal!r} is invalid: choose one of "
                              f"{', '.join(TERMINALS)}")
@@ -220,23 +270,42 @@ class ShootingProblem:
             raise InputError(f"rotor_terminal = {rotor_terminal!r} is invalid: trim or moment")
         form = formulation_of(model, kink_width)
         self.model, self.form, self.N = model, form, int(N)
-        self.integrator, self.steps = integrator, int(steps)
+        self.transcription = transcription
+        col = transcription == "collocation"
+        self.integrator = None if col else (integrator or "rk4")
+        self.steps = None if col else int(steps or 1)
+        self.collocation = (collocation or "legendre") if col else None
+        self.degree = int(degree or 3) if col else None
+        self.solver = solver
         self.terminal, self.rotor_terminal = terminal, rotor_terminal
         self.kink_width = float(kink_width)
-        self.settings = settings or IpoptSettings()
+        self.settings = settings or (IpoptSettings() if solver == "ipopt" else SqpSettings())
         self.t_max = 100.0 * form.t_char if t_max is None else float(t_max)
         self.naive_tf = 4.0 * form.t_char if naive_tf is None else float(naive_tf)
         if not (self.t_max > 0 and self.naive_tf > 0):
             raise InputError("t_max and naive_tf must be > 0 s")
         t0 = _time.perf_counter()
-        self._F = interval_function(form, integrator, self.steps)
+        # collocation has no interval map of its own: RK4 serves its guesses and trajectory()
+        self._F = (interval_function(form, "rk4", COLLOCATION_REPLAY_STEPS) if col
+                   else interval_function(form, self.integrator, self.steps))
         self._roll = self._F.mapaccum("roll", self.N)
-        self.nlp = build_nlp(form, self.N, self._F)
+        self.nlp = build_nlp(form, self.N, self._F, transcription, self.degree or 0,
+                             self.collocation or "legendre")
         self._solvers: dict[bool, ca.Function] = {}
-        for warm_opts in (True, False):           # IPOPT instances: warm / naive options
+        for warm_opts in (True, False):           # solver instances: warm / naive options
             self._solver(warm_opts)
-        #: wall time of building the NLP and both solver instances [s]
+        #: wall time of building the NLP and the solver instances [s]
         self.build_s = _time.perf_counter() - t0
+
+    @property
+    def method(self) -> str:
+        """The canonical method name (:mod:`ocp.methods`), e.g. ``"ms-rk4"``,
+        ``"col-radau3@sqp"``."""
+        from ocp.methods import OcpMethod
+
+        qp = getattr(self.settings, "qpsol", None)
+        return OcpMethod(self.transcription, self.integrator, self.steps, self.collocation,
+                      self.degree, self.solver, qp).name
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -250,20 +319,27 @@ class ShootingProblem:
 
     def _solver(self, warm: bool) -> ca.Function:
         if warm not in self._solvers:
+            if self.solver == "sqpmethod" and self._solvers:    # one instance serves both
+                self._solvers[warm] = next(iter(self._solvers.values()))
+                return self._solvers[warm]
             opts = self.settings.options(warm)
-            opts["expand"] = self.integrator == "rk4"
-            self._solvers[warm] = ca.nlpsol("ocp", "ipopt", self.nlp.problem, opts)
+            opts["expand"] = self.integrator in (None, "rk4", "exact")    # SX expressions
+            self._solvers[warm] = ca.nlpsol("ocp", self.solver, self.nlp.problem, opts)
         return self._solvers[warm]
 
     def run(self, warm: bool, z0: np.ndarray, x0: np.ndarray, bounds):
-        """One IPOPT call from ``z0``: returns ``z``, ``g``, IPOPT's stats and the time [s]."""
+        """One solver call from ``z0``: returns ``z``, ``g``, the solver's stats and the
+        time [s]."""
         lbz, ubz, lbg, ubg = bounds
         solver = self._solver(warm)
         t0 = _time.perf_counter()
         res = solver(x0=z0, p=x0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
         solve_s = _time.perf_counter() - t0
-        return (np.asarray(res["x"]).ravel(), np.asarray(res["g"]).ravel(), solver.stats(),
-                solve_s)
+        try:
+            stats = solver.stats()
+        except RuntimeError:    # the SQP method can stop (QP failure) without a status string
+            stats = {"return_status": NO_STATUS, "success": False, "iter_count": 0}
+        return np.asarray(res["x"]).ravel(), np.asarray(res["g"]).ravel(), stats, solve_s
 
     def rollout(self, x0: np.ndarray, U: np.ndarray, tf: float) -> np.ndarray:
         """States (N + 1, nx) of the discrete dynamics from ``x0`` under controls ``U`` (N, nu)
@@ -307,7 +383,8 @@ class ShootingProblem:
     def solve(self, x0: Sequence[float], *, warm: str = "analytic",
               guess: tuple[float, np.ndarray, np.ndarray] | None = None,
               terminal: str | None = None, box: tuple[float, float] = SAFE_BOX,
-              direct: bool = False, wraps: int = DEFAULT_WRAPS) -> OcpSolution:
+              direct: bool = False, wraps: int = DEFAULT_WRAPS,
+              previous: OcpSolution | None = None) -> OcpSolution:
         """Solve from one initial state, towards each candidate attitude; keep the fastest.
 
         Parameters
@@ -315,15 +392,19 @@ class ShootingProblem:
         x0 : array, shape (nx,)
             Initial state in physical units (rad, rad/s, rad/s^2, eRPM), order
             :attr:`state_names`.
-        warm : {"analytic", "naive"}
+        warm : {"analytic", "naive", "previous"}
             Initial guess. ``"analytic"``: the exact solution sampled on the grid
             (:func:`ocp.starts.analytic_guess`); it falls back to the naive start (recorded in
             ``warm``) if the exact solver gives no time. ``"naive"``: the naive guess (no
             knowledge of the solution), then -- unless ``direct`` -- a feasibility phase at
             fixed ``t_f`` before the free-time solve; iterations and time of both phases are
-            summed in the result.
+            summed in the result. ``"previous"``: the solution ``previous`` of another
+            state (its ``t_f``, states relative to its target and controls; a continuation
+            start); the naive start when ``previous`` is None or failed.
         direct : bool
             Naive start only: skip the feasibility phase (``warm`` is then ``"naive-direct"``).
+        previous : OcpSolution, optional
+            The solution of this problem that ``warm="previous"`` starts from.
         guess : (t_f, X (N + 1, nx), U (N, nu)), optional
             Explicit initial guess towards ``theta = 0`` (overrides ``warm``; needs
             ``wraps=0``).
@@ -355,6 +436,16 @@ class ShootingProblem:
             raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
         if guess is not None and wraps != 0:
             raise InputError("an explicit guess fixes the target theta = 0: pass wraps=0")
+        if warm == "previous" and guess is None and previous is not None and previous.success:
+            if previous.N != self.N or previous.x.shape[1] != self.form.nx:
+                raise InputError(f"previous solution has N = {previous.N} and "
+                                 f"{previous.x.shape[1]} states; this problem N = {self.N} "
+                                 f"and {self.form.nx}")
+            X = previous.x.copy()
+            X[:, 0] -= previous.target_theta           # relative to its target, as a guess is
+            guess, used_guess = (previous.time, X, previous.u.copy()), "previous"
+        else:
+            used_guess = "given"
         best: OcpSolution | None = None
         iters, spent = 0, 0.0
         for k, bound in self._candidates(x0, int(wraps)):
@@ -363,16 +454,17 @@ class ShootingProblem:
                 continue                     # its OCP time cannot beat the best one
             shift = np.zeros(self.form.nx)
             shift[0] = 2 * np.pi * k
-            sol = self._solve_target(x0 - shift, warm, guess, terminal, box, direct, k)
+            sol = self._solve_target(x0 - shift, warm, guess, terminal, box, direct, k,
+                                     used_guess)
             iters, spent = iters + sol.iterations, spent + sol.solve_s
             if best is None or (sol.success and not (best.success and best.time <= sol.time)):
                 best = sol
         return _replace(best, iterations=iters, solve_s=spent)
 
-    def _solve_target(self, x0, warm, guess, terminal, box, direct, k) -> OcpSolution:
+    def _solve_target(self, x0, warm, guess, terminal, box, direct, k,
+                      used: str = "given") -> OcpSolution:
         """Solve from ``x0`` (already shifted) to ``theta = 0``; report towards ``2 pi k``."""
         f = self.form
-        used = "given"
         phase_iters, phase_s = 0, 0.0
         bounds = self.nlp.bounds(terminal, box, self.t_max, self.rotor_terminal)
         if guess is None:
@@ -397,7 +489,7 @@ class ShootingProblem:
         status = str(stats.get("return_status", "unknown"))
         ok = bool(stats.get("success", False)) and status in CONVERGED and \
             viol <= self.settings.constr_check and math.isfinite(float(z[0]))
-        tf, X, U = self.nlp.unpack(z)
+        tf, X, U = self.nlp.unpack(z, x0)
         U = np.clip(U, f.u_lo, f.u_hi)      # IPOPT relaxes bounds by ~1e-8 (scaled)
         X[:, 0] += 2 * np.pi * k
         sig = f.bang_signal(U)
@@ -411,7 +503,8 @@ class ShootingProblem:
             solve_s=solve_s + phase_s, arcs=arcs,
             t=np.linspace(0.0, tf, self.N + 1), x=X, u=U, at_bound_fraction=at_bound,
             constraint_violation=viol, warm=used, formulation=f.name, terminal=terminal,
-            target_theta=2 * np.pi * k, state_names=f.state_names, interval_flow=self._F)
+            target_theta=2 * np.pi * k, method=self.method, state_names=f.state_names,
+            interval_flow=self._F)
 
     def solve_many(self, states: np.ndarray, *, warm: str = "analytic",
                    terminal: str | None = None, wraps: int = DEFAULT_WRAPS,
@@ -419,13 +512,22 @@ class ShootingProblem:
                    ) -> list[OcpSolution]:
         """Solve from many initial states (rows of ``states``, shape (n, nx), SI), one NLP.
 
+        ``warm="previous"`` starts each state from the last successful solution before it
+        (the first state, and any before a first success, from the naive start).
         ``progress`` optionally wraps the row iterator (e.g. a tqdm bar).
         """
         states = np.atleast_2d(np.asarray(states, float))
         rows: Iterable = range(states.shape[0])
         if progress is not None:
             rows = progress(rows)
-        return [self.solve(states[i], warm=warm, terminal=terminal, wraps=wraps) for i in rows]
+        out: list[OcpSolution] = []
+        last: OcpSolution | None = None
+        for i in rows:
+            sol = self.solve(states[i], warm=warm, terminal=terminal, wraps=wraps,
+                             previous=last)
+            last = sol if sol.success else last
+            out.append(sol)
+        return out
 
 
 def _replace(sol: OcpSolution, **changes) -> OcpSolution:
@@ -479,3 +581,48 @@ def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta: fl
     prob = shooting_problem(model, int(N))
     x0 = [theta, q] if isinstance(model, DoubleIntegrator) else [theta, q, a]
     return prob.solve(x0, warm=warm, wraps=wraps)
+
+
+def _check_method(transcription: str, integrator: str | None, steps: int | None,
+                  collocation: str | None, degree: int | None, solver: str,
+                  settings) -> None:
+    """Refuse unknown method settings and invalid combinations (one line naming the allowed)."""
+    from ocp.methods import MAX_DEGREE
+
+    if transcription not in TRANSCRIPTIONS:
+        raise InputError(f"transcription = {transcription!r} is invalid: choose one of "
+                         f"{', '.join(TRANSCRIPTIONS)}")
+    if transcription == "collocation":
+        if integrator is not None or steps is not None:
+            raise InputError("collocation takes collocation= (legendre, radau) and degree=, "
+                             "not integrator= or steps= (those are for shooting)")
+        if collocation is not None and collocation not in COLLOCATION_SCHEMES:
+            raise InputError(f"collocation = {collocation!r} is invalid: choose one of "
+                             f"{', '.join(COLLOCATION_SCHEMES)}")
+        if degree is not None and (isinstance(degree, bool) or int(degree) != degree
+                                   or not 1 <= degree <= MAX_DEGREE):
+            raise InputError(f"degree = {degree!r} is invalid: need an integer 1..{MAX_DEGREE}")
+    else:
+        if collocation is not None or degree is not None:
+            raise InputError(f"{transcription} takes integrator= and steps=, not collocation= "
+                             "or degree= (those are for transcription='collocation')")
+        if integrator is not None and integrator not in INTEGRATORS:
+            raise InputError(f"integrator = {integrator!r} is invalid: choose one of "
+                             f"{', '.join(INTEGRATORS)}")
+        if steps is not None and (isinstance(steps, bool) or int(steps) != steps or steps < 1):
+            raise InputError(f"steps = {steps!r} is invalid: need an integer >= 1")
+        if steps not in (None, 1) and integrator not in (None, "rk4"):
+            raise InputError(f"steps = {steps!r} applies to integrator='rk4' only")
+    if solver not in SOLVERS:
+        raise InputError(f"solver = {solver!r} is invalid: choose one of {', '.join(SOLVERS)}")
+    want = IpoptSettings if solver == "ipopt" else SqpSettings
+    if settings is not None and not isinstance(settings, want):
+        raise InputError(f"solver {solver!r} takes {want.__name__}, not "
+                         f"{type(settings).__name__}")
+    if isinstance(settings, SqpSettings):
+        if settings.qpsol not in QP_SOLVERS or not ca.has_conic(settings.qpsol):
+            raise InputError(f"qpsol = {settings.qpsol!r} is invalid: choose one of "
+                             f"{', '.join(q for q in QP_SOLVERS if ca.has_conic(q))}")
+        if settings.hessian not in ("exact", "limited-memory"):
+            raise InputError(f"hessian = {settings.hessian!r} is invalid: exact or "
+                             "limited-memory")

@@ -89,7 +89,7 @@ def feasibility_phase(prob: ShootingProblem, x0: np.ndarray, guess: Guess, bound
         iters += int(stats.get("iter_count", 0))
         spent += s
         if stats.get("return_status") in CONVERGED:
-            return prob.nlp.unpack(z), iters, spent
+            return prob.nlp.unpack(z, x0), iters, spent
         tf *= 2.0
         if tf > prob.t_max:
             break

@@ -1,0 +1,585 @@
+"""OCP comparison reports: transcriptions, integrators, solvers, grids and starts side by side,
+against the exact two-switch solution (science §3.3, §4).
+
+For one pitch model, :func:`compare` draws end states of the T = 0.1 s FRS (switch sampler;
+the two constant-input corners first) and solves each with every method
+(:mod:`ocp.methods`) from every start, on the lumped model (or, without actuator dynamics,
+the no-lag model) against the exact minimum time :func:`ocp.min_time`; it then repeats the
+warm-started solves on a few states for a list of ``N`` to measure how the error converges,
+and (optionally) solves the per-motor 6-state model, which has no closed form, against a
+reference solve on a finer grid. Failure is data: every solve's status is kept, and a method
+that fails on some states keeps its row with its failure rate and the failing states.
+
+:func:`markdown` renders the result (every conclusion computed from it) and
+:func:`pareto_figure` / :func:`convergence_figure` draw its figures.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ocp.lumped import min_time
+from ocp.methods import OcpMethod, parse_methods
+from ocp.settings import WARM_STARTS, shooting_work
+from ocp.target import DEFAULT_WRAPS
+from reach.frs import sample, sample_work
+from sysid.errors import InputError
+from sysid.models import DoubleIntegrator, PitchModel
+
+__all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compare_work",
+           "convergence_figure", "fastest_within", "markdown", "observed_order",
+           "pareto_figure"]
+
+#: methods compared by default (the SQP method on single shooting, whose QP is small)
+DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", "col-radau3",
+                   "ss-rk4@sqp")
+#: a converged solve whose time is above the exact one by more than this (relative) is a local
+#: minimum, not the optimum (the grid error at N >= 20 is below 1e-2, see the convergence table)
+LOCAL_MIN_REL = 5e-3
+#: relative time error of "within 0.1 %" (the question of the report's last line)
+ACCURATE_REL = 1e-3
+#: FRS window whose end states are recovered [s] (as `sfe verify ocp`)
+T_FRS = 0.1
+#: RK4 sub-steps and grid factor of the per-motor reference solve
+REF_METHOD, REF_FACTOR = "ms-rk4x4", 4
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """Settings of one comparison (all times SI).
+
+    Parameters
+    ----------
+    methods : tuple of str
+        Method names (:func:`ocp.parse_method`).
+    n : int
+        FRS end states (>= 3; the two corners first).
+    N : int
+        Intervals of the main comparison.
+    N_list : tuple of int
+        Intervals of the convergence study (each >= 2).
+    n_convergence : int
+        States of the convergence study (the first ones; warm start).
+    starts : tuple of str
+        Starts (:data:`ocp.settings.WARM_STARTS`).
+    per_motor_n : int
+        FRS states of the per-motor comparison (0: skip it; needs a lagged pitch model).
+    wraps : int
+        Angle wraps of the OCP and the exact solver.
+    seed : int
+        Seed of the FRS sampler.
+    dt : float
+        Step of the FRS sampler [s].
+    """
+
+    methods: tuple[str, ...] = DEFAULT_METHODS
+    n: int = 50
+    N: int = 80
+    N_list: tuple[int, ...] = (10, 20, 40, 80, 160)
+    n_convergence: int = 5
+    starts: tuple[str, ...] = WARM_STARTS
+    per_motor_n: int = 3
+    wraps: int = DEFAULT_WRAPS
+    seed: int = 0
+    dt: float = 0.001
+
+    def parsed(self) -> list[OcpMethod]:
+        """The methods, checked (:class:`~sysid.errors.InputError` names what is allowed)."""
+        if self.n < 3:
+            raise InputError(f"n = {self.n} is invalid: need >= 3 FRS states")
+        if self.N < 2 or any(k < 2 for k in self.N_list):
+            raise InputError("N and every N_list entry must be >= 2 intervals")
+        bad = [s for s in self.starts if s not in WARM_STARTS]
+        if bad or not self.starts:
+            raise InputError(f"start {bad[0] if bad else '(none)'!r} is invalid: choose from "
+                             f"{', '.join(WARM_STARTS)}")
+        if not (self.n_convergence >= 1 and self.per_motor_n >= 0 and self.wraps >= 0):
+            raise InputError("n_convergence must be >= 1, per_motor_n and wraps >= 0")
+        return parse_methods(list(self.methods))
+
+
+def _calls(starts: tuple[str, ...]) -> float:
+    """Solver calls per state and target at worst: naive = feasibility phase (4) + solve."""
+    return float(sum(5 if s == "naive" else 1 for s in starts))
+
+
+def compare_work(cfg: CompareConfig, nx: int = 3) -> tuple[float, float]:
+    """``(memory [bytes], steps)`` of :func:`compare` at worst, before anything runs.
+
+    Steps are variable updates: every solver call at its iteration limit (300) times the NLP
+    variables (N intervals x (states x (collocation degree + 1) + controls)), over (states x
+    starts + convergence states x grids) x methods x candidate targets; memory is that of the
+    largest NLP (:func:`ocp.settings.shooting_work`) and the FRS sampler.
+    """
+    methods = cfg.parsed()
+    cands = 2 * cfg.wraps + 1
+    max_iter = 300
+    mem = steps = 0.0
+    for m in methods:
+        width = (m.degree or 0) + 1
+        jobs = [(cfg.N, nx, 1, cfg.n * _calls(cfg.starts))]
+        jobs += [(k, nx, 1, float(cfg.n_convergence)) for k in cfg.N_list]
+        if cfg.per_motor_n:
+            jobs += [(cfg.N, 6, 4, cfg.per_motor_n * _calls(cfg.starts)),
+                     (REF_FACTOR * cfg.N, 6, 4, float(cfg.per_motor_n))]
+        for N, n_x, n_u, calls in jobs:
+            mm, _ = shooting_work(n_x * width, n_u, N, 1.0)
+            mem = max(mem, mm)
+            steps += calls * cands * max_iter * float(N) * (n_x * width + n_u)
+    mf, sf = sample_work(max(cfg.n, cfg.per_motor_n), T_FRS, cfg.dt)
+    return mem + mf, steps + sf
+
+
+def _num(v) -> float | None:
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _median(values) -> float | None:
+    vals = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return statistics.median(vals) if vals else None
+
+
+def _switch_error(sol, ref_switches: list[float]) -> float | None:
+    """Largest |OCP - exact| switch time [s]; None if failed or the switch counts differ."""
+    if not sol.success or len(sol.switch_times) != len(ref_switches):
+        return None
+    if not ref_switches:
+        return 0.0
+    return float(np.max(np.abs(np.asarray(sol.switch_times) - ref_switches)))
+
+
+def _build(model, method: OcpMethod, N: int):
+    """The problem of ``method`` on ``N`` intervals, or the reason it does not apply."""
+    from ocp.shooting import ShootingProblem
+
+    try:
+        return ShootingProblem(model, N=N, **method.problem_options()), None
+    except InputError as exc:          # e.g. the exact flow of the per-motor model
+        return None, str(exc)
+
+
+def _rows(prob, states, t_ref, switches, starts, wraps, what, progress) -> list[dict]:
+    """Solve every state from every start; one row per solve."""
+    rows = []
+    for start in starts:
+        it = range(states.shape[0])
+        if progress is not None:
+            it = progress(it, desc=f"{what} {start}")
+        last = None
+        for i in it:
+            sol = prob.solve(states[i], warm=start, wraps=wraps, previous=last)
+            last = sol if sol.success else last
+            rel = (sol.time - t_ref[i]) / t_ref[i] if math.isfinite(t_ref[i]) else math.nan
+            rows.append({
+                "state": i, "start": start, "warm_used": sol.warm, "status": sol.status,
+                "converged": bool(sol.success), "time_s": _num(sol.time),
+                "t_ref_s": _num(t_ref[i]), "rel_error": _num(rel),
+                "switch_error_s": _switch_error(sol, switches[i]) if switches else None,
+                "iterations": int(sol.iterations), "solve_s": float(sol.solve_s),
+                "target_theta_deg": float(np.degrees(sol.target_theta))})
+    return rows
+
+
+def _summary(method: str, start: str, rows: list[dict], build_s: float | None,
+             reason: str | None = None) -> dict:
+    """One table row: rates, errors, cost and every status of ``method`` from ``start``."""
+    if reason is not None:
+        return {"method": method, "start": start, "applicable": False, "reason": reason}
+    n = len(rows)
+    conv = [r for r in rows if r["converged"]]
+    err = [abs(r["rel_error"]) for r in conv if r["rel_error"] is not None]
+    optimal = [r for r in conv
+               if r["rel_error"] is not None and abs(r["rel_error"]) <= LOCAL_MIN_REL]
+    statuses: dict[str, int] = {}
+    for r in rows:
+        statuses[r["status"]] = statuses.get(r["status"], 0) + 1
+    sw = [r["switch_error_s"] for r in optimal if r["switch_error_s"] is not None]
+    return {
+        "method": method, "start": start, "applicable": True, "n": n,
+        "converged_rate": len(conv) / n if n else None,
+        "success_rate": len(optimal) / n if n else None,
+        "failed_states": [r["state"] for r in rows if not r["converged"]],
+        "local_min_states": [r["state"] for r in conv if r not in optimal],
+        "max_rel_error": max((abs(r["rel_error"]) for r in optimal), default=None),
+        "median_rel_error": _median(abs(r["rel_error"]) for r in optimal),
+        "max_rel_error_converged": max(err, default=None),
+        "median_switch_error_s": _median(sw),
+        "max_switch_error_s": max(sw, default=None),
+        "switch_count_mismatch": sum(r["switch_error_s"] is None for r in optimal),
+        "median_iterations": _median(r["iterations"] for r in rows),
+        "median_solve_s": _median(r["solve_s"] for r in rows),
+        "build_s": build_s, "statuses": statuses}
+
+
+def observed_order(N: Iterable[int], err: Iterable[float | None]) -> float | None:
+    """Least-squares slope of ``-log(err)`` against ``log(N)`` (the order p of err ~ N^-p),
+    over the finite positive errors; None with fewer than two.
+
+    Examples
+    --------
+    >>> round(observed_order([10, 20, 40], [1e-2, 2.5e-3, 6.25e-4]), 6)
+    2.0
+    """
+    pts = [(math.log(n), math.log(e)) for n, e in zip(N, err)
+           if e is not None and math.isfinite(e) and e > 0]
+    if len(pts) < 2:
+        return None
+    x, y = np.array(pts).T
+    return float(-np.polyfit(x, y, 1)[0])
+
+
+def _convergence(lm, methods, states, t_ref, switches, cfg, progress) -> list[dict]:
+    """Warm-started error against N for every method on the first states."""
+    out = []
+    for m in methods:
+        grid = []
+        it = cfg.N_list if progress is None else progress(cfg.N_list, desc=f"grid {m.name}")
+        for N in it:
+            prob, reason = _build(lm, m, N)
+            if prob is None:
+                grid.append({"N": N, "reason": reason})
+                continue
+            rows = _rows(prob, states, t_ref, switches, ("analytic",), cfg.wraps, m.name, None)
+            ok = [r for r in rows if r["converged"]]
+            grid.append({
+                "N": N, "converged": len(ok), "n": len(rows),
+                "median_rel_error": _median(abs(r["rel_error"]) for r in ok),
+                "max_rel_error": max((abs(r["rel_error"]) for r in ok), default=None),
+                "median_switch_error_s": _median(r["switch_error_s"] for r in ok),
+                "median_solve_s": _median(r["solve_s"] for r in rows),
+                "build_s": prob.build_s,
+                "statuses": sorted({r["status"] for r in rows})})
+        out.append({"method": m.name, "grid": grid,
+                    "order_time": observed_order([g["N"] for g in grid],
+                                                 [g.get("median_rel_error") for g in grid]),
+                    "order_switch": observed_order([g["N"] for g in grid],
+                                                   [g.get("median_switch_error_s")
+                                                    for g in grid])})
+    return out
+
+
+def _per_motor(pm: PitchModel, methods, cfg, progress) -> dict:
+    """Per-motor model: every method against a reference solve on a finer grid."""
+    from ocp.shooting import ShootingProblem
+
+    s = sample(pm, T_FRS, max(cfg.per_motor_n, 3), sampler="switch", dt=cfg.dt,
+               seed=cfg.seed)
+    k = cfg.per_motor_n
+    states = np.column_stack([s.theta[:k], s.q[:k], s.w[:k]])
+    ref_m = parse_methods([REF_METHOD])[0]
+    ref = ShootingProblem(pm, N=REF_FACTOR * cfg.N, **ref_m.problem_options())
+    ref_sols = [ref.solve(x, wraps=cfg.wraps) for x in states]
+    t_ref = np.array([r.time for r in ref_sols])
+    a0 = np.array([pm.moment(w) / pm.I_yy for w in s.w[:k]])
+    lumped = min_time(pm.lumped(), s.theta[:k], s.q[:k], a0, wraps=cfg.wraps).time
+    summary, rows = [], []
+    for m in methods:
+        prob, reason = _build(pm, m, cfg.N)
+        if prob is None:
+            summary += [_summary(m.name, st, [], None, reason) for st in cfg.starts]
+            continue
+        r = _rows(prob, states, t_ref, None, cfg.starts, cfg.wraps, f"per-motor {m.name}",
+                  progress)
+        for row in r:
+            row["method"] = m.name
+        rows += r
+        summary += [_summary(m.name, st, [x for x in r if x["start"] == st], prob.build_s)
+                    for st in cfg.starts]
+    return {"n": k, "reference": {"method": REF_METHOD, "N": REF_FACTOR * cfg.N,
+                                  "statuses": [x.status for x in ref_sols],
+                                  "time_s": [_num(t) for t in t_ref]},
+            "lumped_exact_time_s": [_num(t) for t in lumped],
+            "summary": summary, "rows": rows}
+
+
+def compare(pm: PitchModel, cfg: CompareConfig,
+            progress: Callable[..., Iterable] | None = None) -> dict:
+    """Run the comparison of ``cfg`` on pitch model ``pm``; a JSON-ready result.
+
+    Parameters
+    ----------
+    pm : PitchModel
+        The model; the lumped comparison uses ``pm.lumped()`` (no-lag without ``tau_s``), the
+        per-motor one ``pm`` itself.
+    cfg : CompareConfig
+    progress : callable, optional
+        ``progress(iterable, desc=...)`` wraps each loop (e.g. a tqdm bar).
+
+    Returns
+    -------
+    dict
+        ``config``, ``formulation``, ``summary`` (one row per method and start), ``rows``
+        (one per solve), ``convergence`` (per method: the grid and the observed orders),
+        ``per_motor`` (or None), ``fastest_within`` (see :func:`fastest_within`).
+    """
+    if not isinstance(pm, PitchModel):
+        raise TypeError(f"compare needs a PitchModel, not {type(pm).__name__}")
+    methods = cfg.parsed()
+    lm = pm.lumped()
+    no_lag = isinstance(lm, DoubleIntegrator)
+    s = sample(pm, T_FRS, cfg.n, sampler="switch", dt=cfg.dt, seed=cfg.seed)
+    states = (np.column_stack([s.theta, s.q]) if no_lag
+              else np.column_stack([s.theta, s.q, s.a]))
+    exact = min_time(lm, s.theta, s.q, s.a, wraps=cfg.wraps)
+    t_ref = exact.time
+    switches = [exact.switches(i, min_arc=1e-9) for i in range(cfg.n)]
+    summary, rows = [], []
+    for m in methods:
+        prob, reason = _build(lm, m, cfg.N)
+        if prob is None:
+            summary += [_summary(m.name, st, [], None, reason) for st in cfg.starts]
+            continue
+        r = _rows(prob, states, t_ref, switches, cfg.starts, cfg.wraps, m.name, progress)
+        for row in r:
+            row["method"] = m.name
+        rows += r
+        summary += [_summary(m.name, st, [x for x in r if x["start"] == st], prob.build_s)
+                    for st in cfg.starts]
+    nc = min(cfg.n_convergence, cfg.n)
+    conv = _convergence(lm, methods, states[:nc], t_ref[:nc], switches[:nc], cfg, progress)
+    pmr = None
+    if cfg.per_motor_n and pm.has_lag:
+        pmr = _per_motor(pm, methods, cfg, progress)
+    result = {
+        "config": asdict(cfg) | {"methods": [m.name for m in methods]},
+        "model": pm.name, "actuator": pm.actuator,
+        "formulation": "no-lag" if no_lag else "lumped",
+        "T_frs_s": T_FRS, "local_min_rel": LOCAL_MIN_REL, "accurate_rel": ACCURATE_REL,
+        "exact_time_s": [_num(t) for t in t_ref],
+        "states": states.tolist(), "state_names": ["theta", "q"] if no_lag
+        else ["theta", "q", "a"],
+        "summary": summary, "rows": rows, "convergence": conv, "per_motor": pmr}
+    result["fastest_within"] = fastest_within(summary, ACCURATE_REL)
+    return result
+
+
+def fastest_within(summary: list[dict], rel: float = ACCURATE_REL) -> dict | None:
+    """The (method, start) of lowest median solve time among those that converged on every
+    state with every time within ``rel`` of the exact one; None if none did."""
+    ok = [r for r in summary if r.get("applicable") and r["converged_rate"] == 1.0
+          and not r["local_min_states"] and r["max_rel_error"] is not None
+          and r["max_rel_error"] <= rel]
+    if not ok:
+        return None
+    best = min(ok, key=lambda r: r["median_solve_s"])
+    return {k: best[k] for k in ("method", "start", "median_solve_s", "max_rel_error",
+                                 "build_s")}
+
+
+def pareto(points: list[dict]) -> list[dict]:
+    """The points (``time``, ``error`` keys) not dominated in both (lower is better)."""
+    front = []
+    for p in points:
+        if not any(q["time"] <= p["time"] and q["error"] <= p["error"]
+                   and (q["time"] < p["time"] or q["error"] < p["error"]) for q in points):
+            front.append(p)
+    return sorted(front, key=lambda p: p["time"])
+
+
+def _pareto_points(res: dict) -> list[dict]:
+    pts = []
+    for c in res["convergence"]:
+        for g in c["grid"]:
+            if g.get("median_rel_error") and g.get("median_solve_s"):
+                pts.append({"method": c["method"], "N": g["N"], "time": g["median_solve_s"],
+                            "error": g["median_rel_error"]})
+    return pts
+
+
+def pareto_figure(res: dict):
+    """Accuracy against solve time: every method at every N of the convergence study (warm
+    start; medians over its states), the non-dominated points circled."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.5, 5))
+    pts = _pareto_points(res)
+    for k, c in enumerate(res["convergence"]):
+        mine = [p for p in pts if p["method"] == c["method"]]
+        if mine:
+            ax.loglog([p["time"] * 1e3 for p in mine], [p["error"] for p in mine], "o-",
+                      color=f"C{k % 10}", ms=4, lw=1, label=c["method"])
+            for p in mine:
+                ax.annotate(str(p["N"]), (p["time"] * 1e3, p["error"]), fontsize=6,
+                            xytext=(2, 2), textcoords="offset points")
+    front = pareto(pts)
+    ax.loglog([p["time"] * 1e3 for p in front], [p["error"] for p in front], "o", ms=10,
+              mfc="none", mec="k", label="not dominated")
+    ax.set_xlabel("median solve time [ms] (warm start)")
+    ax.set_ylabel("median |t - t_exact| / t_exact")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    ax.set_title(f"{res['model']} ({res['actuator']}), {res['formulation']}: accuracy vs time "
+                 "(labels: N)")
+    return fig
+
+
+def convergence_figure(res: dict):
+    """Median time error and switch-time error against N, per method."""
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for k, c in enumerate(res["convergence"]):
+        g = [x for x in c["grid"] if x.get("median_rel_error")]
+        ax.loglog([x["N"] for x in g], [x["median_rel_error"] for x in g], "o-",
+                  color=f"C{k % 10}", ms=4, label=c["method"])
+        g = [x for x in c["grid"] if x.get("median_switch_error_s")]
+        bx.loglog([x["N"] for x in g], [x["median_switch_error_s"] for x in g], "o-",
+                  color=f"C{k % 10}", ms=4, label=c["method"])
+    ax.set_ylabel("median |t - t_exact| / t_exact")
+    bx.set_ylabel("median max |switch - exact switch| [s]")
+    for a in (ax, bx):
+        a.set_xlabel("N (intervals)")
+        a.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return fig
+
+
+def _f(v, spec: str = ".3g") -> str:
+    return "n/a" if v is None else format(v, spec)
+
+
+def _states(idx: list[int], limit: int = 12) -> str:
+    if not idx:
+        return "-"
+    head = ", ".join(str(i) for i in idx[:limit])
+    return head + (f" (+{len(idx) - limit})" if len(idx) > limit else "")
+
+
+@dataclass
+class _Lines:
+    lines: list[str] = field(default_factory=list)
+
+    def add(self, *text: str) -> None:
+        self.lines.extend(text)
+
+
+def summary_table(summary: list[dict]) -> list[str]:
+    """Markdown lines of the per-method, per-start table (failing methods included)."""
+    out = ["| method | start | converged | optimal | failed states | local minima | "
+           "max rel. error | median rel. error | median switch error [ms] | "
+           "median iterations | median solve [ms] | build [s] | statuses |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary:
+        if not r["applicable"]:
+            out.append(f"| {r['method']} | {r['start']} | not applicable: {r['reason']} |"
+                       + " |" * 10)
+            continue
+        st = ", ".join(f"{k} {v}" for k, v in sorted(r["statuses"].items()))
+        sw = r["median_switch_error_s"]
+        out.append(
+            f"| {r['method']} | {r['start']} | {r['converged_rate']:.0%} | "
+            f"{r['success_rate']:.0%} | {_states(r['failed_states'])} | "
+            f"{_states(r['local_min_states'])} | {_f(r['max_rel_error'], '.2e')} | "
+            f"{_f(r['median_rel_error'], '.2e')} | {_f(None if sw is None else 1e3 * sw)} | "
+            f"{_f(r['median_iterations'], '.0f')} | {_f(1e3 * r['median_solve_s'], '.2f')} | "
+            f"{_f(r['build_s'], '.3f')} | {st} |")
+    return out
+
+
+def markdown(res: dict) -> str:
+    """The Markdown report of a :func:`compare` result; every number and conclusion in it is
+    computed from ``res``."""
+    cfg = res["config"]
+    L = _Lines()
+    L.add(f"# OCP comparison: {res['model']} ({res['actuator']}), {res['formulation']} model",
+          "",
+          f"{cfg['n']} end states of the T = {res['T_frs_s']:g} s FRS (switch sampler, dt = "
+          f"{cfg['dt']:g} s, seed {cfg['seed']}; states 0 and 1 are the constant-input corners)"
+          f", each solved by {len(cfg['methods'])} methods on N = {cfg['N']} uniform intervals "
+          f"(free final time) from the starts {', '.join(cfg['starts'])}, towards the "
+          f"attitudes within {cfg['wraps']} wrap(s), against the exact two-switch minimum time "
+          "(`ocp.min_time`, same wraps).",
+          "",
+          "Columns: *converged* = the solver reported convergence and the constraint residual "
+          "passed the check; *optimal* = converged and within "
+          f"{res['local_min_rel']:.1%} of the exact time (a converged solve further above it "
+          "is a *local minimum*); errors are over the optimal solves; switch error = the "
+          "largest difference between the OCP's bang-equivalent switch times and the exact "
+          "ones where their counts agree. Start *previous* = the last successful solution of "
+          "the states before (in the order drawn; the first state from the naive start).",
+          "")
+    L.add(*summary_table(res["summary"]))
+    app = [r for r in res["summary"] if r["applicable"]]
+    L.add("")
+    if app:
+        full = [r for r in app if r["success_rate"] == 1.0]
+        L.add(f"{len(full)} of {len(app)} (method, start) pairs reached the optimum on every "
+              "state" + (": " + ", ".join(f"{r['method']}/{r['start']}" for r in full)
+                         if full else "") + ".")
+        worst = min(app, key=lambda r: r["success_rate"])
+        if worst["success_rate"] < 1.0:
+            L.add("", f"Lowest optimal rate: {worst['method']} from the {worst['start']} start, "
+                  f"{worst['success_rate']:.0%} (failed on {len(worst['failed_states'])} "
+                  f"states, local minima on {len(worst['local_min_states'])}).")
+        for start in cfg["starts"]:
+            rs = [r for r in app if r["start"] == start]
+            if rs:
+                L.add("", f"From the {start} start: optimal rate "
+                      f"{min(r['success_rate'] for r in rs):.0%}-"
+                      f"{max(r['success_rate'] for r in rs):.0%} over the methods, median "
+                      f"iterations {min(r['median_iterations'] for r in rs):.0f}-"
+                      f"{max(r['median_iterations'] for r in rs):.0f}.")
+    fw = res["fastest_within"]
+    L.add("", "Fastest method that converged on every state with every time within "
+          f"{res['accurate_rel']:.1%} of the exact one: "
+          + (f"**{fw['method']}** from the {fw['start']} start, median solve "
+             f"{1e3 * fw['median_solve_s']:.2f} ms (max error {fw['max_rel_error']:.2e}; "
+             f"build {fw['build_s']:.3f} s, paid once)." if fw else "none."))
+    L.add("", "## Convergence with N", "",
+          f"Warm-started solves of the first {min(cfg['n_convergence'], cfg['n'])} states for "
+          f"N = {', '.join(str(k) for k in cfg['N_list'])}. Observed order p: least-squares "
+          "slope of the median error against N on log axes (error ~ N^-p).", "",
+          "| method | " + " | ".join(f"N = {k}" for k in cfg["N_list"])
+          + " | order (time) | order (switch) |",
+          "|---|" + "---|" * (len(cfg["N_list"]) + 2))
+    for c in res["convergence"]:
+        cells = []
+        for g in c["grid"]:
+            if "reason" in g:
+                cells.append("n/a")
+            else:
+                cells.append(f"{_f(g['median_rel_error'], '.2e')}"
+                             + (f" ({g['converged']}/{g['n']})" if g["converged"] < g["n"]
+                                else ""))
+        L.add(f"| {c['method']} | " + " | ".join(cells)
+              + f" | {_f(c['order_time'], '.2f')} | {_f(c['order_switch'], '.2f')} |")
+    orders = [c["order_time"] for c in res["convergence"] if c["order_time"] is not None]
+    sw_orders = [c["order_switch"] for c in res["convergence"] if c["order_switch"] is not None]
+    if orders:
+        L.add("", f"Observed orders of the time error: {min(orders):.2f}-{max(orders):.2f}; "
+              f"of the switch-time error: "
+              + (f"{min(sw_orders):.2f}-{max(sw_orders):.2f}." if sw_orders else "n/a."))
+        at = {c["method"]: {g["N"]: g.get("median_rel_error") for g in c["grid"]}
+              for c in res["convergence"]}
+        Nm = cfg["N"] if cfg["N"] in cfg["N_list"] else cfg["N_list"][-1]
+        vals = [v[Nm] for v in at.values() if v.get(Nm)]
+        if len(vals) > 1:
+            spread = max(vals) / min(vals) - 1
+            L.add("", f"At N = {Nm} the median errors of the methods differ by "
+                  f"{spread:.1%} of the smallest: "
+                  + ("the grid (the switch inside an interval of a piecewise-constant "
+                     "control), not the integrator or the transcription, sets the error."
+                     if spread < 0.1 else
+                     "the integrator or transcription adds error beyond the grid's."))
+    L.add("", "![convergence](ocp_compare_convergence.png)", "",
+          "![pareto](ocp_compare_pareto.png)", "")
+    pm = res.get("per_motor")
+    if pm:
+        ref = pm["reference"]
+        L.add("## Per-motor model", "",
+              f"{pm['n']} FRS states with their rotor speeds, N = {cfg['N']}. The per-motor "
+              "model has no closed form: errors are against a reference solve "
+              f"({ref['method']} at N = {ref['N']}; statuses "
+              f"{', '.join(sorted(set(ref['statuses'])))}), not against an exact time. "
+              "Reference times [s]: " + ", ".join(_f(t, '.4f') for t in ref["time_s"])
+              + "; lumped exact times of the same states [s]: "
+              + ", ".join(_f(t, '.4f') for t in pm["lumped_exact_time_s"]) + ".", "")
+        L.add(*summary_table(pm["summary"]))
+        L.add("")
+    return "\n".join(L.lines)
