@@ -422,7 +422,9 @@ def test_study_part_reports_what_it_computed(monkeypatch):
     for r in rows:
         assert f"{r['model']} {r['area_95pct_rad2_s']:.3g}-{r['area_5pct_rad2_s']:.3g}" in text
     ret = part.summary["uncertain"]["returns"]
-    assert f"{ret['sfe'][1]['area_rad2_s']:.3g} rad^2/s at 50 %" in text
+    a = ret["sfe_node_area_rad2_s"]
+    assert f"area {a['5']:.3g} / {a['50']:.3g} / {a['95']:.3g} rad^2/s" in text
+    assert a["5"] <= a["50"] <= a["95"]
 
 
 def test_the_same_seed_gives_the_same_numbers(capsys):

@@ -168,6 +168,11 @@ def brs_summary(run: UncertainRun) -> dict:
     spread = run.quantiles[-1] - run.quantiles[0]
     spread = spread[inside & np.isfinite(spread)]
     nominal_sfe = _nominal_sfe(run)
+    # each draw's SFE area counted by nodes (node count x cell): no contour interpolation, so
+    # the spread over draws is the parameters' (the region areas carry up to a cell of it)
+    cell = (run.frs.x1[1] - run.frs.x1[0]) * (run.frs.x2[1] - run.frs.x2[0])
+    back = np.nan_to_num(run.times, nan=np.inf) <= run.extra["T_back_s"]
+    sfe_areas = (run.member & back).sum(axis=(1, 2)) * cell
     return {"model": run.model.name, "actuator": run.model.actuator,
             "T_s": run.u.params["T_s"], "T_back_s": run.extra["T_back_s"],
             "wraps": run.extra["wraps"],
@@ -179,6 +184,10 @@ def brs_summary(run: UncertainRun) -> dict:
             "brs": [run.brs.region_summary(p) for p in LEVELS],
             "sfe": [run.sfe.region_summary(p) for p in LEVELS],
             "nominal_sfe_area_rad2_s": float(nominal_sfe.region(0.5).area),
+            "sfe_node_area_rad2_s": {
+                "nominal": float(nominal_sfe.p.sum() * cell),
+                **{f"{round(100 * p)}": float(np.quantile(sfe_areas, p)) for p in LEVELS}},
+            "cell_rad2_s": float(cell),
             "frs_wall_s": run.wall_s, "return_wall_s": run.extra["return_wall_s"],
             "params": run.u.params}
 
@@ -328,16 +337,18 @@ def _study_returns(run: UncertainRun, cfg, n_draws: int) -> dict:
     s = brs_summary(small)
     q50 = s["return_time_quantiles_s"]["50"]
     med = {k: ("-" if q50[k] is None else f"{q50[k]:.3f}") for k in ("min", "max")}
+    a, reg = s["sfe_node_area_rad2_s"], [r["area_rad2_s"] for r in s["sfe"]]
     text = (f"Return times of {run.model.name}: the exact law's time to hover of each of "
             f"{n_draws} draws on a {STUDY_RETURN_NODES} x {STUDY_RETURN_NODES} grid "
             f"over the FRS (slice a = 0). Over the {s['n_frs_nodes']} nodes some draw's FRS "
             f"holds, the median return time runs from {med['min']} to {med['max']} s "
             f"({q50['n_not_returned']} nodes not returned) and the 5-95 % spread is at most "
-            f"{s['max_spread_5_95_s'] or float('nan'):.3g} s. The SFE with "
-            f"T_B = {STUDY_T_BACK:g} s has area {s['sfe'][1]['area_rad2_s']:.3g} rad^2/s at "
-            f"50 % (nominal {s['nominal_sfe_area_rad2_s']:.3g}), "
-            f"{s['sfe'][0]['area_rad2_s']:.3g} at 5 % and {s['sfe'][2]['area_rad2_s']:.3g} at "
-            "95 %.")
+            f"{s['max_spread_5_95_s'] or float('nan'):.3g} s. The draws' SFE with "
+            f"T_B = {STUDY_T_BACK:g} s, counted by grid nodes, has area {a['5']:.3g} / "
+            f"{a['50']:.3g} / {a['95']:.3g} rad^2/s at its 5 / 50 / 95 % quantiles (nominal "
+            f"{a['nominal']:.3g}); the regions held by 5 / 50 / 95 % of the draws' SFEs have "
+            f"{reg[0]:.3g} / {reg[1]:.3g} / {reg[2]:.3g} rad^2/s, their contours placed to "
+            f"about one grid cell ({s['cell_rad2_s']:.2g} rad^2/s).")
     return {"run": small, "summary": s, "text": text}
 
 
@@ -490,10 +501,11 @@ def run_brs_command(args, model: PitchModel) -> None:
                  for i, p in enumerate(LEVELS)], [args.T_back]))
     q50 = s["return_time_quantiles_s"]["50"]
     fmt = {k: "-" if q50[k] is None else f"{q50[k]:.3f}" for k in ("min", "median", "max")}
-    sfe = {round(100 * r["level"]): r["area_rad2_s"] for r in s["sfe"]}
+    a = s["sfe_node_area_rad2_s"]
     emit(args, s, f"{model.name} ({model.actuator}): {args.uncertain} draws "
          f"({s['draws']['n_rejected']} rejected); median return time over the FRS nodes min "
          f"{fmt['min']} / median {fmt['median']} / max {fmt['max']} s, 5-95 % spread at most "
-         f"{s['max_spread_5_95_s'] or float('nan'):.3g} s; SFE(T_B = {args.T_back:g} s) area 5 % "
-         f"{sfe[5]:.3f}, 50 % {sfe[50]:.3f}, 95 % {sfe[95]:.3f} rad^2/s (nominal "
-         f"{s['nominal_sfe_area_rad2_s']:.3f}); {s['frs_wall_s'] + s['return_wall_s']:.2f} s")
+         f"{s['max_spread_5_95_s'] or float('nan'):.3g} s; SFE(T_B = {args.T_back:g} s) area of "
+         f"the draws 5 / 50 / 95 % {a['5']:.3f} / {a['50']:.3f} / {a['95']:.3f} rad^2/s "
+         f"(nominal {a['nominal']:.3f}, grid nodes); "
+         f"{s['frs_wall_s'] + s['return_wall_s']:.2f} s")
