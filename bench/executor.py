@@ -36,13 +36,17 @@ def worker_cpu(ex: Executor) -> float:
     return sum(ex._connect().run(time.process_time).values())
 
 
-def noop_overhead(ex: Executor, n: int = 2000) -> float:
-    """Wall time per task [s] of ``n`` no-op tasks sent one per chunk."""
+def noop_overhead(ex: Executor, n: int = 2000) -> tuple[float, float, float]:
+    """Per task [s] of ``n`` no-op tasks sent one per chunk: wall time, CPU time of this
+    process (client and scheduler) and of the workers."""
     ex.chunk = 1
-    t0 = time.perf_counter()
+    ex.map(task_seed, [{"seed": i} for i in range(100)])          # warm up
+    t0, c0, w0 = time.perf_counter(), time.process_time(), worker_cpu(ex)
     ex.map(task_seed, [{"seed": i} for i in range(n)])
+    wall, cpu, wcpu = (time.perf_counter() - t0, time.process_time() - c0,
+                       worker_cpu(ex) - w0)
     ex.chunk = None
-    return (time.perf_counter() - t0) / n
+    return wall / n, cpu / n, wcpu / n
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -57,8 +61,9 @@ def main(argv: list[str] | None = None) -> None:
     start = time.perf_counter() - t0
     print(f"LocalCluster of {args.workers} workers: started in {start:.2f} s")
     try:
-        per_noop = noop_overhead(ex)
-        print(f"no-op round trip: {per_noop * 1e3:.2f} ms per task (one task per chunk)")
+        wall, cpu, wcpu = noop_overhead(ex)
+        print(f"no-op tasks, one per chunk: {wall * 1e3:.2f} ms wall, CPU {cpu * 1e3:.2f} ms "
+              f"client + scheduler, {wcpu * 1e3:.2f} ms workers, per task")
         # the workers import the tuning code once (not counted)
         tune(load_model("neutral"), pc_grid=[0.5], nswitch_grid=[100.0], executor=ex)
         serial_total, par_total = 0.0, 0.0

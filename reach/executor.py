@@ -58,9 +58,10 @@ __all__ = ["SCHEDULER_ENV", "Executor", "ResultStore", "TaskError", "TaskFailure
 SCHEDULER_ENV = "SFE_SCHEDULER"
 #: how long to wait for a scheduler to answer and to have a worker [s]
 CONNECT_TIMEOUT_S = 5.0
-#: per-task cost of a Dask round trip on a local 2-worker cluster [s] (bench/executor.py
-#: measures it: about 4 ms of scheduler and client time per future)
-TASK_OVERHEAD_S = 0.005
+#: per-task cost of a Dask round trip on a local 2-worker cluster [s]: CPU time of the
+#: scheduler and client (about 4.5 ms) and of the worker (about 3 ms) per no-op task sent
+#: alone (bench/executor.py measures it); on 2 cores it is taken from the tasks
+TASK_OVERHEAD_S = 0.008
 #: chunks are sized so the overhead stays below this fraction of their work
 OVERHEAD_FRACTION = 0.1
 #: chunks kept in flight per worker thread (the next one is queued while one runs)
