@@ -131,6 +131,22 @@ def test_a_failing_task_is_reported_the_others_finish_and_a_rerun_does_only_it(t
     assert log.read_text().split() == ["3"]                  # only the missing task ran
 
 
+def _die_once(x: int, flag: str) -> int:
+    """Kills its worker process the first time x == 2 runs (as a crash or the OOM killer)."""
+    import os
+
+    if x == 2 and not os.path.exists(flag):
+        open(flag, "w").close()
+        os._exit(1)
+    return x * x
+
+
+def test_a_lost_worker_is_replaced_and_its_task_run_again(tmp_path, scheduler):
+    with Executor(scheduler=scheduler) as ex:
+        got = ex.map(_die_once, [{"x": x} for x in range(5)], shared={"flag": str(tmp_path / "f")})
+    assert got == [0, 1, 4, 9, 16] and (tmp_path / "f").exists()
+
+
 def test_a_rerun_after_a_partial_results_file_computes_only_the_missing(capsys, tmp_path,
                                                                         monkeypatch):
     ck = tmp_path / "tune.json"
