@@ -43,7 +43,7 @@ def queries(path: str, n: int = 1_000_000) -> None:
 
 
 def build_times(serial: bool = True) -> None:
-    from reach.database import build
+    from reach.database import build_database
     from reach.executor import Executor
 
     with tempfile.TemporaryDirectory() as d:
@@ -54,7 +54,7 @@ def build_times(serial: bool = True) -> None:
             path = os.path.join(d, f"{label.replace(' ', '-')}.zarr")
             with make() as ex:
                 t0 = time.perf_counter()
-                res = build(path, executor=ex)
+                res = build_database(path, executor=ex)
                 wall = time.perf_counter() - t0
             print(f"build 5 x 5 x 8 ({res['cells']} cells), {label}: {wall:.1f} s")
         print(f"load average: {os.getloadavg()}")
@@ -66,12 +66,12 @@ def main() -> None:
     p.add_argument("--build", action="store_true", help="also time the default build")
     args = p.parse_args()
     if args.db is None:
-        from reach.database import DbSettings, build
+        from reach.database import DbSettings, build_database
 
         tmp = tempfile.mkdtemp()
         args.db = os.path.join(tmp, "bench.zarr")
-        build(args.db, s=(0.6, 1.0), settings=DbSettings(T_forward=(0.05, 0.1, 0.2),
-                                                          n_traj=300, nodes=41))
+        build_database(args.db, s=(0.6, 1.0),
+                       settings=DbSettings(T_forward=(0.05, 0.1, 0.2), n_traj=300, nodes=41))
     queries(args.db)
     if args.build:
         build_times()

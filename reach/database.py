@@ -42,11 +42,11 @@ from ocp.target import DEFAULT_WRAPS
 from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, PitchModel, UntrimmedHoverWarning, load_model, load_tau_set
 
-__all__ = ["DbSettings", "Envelope", "blend", "build", "cell", "model_at", "node_models",
-           "support_function", "polygon_of", "SCHEMA"]
+__all__ = ["DATABASE_SCHEMA", "DbSettings", "Envelope", "blend_models", "build_database",
+           "database_cell", "model_at", "node_models", "polygon_of", "support_function"]
 
 #: identifies a store written by this module (format version in the suffix)
-SCHEMA = "sfe-envelope-database/1"
+DATABASE_SCHEMA = "sfe-envelope-database/1"
 #: stand-in return time of a node that does not return, and the level above which an
 #: interpolated time counts as not returning [s]
 NEVER, NEVER_S = 1e6, 1e3
@@ -110,10 +110,11 @@ def model_at(x_c: float, s: float = 1.0) -> PitchModel:
     (i,), (w,) = _bracket(xs, np.array([x_c]), "x_c", " cm")
     a, b = nodes[xs[i]], nodes[xs[min(i + 1, xs.size - 1)]]
     name = a.name if w == 0 else b.name if w == 1 else f"x_c={x_c:g}cm"
-    return blend(a, b, float(w), s, name)
+    return blend_models(a, b, float(w), s, name)
 
 
-def blend(a: PitchModel, b: PitchModel, w: float, s: float, name: str) -> PitchModel:
+def blend_models(a: PitchModel, b: PitchModel, w: float, s: float, name: str
+                 ) -> PitchModel:
     """``(1 - w) a + w b`` parameter by parameter (``I_yy``, ``M0``, ``M1``, ``M2``, hover
     speeds; ``a``'s rotor limits), with lags ``s`` x the default set's."""
     def mix(u, v):
@@ -241,7 +242,7 @@ class DbSettings:
                 for k, v in self.__dict__.items()}
 
 
-def cell(x_c: float, s: float, settings: DbSettings) -> dict:
+def database_cell(x_c: float, s: float, settings: DbSettings) -> dict:
     """Compute one ``(x_c, s)`` cell: per window the FRS's support function, area and
     extremes, the return-time map, the SFE masks and the model's parameters.
 
@@ -286,7 +287,7 @@ PARAM_UNITS = ("kg m^2", "N m", "N m/eRPM", "N m/eRPM") + ("eRPM",) * 4 + ("s",)
 
 
 def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DbSettings):
-    """The xarray Dataset of the cells ``{(x_c, s): cell(...)}`` on the axes given."""
+    """The xarray Dataset of the cells ``{(x_c, s): database_cell(...)}`` on the axes given."""
     import xarray as xr
 
     x1, x2 = settings.grid
@@ -319,7 +320,7 @@ def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DbSettings):
                 "T_B": ("T_B", np.array(settings.T_back), {"units": "s"}),
                 "direction": ("direction", 2 * np.pi * np.arange(K) / K, {"units": "rad"}),
                 "theta": ("theta", x1, {"units": "rad"}), "q": ("q", x2, {"units": "rad/s"})},
-        attrs={"schema": SCHEMA, "settings": settings.to_attrs(), "theta_ref": THETA_REF,
+        attrs={"schema": DATABASE_SCHEMA, "settings": settings.to_attrs(), "theta_ref": THETA_REF,
                "q_ref": Q_REF, "extreme_names": list(EXTREMES), "param_names": list(PARAM_NAMES),
                "param_units": list(PARAM_UNITS)})
     return ds.chunk({"x_c": 1, "s": 1})
@@ -335,9 +336,9 @@ def _open(path: Path):
         ds = xr.open_zarr(path, consolidated=False)
     except Exception as exc:                    # zarr raises many types for a bad store
         raise InputError(f"{path} is not a readable zarr store ({type(exc).__name__})") from None
-    if ds.attrs.get("schema") != SCHEMA:
+    if ds.attrs.get("schema") != DATABASE_SCHEMA:
         raise InputError(f"{path} is not an envelope database of this workbench (schema "
-                         f"{ds.attrs.get('schema')!r}, expected {SCHEMA!r})")
+                         f"{ds.attrs.get('schema')!r}, expected {DATABASE_SCHEMA!r})")
     needed = {"support", "area", "extremes", "return_time", "sfe", "params", "computed"}
     if not needed <= set(ds.data_vars):
         raise InputError(f"{path}: envelope database is missing "
@@ -345,7 +346,7 @@ def _open(path: Path):
     return ds
 
 
-def build(path: str | Path, x_c: tuple[float, ...] | None = None,
+def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
           s: tuple[float, ...] = (0.4, 0.6, 0.8, 1.0, 1.2),
           settings: DbSettings | None = None, executor=None) -> dict:
     """Build (or extend) the database at ``path``; returns what was done.
@@ -405,7 +406,7 @@ def build(path: str | Path, x_c: tuple[float, ...] | None = None,
     reused = len(cells)
     if todo:
         ex = executor or Executor()
-        results = ex.map(cell, todo, shared={"settings": settings}, desc="database cells")
+        results = ex.map(database_cell, todo, shared={"settings": settings}, desc="database cells")
         for t, r in zip(todo, results):
             cells[(t["x_c"], t["s"])] = r
     ds = _dataset(xs, ss, cells, settings)

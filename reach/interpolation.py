@@ -26,13 +26,13 @@ from reach.database import (
     THETA_REF,
     DbSettings,
     Envelope,
-    blend,
+    blend_models,
     node_models,
     polygon_of,
     support_function,
 )
 
-__all__ = ["interpolation_study", "summarize"]
+__all__ = ["interpolation_study", "summarize_interpolation"]
 
 
 def _direct(model, T: float, settings: DbSettings, seed_params: tuple) -> np.ndarray:
@@ -104,7 +104,7 @@ def interpolation_study(env: Envelope, progress=lambda it: it) -> list[dict]:
             rows.append({"check": "x_c loo vs node", **base,
                          **_compare(h, env.support[i_mid, j, k])})
             a, b = nodes[lo], nodes[hi]
-            mixed = blend(a, b, w, s, f"x_c={mid:g}cm from its neighbours")
+            mixed = blend_models(a, b, w, s, f"x_c={mid:g}cm from its neighbours")
             rows.append({"check": "x_c loo vs model interpolation", **base,
                          **_compare(h, _direct(mixed, T, st, (float(mid), float(s), float(T),
                                                               "loo")))})
@@ -125,7 +125,7 @@ def interpolation_study(env: Envelope, progress=lambda it: it) -> list[dict]:
     return rows
 
 
-def summarize(rows: list[dict]) -> list[dict]:
+def summarize_interpolation(rows: list[dict]) -> list[dict]:
     """Per check: rows, largest and median area error [%], largest Hausdorff distance, and
     the share of rows within 1 % and 5 %."""
     out = []

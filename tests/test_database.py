@@ -17,7 +17,7 @@ from reach.database import (
     THETA_REF,
     DbSettings,
     Envelope,
-    build,
+    build_database,
     model_at,
     polygon_of,
     support_function,
@@ -35,7 +35,7 @@ ST = DbSettings(T_forward=(0.05, 0.1), T_back=(0.15, 0.3), n_traj=300, nodes=31,
 @pytest.fixture(scope="module")
 def db(tmp_path_factory):
     path = tmp_path_factory.mktemp("db") / "env.zarr"
-    res = build(path, s=(0.6, 1.0), settings=ST)
+    res = build_database(path, s=(0.6, 1.0), settings=ST)
     assert res["computed"] == 10 and res["reused"] == 0
     return path
 
@@ -116,12 +116,12 @@ def test_queries_agree_with_shapely_and_refuse_extrapolation(db):
 def test_incremental_build_and_foreign_stores(db, tmp_path):
     copy = tmp_path / "env.zarr"
     shutil.copytree(db, copy)
-    res = build(copy, s=(0.6, 1.0), settings=ST)
+    res = build_database(copy, s=(0.6, 1.0), settings=ST)
     assert res["computed"] == 0 and res["reused"] == 10
-    res = build(copy, s=(0.6, 0.8, 1.0), settings=ST)
+    res = build_database(copy, s=(0.6, 0.8, 1.0), settings=ST)
     assert res["computed"] == 5 and res["reused"] == 10
     with pytest.raises(InputError, match="other settings"):
-        build(copy, s=(0.6,), settings=replace(ST, n_traj=200))
+        build_database(copy, s=(0.6,), settings=replace(ST, n_traj=200))
     assert not list(tmp_path.glob(".*.tmp"))
     (tmp_path / "junk").mkdir()
     (tmp_path / "junk" / "zarr.json").write_text("{not json")

@@ -162,7 +162,7 @@ def run_sfe(args) -> None:
 def run_build(args) -> None:
     import time
 
-    from reach.database import DbSettings, build
+    from reach.database import DbSettings, build_database
     from reach.envelope import envelope_work
     from sysid.errors import InputError
 
@@ -177,7 +177,8 @@ def run_build(args) -> None:
                memory_bytes=mem, steps=steps * n_cells * len(st.T_forward))
     t0 = time.perf_counter()
     with executor_from_args(args) as ex:
-        res = build(args.db, tuple(args.x_c) if args.x_c else None, tuple(args.s), st, ex)
+        res = build_database(args.db, tuple(args.x_c) if args.x_c else None, tuple(args.s),
+                             st, ex)
     res["wall_s"] = time.perf_counter() - t0
     res["backend"] = ex.backend
     emit(args, res, f"{res['path']}: {res['cells']} cells ({res['computed']} computed, "
@@ -219,13 +220,13 @@ def run_query(args) -> None:
 
 def run_study(args) -> None:
     from reach.database import Envelope
-    from reach.interpolation import interpolation_study, summarize
+    from reach.interpolation import interpolation_study, summarize_interpolation
     from verification import io
     from verification.plots import interpolation_figure
 
     env = Envelope(args.db)
     rows = interpolation_study(env, progress=lambda it: progress(it, args, desc="checks"))
-    summary = summarize(rows)
+    summary = summarize_interpolation(rows)
     out = {"db": args.db, "summary": summary, "by_window": _by_window(rows)}
     if args.out is not None:
         out["out"] = str(args.out)
