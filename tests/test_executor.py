@@ -20,7 +20,7 @@ import reach.executor as executor_mod
 import reach.frs_tuning as frs_tuning
 from reach.executor import Executor, ResultStore, TaskError, task_seed
 from reach.frs_tuning import tune
-from sysid import load_model
+from sysid import InputError, load_model
 from verification.cli import main
 
 
@@ -227,6 +227,14 @@ def test_the_environment_names_the_scheduler(capsys, monkeypatch):
     code = main(TUNE)
     err = capsys.readouterr().err
     assert code == 2 and "tcp://127.0.0.1:1" in err and len(err.strip().splitlines()) == 1
+
+
+def test_workers_of_another_version_are_refused(scheduler, monkeypatch):
+    # this process pretends to be another release; the workers answer with their own
+    real = executor_mod._workbench_version
+    monkeypatch.setattr(executor_mod, "_workbench_version", functools.wraps(real)(lambda: "0"))
+    with pytest.raises(InputError, match=r"runs sfe-workbench .*, this machine 0$"):
+        Executor(scheduler=scheduler).__enter__()
 
 
 def test_a_checkpoint_that_is_not_a_results_file_is_refused(capsys, tmp_path):
