@@ -210,3 +210,18 @@ def test_cli_report_keeps_every_method_and_states_its_conclusions(tmp_path, caps
         assert f"| {c['method']} | " in text and f"{c['order_time']:.2f}" in text
     assert (out / "ocp_compare_pareto.png").stat().st_size > 1000
     assert (out / "sfe-manifest.json").exists()
+
+
+def test_study_part_sentences_come_from_its_summary():
+    from verification.study import StudyConfig
+    from verification.study_ocp_compare import part_ocp_compare
+
+    part = part_ocp_compare(StudyConfig())
+    summ = part.summary["ocp_compare"]["summary"]
+    texts = [b[1] for b in part.report.blocks if b[0] == "p"]
+    full = [r for r in summ if r["applicable"] and r["success_rate"] == 1.0]
+    assert any(t.startswith(f"{len(full)} of {len(summ)} (method, start) pairs") for t in texts)
+    fw = part.summary["ocp_compare"]["fastest_within"]
+    want = f"{fw['method']} from the {fw['start']} start" if fw else "exact one: none."
+    assert any(want in t for t in texts)
+    assert [b[1] for b in part.report.blocks if b[0] == "fig"] == ["ocp_compare_pareto.png"]

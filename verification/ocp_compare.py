@@ -32,8 +32,8 @@ from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
 __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compare_work",
-           "convergence_figure", "fastest_within", "markdown", "observed_order",
-           "pareto_figure"]
+           "conclusions", "convergence_conclusions", "convergence_figure", "fastest_within",
+           "markdown", "observed_order", "pareto", "pareto_figure", "summary_table"]
 
 #: methods compared by default (the SQP method on single shooting, whose QP is small)
 DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", "col-radau3",
@@ -482,6 +482,65 @@ def summary_table(summary: list[dict]) -> list[str]:
     return out
 
 
+def conclusions(res: dict) -> list[str]:
+    """The report's conclusions on the main table (paragraphs), computed from ``res``."""
+    cfg = res["config"]
+    out: list[str] = []
+    app = [r for r in res["summary"] if r["applicable"]]
+    if app:
+        full = [r for r in app if r["success_rate"] == 1.0]
+        out.append(f"{len(full)} of {len(app)} (method, start) pairs reached the optimum on "
+                   "every state" + (": " + ", ".join(f"{r['method']}/{r['start']}"
+                                                      for r in full) if full else "") + ".")
+        worst = min(app, key=lambda r: r["success_rate"])
+        if worst["success_rate"] < 1.0:
+            out.append(f"Lowest optimal rate: {worst['method']} from the {worst['start']} "
+                       f"start, {worst['success_rate']:.0%} (failed on "
+                       f"{len(worst['failed_states'])} states, local minima on "
+                       f"{len(worst['local_min_states'])}).")
+        for start in cfg["starts"]:
+            rs = [r for r in app if r["start"] == start]
+            if rs:
+                out.append(f"From the {start} start: optimal rate "
+                           f"{min(r['success_rate'] for r in rs):.0%}-"
+                           f"{max(r['success_rate'] for r in rs):.0%} over the methods, "
+                           f"median iterations {min(r['median_iterations'] for r in rs):.0f}-"
+                           f"{max(r['median_iterations'] for r in rs):.0f}.")
+    fw = res["fastest_within"]
+    out.append("Fastest method that converged on every state with every time within "
+               f"{res['accurate_rel']:.1%} of the exact one: "
+               + (f"**{fw['method']}** from the {fw['start']} start, median solve "
+                  f"{1e3 * fw['median_solve_s']:.2f} ms (max error {fw['max_rel_error']:.2e}; "
+                  f"build {fw['build_s']:.3f} s, paid once)." if fw else "none."))
+    return out
+
+
+def convergence_conclusions(res: dict) -> list[str]:
+    """The conclusions on the convergence with N (paragraphs), computed from ``res``."""
+    cfg = res["config"]
+    out: list[str] = []
+    orders = [c["order_time"] for c in res["convergence"] if c["order_time"] is not None]
+    sw_orders = [c["order_switch"] for c in res["convergence"] if c["order_switch"] is not None]
+    if not orders:
+        return out
+    out.append(f"Observed orders of the time error: {min(orders):.2f}-{max(orders):.2f}; of "
+               "the switch-time error: "
+               + (f"{min(sw_orders):.2f}-{max(sw_orders):.2f}." if sw_orders else "n/a."))
+    at = {c["method"]: {g["N"]: g.get("median_rel_error") for g in c["grid"]}
+          for c in res["convergence"]}
+    Nm = cfg["N"] if cfg["N"] in cfg["N_list"] else cfg["N_list"][-1]
+    vals = [v[Nm] for v in at.values() if v.get(Nm)]
+    if len(vals) > 1:
+        spread = max(vals) / min(vals) - 1
+        out.append(f"At N = {Nm} the median errors of the methods differ by {spread:.1%} of "
+                   "the smallest: "
+                   + ("the grid (the switch inside an interval of a piecewise-constant "
+                      "control), not the integrator or the transcription, sets the error."
+                      if spread < 0.1 else
+                      "the integrator or transcription adds error beyond the grid's."))
+    return out
+
+
 def markdown(res: dict) -> str:
     """The Markdown report of a :func:`compare` result; every number and conclusion in it is
     computed from ``res``."""
@@ -505,32 +564,8 @@ def markdown(res: dict) -> str:
           "the states before (in the order drawn; the first state from the naive start).",
           "")
     L.add(*summary_table(res["summary"]))
-    app = [r for r in res["summary"] if r["applicable"]]
-    L.add("")
-    if app:
-        full = [r for r in app if r["success_rate"] == 1.0]
-        L.add(f"{len(full)} of {len(app)} (method, start) pairs reached the optimum on every "
-              "state" + (": " + ", ".join(f"{r['method']}/{r['start']}" for r in full)
-                         if full else "") + ".")
-        worst = min(app, key=lambda r: r["success_rate"])
-        if worst["success_rate"] < 1.0:
-            L.add("", f"Lowest optimal rate: {worst['method']} from the {worst['start']} start, "
-                  f"{worst['success_rate']:.0%} (failed on {len(worst['failed_states'])} "
-                  f"states, local minima on {len(worst['local_min_states'])}).")
-        for start in cfg["starts"]:
-            rs = [r for r in app if r["start"] == start]
-            if rs:
-                L.add("", f"From the {start} start: optimal rate "
-                      f"{min(r['success_rate'] for r in rs):.0%}-"
-                      f"{max(r['success_rate'] for r in rs):.0%} over the methods, median "
-                      f"iterations {min(r['median_iterations'] for r in rs):.0f}-"
-                      f"{max(r['median_iterations'] for r in rs):.0f}.")
-    fw = res["fastest_within"]
-    L.add("", "Fastest method that converged on every state with every time within "
-          f"{res['accurate_rel']:.1%} of the exact one: "
-          + (f"**{fw['method']}** from the {fw['start']} start, median solve "
-             f"{1e3 * fw['median_solve_s']:.2f} ms (max error {fw['max_rel_error']:.2e}; "
-             f"build {fw['build_s']:.3f} s, paid once)." if fw else "none."))
+    for text in conclusions(res):
+        L.add("", text)
     L.add("", "## Convergence with N", "",
           f"Warm-started solves of the first {min(cfg['n_convergence'], cfg['n'])} states for "
           f"N = {', '.join(str(k) for k in cfg['N_list'])}. Observed order p: least-squares "
@@ -549,24 +584,8 @@ def markdown(res: dict) -> str:
                                 else ""))
         L.add(f"| {c['method']} | " + " | ".join(cells)
               + f" | {_f(c['order_time'], '.2f')} | {_f(c['order_switch'], '.2f')} |")
-    orders = [c["order_time"] for c in res["convergence"] if c["order_time"] is not None]
-    sw_orders = [c["order_switch"] for c in res["convergence"] if c["order_switch"] is not None]
-    if orders:
-        L.add("", f"Observed orders of the time error: {min(orders):.2f}-{max(orders):.2f}; "
-              f"of the switch-time error: "
-              + (f"{min(sw_orders):.2f}-{max(sw_orders):.2f}." if sw_orders else "n/a."))
-        at = {c["method"]: {g["N"]: g.get("median_rel_error") for g in c["grid"]}
-              for c in res["convergence"]}
-        Nm = cfg["N"] if cfg["N"] in cfg["N_list"] else cfg["N_list"][-1]
-        vals = [v[Nm] for v in at.values() if v.get(Nm)]
-        if len(vals) > 1:
-            spread = max(vals) / min(vals) - 1
-            L.add("", f"At N = {Nm} the median errors of the methods differ by "
-                  f"{spread:.1%} of the smallest: "
-                  + ("the grid (the switch inside an interval of a piecewise-constant "
-                     "control), not the integrator or the transcription, sets the error."
-                     if spread < 0.1 else
-                     "the integrator or transcription adds error beyond the grid's."))
+    for text in convergence_conclusions(res):
+        L.add("", text)
     L.add("", "![convergence](ocp_compare_convergence.png)", "",
           "![pareto](ocp_compare_pareto.png)", "")
     pm = res.get("per_motor")

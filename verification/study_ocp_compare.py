@@ -1,0 +1,78 @@
+"""The study's compact OCP comparison (a part of `sfe study`; :mod:`verification.ocp_compare`).
+
+:func:`part_ocp_compare` runs :func:`verification.ocp_compare.compare` at small sizes (quick:
+N = 40, convergence over N = 10, 20, 40; full: N = 80 over 10 .. 160) on one model, the lumped
+model only, and reports the table, the conclusions and the Pareto figure, every sentence
+computed from the run.
+"""
+
+from __future__ import annotations
+
+from verification.ocp_compare import (
+    CompareConfig,
+    compare,
+    conclusions,
+    convergence_conclusions,
+    pareto_figure,
+)
+from verification.report import Report
+from verification.study import PartResult, StudyConfig
+
+__all__ = ["STUDY_METHODS", "part_ocp_compare"]
+
+#: methods of the study's comparison: one per transcription, the exact flow and the SQP method
+STUDY_METHODS = ("ms-rk4", "ms-exact", "ss-rk4", "col-radau3", "ss-rk4@sqp")
+#: states of the quick study (the full study uses ``StudyConfig.ocp_n``)
+QUICK_STATES = 4
+
+
+def _model_and_lags(cfg: StudyConfig) -> tuple[str, str]:
+    """neutral if studied (else the first model), with the default lags if studied (else the
+    first lagged set, else none)."""
+    model = "neutral" if "neutral" in cfg.models else cfg.models[0]
+    if "default" in cfg.actuators:
+        return model, "default"
+    return model, next((a for a in cfg.actuators if a != "none"), "none")
+
+
+def part_ocp_compare(cfg: StudyConfig) -> PartResult:
+    """OCP methods side by side against the exact minimum time, at the study's sizes.
+
+    Depends on ``models``, ``actuators``, ``ocp_n``, ``seed``, ``dt`` and ``mode``.
+    """
+    from sysid.models import load_model
+
+    name, act = _model_and_lags(cfg)
+    full = cfg.mode == "full"
+    cc = CompareConfig(methods=STUDY_METHODS, n=cfg.ocp_n if full else QUICK_STATES,
+                       N=80 if full else 40,
+                       N_list=(10, 20, 40, 80, 160) if full else (10, 20, 40),
+                       n_convergence=5 if full else 2, per_motor_n=0, seed=cfg.seed,
+                       dt=cfg.dt)
+    res = compare(load_model(name, act), cc)
+    rep = Report("")
+    rep.text(f"Each of {len(STUDY_METHODS)} OCP methods ({', '.join(STUDY_METHODS)}: multiple "
+             "and single shooting with RK4 or the exact lag flow, Radau collocation, CasADi's "
+             f"SQP method) solves {cc.n} end states of the T = {res['T_frs_s']:g} s FRS of "
+             f"{res['model']} ({res['actuator']}, lumped model) on N = {cc.N} intervals from "
+             "the warm (exact), naive and previous-state starts, against the exact two-switch "
+             f"time. Rerun larger with `sfe compare-ocp --model {name} --n 50 --out DIR`.")
+    rows = [r for r in res["summary"] if r["applicable"]]
+    rep.table(rows, [("method", "method"), ("start", "start"),
+                     ("success_rate", "optimal rate"), ("failed_states", "failed states"),
+                     ("local_min_states", "local minima"), ("max_rel_error", "max rel. error"),
+                     ("median_iterations", "median iterations"),
+                     ("median_solve_s", "median solve [s]"), ("build_s", "build [s]")], ".3g")
+    for text in conclusions(res) + convergence_conclusions(res):
+        rep.text(text.replace("**", ""))
+    conv = [{"method": c["method"], **{f"N = {g['N']}": g.get("median_rel_error")
+                                       for g in c["grid"]},
+             "order (time)": c["order_time"], "order (switch)": c["order_switch"]}
+            for c in res["convergence"]]
+    rep.table(conv, spec=".3g")
+    rep.add_figure("ocp_compare_pareto.png", pareto_figure(res),
+                   "accuracy against solve time per method and N (warm start)")
+    summary = {"ocp_compare": {"model": res["model"], "actuator": res["actuator"],
+                               "N": cc.N, "n": cc.n, "fastest_within": res["fastest_within"],
+                               "summary": res["summary"], "convergence": res["convergence"]}}
+    return PartResult(summary, {"ocp_compare": res["summary"]}, rep)
