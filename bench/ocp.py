@@ -6,7 +6,8 @@ Reports the NLP build time (CasADi graph + both IPOPT instances) separately from
 solve times are wall times of the IPOPT calls per state (median over T = 0.1 s FRS states of the
 neutral configuration, default actuator set), with the default angle wraps: the lumped problem
 solves only the candidate targets its exact lower bound cannot rule out, the per-motor problem
-all three. Target: median warm-start solve <= 0.1 s.
+all three. Target: median warm-start solve <= 0.1 s. Then every default method of
+``sfe compare-ocp`` (lumped N = 80): build time and median warm solve.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import time
 
 import numpy as np
 
-from ocp import ShootingProblem, solve_recovery
+from ocp import ShootingProblem, parse_method, solve_recovery
 from reach.frs import sample
 from reach.simulate import constant_input
 from sysid.models import CONFIG_NAMES, load_model
@@ -62,6 +63,13 @@ def main(n: int = 50, N: int = 80) -> None:
         for sign in (+1, -1):
             r = constant_input(m, sign, 0.1, 0.001)
             times.append(p6.solve(np.concatenate([[r.theta[0], r.q[0]], r.w[0]])).solve_s)
+    from verification.ocp_compare import DEFAULT_METHODS
+
+    for name in DEFAULT_METHODS:
+        pr = ShootingProblem(lm, N=N, **parse_method(name).problem_options())
+        med, it, ok = _solves(pr, X, "analytic")
+        print(f"{name:>14} N={N}: build {pr.build_s * 1e3:6.1f} ms, warm median solve "
+              f"{med * 1e3:6.2f} ms, iterations {it:.0f}, success {ok:.0%}")
     print(f"per-motor N={N}: median build {statistics.median(builds) * 1e3:.0f} ms, median warm "
           f"solve at the 10 FRS corners {statistics.median(times) * 1e3:.1f} ms "
           "(all 3 candidate targets)")
