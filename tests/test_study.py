@@ -83,7 +83,8 @@ def test_study_outputs(small_study):
     keys = {"model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min_deg",
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg"}
     assert len(s["frs"]) == 4 and all(set(r) == keys for r in s["frs"])
-    for part in ("windows", "tuning", "brs", "brs_maps", "envelope", "ocp", "verification"):
+    for part in ("windows", "tuning", "brs", "brs_maps", "envelope", "uncertain", "ocp",
+                 "verification"):
         assert s[part]
     # thesis law, exact law without flips, exact law with the default flips, per model
     assert {(r["law"], r["wraps"]) for r in s["brs"]} == {("thesis", None), ("optimal", 0),
@@ -105,7 +106,7 @@ def test_study_rerun_reuses_and_resumes(small_study, capsys):
     assert main(["study", "--out", str(out), "--config", str(cfg), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert set(s["reused_parts"]) == {"frs", "windows", "tuning", "brs", "brs_maps", "envelope",
-                                      "ocp", "verification"}
+                                      "uncertain", "ocp", "verification"}
     # an interrupted run: one part's result missing -> only that part runs again
     victim = next((out / ".cache").glob("windows-*.json"))
     victim.unlink()

@@ -26,6 +26,7 @@ from verification import io
 from verification.plots import frs_figure, return_time_figure, sweep_figure, tuning_figure
 from verification.report import Report
 from verification.study import PART_NAMES, PartResult, StudyConfig
+from verification.uncertainty import part_uncertain
 
 #: thesis Table XII (model without actuator dynamics), T = 0.1 s: theta min/max [deg],
 #: q min/max [deg/s], area [rad^2/s]
@@ -582,6 +583,8 @@ PARTS = {
                  ("models", "actuators", "dt")),
     "envelope": ("Safe flight envelope: FRS within reach of hover", part_envelope,
                  ("models", "actuators", "T", "n_traj", "dt", "seed")),
+    "uncertain": ("Probabilistic envelopes (parameter uncertainty)", part_uncertain,
+                  ("models", "actuators", "T", "n_traj", "dt", "seed", "mode")),
     "ocp": ("Optimal control (CasADi) against the analytic solution", part_ocp,
             ("ocp_n", "seed", "verify_quick")),
     "verification": ("Verification against closed forms", part_verification,
