@@ -62,7 +62,9 @@ class IpoptSettings:
             ip.update({"warm_start_init_point": "yes", "bound_push": self.warm_bound_push,
                        "bound_frac": self.warm_bound_push, "mu_init": 1e-3})
         ip.update(dict(self.extra))
-        return {"ipopt": ip, "print_time": False, "error_on_fail": False}
+        # NaN evaluations (a far iterate) are the solver's to handle; its status records them
+        return {"ipopt": ip, "print_time": False, "error_on_fail": False,
+                "show_eval_warnings": False}
 
 
 @dataclass(frozen=True)
@@ -109,7 +111,7 @@ class SqpSettings:
                 "tol_pr": self.tol_pr, "tol_du": self.tol_du,
                 "hessian_approximation": self.hessian, "print_header": False,
                 "print_iteration": False, "print_status": False, "print_time": False,
-                "error_on_fail": False}
+                "error_on_fail": False, "show_eval_warnings": False}
         if self.hessian == "exact":
             opts["convexify_strategy"] = "regularize"
         opts.update(dict(self.extra))
