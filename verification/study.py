@@ -184,6 +184,8 @@ def load_study_config(path: str | Path | None, full: bool = False,
             raise InputError(f"study file {path}: unknown key {key!r} (allowed: "
                              f"{', '.join(k for k in known if k != 'mode')}, methods)")
         kw[key] = _typed(path, key, value, getattr(cfg, key))
+        if key == "parts" and not kw[key]:                # leave the key out to run all
+            raise InputError(f"study file {path}: parts: the list is empty")
     if logs:
         kw["logs"] = tuple(map(str, logs))
     return replace(cfg, **kw).validate()
