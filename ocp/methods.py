@@ -1,6 +1,6 @@
 """Names of the OCP methods: one short string per setting of :class:`ocp.ShootingProblem`.
 
-A method is ``TRANSCRIPTION-SCHEME[@SOLVER]`` (numpy only, no CasADi):
+A method is ``TRANSCRIPTION-SCHEME[:free][@SOLVER]`` (numpy only, no CasADi):
 
 * ``ms-`` (multiple shooting) or ``ss-`` (single shooting) with an interval integrator:
   ``rk4`` (one RK4 step per interval), ``rk4xK`` (K steps), ``exact`` (the closed-form flow of
@@ -8,6 +8,7 @@ A method is ``TRANSCRIPTION-SCHEME[@SOLVER]`` (numpy only, no CasADi):
   ``collocation``;
 * ``col-`` (direct collocation) with its points: ``legendreD`` or ``radauD``, D = 1..9
   collocation points per interval;
+* ``:free``: free interval lengths (default the uniform grid ``t_f / N``);
 * ``@ipopt`` (default, left out of the canonical name), ``@sqp`` (CasADi's ``sqpmethod`` with
   the ``daqp`` QP solver), ``@sqp-qrqp`` or ``@sqp-osqp`` (other QP solvers of the wheel).
 
@@ -32,8 +33,8 @@ __all__ = ["ALLOWED_METHODS", "OcpMethod", "parse_method", "parse_methods"]
 #: one line naming every accepted method form (the message of a bad method name)
 ALLOWED_METHODS = ("ms-|ss- + rk4, rk4xK (K sub-steps), exact, cvodes, rk or collocation; "
                    "col- + legendreD or radauD (D = 1..9); optional @ipopt, @sqp (daqp), "
-                   "@sqp-qrqp or @sqp-osqp; "
-                   "e.g. ms-rk4, ss-exact, col-radau3@sqp")
+                   "@sqp-qrqp or @sqp-osqp; :free for a free grid; "
+                   "e.g. ms-rk4, ss-exact, col-radau3@sqp, ms-exact:free")
 _PREFIX = {"ms": "multiple-shooting", "ss": "single-shooting", "col": "collocation"}
 _SOLVER = {"ipopt": ("ipopt", None), "sqp": ("sqpmethod", "daqp"),
            "sqp-daqp": ("sqpmethod", "daqp"), "sqp-qrqp": ("sqpmethod", "qrqp"),
@@ -60,6 +61,7 @@ class OcpMethod:
     solver : {"ipopt", "sqpmethod"}
     qpsol : str or None
         QP solver of the SQP method (``"daqp"``, ``"qrqp"`` or ``"osqp"``).
+    grid : {"uniform", "free"}
     """
 
     transcription: str
@@ -69,6 +71,7 @@ class OcpMethod:
     degree: int | None = None
     solver: str = "ipopt"
     qpsol: str | None = None
+    grid: str = "uniform"
 
     @property
     def name(self) -> str:
@@ -80,12 +83,13 @@ class OcpMethod:
             body = self.integrator + (f"x{self.steps}" if (self.steps or 1) > 1 else "")
         tail = "" if self.solver == "ipopt" else ("@sqp" if self.qpsol in (None, "daqp")
                                                    else f"@sqp-{self.qpsol}")
-        return f"{prefix}-{body}{tail}"
+        return f"{prefix}-{body}{':free' if self.grid == 'free' else ''}{tail}"
 
     def problem_options(self) -> dict:
         """Keyword arguments of :class:`ocp.ShootingProblem` for this method (the SQP
         method's QP solver goes into its :class:`ocp.SqpSettings`)."""
-        opts: dict = {"transcription": self.transcription, "solver": self.solver}
+        opts: dict = {"transcription": self.transcription, "solver": self.solver,
+                      "grid": self.grid}
         if self.transcription == "collocation":
             opts.update(collocation=self.scheme, degree=self.degree)
         else:
@@ -111,6 +115,11 @@ def parse_method(text: str) -> OcpMethod:
     raw = str(text).strip().lower()
     body, _, solver = raw.partition("@")
     solver = solver or "ipopt"
+    body, _, grid = body.partition(":")
+    if grid not in ("", "free", "uniform"):
+        raise InputError(f"method {text!r}: unknown grid {grid!r} (:free or :uniform); "
+                         f"allowed: {ALLOWED_METHODS}")
+    grid = grid or "uniform"
     if solver not in _SOLVER:
         raise InputError(f"method {text!r}: unknown solver {solver!r}; allowed: "
                          f"{ALLOWED_METHODS}")
@@ -131,15 +140,16 @@ def parse_method(text: str) -> OcpMethod:
             raise InputError(f"method {text!r}: collocation degree {degree} is invalid: "
                              f"need 1..{MAX_DEGREE}")
         return OcpMethod(transcription, scheme=col.group(1), degree=degree, solver=solver_name,
-                      qpsol=qpsol)
+                         qpsol=qpsol, grid=grid)
     if rk is not None:
         steps = int(rk.group(1) or 1)
         if steps < 1:
             raise InputError(f"method {text!r}: rk4xK needs K >= 1 sub-steps")
         return OcpMethod(transcription, integrator="rk4", steps=steps, solver=solver_name,
-                      qpsol=qpsol)
+                         qpsol=qpsol, grid=grid)
     if scheme in INTEGRATORS:
-        return OcpMethod(transcription, integrator=scheme, solver=solver_name, qpsol=qpsol)
+        return OcpMethod(transcription, integrator=scheme, solver=solver_name, qpsol=qpsol,
+                         grid=grid)
     what = ("collocation points belong to col-" if col and col.group(1) in COLLOCATION_SCHEMES
             else "unknown integrator")
     raise InputError(f"method {text!r}: {what} ({scheme!r}); shooting takes rk4, rk4xK, "

@@ -15,10 +15,11 @@ Decision vector (scaled, see :mod:`ocp.formulations`), by transcription:
     Lagrange polynomial through ``x_k`` and them; constraints: the initial state, the
     collocation equations and continuity at the nodes.
 
-The parameter is ``p = x0`` (physical); ``h = t_f / N`` (uniform intervals, free ``t_f``). The
-per-motor terminal angular acceleration is the last constraint. Terminal conditions are bounds
-(on ``x_N``, or on the terminal constraint of single shooting), so "origin" and "box" share one
-NLP.
+The parameter is ``p = x0`` (physical); ``h = t_f / N`` (uniform intervals, free ``t_f``), or,
+on the free grid, ``h_k = t_f s_k`` with the fractions ``s_k`` appended to ``z`` and the
+constraint ``sum s_k = 1``. The per-motor terminal angular acceleration is the last
+constraint. Terminal conditions are bounds (on ``x_N``, or on the terminal constraint of single
+shooting), so "origin" and "box" share one NLP.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import casadi as ca
 import numpy as np
 
 from ocp.formulations import Formulation
+from ocp.settings import FREE_GRID_BOUNDS
 from sysid.errors import InputError
 
 __all__ = ["Nlp", "build_nlp", "collocation_coefficients", "interval_function"]
@@ -132,14 +134,17 @@ class Nlp:
     tau: np.ndarray = field(default_factory=lambda: np.zeros(0))
     nodes: ca.Function | None = None
     path_states: tuple[int, ...] = ()      # single shooting: bounded states at inner nodes
+    grid: str = "uniform"
 
     @property
     def degree(self) -> int:
         """Collocation states per interval (0 for the shooting transcriptions)."""
         return max(self.tau.size - 1, 0)
 
-    def pack(self, tf: float, X: np.ndarray, U: np.ndarray) -> np.ndarray:
-        """Scaled ``z`` from ``t_f`` [s], states (N + 1, nx) and controls (N, nu).
+    def pack(self, tf: float, X: np.ndarray, U: np.ndarray,
+             fractions: np.ndarray | None = None) -> np.ndarray:
+        """Scaled ``z`` from ``t_f`` [s], states (N + 1, nx), controls (N, nu) and, on the
+        free grid, the interval fractions (N,) (default uniform; ignored on the uniform grid).
 
         Single shooting ignores ``X``; collocation puts its inner states on the straight line
         between the nodes.
@@ -148,13 +153,23 @@ class Nlp:
         xs = (X - f.x_offset) / f.x_scale
         us = (U - f.u_offset) / f.u_scale
         if self.transcription == "single-shooting":
-            return np.concatenate([[tf / f.t_char], us.ravel()])
-        parts = [[tf / f.t_char], xs.ravel(), us.ravel()]                # column-major = rows
+            parts = [[tf / f.t_char], us.ravel()]
+        else:
+            parts = [[tf / f.t_char], xs.ravel(), us.ravel()]            # column-major = rows
         if self.degree:
             c = self.tau[1:]
             inner = xs[:-1, None, :] + c[None, :, None] * (xs[1:] - xs[:-1])[:, None, :]
             parts.append(inner.ravel())                                  # (N, d, nx)
+        if self.grid == "free":
+            parts.append(np.full(self.N, 1.0 / self.N) if fractions is None
+                         else np.asarray(fractions, float))
         return np.concatenate(parts)
+
+    def fractions(self, z: np.ndarray) -> np.ndarray:
+        """Interval lengths (N,) as fractions of ``t_f`` (uniform: all ``1 / N``)."""
+        if self.grid == "free":
+            return np.asarray(z[-self.N:], float).copy()
+        return np.full(self.N, 1.0 / self.N)
 
     def unpack(self, z: np.ndarray, x0: np.ndarray | None = None
                ) -> tuple[float, np.ndarray, np.ndarray]:
@@ -197,8 +212,8 @@ class Nlp:
         uh_s = ((uh - f.u_offset) / f.u_scale).ravel()
         lbg, ubg = np.zeros(self.ng), np.zeros(self.ng)
         if self.transcription == "single-shooting":
-            lbz = np.concatenate([[0.0], ul_s])
-            ubz = np.concatenate([[t_max / f.t_char], uh_s])
+            lbz, ubz = [np.concatenate([[0.0], ul_s])], [np.concatenate([[t_max / f.t_char],
+                                                                         uh_s])]
             nx = f.nx
             lbg[:nx] = (end_lo - f.x_offset) / f.x_scale                # terminal state
             ubg[:nx] = (end_hi - f.x_offset) / f.x_scale
@@ -215,7 +230,11 @@ class Nlp:
             if self.degree:
                 parts_lo.append(np.tile((f.x_lo - f.x_offset) / f.x_scale, N * self.degree))
                 parts_hi.append(np.tile((f.x_hi - f.x_offset) / f.x_scale, N * self.degree))
-            lbz, ubz = np.concatenate(parts_lo), np.concatenate(parts_hi)
+            lbz, ubz = parts_lo, parts_hi
+        if self.grid == "free":
+            lbz.append(np.full(N, FREE_GRID_BOUNDS[0] / N))
+            ubz.append(np.full(N, FREE_GRID_BOUNDS[1] / N))
+        lbz, ubz = np.concatenate(lbz), np.concatenate(ubz)
         if f.terminal_g is not None and not moment_free:
             lbg[-1], ubg[-1] = -np.inf, np.inf
         return lbz, ubz, lbg, ubg
@@ -228,8 +247,8 @@ def _physical(form: Formulation, xs, n: int):
 
 def build_nlp(form: Formulation, N: int, F: ca.Function | None,
               transcription: str = "multiple-shooting", degree: int = 3,
-              scheme: str = "legendre") -> Nlp:
-    """The minimum-time NLP of ``form`` on ``N`` uniform intervals.
+              scheme: str = "legendre", grid: str = "uniform") -> Nlp:
+    """The minimum-time NLP of ``form`` on ``N`` intervals.
 
     Parameters
     ----------
@@ -241,32 +260,39 @@ def build_nlp(form: Formulation, N: int, F: ca.Function | None,
     transcription : {"multiple-shooting", "single-shooting", "collocation"}
     degree, scheme
         Collocation points per interval and their family (collocation only).
+    grid : {"uniform", "free"}
+        Intervals ``t_f / N``, or free lengths ``t_f s_k`` (``sum s_k = 1``).
     """
     nx, nu = form.nx, form.nu
     xsc = ca.DM(form.x_scale)
     usc, uoff = ca.DM(form.u_scale), ca.DM(form.u_offset)
     p = ca.MX.sym("x0", nx)
+    free = grid == "free"
+    d = int(degree) if transcription == "collocation" else 0
     if transcription == "single-shooting":
-        z = ca.MX.sym("z", 1 + nu * N)
+        z = ca.MX.sym("z", 1 + nu * N + N * free)
         tf = z[0] * form.t_char
-        U = ca.reshape(z[1:], nu, N) * ca.repmat(usc, 1, N) + ca.repmat(uoff, 1, N)
-        Xr = F.mapaccum("roll", N)(p, U, ca.repmat(tf / N, 1, N))     # x_1 .. x_N
+        H = _steps(z, tf, N, free)
+        U = ca.reshape(z[1:1 + nu * N], nu, N) * ca.repmat(usc, 1, N) + ca.repmat(uoff, 1, N)
+        Xr = F.mapaccum("roll", N)(p, U, H)                           # x_1 .. x_N
         scaled = (Xr - ca.repmat(ca.DM(form.x_offset), 1, N)) / ca.repmat(xsc, 1, N)
         g = [scaled[:, N - 1]]
         path = tuple(i for i in range(nx)
                      if np.isfinite(form.x_lo[i]) or np.isfinite(form.x_hi[i]))
         if path and N > 1:
             g.append(ca.vec(scaled[list(path), :N - 1]))
+        if free:
+            g.append(ca.sum1(z[-N:]) - 1.0)
         if form.terminal_g is not None:
             g.append(form.terminal_g(Xr[:, N - 1]))
         nodes = ca.Function("nodes", [z, p], [ca.horzcat(p, Xr)])
         problem = {"x": z, "p": p, "f": z[0], "g": ca.vertcat(*g)}
         return Nlp(form, N, problem, int(problem["g"].shape[0]), transcription, np.zeros(0),
-                   nodes, path)
-    d = int(degree) if transcription == "collocation" else 0
-    nz = 1 + nx * (N + 1) + nu * N + nx * d * N
+                   nodes, path, grid)
+    nz = 1 + nx * (N + 1) + nu * N + nx * d * N + N * free
     z = ca.MX.sym("z", nz)
     tf = z[0] * form.t_char
+    H = _steps(z, tf, N, free)
     k = 1 + nx * (N + 1)
     X = _physical(form, ca.reshape(z[1:k], nx, N + 1), N + 1)
     U = ca.reshape(z[k:k + nu * N], nu, N) * ca.repmat(usc, 1, N) + ca.repmat(uoff, 1, N)
@@ -274,17 +300,25 @@ def build_nlp(form: Formulation, N: int, F: ca.Function | None,
     tau = np.zeros(0)
     if transcription == "collocation":
         tau, C, D = collocation_coefficients(d, scheme)
-        Xc = _physical(form, ca.reshape(z[k + nu * N:], nx, d * N), d * N)
+        Xc = _physical(form, ca.reshape(z[k + nu * N:k + nu * N + nx * d * N], nx, d * N),
+                       d * N)
         G = _collocation_interval(form, C, D)
-        eqs, ends = G.map(N)(X[:, :N], ca.reshape(Xc, nx * d, N), U, ca.repmat(tf / N, 1, N))
+        eqs, ends = G.map(N)(X[:, :N], ca.reshape(Xc, nx * d, N), U, H)
         g += [ca.vec(eqs), ca.vec((X[:, 1:] - ends) / ca.repmat(xsc, 1, N))]
     else:
-        Xn = F.map(N)(X[:, :N], U, ca.repmat(tf / N, 1, N))
+        Xn = F.map(N)(X[:, :N], U, H)
         g.append(ca.vec((X[:, 1:] - Xn) / ca.repmat(xsc, 1, N)))
+    if free:
+        g.append(ca.sum1(z[-N:]) - 1.0)
     if form.terminal_g is not None:
         g.append(form.terminal_g(X[:, N]))
     problem = {"x": z, "p": p, "f": z[0], "g": ca.vertcat(*g)}
-    return Nlp(form, N, problem, int(problem["g"].shape[0]), transcription, tau)
+    return Nlp(form, N, problem, int(problem["g"].shape[0]), transcription, tau, grid=grid)
+
+
+def _steps(z, tf, N: int, free: bool):
+    """Interval lengths (1, N) [s]: ``t_f / N``, or ``t_f s_k`` from the last N entries."""
+    return ca.transpose(tf * z[-N:]) if free else ca.repmat(tf / N, 1, N)
 
 
 def _collocation_interval(form: Formulation, C: np.ndarray, D: np.ndarray) -> ca.Function:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["COLLOCATION_SCHEMES", "CONVERGED", "INTEGRATORS", "IpoptSettings", "QP_SOLVERS",
-           "SOLVERS", "SqpSettings", "TERMINALS", "TRANSCRIPTIONS", "WARM_STARTS",
+__all__ = ["COLLOCATION_SCHEMES", "CONVERGED", "FREE_GRID_BOUNDS", "GRIDS", "INTEGRATORS",
+           "IpoptSettings", "QP_SOLVERS", "SOLVERS", "SqpSettings", "TERMINALS", "TRANSCRIPTIONS",
+           "WARM_STARTS",
            "shooting_work"]
 
 #: transcriptions of :class:`ocp.shooting.ShootingProblem`
@@ -13,6 +14,11 @@ TRANSCRIPTIONS = ("multiple-shooting", "single-shooting", "collocation")
 #: interval integrators of the shooting transcriptions: RK4 with sub-steps, the closed-form
 #: flow (no-lag and lumped models), or a CasADi ``integrator`` plugin
 INTEGRATORS = ("rk4", "exact", "cvodes", "rk", "collocation")
+#: grids: uniform intervals ``t_f / N``, or free interval lengths ``t_f s_k`` (``sum s_k = 1``,
+#: ``s_k`` within :data:`FREE_GRID_BOUNDS` of ``1 / N``) that let nodes move onto the switches
+GRIDS = ("uniform", "free")
+#: bounds of a free interval's length, in units of the uniform length ``t_f / N``
+FREE_GRID_BOUNDS = (0.5, 2.0)
 #: collocation point families of the direct collocation transcription (``casadi``'s names)
 COLLOCATION_SCHEMES = ("legendre", "radau")
 #: NLP solvers (CasADi plugins)

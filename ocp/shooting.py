@@ -45,6 +45,7 @@ from ocp.per_motor import KINK_WIDTH_ERPM
 from ocp.settings import (
     COLLOCATION_SCHEMES,
     CONVERGED,
+    GRIDS,
     INTEGRATORS,
     QP_SOLVERS,
     SOLVERS,
@@ -97,7 +98,7 @@ class OcpSolution:
         Bang-equivalent arcs ``(command, duration [s])`` of the scalar bang signal (``u``
         [rad/s^2]; per-motor: ``Uq`` [eRPM]); empty when the solve failed.
     t : ndarray, shape (N + 1,)
-        Grid times [s] of the last iterate.
+        Grid times [s] of the last iterate (uniform, or the free grid's nodes).
     x : ndarray, shape (N + 1, nx)
         States at the grid nodes (physical units) of the last iterate, theta towards
         :attr:`target_theta`.
@@ -151,6 +152,9 @@ class OcpSolution:
     def trajectory(self, t=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The OCP trajectory: its piecewise-constant controls through the interval dynamics.
 
+        The interval dynamics are the problem's shooting integrator; for a collocation
+        solution, :data:`COLLOCATION_REPLAY_STEPS` RK4 steps per interval.
+
         Parameters
         ----------
         t : array (m,), optional
@@ -168,9 +172,8 @@ class OcpSolution:
         if t is None:
             return self.t.copy(), self.x.copy(), np.vstack([self.u, self.u[-1:]])
         t = check_times(t, self.time)
-        h = self.time / self.N
-        k = np.minimum((t / h).astype(int), k_last)
-        dt = t - k * h
+        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, k_last)
+        dt = t - self.t[k]
         x = np.asarray(self.interval_flow(self.x[k].T, self.u[k].T, dt[None, :])).T
         return t, x.reshape(t.size, -1), self.u[k]
 
@@ -199,7 +202,11 @@ class ShootingProblem:
         (6-state with rotor lags; 2-state when the pitch model has no ``tau_s``). Use
         :func:`solve_recovery` (or ``as_lumped(model)``) for the lumped problem of a pitch model.
     N : int
-        Number of intervals (>= 2), each ``t_f / N`` long.
+        Number of intervals (>= 2), each ``t_f / N`` long on the uniform grid.
+    grid : {"uniform", "free"}
+        Uniform intervals, or free interval lengths ``t_f s_k`` (``sum s_k = 1``, each within
+        :data:`ocp.settings.FREE_GRID_BOUNDS` of ``t_f / N``): the nodes can move onto the
+        switches, so a bang-bang control is represented exactly.
     transcription : {"multiple-shooting", "single-shooting", "collocation"}
         Multiple shooting (states at the nodes are variables), single shooting (controls only;
         the states are the rollout) or direct collocation (``degree`` polynomial states per
@@ -256,13 +263,16 @@ class ShootingProblem:
     def __init__(self, model: DoubleIntegrator | LumpedModel | PitchModel, N: int = 80, *,
                  transcription: str = "multiple-shooting", integrator: str | None = None,
                  steps: int | None = None, collocation: str | None = None,
-                 degree: int | None = None, solver: str = "ipopt", terminal: str = "origin",
+                 degree: int | None = None, solver: str = "ipopt", grid: str = "uniform",
+                 terminal: str = "origin",
                  rotor_terminal: str = "trim", kink_width: float = KINK_WIDTH_ERPM,
                  settings: IpoptSettings | SqpSettings | None = None,
                  t_max: float | None = None, naive_tf: float | None = None) -> None:
         if isinstance(N, bool) or int(N) != N or N < 2:
             raise InputError(f"N = {N!r} is invalid: need an integer >= 2 intervals")
         _check_method(transcription, integrator, steps, collocation, degree, solver, settings)
+        if grid not in GRIDS:
+            raise InputError(f"grid = {grid!r} is invalid: choose one of {', '.join(GRIDS)}")
         if terminal not in TERMINALS:
             raise InputError(f"terminal = {terminal!r} is invalid: choose one of "
                              f"{', '.join(TERMINALS)}")
@@ -276,7 +286,7 @@ class ShootingProblem:
         self.steps = None if col else int(steps or 1)
         self.collocation = (collocation or "legendre") if col else None
         self.degree = int(degree or 3) if col else None
-        self.solver = solver
+        self.solver, self.grid = solver, grid
         self.terminal, self.rotor_terminal = terminal, rotor_terminal
         self.kink_width = float(kink_width)
         self.settings = settings or (IpoptSettings() if solver == "ipopt" else SqpSettings())
@@ -290,12 +300,13 @@ class ShootingProblem:
                    else interval_function(form, self.integrator, self.steps))
         self._roll = self._F.mapaccum("roll", self.N)
         self.nlp = build_nlp(form, self.N, self._F, transcription, self.degree or 0,
-                             self.collocation or "legendre")
+                             self.collocation or "legendre", grid)
         self._solvers: dict[bool, ca.Function] = {}
         for warm_opts in (True, False):           # solver instances: warm / naive options
             self._solver(warm_opts)
         #: wall time of building the NLP and the solver instances [s]
         self.build_s = _time.perf_counter() - t0
+        self._method = self.method
 
     @property
     def method(self) -> str:
@@ -305,7 +316,7 @@ class ShootingProblem:
 
         qp = getattr(self.settings, "qpsol", None)
         return OcpMethod(self.transcription, self.integrator, self.steps, self.collocation,
-                      self.degree, self.solver, qp).name
+                         self.degree, self.solver, qp, self.grid).name
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -405,9 +416,9 @@ class ShootingProblem:
             Naive start only: skip the feasibility phase (``warm`` is then ``"naive-direct"``).
         previous : OcpSolution, optional
             The solution of this problem that ``warm="previous"`` starts from.
-        guess : (t_f, X (N + 1, nx), U (N, nu)), optional
+        guess : (t_f, X (N + 1, nx), U (N, nu)[, fractions (N,)]), optional
             Explicit initial guess towards ``theta = 0`` (overrides ``warm``; needs
-            ``wraps=0``).
+            ``wraps=0``); the interval fractions of ``t_f`` are used on the free grid.
         terminal : {"origin", "box"}, optional
             Overrides the problem's default terminal condition.
         box : (theta_max [rad], q_max [rad/s])
@@ -443,7 +454,8 @@ class ShootingProblem:
                                  f"and {self.form.nx}")
             X = previous.x.copy()
             X[:, 0] -= previous.target_theta           # relative to its target, as a guess is
-            guess, used_guess = (previous.time, X, previous.u.copy()), "previous"
+            frac = np.diff(previous.t) / previous.t[-1] if previous.t[-1] > 0 else None
+            guess, used_guess = (previous.time, X, previous.u.copy(), frac), "previous"
         else:
             used_guess = "given"
         best: OcpSolution | None = None
@@ -478,9 +490,10 @@ class ShootingProblem:
                     if found is not None:
                         guess, used = found, "naive"
         lbz, ubz, lbg, ubg = bounds
-        tf0, X0, U0 = guess
-        z0 = np.clip(self.nlp.pack(float(tf0), np.asarray(X0, float), np.asarray(U0, float)),
-                     lbz, ubz)
+        tf0, X0, U0 = guess[:3]
+        frac0 = guess[3] if len(guess) > 3 else None
+        z0 = np.clip(self.nlp.pack(float(tf0), np.asarray(X0, float), np.asarray(U0, float),
+                                   frac0), lbz, ubz)
         z, g, stats, solve_s = self.run(used not in ("naive", "naive-direct"), z0, x0, bounds)
         viol = float(max(np.max(np.maximum(lbg - g, 0.0), initial=0.0),
                          np.max(np.maximum(g - ubg, 0.0), initial=0.0),
@@ -490,20 +503,21 @@ class ShootingProblem:
         ok = bool(stats.get("success", False)) and status in CONVERGED and \
             viol <= self.settings.constr_check and math.isfinite(float(z[0]))
         tf, X, U = self.nlp.unpack(z, x0)
+        h = tf * self.nlp.fractions(z)
         U = np.clip(U, f.u_lo, f.u_hi)      # IPOPT relaxes bounds by ~1e-8 (scaled)
         X[:, 0] += 2 * np.pi * k
         sig = f.bang_signal(U)
         rng = f.bang_hi - f.bang_lo
         at_bound = float(np.mean((sig - f.bang_lo <= 1e-3 * rng) | (f.bang_hi - sig <= 1e-3 * rng)))
         # no arcs to report for a failed solve or a state already at the target (t_f ~ 0)
-        arcs = bang_arcs(sig, tf / self.N, f.bang_lo, f.bang_hi) if ok and tf > 1e-9 else ()
+        arcs = bang_arcs(sig, h, f.bang_lo, f.bang_hi) if ok and tf > 1e-9 else ()
         return OcpSolution(
             time=tf if ok else math.nan, t_f=tf, success=ok, status=status,
             iterations=int(stats.get("iter_count", -1)) + phase_iters,
             solve_s=solve_s + phase_s, arcs=arcs,
-            t=np.linspace(0.0, tf, self.N + 1), x=X, u=U, at_bound_fraction=at_bound,
+            t=np.concatenate([[0.0], np.cumsum(h)]), x=X, u=U, at_bound_fraction=at_bound,
             constraint_violation=viol, warm=used, formulation=f.name, terminal=terminal,
-            target_theta=2 * np.pi * k, method=self.method, state_names=f.state_names,
+            target_theta=2 * np.pi * k, method=self._method, state_names=f.state_names,
             interval_flow=self._F)
 
     def solve_many(self, states: np.ndarray, *, warm: str = "analytic",

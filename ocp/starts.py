@@ -26,7 +26,8 @@ if TYPE_CHECKING:
 
 __all__ = ["analytic_guess", "feasibility_phase", "naive_guess"]
 
-Guess = tuple[float, np.ndarray, np.ndarray]
+#: (t_f [s], X (N + 1, nx), U (N, nu)[, interval fractions (N,) of t_f])
+Guess = tuple
 
 
 def interval_means(arc_u: np.ndarray, arc_t: np.ndarray, t_nodes: np.ndarray) -> np.ndarray:
@@ -37,8 +38,10 @@ def interval_means(arc_u: np.ndarray, arc_t: np.ndarray, t_nodes: np.ndarray) ->
 
 
 def analytic_guess(prob: ShootingProblem, x0: np.ndarray) -> Guess | None:
-    """Initial guess ``(t_f [s], X (N + 1, nx), U (N, nu))`` from the exact solution, or None
-    when the exact solver gives no positive time (``x0`` targets ``theta = 0``)."""
+    """Initial guess ``(t_f [s], X (N + 1, nx), U (N, nu), fractions (N,))`` from the exact
+    solution, or None when the exact solver gives no positive time (``x0`` targets
+    ``theta = 0``). On the free grid (lumped and no-lag) the nodes sit on the exact switches
+    (:func:`aligned_nodes`)."""
     f, N = prob.form, prob.N
     lm = as_lumped(prob.model)
     if f.per_motor:
@@ -50,15 +53,30 @@ def analytic_guess(prob: ShootingProblem, x0: np.ndarray) -> Guess | None:
     T = float(sol.time[0])
     if not (math.isfinite(T) and T > 0):
         return None
-    t_nodes = np.linspace(0.0, T, N + 1)
     arc_u, arc_t = sol.arc_u[0], sol.arc_t[0]
+    free = prob.grid == "free" and not f.per_motor
+    t_nodes = aligned_nodes(arc_t, N) if free else np.linspace(0.0, T, N + 1)
     u_mean = interval_means(arc_u, arc_t, t_nodes)
     if f.per_motor:
         U = bang_rotor_commands(prob.model, (u_mean - lm.u_lo) / (lm.u_hi - lm.u_lo))
         return T, prob.rollout(x0, U, T), U
     th, q, a, _ = arc_flow(lm, x0[0], x0[1], a0, arc_u, arc_t, t_nodes)
     X = np.column_stack([th, q, a][:f.nx])
-    return T, X, u_mean[:, None]
+    return T, X, u_mean[:, None], np.diff(t_nodes) / T
+
+
+def aligned_nodes(arc_t: np.ndarray, N: int) -> np.ndarray:
+    """Grid times (N + 1,) [s] with a node at every arc end: each arc of positive length gets
+    intervals in proportion to its duration (at least one), uniform within the arc."""
+    arc_t = np.asarray(arc_t, float)
+    pos = np.nonzero(arc_t > 1e-12 * arc_t.sum())[0]
+    counts = np.zeros(arc_t.size, int)
+    counts[pos] = np.maximum(1, np.floor(N * arc_t[pos] / arc_t.sum())).astype(int)
+    counts[pos[np.argmax(arc_t[pos])]] += N - counts.sum()    # the remainder to the longest
+    starts = np.concatenate([[0.0], np.cumsum(arc_t)])
+    pieces = [starts[i] + arc_t[i] * np.arange(counts[i]) / counts[i]
+              for i in range(arc_t.size) if counts[i] > 0]
+    return np.concatenate(pieces + [[starts[-1]]])
 
 
 def naive_guess(prob: ShootingProblem, x0: np.ndarray) -> Guess:
@@ -89,7 +107,7 @@ def feasibility_phase(prob: ShootingProblem, x0: np.ndarray, guess: Guess, bound
         iters += int(stats.get("iter_count", 0))
         spent += s
         if stats.get("return_status") in CONVERGED:
-            return prob.nlp.unpack(z, x0), iters, spent
+            return prob.nlp.unpack(z, x0) + (prob.nlp.fractions(z),), iters, spent
         tf *= 2.0
         if tf > prob.t_max:
             break

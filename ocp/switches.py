@@ -9,7 +9,7 @@ from ocp.solution import merge_arcs, switch_times_of
 __all__ = ["bang_arcs", "switch_times"]
 
 
-def bang_arcs(signal: np.ndarray, h: float, lo: float, hi: float,
+def bang_arcs(signal: np.ndarray, h: float | np.ndarray, lo: float, hi: float,
               tol: float = 1e-3) -> tuple[tuple[float, float], ...]:
     """Bang-equivalent arcs ``(bound, duration [s])`` of a piecewise-constant control.
 
@@ -22,8 +22,8 @@ def bang_arcs(signal: np.ndarray, h: float, lo: float, hi: float,
     ----------
     signal : array, shape (N,)
         Control values on the intervals (units of ``lo``, ``hi``).
-    h : float
-        Interval length [s].
+    h : float or array, shape (N,)
+        Interval length(s) [s] (an array for a non-uniform grid).
     lo, hi : float
         Bounds of the control.
     tol : float
@@ -35,19 +35,21 @@ def bang_arcs(signal: np.ndarray, h: float, lo: float, hi: float,
         ``(lo or hi, duration [s])`` per arc, in time order.
     """
     s = np.clip((np.asarray(signal, float) - lo) / (hi - lo), 0.0, 1.0)
+    hs = np.broadcast_to(np.asarray(h, float), s.shape)
     n = s.size
     label = np.where(s >= 1 - tol, 1, np.where(s <= tol, 0, -1))
     pieces: list[tuple[int, float]] = []
     k = 0
     while k < n:
         if label[k] >= 0:
-            pieces.append((int(label[k]), h))
+            pieces.append((int(label[k]), float(hs[k])))
             k += 1
             continue
         j = k
         while j < n and label[j] < 0:
             j += 1
-        t_hi, t_lo = h * float(np.sum(s[k:j])), h * float(np.sum(1 - s[k:j]))
+        t_hi = float(np.sum(hs[k:j] * s[k:j]))
+        t_lo = float(np.sum(hs[k:j] * (1 - s[k:j])))
         nxt = int(label[j]) if j < n else None
         if pieces:
             prev = pieces[-1][0]
@@ -62,7 +64,8 @@ def bang_arcs(signal: np.ndarray, h: float, lo: float, hi: float,
             pieces += [(prev, t_prev), (1 - prev, t_other)]
         k = j
     bounds = (float(lo), float(hi))
-    return merge_arcs([bounds[b] for b, _ in pieces], [d for _, d in pieces], 1e-12 * h)
+    return merge_arcs([bounds[b] for b, _ in pieces], [d for _, d in pieces],
+                      1e-12 * float(np.min(hs, initial=1.0)))
 
 
 def switch_times(signal: np.ndarray, h: float, lo: float, hi: float,

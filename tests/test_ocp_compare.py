@@ -80,6 +80,25 @@ def test_time_error_converges_at_second_order(lumped):
         assert 1.7 < slope < 2.4, (name, slope, med)
 
 
+def test_free_grid_with_the_exact_flow_reaches_the_exact_optimum(lumped):
+    """On the free grid the nodes move onto the switches, so the bang-bang optimum is
+    representable; with the exact flow only the solver tolerance (IPOPT tol 1e-9, scaled)
+    separates the OCP from the exact time and switch times (no grid error at N = 40)."""
+    X = frs_states(3, seed=1)
+    exact = min_time(lumped, *X.T)
+    prob = ShootingProblem(lumped, N=40, **parse_method("ms-exact:free").problem_options())
+    assert prob.method == "ms-exact:free"
+    for i, s in enumerate(prob.solve_many(X)):
+        assert s.success, s.status
+        assert abs(s.time - exact.time[i]) / exact.time[i] < 1e-7
+        ref = exact.switches(i, min_arc=1e-6)
+        assert len(s.switch_times) == len(ref)
+        np.testing.assert_allclose(s.switch_times, ref, atol=1e-6)
+        t, x, _ = s.trajectory()                   # the free grid's nodes
+        np.testing.assert_allclose(t, s.t)
+        np.testing.assert_allclose(x[-1], [s.target_theta, 0.0, 0.0], atol=1e-6)
+
+
 def test_exact_integrator_is_the_matrix_exponential(lumped):
     """The exact interval map equals the zero-order-hold of the lumped model (scipy expm)."""
     F = interval_function(formulation_of(lumped, 20.0), "exact")
@@ -157,6 +176,7 @@ def run(argv, capsys):
     (["ms-rk4@snopt"], "unknown solver"),
     (["pseudo"], "allowed:"),
     (["col-radau0"], "need 1..9"),
+    (["ms-rk4:coarse"], "unknown grid"),
 ])
 def test_cli_bad_methods_exit_2_with_one_line(tmp_path, capsys, methods, needle):
     code, cap = run(["compare-ocp", "--model", "neutral", "--methods", *methods,

@@ -35,9 +35,10 @@ __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compa
            "conclusions", "convergence_conclusions", "convergence_figure", "fastest_within",
            "markdown", "observed_order", "pareto", "pareto_figure", "summary_table"]
 
-#: methods compared by default (the SQP method on single shooting, whose QP is small)
+#: methods compared by default (the SQP method on single shooting, whose QP is small; the free
+#: grid with the exact flow and with RK4)
 DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", "col-radau3",
-                   "ss-rk4@sqp")
+                   "ss-rk4@sqp", "ms-exact:free", "ms-rk4:free")
 #: a converged solve whose time is above the exact one by more than this (relative) is a local
 #: minimum, not the optimum (the grid error at N >= 20 is below 1e-2, see the convergence table)
 LOCAL_MIN_REL = 5e-3
