@@ -412,7 +412,8 @@ class Executor:
             # worker processes, one thread each: the tasks are numpy loops holding the GIL;
             # the scheduler's HTTP server on a free port (8787 may be another cluster's)
             # Ctrl-C is this process's to handle (it cancels, keeps the results file and stops
-            # the cluster): the workers start with SIGINT ignored, which they inherit
+            # the cluster): the workers start with SIGINT ignored, which they inherit (a
+            # Ctrl-C during the second or two of the start is lost)
             main = threading.current_thread() is threading.main_thread()
             old = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
             environ = dict(os.environ)         # the nanny writes its variables in here
