@@ -44,6 +44,9 @@ DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", 
 LOCAL_MIN_REL = 5e-3
 #: relative time error of "within 0.1 %" (the question of the report's last line)
 ACCURATE_REL = 1e-3
+#: relative time error below which the error is the solver's tolerance (IPOPT tol 1e-9 on
+#: scaled variables of order one), not a discretization error with an order
+SOLVER_FLOOR = 1e-7
 #: FRS window whose end states are recovered [s] (as `sfe verify ocp`)
 T_FRS = 0.1
 #: RK4 sub-steps and grid factor of the per-motor reference solve
@@ -516,29 +519,57 @@ def conclusions(res: dict) -> list[str]:
     return out
 
 
+def _at_floor(c: dict) -> bool:
+    """Every grid of a convergence entry has its median error below :data:`SOLVER_FLOOR`."""
+    errs = [g.get("median_rel_error") for g in c["grid"]]
+    return bool(errs) and all(e is not None and e < SOLVER_FLOOR for e in errs)
+
+
 def convergence_conclusions(res: dict) -> list[str]:
-    """The conclusions on the convergence with N (paragraphs), computed from ``res``."""
+    """The conclusions on the convergence with N (paragraphs), computed from ``res``: the
+    uniform-grid methods among themselves, then the free-grid methods against them."""
     cfg = res["config"]
-    out: list[str] = []
-    orders = [c["order_time"] for c in res["convergence"] if c["order_time"] is not None]
-    sw_orders = [c["order_switch"] for c in res["convergence"] if c["order_switch"] is not None]
-    if not orders:
-        return out
-    out.append(f"Observed orders of the time error: {min(orders):.2f}-{max(orders):.2f}; of "
-               "the switch-time error: "
-               + (f"{min(sw_orders):.2f}-{max(sw_orders):.2f}." if sw_orders else "n/a."))
-    at = {c["method"]: {g["N"]: g.get("median_rel_error") for g in c["grid"]}
-          for c in res["convergence"]}
     Nm = cfg["N"] if cfg["N"] in cfg["N_list"] else cfg["N_list"][-1]
-    vals = [v[Nm] for v in at.values() if v.get(Nm)]
-    if len(vals) > 1:
-        spread = max(vals) / min(vals) - 1
-        out.append(f"At N = {Nm} the median errors of the methods differ by {spread:.1%} of "
-                   "the smallest: "
-                   + ("the grid (the switch inside an interval of a piecewise-constant "
-                      "control), not the integrator or the transcription, sets the error."
-                      if spread < 0.1 else
-                      "the integrator or transcription adds error beyond the grid's."))
+    out: list[str] = []
+    groups = {"uniform": [], "free": []}
+    for c in res["convergence"]:
+        groups[parse_methods([c["method"]])[0].grid].append(c)
+
+    def at(c):
+        return next((g.get("median_rel_error") for g in c["grid"] if g["N"] == Nm), None)
+
+    for grid, cs in groups.items():
+        floor = [c for c in cs if _at_floor(c)]
+        for c in floor:
+            errs = [g["median_rel_error"] for g in c["grid"] if g.get("median_rel_error")]
+            out.append(f"{c['method']}: median errors {min(errs):.1e}-{max(errs):.1e} at every "
+                       f"N, below {SOLVER_FLOOR:.0e}: the solver's tolerance, no grid error, "
+                       "so no order to measure.")
+        cs = [c for c in cs if c not in floor]
+        orders = [c["order_time"] for c in cs if c["order_time"] is not None]
+        sw = [c["order_switch"] for c in cs if c["order_switch"] is not None]
+        if not orders:
+            continue
+        out.append(f"{grid.capitalize()} grid ({', '.join(c['method'] for c in cs)}): "
+                   f"observed orders of the time error {min(orders):.2f}-{max(orders):.2f}, "
+                   "of the switch-time error "
+                   + (f"{min(sw):.2f}-{max(sw):.2f}." if sw else "n/a."))
+        vals = [v for v in (at(c) for c in cs) if v]
+        if grid == "uniform" and len(vals) > 1:
+            spread = max(vals) / min(vals) - 1
+            out.append(f"At N = {Nm} the median errors of the uniform-grid methods differ by "
+                       f"{spread:.1%} of the smallest: "
+                       + ("the grid (the switch inside an interval of a piecewise-constant "
+                          "control), not the integrator or the transcription, sets the error."
+                          if spread < 0.1 else
+                          "the integrator or transcription adds error beyond the grid's."))
+    uni = [v for v in (at(c) for c in groups["uniform"]) if v]
+    for c in groups["free"]:
+        v = at(c)
+        if v and uni:
+            out.append(f"{c['method']} at N = {Nm}: median error {v:.2e}, "
+                       f"{min(uni) / v:.3g} times below the best uniform-grid method "
+                       f"({min(uni):.2e}).")
     return out
 
 

@@ -1,7 +1,7 @@
 """The study's compact OCP comparison (a part of `sfe study`; :mod:`verification.ocp_compare`).
 
 :func:`part_ocp_compare` runs :func:`verification.ocp_compare.compare` at small sizes (quick:
-N = 40, convergence over N = 10, 20, 40; full: N = 80 over 10 .. 160) on one model, the lumped
+3 states, N = 40, convergence over N = 10, 40; full: N = 80 over 10 .. 160) on one model, the lumped
 model only, and reports the table, the conclusions and the Pareto figure, every sentence
 computed from the run.
 """
@@ -20,10 +20,11 @@ from verification.study import PartResult, StudyConfig
 
 __all__ = ["STUDY_METHODS", "part_ocp_compare"]
 
-#: methods of the study's comparison: one per transcription, the exact flow and the SQP method
-STUDY_METHODS = ("ms-rk4", "ms-exact", "ss-rk4", "col-radau3", "ss-rk4@sqp")
+#: methods of the study's comparison: multiple and single shooting, collocation, the exact
+#: flow, the SQP method and the free grid
+STUDY_METHODS = ("ms-rk4", "ms-exact", "col-radau3", "ss-rk4@sqp", "ms-exact:free")
 #: states of the quick study (the full study uses ``StudyConfig.ocp_n``)
-QUICK_STATES = 4
+QUICK_STATES = 3
 
 
 def _model_and_lags(cfg: StudyConfig) -> tuple[str, str]:
@@ -46,14 +47,16 @@ def part_ocp_compare(cfg: StudyConfig) -> PartResult:
     full = cfg.mode == "full"
     cc = CompareConfig(methods=STUDY_METHODS, n=cfg.ocp_n if full else QUICK_STATES,
                        N=80 if full else 40,
-                       N_list=(10, 20, 40, 80, 160) if full else (10, 20, 40),
+                       N_list=(10, 20, 40, 80, 160) if full else (10, 40),
                        n_convergence=5 if full else 2, per_motor_n=0, seed=cfg.seed,
                        dt=cfg.dt)
     res = compare(load_model(name, act), cc)
     rep = Report("")
     rep.text(f"Each of {len(STUDY_METHODS)} OCP methods ({', '.join(STUDY_METHODS)}: multiple "
-             "and single shooting with RK4 or the exact lag flow, Radau collocation, CasADi's "
-             f"SQP method) solves {cc.n} end states of the T = {res['T_frs_s']:g} s FRS of "
+             "shooting with RK4 or the exact lag flow, Radau collocation, single shooting with "
+             "CasADi's "
+             f"SQP method, the free grid) solves {cc.n} end states of the T = "
+             f"{res['T_frs_s']:g} s FRS of "
              f"{res['model']} ({res['actuator']}, lumped model) on N = {cc.N} intervals from "
              "the warm (exact), naive and previous-state starts, against the exact two-switch "
              f"time. Rerun larger with `sfe compare-ocp --model {name} --n 50 --out DIR`.")
