@@ -135,7 +135,8 @@ def _fn_id(fn: Callable) -> str:
 
 
 def task_key(fn: Callable, shared: Mapping[str, Any], task: Mapping[str, Any]) -> str:
-    """The results-file key of one task: function (with its module's code), settings, task.
+    """The results-file key of one task: workbench version, function (with its module's
+    code), settings, task.
 
     >>> def f(x, y):
     ...     return x + y
@@ -146,8 +147,9 @@ def task_key(fn: Callable, shared: Mapping[str, Any], task: Mapping[str, Any]) -
 
 
 def _key_head(fn: Callable, shared: Mapping[str, Any]) -> str:
-    """The part of every task's key that a map shares (computed once per map)."""
-    return f"{_fn_id(fn)}\n{_text(shared)}\n"
+    """The part of every task's key that a map shares (computed once per map): the
+    workbench's version, the function and its module's code, the shared settings."""
+    return f"{_workbench_version()}\n{_fn_id(fn)}\n{_text(shared)}\n"
 
 
 def _key(head: str, task: Mapping[str, Any]) -> str:
