@@ -31,6 +31,7 @@ from reach.database import (
     polygon_of,
     support_function,
 )
+from sysid.errors import InputError
 
 __all__ = ["interpolation_study", "summarize_interpolation"]
 
@@ -91,6 +92,9 @@ def interpolation_study(env: Envelope, progress=lambda it: it) -> list[dict]:
         for s in env.s:
             for a, b in zip(env.T_F, env.T_F[1:]):
                 jobs.append(("T_F", x, s, (a, b), None))
+    if not jobs:
+        raise InputError(f"{env.path}: too few nodes for an interpolation study (needs three "
+                         "configurations on the x_c axis, or two values of s or T_F)")
     rows = []
     for kind, x, s, T, k in progress(jobs):
         if kind == "x_c":

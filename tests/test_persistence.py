@@ -250,6 +250,12 @@ LOG = "{tmp}/log.csv"
 CHEAP = {
     "brs": "--model neutral --T 0.05 --n-traj 8 --law optimal",
     "brs-map": "--model neutral --n 9",
+    "envelope build": "{tmp}/new.zarr --x-c -0.2 --s 1 --T-forward 0.05 --T-back 0.1 "
+                      "--n-traj 20 --nodes 11 --K 8",
+    "envelope info": "{tmp}/db.zarr",
+    "envelope query": "{tmp}/db.zarr --x-c -0.2 --s 1 --T 0.04 --theta 0 --q 0",
+    "envelope sfe": "--model neutral --n-traj 30 --nodes 21 --T-back 0.15",
+    "envelope study": "{tmp}/db.zarr",
     "frs": "--model neutral --T 0.05 --n-traj 50",
     "frs-sweep": "--models neutral --actuators none --T 0.05 --n-traj 50",
     "frs-tune": "--model neutral --T 0.05 --n-traj 50 --realizations 2 --pc 0.5 --n-switch 100",
@@ -283,6 +289,11 @@ def scratch(tmp_path_factory, snapshot):
                                                'parts = ["frs"]'))
     r = sfe(["sysid", "synth"] + CHEAP["sysid synth"].format(tmp=tmp).split())
     assert r.returncode == 0, r.stderr
+    from reach.database import DbSettings, build_database
+
+    build_database(tmp / "db.zarr", x_c=(-0.2,), s=(1.0,),
+                   settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
+                                       nodes=11, K=8))
     return tmp
 
 
