@@ -64,7 +64,7 @@ def part_identification(cfg: StudyConfig) -> PartResult:
         smp = s["samples"]
         lag = s["lag"]
         rows.append({
-            "log": Path(path).name, "model": name, "duration_s": log.duration_s,
+            "log": str(path), "model": name, "duration_s": log.duration_s,
             "airborne_s": smp["airborne"] / smp["rate_hz"], "used": smp["used"],
             "train": smp["train"], "validation": smp["validation"],
             "held_out": smp["by_label"]["held out"], "manoeuvres_held_out": len(s["held_out_s"]),
@@ -127,13 +127,13 @@ def part_validation(cfg: StudyConfig) -> PartResult:
         name = model.name
         summaries[name] = val.summary
         if not detection.manoeuvres:
-            rep.text(f"{Path(path).name}: 0 manoeuvres: {detection.reason}.")
-            rows.append({"log": Path(path).name, "model": name, "manoeuvres": 0,
+            rep.text(f"{str(path)}: 0 manoeuvres: {detection.reason}.")
+            rows.append({"log": str(path), "model": name, "manoeuvres": 0,
                          "rejected": len(detection.rejected)})
             continue
         n_up = sum(m.direction > 0 for m in detection.manoeuvres)
         for pred, s in val.summary["predictions"].items():
-            rows.append({"log": Path(path).name, "model": name, "prediction": pred,
+            rows.append({"log": str(path), "model": name, "prediction": pred,
                          "manoeuvres": len(detection.manoeuvres), "up": n_up,
                          "down": len(detection.manoeuvres) - n_up,
                          "rejected": len(detection.rejected),
@@ -145,7 +145,7 @@ def part_validation(cfg: StudyConfig) -> PartResult:
         peaks = [m.summary()["q_peak_deg_s"] for m in detection.manoeuvres]
         starts = [abs(m.summary()["q0_deg_s"]) for m in detection.manoeuvres]
         best = max(val.summary["predictions"].items(), key=lambda kv: kv[1]["containment"])
-        rep.text(f"{Path(path).name}: {len(detection.manoeuvres)} manoeuvres ({n_up} up), "
+        rep.text(f"{str(path)}: {len(detection.manoeuvres)} manoeuvres ({n_up} up), "
                  f"{len(detection.rejected)} full-stick stretch(es) rejected; start rates "
                  f"{min(starts):.0f}-{max(starts):.0f} deg/s, peak rates {min(peaks):.0f}-"
                  f"{max(peaks):.0f} deg/s. Containment is highest from the {best[0]} "
