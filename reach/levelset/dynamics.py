@@ -194,6 +194,15 @@ class ControlAffineDynamics(Dynamics):
             out.append(np.maximum(np.abs(hi), np.abs(lo)))
         return tuple(out)
 
+    def constant_input_matrix(self) -> np.ndarray | None:
+        """``B`` as a ``(d, m)`` array when no entry depends on the state, else None (the
+        compiled Lax-Friedrichs stage of the solver needs a constant ``B``)."""
+        probe = tuple(np.zeros(2) + k for k in range(self.n_states))   # arrays, not scalars
+        rows = self.control_matrix(probe)
+        if any(np.ndim(v) != 0 for row in rows for v in row):
+            return None
+        return np.array(rows, float).reshape(self.n_states, self.n_inputs)
+
     def control_vertices(self) -> np.ndarray:
         """The box's corners, shape ``(2^m, m)`` (optimal inputs are bang-bang)."""
         return np.array(list(itertools.product(*zip(self.u_lo, self.u_hi))), float)

@@ -57,6 +57,8 @@ MODES: tuple[str, ...] = ("brs", "frs")
 """Backward (``"brs"``) or forward (``"frs"``) reachable set."""
 DTYPES: tuple[str, ...] = ("float64", "float32")
 """Working precisions of :class:`SolverSettings`."""
+BACKENDS: tuple[str, ...] = ("numba", "numpy")
+"""Implementations of the stage evaluation (:class:`SolverSettings`)."""
 #: scratch arrays per slab node and axis (WENO5 buffers shared by the axes, padded copies, LF
 #: terms) for :func:`estimate_work`: 17 measured with tracemalloc (N = 401, slabs of 2k-64k
 #: nodes), 24 for a margin
@@ -97,6 +99,12 @@ class SolverSettings:
     dtype : {"float64", "float32"}
         Working precision. float32 halves memory traffic; its round-off (~1e-7 relative)
         is far below the discretization error on any practical grid.
+    backend : {"numba", "numpy"}
+        ``"numba"``: compiled kernels for WENO5 and, for a control-affine system with a
+        constant input matrix, the fused Lax-Friedrichs stage (:mod:`reach.levelset.kernels`);
+        other schemes and dynamics run their numpy pieces. ``"numpy"``: numpy throughout,
+        the reference implementation. Both perform the same floating-point operations in
+        the same order: the results are identical (tested bit for bit).
 
     Raises
     ------
@@ -108,7 +116,7 @@ class SolverSettings:
     >>> SolverSettings.preset("very_high")
     SolverSettings(scheme='weno5', time_order=3, cfl=0.75, dissipation='local', \
 active_box=False, box_margin=24, chunk_size=16000, threads=0, dtype='float64', \
-workers='process')
+workers='process', backend='numba')
     """
 
     scheme: str = "weno5"
@@ -121,6 +129,7 @@ workers='process')
     threads: int = 0
     dtype: str = "float64"
     workers: str = "process"
+    backend: str = "numba"
 
     def __post_init__(self) -> None:
         if self.scheme not in FD_SCHEMES:
@@ -135,6 +144,8 @@ workers='process')
                              f"{' or '.join(DISSIPATIONS)}")
         if self.dtype not in DTYPES:
             raise InputError(f"dtype = {self.dtype!r} is invalid: choose float64 or float32")
+        if self.backend not in BACKENDS:
+            raise InputError(f"backend = {self.backend!r} is invalid: choose numba or numpy")
         if self.workers not in ("process", "thread"):
             raise InputError(f"workers = {self.workers!r} is invalid: choose process or thread")
         if self.chunk_size < 1 or self.threads < 0:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from reach.levelset.derivatives import GHOST, pad, sum_and_difference
-from reach.levelset.dynamics import Dynamics
+from reach.levelset.dynamics import ControlAffineDynamics, Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.hamiltonian import dissipation_coefficients, lax_friedrichs
 from reach.levelset.integration import stage_update
@@ -60,26 +60,35 @@ def chunks(region: tuple[slice, ...], size: int, parts: int = 1) -> list[tuple[s
 class Slabs:
     """The integrated region split into slabs, each with its node coordinates and dissipation
     coefficients (full-size copies: broadcasting a row across a slab runs as many short
-    loops), and the slabs grouped into one band per worker."""
+    loops), and the slabs grouped into one band per worker.
+
+    With ``fused`` (the compiled Lax-Friedrichs stage) each slab also carries its drift
+    ``a(x)`` and dissipation coefficients stacked as flat ``(d, nodes)`` arrays."""
 
     def __init__(self, grid: Grid, dynamics: Dynamics, settings: SolverSettings,
-                 n_workers: int, region: tuple[slice, ...]):
+                 n_workers: int, region: tuple[slice, ...], fused: bool = False):
         self.region = region
         dtype = np.dtype(settings.dtype)
         alpha_global = (dissipation_coefficients(dynamics, grid.coords, "global")
                         if settings.dissipation == "global" else None)
         self.slabs = []
+        self.fused = []
         for chunk in chunks(region, settings.chunk_size, n_workers):
             rc = axis_coords(grid.coords, chunk)
             alpha = (alpha_global if alpha_global is not None
                      else dissipation_coefficients(dynamics, rc, "local"))
             shape = tuple(c.stop - c.start for c in chunk)
-            rc, alpha = (tuple(v if np.ndim(v) == 0
+            # in the working dtype (a float64 scalar would promote a float32 product)
+            rc, alpha = (tuple(dtype.type(v) if np.ndim(v) == 0
                                else np.ascontiguousarray(np.broadcast_to(v, shape), dtype)
                                for v in vs) for vs in (rc, alpha))
+            if fused:                         # the drift of the numpy path's coordinates
+                self.fused.append(tuple(
+                    np.stack([np.broadcast_to(np.asarray(v, dtype), shape).reshape(-1)
+                              for v in vs]) for vs in (dynamics.drift(rc), alpha)))
             self.slabs.append((chunk, rc, alpha))
         edges = np.linspace(0, len(self.slabs), n_workers + 1).round().astype(int)
-        self.bands = [self.slabs[a:b] for a, b in zip(edges[:-1], edges[1:])]
+        self.bands = [list(range(a, b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def extended(y: np.ndarray, chunk: tuple[slice, ...], ax: int, g: int, periodic: bool,
@@ -151,7 +160,11 @@ class Job:
 
 class Stages:
     """Evaluates TVD-RK stages slab by slab on the shared buffers (the right-hand side
-    ``-dt Hhat`` and the stage update right after it, while the slab is in cache)."""
+    ``-dt Hhat`` and the stage update right after it, while the slab is in cache).
+
+    With ``settings.backend == "numba"`` the WENO5 derivatives and, for a control-affine
+    system with a constant input matrix, the Lax-Friedrichs stage run as compiled kernels
+    (:mod:`reach.levelset.kernels`; the same operations in the same order as numpy)."""
 
     def __init__(self, grid: Grid, dynamics: Dynamics, settings: SolverSettings, tube: bool,
                  mode: str, bufs: list[np.ndarray], n_workers: int):
@@ -162,43 +175,109 @@ class Stages:
         self.ghost = GHOST[settings.scheme]
         self.local = threading.local()        # per-thread scratch buffers
         self.slabs: Slabs | None = None
+        compiled = settings.backend == "numba"
+        self.kernels = None
+        if compiled:
+            from reach.levelset import kernels
+            self.kernels = kernels
+        self.compiled_weno5 = compiled and settings.scheme == "weno5"
+        b_mat = (dynamics.constant_input_matrix()
+                 if compiled and isinstance(dynamics, ControlAffineDynamics) else None)
+        self.b_mat = b_mat
+        # slabs of whole rows (no periodic axis): one compiled call per slab
+        self.whole_slabs = (self.compiled_weno5 and b_mat is not None
+                            and not any(grid.periodic))
+        if compiled:
+            kernels.warm_up(settings.dtype, grid.ndim, self.compiled_weno5,
+                            None if b_mat is None else b_mat.shape[1])
 
     def set_region(self, region: tuple[slice, ...]) -> None:
         """Integrate ``region`` from now on (rebuilds the slabs and bands)."""
-        self.slabs = Slabs(self.grid, self.dynamics, self.settings, self.n_workers, region)
+        self.slabs = Slabs(self.grid, self.dynamics, self.settings, self.n_workers, region,
+                           fused=self.b_mat is not None)
+
+    def _derivatives(self, y: np.ndarray, chunk: tuple[slice, ...], job: Job, work: dict):
+        """``D- + D+`` and ``D+ - D-`` per axis on ``chunk``: lists of arrays, or with the
+        compiled kernels ``(d, nodes)`` arrays."""
+        grid, h = self.grid, self.grid.spacing
+        shape = tuple(c.stop - c.start for c in chunk)
+        size = int(np.prod(shape))
+        if self.compiled_weno5:
+            key = ("pairs", size, y.dtype)
+            pair = work.get(key)
+            if pair is None:
+                pair = work[key] = (np.empty((grid.ndim, size), y.dtype),
+                                    np.empty((grid.ndim, size), y.dtype))
+        else:
+            pair = ([], [])
+        for ax in range(grid.ndim):
+            up = extended(y, chunk, ax, self.ghost, grid.periodic[ax], work)
+            if self.compiled_weno5:
+                self.kernels.weno5_sum_difference(np.ascontiguousarray(up), ax, h[ax],
+                                                  job.eps[ax], work, pair[0][ax], pair[1][ax])
+                continue
+            p_sum, p_diff = sum_and_difference(up, ax, h[ax], self.settings.scheme, work,
+                                               job.eps[ax])
+            pair[0].append(p_sum)
+            pair[1].append(p_diff)
+        if self.compiled_weno5 and self.b_mat is None:
+            return ([p.reshape(shape) for p in pair[0]], [p.reshape(shape) for p in pair[1]])
+        if not self.compiled_weno5 and self.b_mat is not None:
+            return tuple(np.stack([p.reshape(-1) for p in ps]) for ps in pair)
+        return pair
 
     def run_band(self, j: int, job: Job) -> Extremes:
         """``job`` on the slabs of band ``j``. Returns per axis the extremes of the new values'
         first differences inside the band (for the next stage's epsilon; the pairs across band
         edges are left out)."""
-        grid, h = self.grid, self.grid.spacing
+        grid = self.grid
         work = getattr(self.local, "work", None)
         if work is None:
             work = self.local.work = {}
-        y, new = self.bufs[job.src], self.bufs[job.dst]
+        y, new, y0 = self.bufs[job.src], self.bufs[job.dst], self.bufs[job.y0]
         ext: Extremes = [(np.inf, -np.inf)] * grid.ndim
-        for c, (chunk, rc, alpha) in enumerate(self.slabs.bands[j]):
-            sums, diffs = [], []
-            for ax in range(grid.ndim):
-                up = extended(y, chunk, ax, self.ghost, grid.periodic[ax], work)
-                p_sum, p_diff = sum_and_difference(up, ax, h[ax], self.settings.scheme, work,
-                                                   job.eps[ax])
-                sums.append(p_sum)
-                diffs.append(p_diff)
-            dl = lax_friedrichs(self.dynamics, rc, sums, diffs, alpha, self.maximize,
-                                self.sign, work, scale=-job.dt)     # -dt Hhat
-            if self.tube:
-                np.minimum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
-            stage_update(new[chunk], self.bufs[job.y0][chunk], y[chunk], dl, job.a, job.b)
+        whole = self.whole_slabs and all(
+            r.start == 0 and r.stop == n for r, n in zip(self.slabs.region[1:], grid.n[1:]))
+        for c, s in enumerate(self.slabs.bands[j]):
+            chunk, rc, alpha = self.slabs.slabs[s]
+            if whole:                         # the whole stage in one compiled call
+                drift, alpha_k = self.slabs.fused[s]
+                ext = merge_extremes(ext, self.kernels.slab_stage(
+                    y, y0, new, chunk[0], c == 0, grid.spacing, job.eps, drift, alpha_k,
+                    self.b_mat, self.dynamics.u_lo, self.dynamics.u_hi, self.maximize,
+                    self.sign, job.dt, self.tube, job.a, job.b, work))
+                continue
+            sums, diffs = self._derivatives(y, chunk, job, work)
+            if self.b_mat is not None:
+                self._fused_stage(s, sums, diffs, job, y0[chunk], y[chunk], new[chunk], work)
+            else:
+                dl = lax_friedrichs(self.dynamics, rc, sums, diffs, alpha, self.maximize,
+                                    self.sign, work, scale=-job.dt)     # -dt Hhat
+                if self.tube:
+                    np.minimum(dl, 0.0, out=dl)    # W_t = min(-Hhat, 0)
+                stage_update(new[chunk], y0[chunk], y[chunk], dl, job.a, job.b)
             rows = slice(chunk[0].start - (1 if c else 0), chunk[0].stop)  # + previous slab
             ext = merge_extremes(ext, diff_extremes(new, chunk, rows, work))
         return ext
+
+    def _fused_stage(self, s: int, sums: np.ndarray, diffs: np.ndarray, job: Job,
+                     y0: np.ndarray, y_prev: np.ndarray, out: np.ndarray, work: dict) -> None:
+        """The compiled Lax-Friedrichs stage on slab ``s`` (views of the buffers)."""
+        drift, alpha = self.slabs.fused[s]
+        dyn = self.dynamics
+        flat_out = out.reshape(-1) if out.flags.c_contiguous else np.empty(out.size, out.dtype)
+        self.kernels.lax_friedrichs_stage(
+            sums, diffs, drift, alpha, self.b_mat, dyn.u_lo, dyn.u_hi, self.maximize,
+            self.sign, job.dt, self.tube, job.a, job.b, np.ascontiguousarray(y0).reshape(-1),
+            np.ascontiguousarray(y_prev).reshape(-1), flat_out, work)
+        if not out.flags.c_contiguous:
+            out[...] = flat_out.reshape(out.shape)
 
     def band_edge_extremes(self, y: np.ndarray, ext: Extremes) -> Extremes:
         """``ext`` with the difference pairs across band edges of ``y`` added."""
         region = self.slabs.region
         for band in self.slabs.bands[1:]:
-            r = band[0][0][0].start if band else region[0].start
+            r = self.slabs.slabs[band[0]][0][0].start if band else region[0].start
             if r > region[0].start:
                 chunk = (slice(r, r + 1), *region[1:])
                 ext = merge_extremes(ext, diff_extremes(y, chunk, slice(r - 1, r + 1), None))
