@@ -36,9 +36,9 @@ __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compa
            "markdown", "observed_order", "pareto", "pareto_figure", "summary_table"]
 
 #: methods compared by default (the SQP method on single shooting, whose QP is small; the free
-#: grid with the exact flow and with RK4)
+#: grid with the exact flow; ms-rk4:free is left out: slow and often in local minima)
 DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", "col-radau3",
-                   "ss-rk4@sqp", "ms-exact:free", "ms-rk4:free")
+                   "ss-rk4@sqp", "ms-exact:free")
 #: a converged solve whose time is above the exact one by more than this (relative) is a local
 #: minimum, not the optimum (the grid error at N >= 20 is below 1e-2, see the convergence table)
 LOCAL_MIN_REL = 5e-3
@@ -519,6 +519,13 @@ def conclusions(res: dict) -> list[str]:
     return out
 
 
+def _decreasing(c: dict) -> bool:
+    """The median errors of a convergence entry fall strictly with N (where defined)."""
+    errs = [g.get("median_rel_error") for g in c["grid"]]
+    errs = [e for e in errs if e is not None]
+    return len(errs) >= 2 and all(b < a for a, b in zip(errs, errs[1:]))
+
+
 def _at_floor(c: dict) -> bool:
     """Every grid of a convergence entry has its median error below :data:`SOLVER_FLOOR`."""
     errs = [g.get("median_rel_error") for g in c["grid"]]
@@ -546,6 +553,12 @@ def convergence_conclusions(res: dict) -> list[str]:
                        f"N, below {SOLVER_FLOOR:.0e}: the solver's tolerance, no grid error, "
                        "so no order to measure.")
         cs = [c for c in cs if c not in floor]
+        rough = [c for c in cs if not _decreasing(c)]
+        for c in rough:
+            out.append(f"{c['method']}: the median error does not decrease with N on this grid "
+                       "list (a local minimum or failure at some N, see its row), so no order "
+                       "is stated.")
+        cs = [c for c in cs if c not in rough]
         orders = [c["order_time"] for c in cs if c["order_time"] is not None]
         sw = [c["order_switch"] for c in cs if c["order_switch"] is not None]
         if not orders:
