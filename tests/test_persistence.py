@@ -250,6 +250,8 @@ LOG = "{tmp}/log.csv"
 CHEAP = {
     "brs": "--model neutral --T 0.05 --n-traj 8 --law optimal",
     "brs-map": "--model neutral --n 9",
+    "compare-ocp": "--model neutral --n 3 --N 10 --N-list 10 --convergence-states 1 "
+                   "--per-motor-states 0 --methods ms-rk4 --starts analytic",
     "envelope build": "{tmp}/new.zarr --x-c -0.2 --s 1 --T-forward 0.05 --T-back 0.1 "
                       "--n-traj 20 --nodes 11 --K 8",
     "envelope info": "{tmp}/db.zarr",
