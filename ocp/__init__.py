@@ -12,6 +12,13 @@ status, target attitude, ``trajectory(t)``):
 (0.231, 360.0)
 >>> t, x, u = sol[0].trajectory()
 
+The OCP methods -- single or multiple shooting with RK4 or the exact flow, Legendre or Radau
+collocation, a uniform or free grid, IPOPT or CasADi's SQP method -- are settings of the one
+builder :class:`ShootingProblem`, named by short strings (:func:`parse_method`):
+
+>>> ocp.parse_method("col-radau3@sqp").problem_options()["collocation"]
+'radau'
+
 The CasADi-based names (:class:`ShootingProblem`, :func:`solve_recovery`, ...) are imported on
 first use, so ``import ocp`` stays fast.
 """
