@@ -1,6 +1,7 @@
 """Level-set benchmarks and the accuracy table of docs/levelset.md.
 
-Run: ``python -m bench.levelset`` (timings + peak memory; ``--memory`` for memory only),
+Run: ``python -m bench.levelset`` (timings + peak memory; ``--memory`` for memory only;
+``--lumped`` for the 101^3 lumped-lag BRS at T = 0.3 s),
 ``python -m bench.levelset --table``
 (area error / underestimation for N in {201, 401, 801}, T in {1, 1.5, 2, 2.5}: WENO5 with local
 and global Lax-Friedrichs, first order, and the min-time solver).
@@ -63,6 +64,25 @@ def memory_case(case: str) -> None:
         else:
             solve_min_time(g, dyn, Ball((0.0, 0.0, 0.0), 0.1), 0.002)
     print(f"{_peak_mb():.0f}")
+
+
+def lumped_brs(n: int = 101, T: float = 0.3) -> None:
+    """Time-dependent BRS tube of the lumped lag model (neutral, default lags) on an ``n^3``
+    (theta, q, a) grid to ``T`` [s] with the solver's defaults (WENO5, RK3, local LF,
+    float64, full grid); prints its wall time and this process's peak memory (run it in a
+    fresh process: ``python -m bench.levelset --lumped``)."""
+    from reach.levelset import Ball, Grid, LumpedLagDynamics, solve
+    from sysid.models import load_model
+
+    lump = load_model("neutral", "default").lumped()
+    g = Grid.from_bounds([-1.0, -20.0, -500.0], [1.0, 20.0, 500.0], [n, n, n])
+    dyn, target = LumpedLagDynamics(lump), Ball((0.0, 0.0, 0.0), 0.1)
+    solve(Grid.from_bounds(-1.0, 1.0, 9, ndim=3), dyn, Ball((0.0, 0.0, 0.0), 0.5), 1e-4)
+    t0 = time.perf_counter()
+    r = solve(g, dyn, target, T)
+    wall = time.perf_counter() - t0
+    print(f"lumped BRS {n}^3, T = {T:g} s: {wall:.1f} s ({r.n_steps} steps), peak memory "
+          f"{_peak_mb():.0f} MB, {int((r.values <= 0).sum())} nodes inside", flush=True)
 
 
 def _peak_mb() -> float:
@@ -159,8 +179,12 @@ def main() -> None:
     p.add_argument("--table", action="store_true")
     p.add_argument("--memory", action="store_true", help="only the peak-memory cases")
     p.add_argument("--memory-case", choices=("2d", "2d-mintime", "3d", "3d-mintime"))
+    p.add_argument("--lumped", action="store_true",
+                   help="only the 101^3 lumped BRS at T = 0.3 s (time and peak memory)")
     a = p.parse_args()
-    if a.memory_case:
+    if a.lumped:
+        lumped_brs()
+    elif a.memory_case:
         memory_case(a.memory_case)
     elif a.table:
         table()

@@ -300,7 +300,10 @@ def estimate_work(grid: Grid, dynamics: Dynamics, T: float,
     nodes = float(grid.size)
     item = np.dtype(settings.dtype).itemsize
     n_bufs = max(2, len(TVD_STAGES[settings.time_order])) + 1   # + the initial array
-    per_node = item * (n_bufs + 2 * grid.ndim) + 8 * (len(times) + 4)
+    # the stage buffers, the slabs' coordinates and dissipation (and with the compiled
+    # kernels their drift and dissipation again, stacked), the snapshots
+    per_node = (item * (n_bufs + (4 if settings.backend == "numba" else 2) * grid.ndim)
+                + 8 * (len(times) + 4))
     n_workers = settings.threads or min(os.cpu_count() or 1, 8)
     full = tuple(slice(0, n) for n in grid.shape)
     slab = max(math.prod(c.stop - c.start for c in chunk)         # >= MIN_ROWS rows each
