@@ -84,7 +84,7 @@ def test_study_outputs(small_study):
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg"}
     assert len(s["frs"]) == 4 and all(set(r) == keys for r in s["frs"])
     for part in ("windows", "tuning", "brs", "brs_maps", "envelope", "uncertain", "ocp",
-                 "verification"):
+                 "ocp_compare", "verification"):
         assert s[part]
     # thesis law, exact law without flips, exact law with the default flips, per model
     assert {(r["law"], r["wraps"]) for r in s["brs"]} == {("thesis", None), ("optimal", 0),
@@ -106,7 +106,7 @@ def test_study_rerun_reuses_and_resumes(small_study, capsys):
     assert main(["study", "--out", str(out), "--config", str(cfg), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert set(s["reused_parts"]) == {"frs", "windows", "tuning", "brs", "brs_maps", "envelope",
-                                      "uncertain", "ocp", "verification"}
+                                      "uncertain", "ocp", "ocp_compare", "verification"}
     # an interrupted run: one part's result missing -> only that part runs again
     victim = next((out / ".cache").glob("windows-*.json"))
     victim.unlink()

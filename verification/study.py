@@ -31,7 +31,7 @@ __all__ = ["PART_NAMES", "LOG_PART_NAMES", "StudyConfig", "PartResult", "load_st
 PACKAGES = ("sysid", "ocp", "reach", "verification")
 #: the study's parts, in the order they run and report (see :mod:`verification.study_parts`)
 PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "envelope", "uncertain", "ocp",
-              "verification")
+              "ocp_compare", "verification")
 #: the parts of a study of flight logs (``logs`` set), in order: the envelope parts run on
 #: the models identified from the logs (:mod:`verification.study_log`)
 LOG_PART_NAMES = ("identification", "frs", "windows", "brs", "brs_maps", "envelope",

@@ -26,6 +26,7 @@ from verification import io
 from verification.plots import frs_figure, return_time_figure, sweep_figure, tuning_figure
 from verification.report import Report
 from verification.study import PART_NAMES, PartResult, StudyConfig
+from verification.study_ocp_compare import part_ocp_compare
 from verification.uncertainty import part_uncertain
 
 #: thesis Table XII (model without actuator dynamics), T = 0.1 s: theta min/max [deg],
@@ -587,6 +588,8 @@ PARTS = {
                   ("models", "actuators", "T", "n_traj", "dt", "seed", "mode")),
     "ocp": ("Optimal control (CasADi) against the analytic solution", part_ocp,
             ("ocp_n", "seed", "verify_quick")),
+    "ocp_compare": ("OCP methods side by side against the exact solution", part_ocp_compare,
+                    ("models", "actuators", "ocp_n", "seed", "dt", "mode")),
     "verification": ("Verification against closed forms", part_verification,
                      ("seed", "verify_quick")),
 }
