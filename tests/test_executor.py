@@ -257,3 +257,22 @@ def test_chunks_keep_the_overhead_below_its_budget():
             n = ex._chunk_size(deque([t] * 5), remaining, threads)
             cap = -(-remaining // (threads * executor_mod.IN_FLIGHT_PER_THREAD))
             assert n >= 1 and (o <= f * n * t * (1 + 1e-12) or n == cap)
+
+
+def test_study_parts_are_the_same_on_a_cluster(scheduler, capsys, tmp_path):
+    # the study's sweep parts (FRS, windows, tuning) and the verification part's grids,
+    # serial and on the 2-worker cluster, into separate directories (no cache shared)
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('parts = ["frs", "windows", "tuning", "verification"]\n'
+                   'models = ["neutral", "forward"]\nactuators = ["none", "default"]\n'
+                   "windows = [0.05, 0.1]\nn_traj = 200\ntune_pc = [0.1, 0.5]\n"
+                   "tune_nswitch = [100.0]\ntune_realizations = 2\ntune_n_traj = 100\n")
+    runs = []
+    for i, extra in enumerate(([], ["--scheduler", scheduler])):
+        s = run_json(capsys, ["study", "--config", str(cfg), "--out", str(tmp_path / f"o{i}"),
+                              "--quiet"] + extra)
+        runs.append(without_timings({k: v for k, v in s.items() if k != "verification"}))
+        runs[-1]["verification_rows"] = without_timings(
+            {k: [{c: v for c, v in r.items() if "time" not in c and "_s_" not in c}
+                 for r in rows] for k, rows in s["verification"].items()})
+    assert runs[0] == runs[1]

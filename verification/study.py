@@ -13,6 +13,7 @@ lists, never a mix of two runs.
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
 import sys
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -304,7 +305,7 @@ def _check_out(out: str | Path) -> Path:
 
 
 def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
-              log=lambda msg: None) -> dict:
+              log=lambda msg: None, executor=None) -> dict:
     """Run (or resume) the study into ``out``; returns ``summary.json``'s content.
 
     Parameters
@@ -317,6 +318,9 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         Wraps the iteration over parts (a progress bar).
     log : callable
         Receives one line per part.
+    executor : reach.executor.Executor, optional
+        Where the sweeps of the parts that take one (``executor`` argument) run; results do
+        not depend on it, so it is not part of the cache key. Default: serial.
 
     Raises
     ------
@@ -352,7 +356,8 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
             log(f"{name}: reused from cache")
         else:
             log(f"{name}: running")
-            res = fn(cfg)
+            takes = "executor" in inspect.signature(fn).parameters
+            res = fn(cfg, executor=executor) if takes else fn(cfg)
             res.report.blocks.insert(0, ("h", 2, title))
             io.write_json(cache, res.to_json())
             results[name] = res

@@ -82,11 +82,11 @@ def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
     return -pct_change(lag[hi] - lag[lo], nolag[hi] - nolag[lo])
 
 
-def part_frs(cfg: StudyConfig) -> PartResult:
+def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
     """FRS per configuration and actuator set at ``cfg.T``, against thesis Table XII."""
     names = _names(cfg)
     rows = sweep(cfg.models, cfg.actuators, [cfg.T], n_traj=cfg.n_traj, dt=cfg.dt,
-                 seed=cfg.seed)
+                 seed=cfg.seed, executor=executor)
     rep = Report("")
     rep.text(f"Monte Carlo FRS from hover at T = {cfg.T:g} s, sampler {rows[0]['sampler']}, "
              f"{cfg.n_traj} trajectories, {SCHEME} integration at dt = {cfg.dt:g} s, convex "
@@ -165,10 +165,11 @@ def part_frs(cfg: StudyConfig) -> PartResult:
                       rep)
 
 
-def part_windows(cfg: StudyConfig) -> PartResult:
+def part_windows(cfg: StudyConfig, executor=None) -> PartResult:
     """FRS areas and extremes against the time window."""
     acts = [a for a in cfg.actuators if a in ("none", lag_set(cfg))] or list(cfg.actuators)
-    rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
+    rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed,
+                 executor=executor)
     rep = Report("")
     rep.text(f"FRS areas and extremes for windows {', '.join(f'{w:g}' for w in cfg.windows)} s "
              f"(actuator sets {', '.join(acts)}); sampler {rows[0]['sampler']}, "
@@ -191,14 +192,14 @@ def part_windows(cfg: StudyConfig) -> PartResult:
                       {"windows": rows}, rep)
 
 
-def part_tuning(cfg: StudyConfig) -> PartResult:
+def part_tuning(cfg: StudyConfig, executor=None) -> PartResult:
     """The thesis sampler's (p_c, N_switch) tuning per model, against Table IX."""
     act = lag_set(cfg)
     best, all_rows, spreads, params = [], {}, [], {}
     for m, name in _names(cfg).items():
         res = tune(load_model(m, act), cfg.T, dt=cfg.dt, n_traj=cfg.tune_n_traj,
                    realizations=cfg.tune_realizations, pc_grid=cfg.tune_pc,
-                   nswitch_grid=cfg.tune_nswitch, seed=cfg.seed)
+                   nswitch_grid=cfg.tune_nswitch, seed=cfg.seed, executor=executor)
         b, params = res["best"], res["params"]
         th = THESIS_IX.get(name, (None, None))
         conv = [r for r in res["rows"] if r["converged"]]
@@ -466,12 +467,16 @@ def part_envelope(cfg: StudyConfig) -> PartResult:
                       {"envelope": rows, "envelope_double_integrator": di_rows}, rep)
 
 
-def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None) -> dict:
-    """Run `sfe verify NAME` in-process with the study's sizes (no output files)."""
+def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None,
+            executor=None) -> dict:
+    """Run `sfe verify NAME` in-process with the study's sizes (no output files), on the
+    executor's scheduler when it has one."""
     from verification.cli import build_parser
     from verification.commands.verify import experiments
 
     argv = ["verify", name, "--seed", str(cfg.seed), "--quiet"] + (extra or [])
+    if executor is not None and executor.backend != "serial":
+        argv += ["--scheduler", executor.address]
     if cfg.verify_quick:
         argv.append("--quick")
     return experiments()[name].run(build_parser().parse_args(argv))
@@ -520,7 +525,7 @@ def part_ocp(cfg: StudyConfig) -> PartResult:
                       {"ocp_rows": summary_rows, "ocp_per_motor": pm}, rep)
 
 
-def part_verification(cfg: StudyConfig) -> PartResult:
+def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
     """The double-integrator experiments (`sfe verify frs-mc/brs-grid/levelset`)."""
     from verification.commands.verify import experiments
 
@@ -530,7 +535,7 @@ def part_verification(cfg: StudyConfig) -> PartResult:
     out: dict = {}
     from verification.experiments.frs_mc import findings
 
-    fm = _verify("frs-mc", cfg)
+    fm = _verify("frs-mc", cfg, executor=executor)
     rep.heading("MC FRS against the closed form", 3)
     rep.text(" ".join(findings(fm)))
     rep.table(fm["rows"], [("sampler", "sampler"), ("scheme", "scheme"), ("n_traj", "n_traj"),
@@ -539,7 +544,7 @@ def part_verification(cfg: StudyConfig) -> PartResult:
                            ("area_error_pct_std", "std [%]"),
                            ("hausdorff_norm_mean", "Hausdorff / area")], ".3g")
     out["frs_mc"] = fm["rows"]
-    bg = _verify("brs-grid", cfg)
+    bg = _verify("brs-grid", cfg, executor=executor)
     rep.heading("Grid BRS against the closed form", 3)
     rows = bg["rows"]
     sets = sorted({T for r in rows for T in r.get("n_wrong_by_T", {})}, key=float)
@@ -558,7 +563,7 @@ def part_verification(cfg: StudyConfig) -> PartResult:
                      ("n_total", "total"), ("pct_wrong", "% wrong")], ".3g")
     out["brs_grid"] = rows
     if "levelset" in experiments():
-        ls = _verify("levelset", cfg)
+        ls = _verify("levelset", cfg, executor=executor)
         rep.heading("Level-set baseline against the closed form", 3)
         rows = ls.get("rows", [])
         if rows:

@@ -6,7 +6,13 @@ import sys
 import time
 from pathlib import Path
 
-from verification.cli_common import check_work, emit, progress
+from verification.cli_common import (
+    add_executor_args,
+    check_work,
+    emit,
+    executor_from_args,
+    progress,
+)
 
 
 def register(sub) -> None:
@@ -27,6 +33,7 @@ def register(sub) -> None:
                    "against the manoeuvres")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
@@ -43,7 +50,9 @@ def run(args) -> None:
         if not quiet:
             sys.stderr.write(f"sfe study: {msg}\n")
 
-    summary = run_study(args.out, cfg, lambda it, **kw: progress(it, args, **kw), log)
+    with executor_from_args(args) as ex:
+        summary = run_study(args.out, cfg, lambda it, **kw: progress(it, args, **kw), log,
+                            executor=ex)
     summary["wall_s"] = time.perf_counter() - t0
     out = Path(args.out)
     emit(args, summary, f"wrote {out / 'report.html'}, {out / 'report.md'}, "
