@@ -23,7 +23,7 @@ function of the Minkowski blend of the sets, so an interpolated set is again con
 
 Storage: xarray in zarr, chunked per ``(x_c, s)`` cell, readable without the workbench
 (``xarray.open_zarr``); the model parameters of every ``(x_c, s)`` and the build settings are
-stored beside the sets. Building is incremental (:func:`build`): cells already in the store
+stored beside the sets. Building is incremental (:func:`build_database`): cells already in the store
 with the same settings are kept, only missing ones are computed (through
 :class:`reach.executor.Executor`), and the new store replaces the old one only when complete.
 """
@@ -456,7 +456,7 @@ class Envelope:
     Parameters
     ----------
     path : str or Path
-        The zarr store written by :func:`build`.
+        The zarr store written by :func:`build_database`.
 
     Raises
     ------

@@ -1,7 +1,7 @@
 """How well the envelope database interpolates (science §9; the thesis' closing question).
 
 Three families of checks, each an interpolated set against a set computed directly for the
-same parameters (:func:`reach.database.cell`, same seed rule):
+same parameters (:func:`reach.database.database_cell`, same seed rule):
 
 ``x_c`` leave-one-out
     Each inner configuration is left out and its sets interpolated (as support functions,
@@ -71,7 +71,8 @@ def interpolation_study(env: Envelope, progress=lambda it: it) -> list[dict]:
     -------
     list of dict
         ``check`` (``"x_c loo vs node"``, ``"x_c loo vs model interpolation"``,
-        ``"s mid-point"``, ``"T_F mid-point"``), the parameters, and :func:`_compare`'s keys.
+        ``"s mid-point"``, ``"T_F mid-point"``), the parameters, the areas
+        (``area_interp``, ``area_direct``), ``area_error_pct`` and ``hausdorff_scaled``.
     """
     from reach.database import model_at
 
