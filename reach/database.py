@@ -244,6 +244,16 @@ class DbSettings:
                 for k, v in self.__dict__.items()}
 
 
+def _window_sample(model: PitchModel, T: float, settings: DbSettings, *seed_params):
+    """The FRS sampler run of one window with the database's settings, seeded from
+    ``(settings.seed, *seed_params)`` (:func:`reach.executor.task_seed`)."""
+    from reach.executor import task_seed
+    from reach.frs import sample
+
+    return sample(model, T, settings.n_traj, dt=settings.dt,
+                  seed=task_seed(settings.seed, *seed_params), scheme=settings.scheme)
+
+
 def database_cell(x_c: float, s: float, settings: DbSettings) -> dict:
     """Compute one ``(x_c, s)`` cell: per window the FRS's support function, area and
     extremes, the return-time map, the SFE masks and the model's parameters.
@@ -253,8 +263,7 @@ def database_cell(x_c: float, s: float, settings: DbSettings) -> dict:
     """
     import shapely
 
-    from reach.executor import task_seed
-    from reach.frs import estimate, sample
+    from reach.frs import estimate
     from reach.grid_brs import exact_map
 
     model = model_at(x_c, s)
@@ -267,8 +276,7 @@ def database_cell(x_c: float, s: float, settings: DbSettings) -> dict:
            "extremes": np.empty((nF, 4)),
            "sfe": np.zeros((nF, len(settings.T_back), x1.size, x2.size), bool)}
     for i, T in enumerate(settings.T_forward):
-        sd = task_seed(settings.seed, float(x_c), float(s), float(T))
-        smp = sample(model, T, settings.n_traj, dt=settings.dt, seed=sd, scheme=settings.scheme)
+        smp = _window_sample(model, T, settings, float(x_c), float(s), float(T))
         region, m = estimate(smp)
         out["support"][i] = support_function(smp.theta, smp.q, settings.K)
         out["area"][i] = m.area_rad2_s
@@ -475,7 +483,8 @@ class Envelope:
         self.theta = ds["theta"].values.astype(float)
         self.q = ds["q"].values.astype(float)
         self.support = ds["support"].values                  # (nx, ns, nF, K)
-        self.time = ds["return_time"].values                 # (nx, ns, n1, n2)
+        # (nx, ns, n1, n2); nodes that do not return as NEVER, so they blend as slow
+        self._time = np.nan_to_num(ds["return_time"].values, nan=NEVER)
         self.settings = ds.attrs["settings"]
         self.K = self.support.shape[-1]
         self._d = directions(self.K)
@@ -498,10 +507,10 @@ class Envelope:
         fixed fraction of it. At a node this is the node's set exactly.
         """
         (k,), (wk,) = _bracket(self.T_F, np.array([T]), "T_F", " s")
-        h0 = self._blend(x_c, s, k)
+        h0 = self._blend(self.support[:, :, k], x_c, s)
         if wk == 0 or self.T_F.size == 1:
             return h0
-        h1 = self._blend(x_c, s, k + 1)
+        h1 = self._blend(self.support[:, :, k + 1], x_c, s)
         if wk == 1:
             return h1
         w = math.log(T / self.T_F[k]) / math.log(self.T_F[k + 1] / self.T_F[k])
@@ -512,17 +521,17 @@ class Envelope:
         c = e * ((1 - w) * c0 / e0 + w * c1 / e1)
         return _support_of(c + e * _vertices(shape), self._d)
 
-    def _blend(self, x_c: float, s: float, k: int) -> np.ndarray:
-        """Bilinear blend in ``(x_c, s)`` of the support functions at window node ``k``."""
+    def _blend(self, cells: np.ndarray, x_c: float, s: float) -> np.ndarray:
+        """Bilinear blend in ``(x_c, s)`` of per-cell arrays ``cells`` (nx, ns, ...)."""
         (i,), (wi,) = _bracket(self.x_c, np.array([x_c]), "x_c", " cm")
         (j,), (wj,) = _bracket(self.s, np.array([s]), "s", "")
-        h = 0.0
+        out = 0.0
         for di, a in ((0, 1 - wi), (1, wi)):
             for dj, b in ((0, 1 - wj), (1, wj)):
                 if a * b > 0:
-                    h = h + a * b * self.support[min(i + di, self.x_c.size - 1),
-                                                 min(j + dj, self.s.size - 1), k]
-        return h
+                    out = out + a * b * cells[min(i + di, self.x_c.size - 1),
+                                              min(j + dj, self.s.size - 1)]
+        return out
 
     def polygon(self, x_c: float, s: float, T: float):
         """The (interpolated) FRS(T) as a shapely polygon in (theta [rad], q [rad/s])."""
@@ -575,14 +584,6 @@ class Envelope:
         for name, v, axis, unit in (("theta", th, self.theta, "rad"), ("q", qq, self.q,
                                                                         "rad/s")):
             _bracket(axis, v.ravel(), name, f" {unit}")
-        (i,), (wi,) = _bracket(self.x_c, np.array([x_c]), "x_c", " cm")
-        (j,), (wj,) = _bracket(self.s, np.array([s]), "s", "")
-        t = 0.0
-        for di, a in ((0, 1 - wi), (1, wi)):
-            for dj, b in ((0, 1 - wj), (1, wj)):
-                if a * b > 0:
-                    t = t + a * b * np.nan_to_num(
-                        self.time[min(i + di, self.x_c.size - 1), min(j + dj, self.s.size - 1)],
-                        nan=NEVER)
+        t = self._blend(self._time, x_c, s)
         out = _bilinear(self.theta, self.q, t, th.ravel(), qq.ravel()).reshape(th.shape)
         return np.where(out >= NEVER_S, np.inf, out)

@@ -37,11 +37,10 @@ __all__ = ["interpolation_study", "summarize_interpolation"]
 
 
 def _direct(model, T: float, settings: DbSettings, seed_params: tuple) -> np.ndarray:
-    from reach.executor import task_seed
-    from reach.frs import sample
+    """Support function of the set computed directly, as a database cell computes it."""
+    from reach.database import _window_sample
 
-    smp = sample(model, T, settings.n_traj, dt=settings.dt,
-                 seed=task_seed(settings.seed, *seed_params), scheme=settings.scheme)
+    smp = _window_sample(model, T, settings, *seed_params)
     return support_function(smp.theta, smp.q, settings.K)
 
 
