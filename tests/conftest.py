@@ -8,9 +8,23 @@ child processes (the examples, ``sfe`` runs) inherit it.
 
 import os
 
+import pytest
+
 os.environ["MPLBACKEND"] = "Agg"
 
 import matplotlib  # noqa: E402 - after the variable, so the first import already picks Agg
 
 matplotlib.use("Agg")
 
+
+
+@pytest.fixture(scope="module")
+def fixed_code_hash():
+    """The code hash of the study cache as of the start of the module that uses it: edits to
+    the sources while its tests run must not invalidate the cache the tests reuse."""
+    from verification import study
+
+    code = study.code_hash()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(study, "code_hash", lambda root=None: code)
+        yield code

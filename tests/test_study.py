@@ -55,16 +55,7 @@ def check_html(path):
     assert not re.search(r"(src|href)=['\"]https?://", text)       # nothing fetched online
 
 
-@pytest.fixture(scope="module", autouse=True)
-def fixed_code_hash():
-    """The code as of the start of this module: edits to the sources while these tests run
-    must not invalidate the cache the tests reuse."""
-    from verification import study
-
-    code = study.code_hash()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(study, "code_hash", lambda root=None: code)
-        yield code
+pytestmark = pytest.mark.usefixtures("fixed_code_hash")
 
 
 @pytest.fixture(scope="module")

@@ -22,15 +22,7 @@ brs_n_traj = 30
 """
 
 
-@pytest.fixture(scope="module", autouse=True)
-def fixed_code_hash():
-    """Edits to the sources while these tests run must not invalidate the cache they reuse."""
-    from verification import study
-
-    code = study.code_hash()
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(study, "code_hash", lambda root=None: code)
-        yield code
+pytestmark = pytest.mark.usefixtures("fixed_code_hash")
 
 
 @pytest.fixture(scope="module")
