@@ -63,6 +63,7 @@ _EXPORTS = {
     "brs_region": "reach.envelope",
     "envelope_work": "reach.envelope",
     "safe_envelope": "reach.envelope",
+    "safe_envelopes": "reach.envelope",
     "DATABASE_SCHEMA": "reach.database",
     "DbSettings": "reach.database",
     "Envelope": "reach.database",

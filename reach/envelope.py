@@ -21,6 +21,7 @@ what the ``a = 0`` slice leaves out.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +32,7 @@ from reach.grid_brs import ReturnTimeMap
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
-__all__ = ["SafeEnvelope", "brs_region", "safe_envelope", "envelope_work"]
+__all__ = ["SafeEnvelope", "brs_region", "envelope_work", "safe_envelope", "safe_envelopes"]
 
 #: grid nodes per axis of the return-time map (covers the FRS's bounding box)
 DEFAULT_NODES = 201
@@ -154,13 +155,23 @@ def safe_envelope(model: PitchModel | DoubleIntegrator, T_forward: float, T_back
     >>> 0 < env.area_fraction < 1, env.T_back
     (True, 1.0)
     """
+    return safe_envelopes(model, T_forward, (T_back,), n_traj=n_traj, dt=dt, seed=seed,
+                          scheme=scheme, nodes=nodes, wraps=wraps)[0]
+
+
+def safe_envelopes(model: PitchModel | DoubleIntegrator, T_forward: float,
+                   T_backs: Sequence[float], *, n_traj: int = 1000, dt: float = 0.001,
+                   seed: int = 0, scheme: str = "exact", nodes: int = DEFAULT_NODES,
+                   wraps: int | None = None) -> list[SafeEnvelope]:
+    """``SFE(T_F, T_B)`` for several ``T_B`` from one FRS sample, one return-time map and one
+    set of end-state return times (parameters as :func:`safe_envelope`)."""
     import shapely
 
     from ocp.lumped import min_time
     from reach.frs import estimate, sample
     from reach.grid_brs import exact_map
 
-    for name, v in (("T_forward", T_forward), ("T_back", T_back)):
+    for name, v in (("T_forward", T_forward), *(("T_back", T) for T in T_backs)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise InputError(f"{name} = {v!r} is invalid: must be a finite number > 0 s")
     if isinstance(nodes, bool) or not isinstance(nodes, (int, np.integer)) or nodes < 11:
@@ -173,11 +184,14 @@ def safe_envelope(model: PitchModel | DoubleIntegrator, T_forward: float, T_back
     px, py = PAD * (x1 - x0), PAD * (y1 - y0)
     rmap = exact_map(model, np.linspace(x0 - px, x1 + px, nodes),
                      np.linspace(y0 - py, y1 + py, nodes), wraps=wraps)
-    region = shapely.make_valid(frs.intersection(brs_region(rmap, T_back)))
-    inside = shapely.intersects_xy(region, s.theta, s.q) if not region.is_empty else \
-        np.zeros(s.theta.size, bool)
-    t = min_time(model, s.theta, s.q, 0.0 if di else s.a, wraps=wraps).time
-    return SafeEnvelope(float(T_forward), float(T_back), region, frs, rmap,
-                        None if region.is_empty else metrics(region), frs_m,
-                        float(np.mean(inside)), float(np.mean(np.nan_to_num(t, nan=np.inf)
-                                                              <= T_back)))
+    t = np.nan_to_num(min_time(model, s.theta, s.q, 0.0 if di else s.a, wraps=wraps).time,
+                      nan=np.inf)
+    out = []
+    for T_back in T_backs:
+        region = shapely.make_valid(frs.intersection(brs_region(rmap, T_back)))
+        inside = shapely.intersects_xy(region, s.theta, s.q) if not region.is_empty else \
+            np.zeros(s.theta.size, bool)
+        out.append(SafeEnvelope(float(T_forward), float(T_back), region, frs, rmap,
+                                None if region.is_empty else metrics(region), frs_m,
+                                float(np.mean(inside)), float(np.mean(t <= T_back))))
+    return out

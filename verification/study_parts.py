@@ -402,7 +402,7 @@ SFE_NODES = 121
 
 def part_envelope(cfg: StudyConfig) -> PartResult:
     """SFE(T, T_B) per configuration, and the double integrator against its closed form."""
-    from reach.envelope import safe_envelope
+    from reach.envelope import safe_envelope, safe_envelopes
     from reach.geometry import compare_sets
     from sysid.models import DoubleIntegrator
     from verification.plots import envelope_figure
@@ -412,9 +412,9 @@ def part_envelope(cfg: StudyConfig) -> PartResult:
     rows, panels = [], {}
     for m, name in _names(cfg).items():
         model = load_model(m, act)
-        for T_B in SFE_BACK:
-            env = safe_envelope(model, cfg.T, T_B, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed,
-                                nodes=SFE_NODES)
+        for env in safe_envelopes(model, cfg.T, SFE_BACK, n_traj=cfg.n_traj, dt=cfg.dt,
+                                  seed=cfg.seed, nodes=SFE_NODES):
+            T_B = env.T_back
             d = env.to_dict()
             sfe = d["sfe"] or {}
             rows.append({"model": name, "T_forward_s": cfg.T, "T_back_s": T_B,
