@@ -21,8 +21,7 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
-
-DI = "double-integrator"
+from verification.commands.brs_map import DI
 
 
 def register(sub) -> None:
