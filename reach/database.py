@@ -396,7 +396,7 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         raise InputError(f"s = {list(ss)} is invalid: lag scales must be finite and > 0")
     cells: dict = {}
     if path.exists():
-        old = _open(path)
+        old = _open(path).load()                        # one read, then slices
         if old.attrs["settings"] != settings.to_attrs():
             raise InputError(f"{path} was built with other settings ({old.attrs['settings']}); "
                              "build into a new path")
@@ -406,7 +406,7 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         for i, a in enumerate(old["x_c"].values):
             for j, b in enumerate(old["s"].values):
                 if done[i, j]:
-                    c = old.isel(x_c=i, s=j).load()
+                    c = old.isel(x_c=i, s=j)
                     cells[(float(a), float(b))] = {
                         "support": c["support"].values, "area": c["area"].values,
                         "extremes": c["extremes"].values, "time": c["return_time"].values,
