@@ -396,10 +396,11 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         raise InputError(f"s = {list(ss)} is invalid: lag scales must be finite and > 0")
     cells: dict = {}
     if path.exists():
-        old = _open(path).load()                        # one read, then slices
+        old = _open(path)
         if old.attrs["settings"] != settings.to_attrs():
             raise InputError(f"{path} was built with other settings ({old.attrs['settings']}); "
                              "build into a new path")
+        old = old.load()                                  # one read, then slices
         xs = np.union1d(xs, old["x_c"].values)
         ss = np.union1d(ss, old["s"].values)
         done = old["computed"].values
