@@ -29,8 +29,8 @@ from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
 
-__all__ = ["ExactRecovery", "MinTimeSolution", "arc_flow", "flow", "follow_arcs", "min_time",
-           "model_flow"]
+__all__ = ["ExactRecovery", "MinTimeSolution", "arc_flow", "extremal_states", "flow",
+           "follow_arcs", "min_time", "model_flow"]
 
 #: tolerance on arc durations [s] when deciding feasibility of a root
 ARC_TOL = 1e-9
@@ -116,6 +116,55 @@ def arc_flow(model: LumpedModel | DoubleIntegrator, theta: float, q: float, a: f
     if isinstance(model, DoubleIntegrator):
         aa = u.copy()
     return th, qq, aa, u
+
+
+def extremal_states(model: LumpedModel, T: float, n: int, direction: str = "backward"
+                    ) -> np.ndarray:
+    """States joined to hover in exactly ``T`` by bang-bang arcs with up to two switches.
+
+    For the lumped model (linear, one bounded input) the set reachable from hover in time
+    ``T`` is convex, every state on its boundary is reached by such arcs, and so is every
+    state on the boundary of the set that reaches hover in ``T`` (``{min_time <= T}``: hover
+    is an equilibrium, so these sets grow with ``T``). Their convex hull is therefore an
+    inner approximation of either set that converges as ``n`` grows.
+
+    Parameters
+    ----------
+    model : LumpedModel
+    T : float
+        Duration [s], > 0.
+    n : int
+        Points per edge of the lattice of arc durations ``t1 + t2 + t3 = T`` (>= 2); both
+        patterns ``(u_hi, u_lo, u_hi)`` and ``(u_lo, u_hi, u_lo)``.
+    direction : {"backward", "forward"}
+        ``backward``: states that reach hover (from which the arcs end at hover);
+        ``forward``: states reached from hover.
+
+    Returns
+    -------
+    array, shape (n (n + 1), 3)
+        ``(theta [rad], q [rad/s], a [rad/s^2])`` per row.
+    """
+    if not isinstance(model, LumpedModel):
+        raise TypeError(f"extremal_states expects a LumpedModel, got {type(model).__name__}")
+    if direction not in ("backward", "forward"):
+        raise InputError(f"direction = {direction!r} is invalid: choose backward or forward")
+    if not (np.isfinite(T) and T > 0) or int(n) != n or n < 2:
+        raise InputError(f"T = {T!r}, n = {n!r} is invalid: need T > 0 and an integer n >= 2")
+    i, j = np.triu_indices(int(n))                        # i <= j: a lattice of the simplex
+    t1, t2 = i / (n - 1) * T, (j - i) / (n - 1) * T
+    t3 = np.maximum(T - t1 - t2, 0.0)
+    out = []
+    for ua, ub in ((model.u_hi, model.u_lo), (model.u_lo, model.u_hi)):
+        x = (np.zeros(t1.size),) * 3
+        if direction == "forward":
+            x = follow_arcs(*x, np.array([ua, ub, ua]), np.column_stack([t1, t2, t3]),
+                            model.tau)
+        else:                                # the arcs in reverse order, backward in time
+            x = follow_arcs(*x, np.array([ua, ub, ua]), -np.column_stack([t3, t2, t1]),
+                            model.tau)
+        out.append(np.column_stack(x))
+    return np.vstack(out)
 
 
 @dataclass(frozen=True)
@@ -302,21 +351,31 @@ def _illinois(fun, lo, hi, flo, fhi, iters: int = 40, xtol: float = 1e-13):
 def _solve_pattern(y0, p0, a0, uA, uB, tau, t_lo, span, n_grid):
     """Smallest feasible root T of one pattern per state (NaN if none within the span)."""
     n = y0.shape[0]
-    g = np.concatenate([[0.0], np.geomspace(1e-6, 1.0, n_grid - 1)])
+    # the first point lies just below the lower bound: where the bound is the root (a first
+    # or last arc of length zero, e.g. states on a switching surface) it is then bracketed
+    g = np.concatenate([[-1e-8], np.geomspace(1e-6, 1.0, n_grid - 1)])
     T = t_lo[:, None] + span[:, None] * g[None, :]                      # (n, m)
     args = (y0[:, None], p0[:, None], a0[:, None], uA, uB, tau)
     f = _pattern_terms(T, *args)[0]
     ok = np.isfinite(f[:, :-1]) & np.isfinite(f[:, 1:])
     brk = ok & (np.sign(f[:, :-1]) != np.sign(f[:, 1:]))
     rows, cols = np.nonzero(brk)
+    # grid points where F vanishes to rounding are roots too: where the root is a tangency
+    # (one arc spans the whole time) F stays at rounding level around it and need not
+    # change sign
+    scale = np.abs(y0)[:, None] + np.abs(p0)[:, None] * T + 0.5 * abs(uA) * T**2
+    zr, zc = np.nonzero(np.abs(f) <= 1e-12 * scale)
     best = np.full(n, np.nan)
     arcs = np.zeros((n, 3))
-    if rows.size == 0:
+    if rows.size + zr.size == 0:
         return best, arcs
     lo, hi = T[rows, cols], T[rows, cols + 1]
     flo, fhi = f[rows, cols], f[rows, cols + 1]
     sub = (y0[rows], p0[rows], a0[rows], uA, uB, tau)
     root = _illinois(lambda t: _pattern_terms(t, *sub)[0], lo, hi, flo, fhi)
+    rows, root = np.concatenate([rows, zr]), np.concatenate([root, T[zr, zc]])
+    root = np.maximum(root, t_lo[rows])                    # never below the lower bound
+    sub = (y0[rows], p0[rows], a0[rows], uA, uB, tau)
     _, t1, t2, t3 = _pattern_terms(root, *sub)
     feas = (t1 >= -ARC_TOL) & (t2 >= -ARC_TOL) & (t3 >= -ARC_TOL)
     cand = np.where(feas, root, np.inf)

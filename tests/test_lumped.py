@@ -4,7 +4,7 @@ from scipy.linalg import expm
 from scipy.optimize import linprog
 
 from ocp.double_integrator import time_to_origin
-from ocp.lumped import flow, follow_arcs, min_time
+from ocp.lumped import extremal_states, flow, follow_arcs, min_time
 from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, LumpedModel, load_model
 
@@ -95,6 +95,30 @@ def test_no_faster_control_on_1000_states():
             x0 = np.array([th[i], q[i], a[i]])
             assert not lp_feasible(x0, m, sol.time[i] * (1 - 1e-3), 200)
             assert lp_feasible(x0, m, sol.time[i] * 1.03, 200)
+
+
+@pytest.mark.parametrize("T", [0.02, 0.1])
+def test_states_on_switching_surfaces_get_their_time(T):
+    """Every bang-bang control with up to two switches is extremal, hence time-optimal for
+    this linear system: the states it brings to hover in exactly T have min_time == T. The
+    lattice includes zero-length arcs (states on the switching surfaces and on the
+    constant-input curves), where the root of F is at the lower bound or a tangency (these
+    came out NaN before)."""
+    m = load_model("neutral", "default").lumped()
+    x = extremal_states(m, T, 25)
+    t = min_time(m, *x.T, wraps=0).time
+    assert np.all(np.isfinite(t))
+    assert np.max(np.abs(t - T)) <= 1e-7 * T
+
+
+def test_extremal_states_forward_end_where_the_arcs_say():
+    m = LumpedModel(-2.0, 3.0, 0.05)
+    fwd = extremal_states(m, 0.3, 4, "forward")
+    # lattice point (i, j) = (0, 3) of pattern (u_hi, u_lo, u_hi): t1 = 0, t2 = T, t3 = 0
+    const = flow(0.0, 0.0, 0.0, m.u_lo, 0.3, m.tau)
+    assert np.allclose(fwd[3], const, rtol=1e-12, atol=1e-12)
+    with pytest.raises(InputError):
+        extremal_states(m, 0.3, 1)
 
 
 def test_converges_to_double_integrator_as_tau_vanishes():
