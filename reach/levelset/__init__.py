@@ -25,6 +25,7 @@ from reach.levelset.dynamics import (
     Dynamics,
     IsotropicSpeed,
     LumpedLagDynamics,
+    ScaledDynamics,
     dynamics_for_model,
 )
 from reach.levelset.extract import sublevel_polygon
@@ -35,13 +36,14 @@ from reach.levelset.mintime import (
     estimate_min_time_work,
     solve_min_time,
 )
-from reach.levelset.sets import Ball, Box, Intersection, Target, Union
+from reach.levelset.sets import Ball, Box, ConvexHullSet, Intersection, Target, Union
 from reach.levelset.solver import PRESETS, LevelSetResult, SolverSettings, estimate_work, solve
 
 __all__ = [
     "FD_SCHEMES", "PRESETS", "Grid", "Dynamics", "ControlAffineDynamics",
-    "DoubleIntegratorDynamics", "LumpedLagDynamics", "IsotropicSpeed", "dynamics_for_model",
-    "Target", "Ball", "Box", "Union", "Intersection", "one_sided", "pad", "SolverSettings",
-    "LevelSetResult", "solve", "estimate_work", "MinTimeSettings", "MinTimeResult",
-    "solve_min_time", "estimate_min_time_work", "sublevel_polygon",
+    "DoubleIntegratorDynamics", "LumpedLagDynamics", "ScaledDynamics", "IsotropicSpeed",
+    "dynamics_for_model", "Target", "Ball", "Box", "ConvexHullSet", "Union", "Intersection",
+    "one_sided", "pad", "SolverSettings", "LevelSetResult", "solve", "estimate_work",
+    "MinTimeSettings", "MinTimeResult", "solve_min_time", "estimate_min_time_work",
+    "sublevel_polygon",
 ]

@@ -273,6 +273,58 @@ class LumpedLagDynamics(ControlAffineDynamics):
         return flow(th, q, a, u, np.asarray(dt, float), self.tau)
 
 
+class ScaledDynamics(ControlAffineDynamics):
+    """Control-affine dynamics in scaled states ``z = x / scale`` (``z' = f(scale z) / scale``).
+
+    Solving on a grid of ``z`` makes the Euclidean norm of the targets' signed distances and
+    of the minimum-time solver's sphere tracing a norm in which every axis counts alike (for
+    the lumped model theta [rad], q [rad/s] and a [rad/s^2] differ by orders of magnitude).
+
+    Parameters
+    ----------
+    base : ControlAffineDynamics
+        Dynamics in state units.
+    scale : sequence of float, shape (d,)
+        State units per scaled unit, > 0 (e.g. the domain's half-widths).
+
+    Examples
+    --------
+    >>> dyn = ScaledDynamics(DoubleIntegratorDynamics(), (2.0, 4.0))
+    >>> tuple(float(v) for v in dyn.f((1.0, 1.0), [1.0]))    # x = (2, 4): x' = (4, 1)
+    (2.0, 0.25)
+    """
+
+    def __init__(self, base: ControlAffineDynamics, scale: Sequence[float]):
+        super().__init__(base.u_lo, base.u_hi)
+        self.base = base
+        self.scale = tuple(float(s) for s in scale)
+        self.n_states = base.n_states
+        if len(self.scale) != self.n_states or not all(np.isfinite(s) and s > 0
+                                                        for s in self.scale):
+            raise InputError(f"scale {scale!r} is invalid: need {self.n_states} positive "
+                             "entries")
+
+    def to_state(self, z: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+        """States ``x = scale z`` of scaled points ``z``."""
+        return tuple(np.asarray(zk, float) * s for zk, s in zip(z, self.scale))
+
+    def to_scaled(self, x: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
+        """Scaled points ``z = x / scale`` of states ``x``."""
+        return tuple(np.asarray(xk, float) / s for xk, s in zip(x, self.scale))
+
+    def drift(self, x):
+        return tuple(0.0 if _is_zero(a) else a / s
+                     for a, s in zip(self.base.drift(self.to_state(x)), self.scale))
+
+    def control_matrix(self, x):
+        return tuple(tuple(0.0 if _is_zero(b) else b / s for b in row)
+                     for row, s in zip(self.base.control_matrix(self.to_state(x)), self.scale))
+
+    def flow(self, x, u, dt, substeps: int | None = None):
+        kw = {} if substeps is None else {"substeps": substeps}     # the base's default
+        return self.to_scaled(self.base.flow(self.to_state(x), u, dt, **kw))
+
+
 class IsotropicSpeed(Dynamics):
     """``x' = c u`` with ``|u|_2 <= 1`` in d dimensions: fronts move at speed ``c``.
 

@@ -5,7 +5,8 @@ call: the padded values per axis, WENO5 ``D- + D+`` and ``D+ - D-``, the Lax-Fri
 Hamiltonian of a control-affine system with a constant input matrix, the tube freeze, the
 stage update and the extremes of the new values' differences (the next WENO epsilon).
 :func:`weno5_sum_difference` and :func:`lax_friedrichs_stage` are the two halves for the
-slabs that are not whole rows (active box, periodic axes).
+slabs that are not whole rows (active box, periodic axes). :func:`incident_planes_max` is
+the implicit function of :class:`reach.levelset.sets.ConvexHullSet`.
 
 Every kernel performs the numpy path's floating-point operations in the same order (numba
 compiles without fast-math, so nothing is reassociated or contracted to a fused
@@ -392,3 +393,41 @@ def slab_stage(y: np.ndarray, y0: np.ndarray, out: np.ndarray, rows: slice, firs
           p_sum, p_diff, drift, alpha, b_mat.astype(dtype), mid, rad, t(-sign),
           t(0.5 * sign * -dt), tube, float(a), t(b), t(a / b), hc[0], hc[1], ext)
     return [(float(lo), float(hi)) for lo, hi in ext]
+
+
+@numba.njit(**_JIT)
+def _incident_planes_max(pts, near, indptr, facets, eq, out):  # pragma: no cover - compiled
+    d = pts.shape[1]
+    for i in range(pts.shape[0]):
+        best = -np.inf
+        for j in range(near.shape[1]):
+            v = near[i, j]
+            for m in range(indptr[v], indptr[v + 1]):
+                f = facets[m]
+                s = eq[f, d]
+                for k in range(d):
+                    s += eq[f, k] * pts[i, k]
+                if s > best:
+                    best = s
+        out[i] = best
+
+
+def incident_planes_max(pts: np.ndarray, near: np.ndarray, indptr: np.ndarray,
+                        facets: np.ndarray, eq: np.ndarray) -> np.ndarray:
+    """``max (n_f . x + c_f)`` per point over the facets incident to its listed vertices.
+
+    Parameters
+    ----------
+    pts : array (n, d)
+    near : int array (n, k)
+        Hull vertex numbers per point.
+    indptr, facets : int arrays (V + 1,), (nnz,)
+        Incident facets of vertex ``v``: ``facets[indptr[v]:indptr[v + 1]]``.
+    eq : array (F, d + 1)
+        Facet planes ``[n_f, c_f]`` (outward unit normals; ``<= 0`` inside).
+    """
+    out = np.empty(pts.shape[0])
+    _incident_planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(near, np.int64),
+                         indptr.astype(np.int64), facets.astype(np.int64),
+                         np.ascontiguousarray(eq, float), out)
+    return out

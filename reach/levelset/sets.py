@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -150,3 +150,109 @@ class Intersection(Target):
     def signed_distance(self, x, grid=None):
         return np.maximum.reduce(np.broadcast_arrays(
             *[p.signed_distance(x, grid) for p in self.parts]))
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexHullSet(Target):
+    """The convex hull of points, e.g. states sampled on a convex set's boundary.
+
+    The implicit function is ``max (n_f . x + c_f)`` over the hull facets ``f`` incident to
+    the ``neighbours`` hull vertices nearest ``x`` (a k-d tree finds them). Positive values
+    are rigorous lower bounds of the distance to the hull (each term is a facet plane's
+    distance), as the minimum-time solver's sphere tracing needs; inside, the value is
+    ``-`` the distance to the nearest of those facet planes, the exact signed distance where
+    the nearest facet is among them. A point outside all the incident facets of its nearest
+    vertices is taken as inside: on a finely sampled surface this can happen only within a
+    facet's size of the boundary.
+
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        At least ``d + 1`` points in general position (state units).
+    neighbours : int
+        Nearest hull vertices whose facets are tested, >= 1.
+
+    Raises
+    ------
+    InputError
+        For fewer than ``d + 1`` points, non-finite points or a degenerate (flat) hull.
+    """
+
+    points: np.ndarray
+    neighbours: int = 3
+    _hull: object = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+        pts = np.asarray(self.points, float)
+        if pts.ndim != 2 or pts.shape[0] < pts.shape[1] + 1 or not np.all(np.isfinite(pts)):
+            raise InputError(f"a convex hull needs at least d + 1 finite points of shape (n, "
+                             f"d), got shape {pts.shape}")
+        if not (isinstance(self.neighbours, (int, np.integer)) and self.neighbours >= 1):
+            raise InputError(f"neighbours = {self.neighbours!r} is invalid: need an integer "
+                             ">= 1")
+        try:
+            hull = ConvexHull(pts)
+        except QhullError as exc:
+            raise InputError(f"the points span no {pts.shape[1]}-dimensional hull (flat or "
+                             f"repeated): {str(exc).splitlines()[0]}") from None
+        verts = hull.vertices
+        where = np.full(pts.shape[0], -1)
+        where[verts] = np.arange(verts.size)
+        # incident facets per hull vertex (CSR: facets[indptr[v]:indptr[v + 1]])
+        owner = where[hull.simplices].ravel()
+        order = np.argsort(owner, kind="stable")
+        facets = np.repeat(np.arange(hull.simplices.shape[0]), hull.simplices.shape[1])[order]
+        indptr = np.searchsorted(owner[order], np.arange(verts.size + 1))
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "_hull", (cKDTree(pts[verts]), indptr, facets, hull.equations,
+                                           float(hull.volume), hull))
+
+    @property
+    def ndim(self) -> int:  # type: ignore[override]
+        return self.points.shape[1]
+
+    @property
+    def volume(self) -> float:
+        """Volume of the hull (state units to the power d)."""
+        return self._hull[4]
+
+    def __reduce__(self):                 # the hull is rebuilt: qhull objects do not pickle
+        return (type(self), (self.points, self.neighbours))
+
+    @property
+    def equations(self) -> np.ndarray:
+        """Facet planes, shape (F, d + 1): ``n_f . x + c_f <= 0`` inside, ``|n_f| = 1``."""
+        return self._hull[3]
+
+    def section(self, axis: int, value: float) -> np.ndarray:
+        """Vertices of the hull's section by the plane ``x[axis] = value``, shape (m, d - 1).
+
+        The points where the hull's edges cross the plane, the other coordinates in order
+        (unordered, possibly repeated; their convex hull is the section). Empty (0, d - 1) if
+        the plane misses the hull.
+        """
+        hull = self._hull[5]
+        pts, simp = self.points, hull.simplices
+        d = pts.shape[1]
+        edges = np.unique(np.sort(np.concatenate(
+            [simp[:, [i, j]] for i in range(d) for j in range(i + 1, d)]), axis=1), axis=0)
+        a, b = pts[edges[:, 0]], pts[edges[:, 1]]
+        da, db = a[:, axis] - value, b[:, axis] - value
+        cross = (da * db <= 0) & (da != db)
+        w = (da[cross] / (da[cross] - db[cross]))[:, None]
+        sec = a[cross] + w * (b[cross] - a[cross])
+        return np.delete(sec, axis, axis=1)
+
+    def signed_distance(self, x, grid=None):
+        from reach.levelset.kernels import incident_planes_max
+
+        tree, indptr, facets, eq = self._hull[:4]
+        shape = np.broadcast_shapes(*(np.shape(v) for v in x))
+        pts = np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
+                               for v in x])
+        k = min(self.neighbours, tree.n)
+        _, near = tree.query(pts, k=k, workers=-1)
+        out = incident_planes_max(pts, near.reshape(pts.shape[0], k), indptr, facets, eq)
+        return out.reshape(shape)

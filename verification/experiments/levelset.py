@@ -1,5 +1,8 @@
 """`sfe verify levelset`: level-set baselines against the double integrator's closed form.
 
+(`--system lumped --model M`: the 3-D baseline of the lumped lag model,
+:mod:`verification.levelset_lumped`.)
+
 For each grid size N the time-dependent HJ solver (``sfe levelset``'s default numerics, tube)
 runs once to the largest horizon, saving the intermediate horizons, and the stationary
 minimum-time solver runs once for all horizons. Both start from a small disk at the origin and
@@ -36,6 +39,7 @@ from verification.cli_common import (
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
+SYSTEMS = ("double-integrator", "lumped")
 #: N = 801 takes minutes for the time-dependent solver: ask for it with --grids
 GRIDS = (101, 201, 401)
 QUICK_GRIDS = (101, 201)
@@ -49,14 +53,28 @@ LEVELSET = ("time-dependent", "min-time")
 
 
 def add_arguments(p) -> None:
+    from sysid.models import ACTUATOR_SETS
+    from verification import levelset_lumped as lumped
+
+    p.add_argument("--system", choices=SYSTEMS, default="double-integrator",
+                   help="double-integrator (the closed form, default) or lumped (the 3-D lag "
+                   "model of --model against its exact solver and Monte Carlo)")
+    p.add_argument("--model", default=None,
+                   help="pitch model of --system lumped: aft, half-aft, neutral, half-forward, "
+                   "forward or a model .toml")
+    p.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
+                   help="rotor lag set of --system lumped (default: the model file's own, "
+                   "else default)")
     p.add_argument("--grids", type=int, nargs="+", default=None,
-                   help=f"grid sizes N ({' '.join(map(str, GRIDS))}; --quick: "
-                   f"{' '.join(map(str, QUICK_GRIDS))})")
+                   help=f"grid sizes N (double integrator {' '.join(map(str, GRIDS))}, "
+                   f"--quick {' '.join(map(str, QUICK_GRIDS))}; lumped N^3 nodes, "
+                   f"{' '.join(map(str, lumped.GRIDS))}, --quick "
+                   f"{' '.join(map(str, lumped.QUICK_GRIDS))})")
     add_executor_args(p)
 
 
 def plan(args) -> dict:
-    """Grid sizes and horizons [s] of the run."""
+    """Grid sizes and horizons [s] of the double-integrator run."""
     if args.quick:
         return {"grids": tuple(args.grids or QUICK_GRIDS), "T": QUICK_WINDOWS}
     return {"grids": tuple(args.grids or GRIDS), "T": WINDOWS}
@@ -154,6 +172,12 @@ def run(args) -> dict:
     executor of ``--workers``/``--scheduler`` (the largest grid dominates the time)."""
     from verification.references import disk_reachable_set
 
+    if getattr(args, "system", "double-integrator") == "lumped":
+        from verification import levelset_lumped
+
+        return levelset_lumped.run(args)
+    if getattr(args, "model", None) is not None or getattr(args, "actuator", None):
+        raise InputError("--model and --actuator are only used with --system lumped")
     cfg = plan(args)
     di = DoubleIntegrator(-1.0, 1.0)
     _check_size(args, cfg, DoubleIntegratorDynamics(di), SolverSettings())
