@@ -57,6 +57,8 @@ MAP_THETA_DEG, MAP_Q_DEG_S, MAP_NODES, MAP_HORIZONS = 60.0, 1200.0, 61, (0.1, 0.
 #: an OCP time below the exact one by more than this (relative) would contradict optimality;
 #: smaller differences are the transcription's and IPOPT's tolerances
 OCP_REL_TOL = 1e-6
+#: the model of the verification section's 3-D level-set baseline (with its default lags)
+LUMPED_MODEL = "neutral"
 
 
 def _names(cfg: StudyConfig) -> dict[str, str]:
@@ -571,6 +573,25 @@ def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
                                                                                      list))],
                       ".3g")
         out["levelset"] = rows
+        lumped = _verify("levelset", cfg, ["--system", "lumped", "--model", LUMPED_MODEL],
+                         executor=executor)
+        rep.heading(f"3-D level-set baseline: lumped lag model ({LUMPED_MODEL}, default "
+                    "lags)", 3)
+        rep.text("BRS against the exact two-switch solver (`t* <= T`) and FRS from hover "
+                 "against the MC switch sampler, on (theta, q, a) grids of N^3 nodes: nodes "
+                 "misclassified (% of the reference's) and the a = 0 slice's area error. "
+                 f"Rerun with `sfe verify levelset --system lumped --model {LUMPED_MODEL}"
+                 + (" --quick" if cfg.verify_quick else "") + " --out DIR`.")
+        verdict = {True: "held", False: "did NOT hold", None: "not tested"}
+        rep.text(" ".join(f"{c['claim']}: {verdict[c['held']]} ({c['detail']})."
+                          for c in lumped["checks"]))
+        rep.table(lumped["rows"], [("set", "set"), ("method", "method"), ("N", "N"),
+                                   ("T_s", "T [s]"), ("missed_pct", "missed [%]"),
+                                   ("extra_pct", "extra [%]"),
+                                   ("misclassified_pct", "misclassified [%]"),
+                                   ("slice_0_area_error_pct", "a = 0 area error [%]"),
+                                   ("wall_s", "wall [s]")], ".3g")
+        out["levelset_lumped"] = lumped["rows"]
     return PartResult({"verification": out},
                       {f"verify_{k}": v for k, v in out.items()}, rep)
 

@@ -16,7 +16,9 @@ Level-Set Toolbox's choice (``maxOverGrid`` in ``upwindFirstWENO5a``; Osher & Fe
 eq. 3.38 takes it over the stencil's five ``D1`` instead).
 
 Boundary handling is by padding: :func:`pad` adds ghost nodes by periodic wrap or by linear
-extrapolation (a signed distance keeps its slope, so the zero level is not disturbed).
+extrapolation away from the zero level (a signed distance keeps its slope, so the zero level
+is not disturbed; a value falling towards the boundary is not continued below zero, which
+at inflow boundaries grew into spurious sets).
 
 :func:`one_sided` returns ``D-`` and ``D+``; :func:`sum_and_difference` returns ``D- + D+`` and
 ``D+ - D-``, all the Lax-Friedrichs Hamiltonian needs, which WENO5 forms directly, in scratch
@@ -44,8 +46,10 @@ def pad(u: np.ndarray, axis: int, lo: int, hi: int, periodic: bool,
         out: np.ndarray | None = None) -> np.ndarray:
     """Add ``lo`` ghost nodes before and ``hi`` after along ``axis``.
 
-    Periodic axes wrap; others extrapolate linearly from the two outermost nodes. ``out``
-    (optional) receives the result. Without ghost nodes ``u`` itself is returned.
+    Periodic axes wrap; others extrapolate linearly from the two outermost nodes, away from
+    the zero level: ghost ``k`` is ``u0 + k sign(u0) |u0 - u1|`` (the Level-Set Toolbox's and
+    hj_reachability's default), so the ghost nodes never imply a set beyond the boundary.
+    ``out`` (optional) receives the result. Without ghost nodes ``u`` itself is returned.
     """
     if lo == 0 and hi == 0:
         return u
@@ -63,12 +67,12 @@ def pad(u: np.ndarray, axis: int, lo: int, hi: int, periodic: bool,
         return out
     if lo:
         u0, u1 = u[_sl(nd, axis, 0, 1)], u[_sl(nd, axis, 1, 2)]
-        slope = u0 - u1
+        slope = np.sign(u0) * np.abs(u0 - u1)
         for k in range(1, lo + 1):
             out[_sl(nd, axis, lo - k, lo - k + 1)] = u0 + k * slope
     if hi:
         u0, u1 = u[_sl(nd, axis, n - 1, n)], u[_sl(nd, axis, n - 2, n - 1)]
-        slope = u0 - u1
+        slope = np.sign(u0) * np.abs(u0 - u1)
         for k in range(1, hi + 1):
             out[_sl(nd, axis, lo + n - 1 + k, lo + n + k)] = u0 + k * slope
     return out

@@ -5,8 +5,8 @@ call: the padded values per axis, WENO5 ``D- + D+`` and ``D+ - D-``, the Lax-Fri
 Hamiltonian of a control-affine system with a constant input matrix, the tube freeze, the
 stage update and the extremes of the new values' differences (the next WENO epsilon).
 :func:`weno5_sum_difference` and :func:`lax_friedrichs_stage` are the two halves for the
-slabs that are not whole rows (active box, periodic axes). :func:`incident_planes_max` is
-the implicit function of :class:`reach.levelset.sets.ConvexHullSet`.
+slabs that are not whole rows (active box, periodic axes). :func:`incident_planes_max` and
+:func:`planes_max` are the implicit function of :class:`reach.levelset.sets.ConvexHullSet`.
 
 Every kernel performs the numpy path's floating-point operations in the same order (numba
 compiles without fast-math, so nothing is reassociated or contracted to a fused
@@ -251,9 +251,9 @@ def warm_up(dtype: np.dtype, ndim: int, weno5: bool, n_inputs: int | None) -> No
 @numba.njit(**_JIT)
 def _pad(src, outer, n, inner, lo, hi, dst, kf):  # pragma: no cover - compiled
     """``src`` as ``outer`` blocks of ``n`` lines of ``inner`` nodes into ``dst`` with ``lo``
-    and ``hi`` ghost lines per block, extrapolated linearly from the two outermost lines
-    (:func:`~reach.levelset.derivatives.pad`: ``u0 + k (u0 - u1)``, ``k = kf[k]`` in the
-    working dtype: an integer ``k`` would promote float32 to float64)."""
+    and ``hi`` ghost lines per block, extrapolated linearly from the two outermost lines away
+    from zero (:func:`~reach.levelset.derivatives.pad`: ``u0 + k sign(u0) |u0 - u1|``,
+    ``k = kf[k]`` in the working dtype: an integer ``k`` would promote float32 to float64)."""
     big = n + lo + hi
     for o in range(outer):
         s0, d0 = o * n * inner, o * big * inner
@@ -261,11 +261,11 @@ def _pad(src, outer, n, inner, lo, hi, dst, kf):  # pragma: no cover - compiled
             dst[d0 + lo * inner + m] = src[s0 + m]
         for r in range(inner):
             u0, u1 = src[s0 + r], src[s0 + inner + r]
-            slope = u0 - u1
+            slope = np.sign(u0) * abs(u0 - u1)
             for k in range(1, lo + 1):
                 dst[d0 + (lo - k) * inner + r] = u0 + kf[k] * slope
             u0, u1 = src[s0 + (n - 1) * inner + r], src[s0 + (n - 2) * inner + r]
-            slope = u0 - u1
+            slope = np.sign(u0) * abs(u0 - u1)
             for k in range(1, hi + 1):
                 dst[d0 + (lo + n - 1 + k) * inner + r] = u0 + kf[k] * slope
 
@@ -430,4 +430,27 @@ def incident_planes_max(pts: np.ndarray, near: np.ndarray, indptr: np.ndarray,
     _incident_planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(near, np.int64),
                          indptr.astype(np.int64), facets.astype(np.int64),
                          np.ascontiguousarray(eq, float), out)
+    return out
+
+
+@numba.njit(**_JIT)
+def _planes_max(pts, eq, out):  # pragma: no cover - compiled
+    d = pts.shape[1]
+    for i in range(pts.shape[0]):
+        best = -np.inf
+        for f in range(eq.shape[0]):
+            s = eq[f, d]
+            for k in range(d):
+                s += eq[f, k] * pts[i, k]
+            if s > best:
+                best = s
+        out[i] = best
+
+
+def planes_max(pts: np.ndarray, eq: np.ndarray) -> np.ndarray:
+    """``max (n_f . x + c_f)`` per point over all facets: the exact signed distance of a convex
+    polytope inside, a lower bound of the distance outside. Shapes as
+    :func:`incident_planes_max`."""
+    out = np.empty(pts.shape[0])
+    _planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(eq, float), out)
     return out

@@ -156,14 +156,15 @@ class Intersection(Target):
 class ConvexHullSet(Target):
     """The convex hull of points, e.g. states sampled on a convex set's boundary.
 
-    The implicit function is ``max (n_f . x + c_f)`` over the hull facets ``f`` incident to
-    the ``neighbours`` hull vertices nearest ``x`` (a k-d tree finds them). Positive values
-    are rigorous lower bounds of the distance to the hull (each term is a facet plane's
-    distance), as the minimum-time solver's sphere tracing needs; inside, the value is
-    ``-`` the distance to the nearest of those facet planes, the exact signed distance where
-    the nearest facet is among them. A point outside all the incident facets of its nearest
-    vertices is taken as inside: on a finely sampled surface this can happen only within a
-    facet's size of the boundary.
+    The implicit function is ``max (n_f . x + c_f)`` over facet planes ``f`` (outward unit
+    normals). Any set of facets gives a lower bound of the distance to the hull outside,
+    and all of them give the exact signed distance inside. So a point is first tested on the
+    facets incident to the ``neighbours`` hull vertices nearest it (a k-d tree finds them):
+    a positive value is a rigorous lower bound of its distance, as the minimum-time solver's
+    sphere tracing needs (close to the distance on a finely sampled surface). Points that
+    these facets do not place outside are evaluated on all facets: inside, the value is the
+    exact signed distance, and the sign is exact everywhere. (With the incident facets
+    alone, points just outside a long thin facet were taken as inside.)
 
     Parameters
     ----------
@@ -246,7 +247,7 @@ class ConvexHullSet(Target):
         return np.delete(sec, axis, axis=1)
 
     def signed_distance(self, x, grid=None):
-        from reach.levelset.kernels import incident_planes_max
+        from reach.levelset.kernels import incident_planes_max, planes_max
 
         tree, indptr, facets, eq = self._hull[:4]
         shape = np.broadcast_shapes(*(np.shape(v) for v in x))
@@ -255,4 +256,6 @@ class ConvexHullSet(Target):
         k = min(self.neighbours, tree.n)
         _, near = tree.query(pts, k=k, workers=-1)
         out = incident_planes_max(pts, near.reshape(pts.shape[0], k), indptr, facets, eq)
+        check = np.flatnonzero(out <= 0)
+        out[check] = planes_max(pts[check], eq)
         return out.reshape(shape)
