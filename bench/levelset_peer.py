@@ -3,7 +3,8 @@
 Both solve the BRS tube of the disk ``|x| <= 0.01`` for the double integrator
 ``x1' = x2, x2' = u``, ``|u| <= 1``, on the same ``N x N`` grid of ``[-3, 3]^2`` with the same
 numerics: WENO5, TVD-RK3, local Lax-Friedrichs dissipation, CFL 0.75, float64, the whole grid,
-linear extrapolation at the boundary. Both zero levels are compared with the same exact set
+linear extrapolation away from zero at the boundary (hj_reachability's default, and ours).
+Both zero levels are compared with the same exact set
 (:func:`verification.references.disk_reachable_set`, clipped to the domain) by
 :func:`reach.geometry.compare_sets`. Times exclude compilation: JAX's ``jit`` of
 ``hj_reachability.step`` is lowered and compiled before the clock starts, and numba's kernels

@@ -136,3 +136,25 @@ def test_tvd_stages_have_their_order(order):
             y = s
         errs.append(abs(y[0] - np.exp(-1.0)))
     assert np.log2(errs[0] / errs[1]) == pytest.approx(order, abs=0.15)
+
+
+def test_ghost_nodes_extrapolate_away_from_zero():
+    """Ghost k is u0 + k sign(u0) |u0 - u1|: a positive value falling towards the boundary is
+    continued upwards (plain extrapolation would cross zero and imply a set outside), a
+    negative one downwards; the compiled padding is the same bit for bit."""
+    from reach.levelset.kernels import _pad
+
+    u = np.array([[-0.5, 3.0], [-0.2, 2.0], [0.4, 0.0], [0.1, 0.7]])
+    up = pad(u, 0, 3, 3, False)
+    assert np.allclose(up[:3, 0], [-1.4, -1.1, -0.8])       # low end: u0 = -0.5, |u0 - u1| = 0.3
+    assert np.allclose(up[-3:, 0], [0.4, 0.7, 1.0])         # high end: u0 = 0.1 > 0, 0.3
+    assert np.allclose(up[-3:, 1], [1.4, 2.1, 2.8])         # rises away from zero
+    v = np.random.default_rng(4).standard_normal((7, 5))
+    for axis in (0, 1):
+        ref = pad(v, axis, 3, 3, False)
+        src = np.ascontiguousarray(np.moveaxis(v, axis, 0))
+        n, inner = src.shape[0], src.size // src.shape[0]
+        dst = np.empty((n + 6) * inner)
+        _pad(src.ravel(), np.uint64(1), np.uint64(n), np.uint64(inner), np.uint64(3),
+             np.uint64(3), dst, np.arange(4, dtype=float))
+        assert np.array_equal(dst.reshape((n + 6,) + src.shape[1:]), np.moveaxis(ref, axis, 0))

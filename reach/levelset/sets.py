@@ -11,6 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -152,6 +153,15 @@ class Intersection(Target):
             *[p.signed_distance(x, grid) for p in self.parts]))
 
 
+class _Hull(NamedTuple):
+    tree: Any                   # scipy cKDTree of the hull vertices
+    indptr: np.ndarray          # incident facets of vertex v: facets[indptr[v]:indptr[v + 1]]
+    facets: np.ndarray
+    equations: np.ndarray       # (F, d + 1) facet planes
+    volume: float
+    qhull: Any                  # scipy ConvexHull
+
+
 @dataclass(frozen=True, eq=False)
 class ConvexHullSet(Target):
     """The convex hull of points, e.g. states sampled on a convex set's boundary.
@@ -164,7 +174,8 @@ class ConvexHullSet(Target):
     sphere tracing needs (close to the distance on a finely sampled surface). Points that
     these facets do not place outside are evaluated on all facets: inside, the value is the
     exact signed distance, and the sign is exact everywhere. (With the incident facets
-    alone, points just outside a long thin facet were taken as inside.)
+    alone, points just outside a long thin facet were taken as inside.) Periodic grid
+    dimensions are not wrapped.
 
     Parameters
     ----------
@@ -181,7 +192,7 @@ class ConvexHullSet(Target):
 
     points: np.ndarray
     neighbours: int = 3
-    _hull: object = field(init=False, repr=False)
+    _hull: _Hull = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         from scipy.spatial import ConvexHull, QhullError, cKDTree
@@ -201,14 +212,13 @@ class ConvexHullSet(Target):
         verts = hull.vertices
         where = np.full(pts.shape[0], -1)
         where[verts] = np.arange(verts.size)
-        # incident facets per hull vertex (CSR: facets[indptr[v]:indptr[v + 1]])
         owner = where[hull.simplices].ravel()
         order = np.argsort(owner, kind="stable")
         facets = np.repeat(np.arange(hull.simplices.shape[0]), hull.simplices.shape[1])[order]
         indptr = np.searchsorted(owner[order], np.arange(verts.size + 1))
         object.__setattr__(self, "points", pts)
-        object.__setattr__(self, "_hull", (cKDTree(pts[verts]), indptr, facets, hull.equations,
-                                           float(hull.volume), hull))
+        object.__setattr__(self, "_hull", _Hull(cKDTree(pts[verts]), indptr, facets,
+                                                hull.equations, float(hull.volume), hull))
 
     @property
     def ndim(self) -> int:  # type: ignore[override]
@@ -217,7 +227,7 @@ class ConvexHullSet(Target):
     @property
     def volume(self) -> float:
         """Volume of the hull (state units to the power d)."""
-        return self._hull[4]
+        return self._hull.volume
 
     def __reduce__(self):                 # the hull is rebuilt: qhull objects do not pickle
         return (type(self), (self.points, self.neighbours))
@@ -225,7 +235,7 @@ class ConvexHullSet(Target):
     @property
     def equations(self) -> np.ndarray:
         """Facet planes, shape (F, d + 1): ``n_f . x + c_f <= 0`` inside, ``|n_f| = 1``."""
-        return self._hull[3]
+        return self._hull.equations
 
     def section(self, axis: int, value: float) -> np.ndarray:
         """Vertices of the hull's section by the plane ``x[axis] = value``, shape (m, d - 1).
@@ -234,8 +244,7 @@ class ConvexHullSet(Target):
         (unordered, possibly repeated; their convex hull is the section). Empty (0, d - 1) if
         the plane misses the hull.
         """
-        hull = self._hull[5]
-        pts, simp = self.points, hull.simplices
+        pts, simp = self.points, self._hull.qhull.simplices
         d = pts.shape[1]
         edges = np.unique(np.sort(np.concatenate(
             [simp[:, [i, j]] for i in range(d) for j in range(i + 1, d)]), axis=1), axis=0)
