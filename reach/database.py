@@ -333,7 +333,7 @@ def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DbSettings):
         attrs={"schema": DATABASE_SCHEMA, "settings": settings.to_attrs(), "theta_ref": THETA_REF,
                "q_ref": Q_REF, "extreme_names": list(EXTREMES), "param_names": list(PARAM_NAMES),
                "param_units": list(PARAM_UNITS)})
-    return ds.chunk({"x_c": 1, "s": 1})
+    return ds
 
 
 def _open(path: Path):
@@ -343,7 +343,7 @@ def _open(path: Path):
     if not path.exists():
         raise InputError(f"{path}: no such envelope database")
     try:
-        ds = xr.open_zarr(path, consolidated=False)
+        ds = xr.open_zarr(path, consolidated=False, chunks=None)    # lazy, without dask
     except Exception as exc:                    # zarr raises many types for a bad store
         raise InputError(f"{path} is not a readable zarr store ({type(exc).__name__})") from None
     if ds.attrs.get("schema") != DATABASE_SCHEMA:
@@ -435,7 +435,12 @@ def _write_store(path: Path, ds) -> None:
         if p.exists():
             shutil.rmtree(p)
     try:
-        ds.to_zarr(tmp, mode="w", consolidated=False)
+        # chunked per cell by the encoding, from numpy arrays: no dask computation, so the
+        # write does not depend on dask's global scheduler (a closed client's, say)
+        cell = {"x_c": 1, "s": 1}
+        enc = {k: {"chunks": tuple(cell.get(d, ds.sizes[d]) for d in v.dims)}
+               for k, v in ds.data_vars.items()}
+        ds.to_zarr(tmp, mode="w", consolidated=False, encoding=enc)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -429,11 +429,12 @@ class Executor:
                 os.environ.update(environ)
                 if old is not None:
                     signal.signal(signal.SIGINT, old)
-            self._client = Client(self._cluster)
+            # not the default client: the executor leaves dask's global scheduler alone
+            self._client = Client(self._cluster, set_as_default=False)
             return self._client
         t = self.connect_timeout_s or CONNECT_TIMEOUT_S
         try:
-            client = Client(self.scheduler, timeout=t)
+            client = Client(self.scheduler, timeout=t, set_as_default=False)
         except OSError:
             raise InputError(f"no Dask scheduler answered at {self.scheduler} within {t:g} s "
                              "(start one with `dask scheduler`)") from None
@@ -565,7 +566,7 @@ class Executor:
         [shared_f] = client.scatter([shared], broadcast=True, hash=False)
         queue, times = deque(todo), deque(maxlen=64)
         parts: dict = {}
-        pending = as_completed()
+        pending = as_completed(loop=client.loop)          # not the default client: ours
 
         def submit() -> None:
             n = min(self._chunk_size(times, len(queue), threads), len(queue))

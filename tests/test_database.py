@@ -148,3 +148,21 @@ def test_envelope_cli(db, tmp_path, capsys):
         code = main(["envelope"] + argv)
         err = capsys.readouterr().err
         assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_store_is_chunked_per_cell_and_needs_no_dask_scheduler(tmp_path, db):
+    """Written from numpy arrays with per-cell chunks and read without dask: a global dask
+    setting without a client (what a closed default client used to leave behind) does not
+    matter."""
+    import dask
+    import xarray as xr
+
+    with dask.config.set(scheduler="dask.distributed"):
+        path = tmp_path / "small.zarr"
+        build_database(path, x_c=(-0.2,), s=(1.0,),
+                       settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
+                                           nodes=11, K=8))
+        env = Envelope(path)
+        assert env.contains(0.0, 0.0, x_c=-0.2, s=1.0, T=0.05, T_back=0.1)
+    ds = xr.open_zarr(db, consolidated=False)
+    assert all(set(c) == {1} for c in ds["support"].chunks[:2])     # one chunk per cell

@@ -92,6 +92,18 @@ def test_many_small_tasks_come_back_complete_and_in_order(scheduler):
     assert got == [task_seed(i) for i in range(600)]
 
 
+def test_the_executor_leaves_dasks_global_scheduler_alone(scheduler):
+    # its client is not dask's default: during and after a map, dask computations elsewhere
+    # (an xarray write, say) keep their own scheduler
+    import dask
+
+    before = dask.config.get("scheduler", None)
+    with Executor(scheduler=scheduler) as ex:
+        assert ex.map(task_seed, [{"seed": 1}]) == [task_seed(1)]
+        assert dask.config.get("scheduler", None) == before
+    assert dask.config.get("scheduler", None) == before
+
+
 def test_a_settings_numbers_do_not_depend_on_the_rest_of_the_grid():
     # per-task seeds: one setting alone gives the row it has inside a larger grid
     m = load_model("neutral")

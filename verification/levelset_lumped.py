@@ -24,8 +24,9 @@ so that the seed sets' distances weigh the three axes alike; the domain is the b
 of the largest set (``|a|`` at most the input bounds) plus a margin. Measures per set,
 solver, N and T: on the N^3 nodes, the nodes the solver puts inside against those the
 reference puts inside (missed and extra nodes as % of the reference's, and their sum, the
-misclassified %); on the slices ``a = const``, the area error of the zero level (the
-solver's values interpolated linearly in ``a``) against the reference's section.
+misclassified %), and the volumes (nodes x cell volume, rad^3/s^3); on the slices
+``a = const``, the area error of the zero level (the solver's values interpolated linearly in
+``a``) against the reference's section.
 """
 
 from __future__ import annotations
@@ -213,11 +214,11 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
     if p.mode == "brs":
         t_star = min_time(p.model, *x, wraps=0).time
         inside = {T: t_star <= T for T in p.times}
-        seed_ok = int(np.sum((seed.on_grid(grid) <= 0) != (t_star <= p.eps)))
+        seed_wrong = int(np.sum((seed.on_grid(grid) <= 0) != (t_star <= p.eps)))
     else:
         z = np.meshgrid(*grid.axes, indexing="ij")
         inside = {T: refs["hulls"][T].signed_distance(z) <= 0 for T in p.times}
-        seed_ok = None
+        seed_wrong = None
     td = solve(grid, dyn, seed, horizon, mode=p.mode, tube=True,
                settings=SolverSettings(threads=threads),
                save_times=[T - p.eps for T in p.times])
@@ -238,7 +239,7 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
                    "missed_pct": 100.0 * missed / n_ref, "extra_pct": 100.0 * extra / n_ref,
                    "misclassified_pct": 100.0 * (missed + extra) / n_ref,
                    "volume": float(est.sum()) * cell, "volume_reference": n_ref * cell,
-                   "wall_s": wall, "n_steps": steps, "seed_nodes_wrong": seed_ok}
+                   "wall_s": wall, "n_steps": steps, "seed_nodes_wrong": seed_wrong}
             for label, a in p.a_slices().items():
                 sec = sublevel_polygon(g2, _interp_a(values, grid, a / p.half[2]))
                 m = compare_sets(sec, refs["sections"][(T, a)])
