@@ -77,8 +77,10 @@ def test_verify_frs_mc_is_the_same_on_a_cluster(capsys, scheduler):
 
 
 @pytest.mark.parametrize("argv", [["verify", "brs-grid", "--quick"],
-                                  ["verify", "levelset", "--quick", "--grids", "41", "61"]],
-                         ids=["brs-grid", "levelset"])
+                                  ["verify", "levelset", "--quick", "--grids", "41", "61"],
+                                  ["verify", "levelset", "--system", "lumped", "--model",
+                                   "neutral", "--grids", "21", "25"]],
+                         ids=["brs-grid", "levelset", "levelset-lumped"])
 def test_verify_grids_are_the_same_on_a_cluster(capsys, scheduler, argv):
     serial = without_timings(run_json(capsys, argv))
     assert without_timings(run_json(capsys, argv + ["--scheduler", scheduler])) == serial
@@ -272,10 +274,11 @@ def test_chunks_keep_the_overhead_below_its_budget():
 
 
 def test_study_parts_are_the_same_on_a_cluster(scheduler, capsys, tmp_path):
-    # the study's sweep parts (FRS, windows, tuning) and the verification part's grids,
-    # serial and on the 2-worker cluster, into separate directories (no cache shared)
+    # the study's sweep parts (FRS, windows, tuning), serial and on the 2-worker cluster,
+    # into separate directories (no cache shared); the verification part's experiments are
+    # compared on the cluster one by one above
     cfg = tmp_path / "s.toml"
-    cfg.write_text('parts = ["frs", "windows", "tuning", "verification"]\n'
+    cfg.write_text('parts = ["frs", "windows", "tuning"]\n'
                    'models = ["neutral", "forward"]\nactuators = ["none", "default"]\n'
                    "windows = [0.05, 0.1]\nn_traj = 200\ntune_pc = [0.1, 0.5]\n"
                    "tune_nswitch = [100.0]\ntune_realizations = 2\ntune_n_traj = 100\n")
@@ -283,8 +286,5 @@ def test_study_parts_are_the_same_on_a_cluster(scheduler, capsys, tmp_path):
     for i, extra in enumerate(([], ["--scheduler", scheduler])):
         s = run_json(capsys, ["study", "--config", str(cfg), "--out", str(tmp_path / f"o{i}"),
                               "--quiet"] + extra)
-        runs.append(without_timings({k: v for k, v in s.items() if k != "verification"}))
-        runs[-1]["verification_rows"] = without_timings(
-            {k: [{c: v for c, v in r.items() if "time" not in c and "_s_" not in c}
-                 for r in rows] for k, rows in s["verification"].items()})
+        runs.append(without_timings(s))
     assert runs[0] == runs[1]
