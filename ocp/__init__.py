@@ -41,7 +41,15 @@ from ocp.feedback import (
     thesis_surface_points,
     thesis_surface_q,
 )
-from ocp.lumped import ExactRecovery, MinTimeSolution, arc_flow, follow_arcs, min_time, model_flow
+from ocp.lumped import (
+    ExactRecovery,
+    MinTimeSolution,
+    arc_flow,
+    extremal_states,
+    follow_arcs,
+    min_time,
+    model_flow,
+)
 from ocp.methods import ALLOWED_METHODS, OcpMethod, parse_method, parse_methods
 from ocp.settings import (
     COLLOCATION_SCHEMES,
@@ -73,7 +81,8 @@ __all__ = [
     "DEFAULT_WRAPS", "ExactLaw", "ExactRecovery", "INTEGRATORS", "IpoptSettings",
     "KINK_WIDTH_ERPM", "LAWS", "MinTimeSolution", "OcpSolution", "RecoverySolution",
     "SAFE_BOX", "SAFE_Q", "SAFE_THETA", "ShootingProblem", "TERMINALS", "ThesisLaw",
-    "WARM_STARTS", "arc_flow", "bang_arcs", "box_entry_time", "follow_arcs", "make_law",
+    "WARM_STARTS", "arc_flow", "bang_arcs", "box_entry_time", "extremal_states",
+    "follow_arcs", "make_law",
     "min_time", "model_flow", "shooting_problem", "smooth_moment", "solve_recovery",
     "switch_times", "switching_curve", "switching_function", "thesis_surface_points",
     "thesis_surface_q", "time_from_origin", "time_to_origin", "wrap_angle",

@@ -118,8 +118,8 @@ def arc_flow(model: LumpedModel | DoubleIntegrator, theta: float, q: float, a: f
     return th, qq, aa, u
 
 
-def extremal_states(model: LumpedModel, T: float, n: int, direction: str = "backward"
-                    ) -> np.ndarray:
+def extremal_states(model: LumpedModel | PitchModel, T: float, n: int,
+                    direction: str = "backward") -> np.ndarray:
     """States joined to hover in exactly ``T`` by bang-bang arcs with up to two switches.
 
     For the lumped model (linear, one bounded input) the set reachable from hover in time
@@ -130,7 +130,9 @@ def extremal_states(model: LumpedModel, T: float, n: int, direction: str = "back
 
     Parameters
     ----------
-    model : LumpedModel
+    model : LumpedModel or PitchModel
+        A pitch model is taken as its lumped model with its mean lag
+        (:func:`sysid.models.as_lumped`); one without lags, and anything else, is a TypeError.
     T : float
         Duration [s], > 0.
     n : int
@@ -145,8 +147,10 @@ def extremal_states(model: LumpedModel, T: float, n: int, direction: str = "back
     array, shape (n (n + 1), 3)
         ``(theta [rad], q [rad/s], a [rad/s^2])`` per row.
     """
+    model = as_lumped(model)
     if not isinstance(model, LumpedModel):
-        raise TypeError(f"extremal_states expects a LumpedModel, got {type(model).__name__}")
+        raise TypeError("extremal_states expects a model with a lag (LumpedModel or "
+                        f"PitchModel with rotor lags), got {type(model).__name__}")
     if direction not in ("backward", "forward"):
         raise InputError(f"direction = {direction!r} is invalid: choose backward or forward")
     if not (np.isfinite(T) and T > 0) or int(n) != n or n < 2:

@@ -16,6 +16,7 @@ from reach.levelset import (
     ConvexHullSet,
     DoubleIntegratorDynamics,
     Grid,
+    IsotropicSpeed,
     LumpedLagDynamics,
     ScaledDynamics,
     solve,
@@ -153,3 +154,13 @@ def test_verify_levelset_lumped_bad_input(capsys, argv, words):
     code = main(["verify", "levelset", "--quiet"] + argv)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and words in err[0]
+
+
+def test_model_types_follow_the_api_convention(neutral):
+    # a pitch model is its lumped model with its lag; without lags, or not a model: TypeError
+    pitch = load_model("neutral")
+    assert np.array_equal(extremal_states(pitch, 0.05, 5), extremal_states(neutral, 0.05, 5))
+    with pytest.raises(TypeError):
+        extremal_states(load_model("neutral", "none"), 0.05, 5)
+    with pytest.raises(TypeError):
+        ScaledDynamics(IsotropicSpeed(1.0, 3), (1.0, 1.0, 1.0))

@@ -295,6 +295,9 @@ class ScaledDynamics(ControlAffineDynamics):
     """
 
     def __init__(self, base: ControlAffineDynamics, scale: Sequence[float]):
+        if not isinstance(base, ControlAffineDynamics):
+            raise TypeError(f"ScaledDynamics needs control-affine dynamics, got "
+                            f"{type(base).__name__}")
         super().__init__(base.u_lo, base.u_hi)
         self.base = base
         self.scale = tuple(float(s) for s in scale)
