@@ -70,6 +70,9 @@ def test_hull_of_a_cube_is_the_box_inside_and_a_lower_bound_outside():
     inside = e <= 0
     assert np.allclose(d[inside], e[inside], atol=1e-12)      # exact inside
     assert np.all(d[~inside] > 0) and np.all(d[~inside] <= e[~inside] + 1e-12)
+    b = hull.distance_bound(x)              # the sphere tracing's bound: same sign, not more
+    assert np.array_equal(b <= 0, d <= 0) and np.all(b <= e + 1e-12)
+    assert np.array_equal(b[inside], d[inside])
     face = (np.array([2.5]), np.array([0.2]), np.array([-0.3]))   # straight off a face
     assert hull.signed_distance(face)[0] == pytest.approx(1.5, abs=1e-12)
     assert hull.volume == pytest.approx(8.0)

@@ -222,10 +222,12 @@ def _first_hit(grid: Grid, dynamics: Dynamics, target: Target, x, u, direction: 
                t_max: float, l0: np.ndarray) -> np.ndarray:
     """First time at which the constant-input flow from each node enters the target.
 
-    Sphere tracing: a step of ``l / v_max`` (``l`` the signed distance, ``v_max`` a bound of
-    ``|f|`` on the grid) cannot enter the target; where that is less than a quarter cell of
-    motion at the local speed the step is a quarter cell, and a crossing is located by linear
-    interpolation of ``l`` (so a chord shallower than about a quarter cell may be missed).
+    Sphere tracing: a step of ``l / v_max`` (``l`` a lower bound of the distance,
+    :meth:`~reach.levelset.sets.Target.distance_bound`; ``v_max`` a bound of ``|f|`` on the
+    grid) cannot enter the target; where that is less than a quarter cell of motion at the
+    local speed the step is a quarter cell, and a crossing is located by linear interpolation
+    of the signed distance between the step's ends (so a chord shallower than about a quarter
+    cell may be missed).
     Trajectories that leave a non-periodic side of the domain or exceed ``t_max`` are dropped
     (``inf``); a point at rest is dropped at once.
     """
@@ -247,11 +249,15 @@ def _first_hit(grid: Grid, dynamics: Dynamics, target: Target, x, u, direction: 
         s_new = s + ds
         keep = s_new <= t_max
         idx, s, s_new, lc, ds = idx[keep], s[keep], s_new[keep], lc[keep], ds[keep]
-        x0 = tuple(xk[keep] for xk in x0)
+        x0, xc = tuple(xk[keep] for xk in x0), tuple(xk[keep] for xk in xc)
         xn = dynamics.flow(x0, u, direction * s_new)
-        ln = np.broadcast_to(target.signed_distance(grid.wrap(xn), grid), lc.shape)
+        ln = np.broadcast_to(target.distance_bound(grid.wrap(xn), grid), lc.shape)
         cross = ln <= 0
-        hit[idx[cross]] = s[cross] + ds[cross] * lc[cross] / (lc[cross] - ln[cross])
+        if np.any(cross):
+            # the crossing from the signed distance on both ends (not a bound)
+            before = target.signed_distance(grid.wrap(tuple(xk[cross] for xk in xc)), grid)
+            after = target.signed_distance(grid.wrap(tuple(xk[cross] for xk in xn)), grid)
+            hit[idx[cross]] = s[cross] + ds[cross] * before / (before - after)
         keep = ~cross
         for k in range(grid.ndim):
             if not grid.periodic[k]:

@@ -32,6 +32,13 @@ class Target(ABC):
         nearest image.
         """
 
+    def distance_bound(self, x: Sequence[np.ndarray], grid: Grid | None = None) -> np.ndarray:
+        """A lower bound of the distance to the set outside it, with the sign of
+        :meth:`signed_distance`: what sphere tracing needs (the minimum-time solver's exact
+        arrivals). The default is :meth:`signed_distance` itself; a set whose distance is dear
+        may return a cheaper bound far from it."""
+        return self.signed_distance(x, grid)
+
     def on_grid(self, grid: Grid) -> np.ndarray:
         """Signed distance at every node, shape ``grid.shape``; checks the set is resolved.
 
@@ -160,6 +167,7 @@ class _Hull(NamedTuple):
     equations: np.ndarray       # (F, d + 1) facet planes
     volume: float
     qhull: Any                  # scipy ConvexHull
+    box: tuple[np.ndarray, np.ndarray]    # the points' bounding box (lo, hi)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,7 +226,8 @@ class ConvexHullSet(Target):
         indptr = np.searchsorted(owner[order], np.arange(verts.size + 1))
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "_hull", _Hull(cKDTree(pts[verts]), indptr, facets,
-                                                hull.equations, float(hull.volume), hull))
+                                                hull.equations, float(hull.volume), hull,
+                                                (pts.min(axis=0), pts.max(axis=0))))
 
     @property
     def ndim(self) -> int:  # type: ignore[override]
@@ -254,6 +263,21 @@ class ConvexHullSet(Target):
         w = (da[cross] / (da[cross] - db[cross]))[:, None]
         sec = a[cross] + w * (b[cross] - a[cross])
         return np.delete(sec, axis, axis=1)
+
+    def distance_bound(self, x, grid=None):
+        """The distance to the hull's bounding box where that exceeds a tenth of the box's
+        diagonal (a cheap lower bound: the k-d tree is slow far from the points), else
+        :meth:`signed_distance`."""
+        shape = np.broadcast_shapes(*(np.shape(v) for v in x))
+        lo, hi = self._hull.box
+        gap = [np.maximum(np.maximum(lo[k] - np.asarray(v, float), np.asarray(v, float) - hi[k]),
+                          0.0) for k, v in enumerate(x)]
+        out = np.broadcast_to(np.sqrt(sum(g * g for g in gap)), shape).copy()
+        near = np.flatnonzero(out.ravel() <= 0.1 * float(np.linalg.norm(hi - lo)))
+        if near.size:
+            pts = tuple(np.broadcast_to(np.asarray(v, float), shape).ravel()[near] for v in x)
+            out.ravel()[near] = self.signed_distance(pts, grid)
+        return out
 
     def signed_distance(self, x, grid=None):
         from reach.levelset.kernels import incident_planes_max, planes_max
