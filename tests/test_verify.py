@@ -75,9 +75,9 @@ def test_verify_all_quick(capsys, tmp_path):
     code, d = run_json(capsys, ["verify", "all", "--quick", "--json", "--out", str(tmp_path)])
     assert code == 0
     names = {r["experiment"] for r in d["experiments"]}
-    assert {"frs-mc", "brs-grid", "ocp"} <= names
+    assert {"frs-mc", "brs-grid", "ocp", "levelset", "levelset-lumped"} <= names
     html = (tmp_path / "index.html").read_text()
-    assert all(f"sfe verify {n}" in html for n in names)
+    assert all(r["command"].split(" --out")[0] in html for r in d["experiments"])
     assert all((tmp_path / r["report"]).exists() for r in d["experiments"])
 
 
