@@ -49,7 +49,8 @@ def figure(text: str) -> Path:
 
 def test_every_example_has_a_test():
     tested = {"own_model_frs.py", "exact_vs_ocp.py", "vectorized_recoveries.py",
-              "grid_brs_double_integrator.py", "levelset_brs.py", "fit_synthetic_log.py"}
+              "grid_brs_double_integrator.py", "levelset_brs.py", "levelset_lumped_3d.py",
+              "fit_synthetic_log.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -117,6 +118,17 @@ def test_levelset_brs(tmp_path):
     bound = 100 * h * perimeter / exact
     for solver in ("time-dependent", "min-time"):
         assert value(out, rf"{solver}: .*area_error_pct =") < bound
+    figure(out)
+
+
+def test_levelset_lumped_3d(tmp_path):
+    out = run_example("levelset_lumped_3d.py", tmp_path)
+    assert value(out, r"exact nodes =") > 500
+    # the time-dependent solver's dissipation only shrinks the set; the min-time solver with
+    # exact arrivals misses fewer of the exact set's nodes
+    td_missed = value(out, r"time-dependent: .*missed_pct =")
+    assert value(out, r"time-dependent: .*extra_pct =") <= 1.0 < td_missed
+    assert value(out, r"min-time: .*missed_pct =") < td_missed
     figure(out)
 
 

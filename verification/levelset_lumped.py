@@ -2,7 +2,7 @@
 
 `sfe verify levelset --system lumped --model M` runs both level-set solvers of
 :mod:`reach.levelset` (time-dependent, ``SolverSettings()``; minimum-time,
-``MinTimeSettings()``) on (theta, q, a) grids of N^3 nodes and compares their sets with
+``MinTimeSettings(margin=1.0)``) on (theta, q, a) grids of N^3 nodes and compares their sets with
 references that do not come from a level-set solver:
 
 * **BRS** ``{t* <= T}``, ``t*`` the exact two-switch minimum time to hover
@@ -57,6 +57,9 @@ MC_DT = 1e-4
 SLICE_NODES = 301
 #: the domain's half-widths over the largest set's extent
 MARGIN = 1.15
+#: the minimum-time solver's clip margin (its default 0.1 biases these thin sets at the
+#: horizon: 17 % extra nodes instead of 3 % at N = 41, T = 0.1 s)
+MIN_TIME_MARGIN = 1.0
 SETS = ("brs", "frs")
 METHODS = ("time-dependent", "min-time")
 
@@ -206,7 +209,13 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
     default; the values do not depend on it)."""
     from ocp.lumped import min_time
     from reach.geometry import compare_sets
-    from reach.levelset import SolverSettings, solve, solve_min_time, sublevel_polygon
+    from reach.levelset import (
+        MinTimeSettings,
+        SolverSettings,
+        solve,
+        solve_min_time,
+        sublevel_polygon,
+    )
 
     grid, dyn, seed = p.grid(n), p.dynamics(), p.seed()
     horizon = max(p.times) - p.eps
@@ -222,7 +231,8 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
     td = solve(grid, dyn, seed, horizon, mode=p.mode, tube=True,
                settings=SolverSettings(threads=threads),
                save_times=[T - p.eps for T in p.times])
-    mt = solve_min_time(grid, dyn, seed, horizon, mode=p.mode)
+    mt = solve_min_time(grid, dyn, seed, horizon, mode=p.mode,
+                        settings=MinTimeSettings(margin=MIN_TIME_MARGIN))
     g2 = _slice_grid(p, n)
     cell = float(np.prod(np.asarray(grid.spacing) * np.asarray(p.half)))
     rows, shapes = [], {}
@@ -259,7 +269,12 @@ def plan(args) -> dict:
 
 def _check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
     """Refuse grids whose solves exceed the work limits, before any runs."""
-    from reach.levelset import SolverSettings, estimate_min_time_work, estimate_work
+    from reach.levelset import (
+        MinTimeSettings,
+        SolverSettings,
+        estimate_min_time_work,
+        estimate_work,
+    )
     from verification.cli_common import check_work
 
     memory, steps = 0.0, 0.0
@@ -271,7 +286,8 @@ def _check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
             horizon = max(p.times) - p.eps
             m_td, s_td = estimate_work(grid, dyn, horizon, SolverSettings(),
                                        save_times=[T - p.eps for T in p.times])
-            m_mt, s_mt = estimate_min_time_work(grid, dyn, horizon)
+            m_mt, s_mt = estimate_min_time_work(grid, dyn, horizon,
+                                                MinTimeSettings(margin=MIN_TIME_MARGIN))
             memory, steps = max(memory, m_td, m_mt), steps + s_td + s_mt
     check_work(args, "sfe verify levelset --system lumped on grids "
                f"{' '.join(map(str, cfg['grids']))}", memory_bytes=memory, steps=steps)

@@ -64,7 +64,13 @@ class MinTimeSettings:
     max_iter : int
         Iteration limit.
     margin : float
-        Relative extra horizon computed beyond ``horizon`` (values there are less accurate).
+        Relative extra horizon computed beyond ``horizon``. Nodes beyond it hold the clip
+        value, a lower bound of their time, so values whose stencils reach them are biased
+        low, and ``{t <= T}`` grows for ``T`` within about one cell's time of the clip:
+        double integrator, N = 401, T = horizon = 2.5 s: area error 0.663 % with 0.1,
+        0.585 % with 1.0 (twice the iterations); on the thin 3-D sets of the lumped model
+        the extra nodes at the horizon fall from 17 % to 3 % (N = 41). Raise it when the sets
+        at the horizon matter.
     exact_hits : bool
         Exact first arrival time of every node's constant-input flow in the target, up to the
         horizon (sphere tracing); ``False``: only within one step.
