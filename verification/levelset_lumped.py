@@ -413,25 +413,19 @@ def checks(rows: list[dict], cfg: dict, mc_volume: list[dict]) -> list[dict]:
 
 def figure(shapes, refs, cfg):
     """The a = 0 sections at the largest N: reference, both solvers; BRS and FRS by T."""
-    from verification.plots import plt  # the CLI has selected the Agg backend
+    from verification.plots import plot_outline, plt  # the CLI has selected Agg
 
     n = max(cfg["grids"])
     ts = cfg["T"]
     fig, axes = plt.subplots(2, len(ts), figsize=(4.4 * len(ts), 7.6), squeeze=False)
     for i, mode in enumerate(SETS):
         for ax, T in zip(axes[i], ts):
-            ref = refs[mode]["sections"][(T, 0.0)]
             label = "exact t* <= T" if mode == "brs" else "MC switch sampler (hull)"
-            for g in getattr(ref, "geoms", [ref]):
-                ax.plot(*g.exterior.xy, "k-", lw=1.6, label=label)
+            plot_outline(ax, refs[mode]["sections"][(T, 0.0)], "k-", label=label, lw=1.6)
             for j, method in enumerate(METHODS):
-                geom = shapes[(mode, n, method, T)]
-                for g in getattr(geom, "geoms", [geom]):
-                    if not g.is_empty:
-                        ax.plot(*g.exterior.xy, "--", color=f"C{j}", lw=1.0, label=method)
-            handles, labels = ax.get_legend_handles_labels()
-            uniq = dict(zip(labels, handles))
-            ax.legend(uniq.values(), uniq.keys(), fontsize=7)
+                plot_outline(ax, shapes[(mode, n, method, T)], "--", label=method,
+                             color=f"C{j}", lw=1.0)
+            ax.legend(fontsize=7)
             ax.set_title(f"{mode.upper()} T = {T:g} s, a = 0, N = {n}", fontsize=9)
             ax.set_xlabel("theta [rad]")
             ax.set_ylabel("q [rad/s]")
@@ -450,6 +444,7 @@ TABLE = [("set", "set"), ("method", "method"), ("N", "N"), ("T_s", "T [s]"),
 def write_report(out, result, shapes, refs, probs, cfg, args) -> None:
     """CSV, JSON, figure and Markdown report into ``out`` (a staging directory)."""
     from verification import io
+    from verification.report import check_lines
 
     rows, st = result["rows"], result["settings"]
     io.write_csv(out / "levelset_lumped.csv", rows)
@@ -473,9 +468,7 @@ def write_report(out, result, shapes, refs, probs, cfg, args) -> None:
              + f" rad/s^2, exact BRS sections on {st['slice_nodes']}^2 nodes; MC "
              f"{st['mc_trajectories']} trajectories, dt = {st['mc_dt_s']:g} s, seed "
              f"{st['seed']}.", "", "## Checks", ""]
-    for c in result["checks"]:
-        verdict = {True: "held", False: "not held", None: "not tested"}[c["held"]]
-        lines.append(f"- {c['claim']}: **{verdict}** ({c['detail']}).")
+    lines += check_lines(result["checks"])
     lines += ["", "![a = 0 sections](levelset_lumped.png)", "",
               "| " + " | ".join(h for _, h in TABLE) + " |",
               "|" + "---|" * len(TABLE)]

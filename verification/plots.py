@@ -16,7 +16,8 @@ import numpy as np
 if TYPE_CHECKING:
     from shapely.geometry.base import BaseGeometry
 
-__all__ = ["use_agg", "region_outline", "frs_figure", "tuning_figure", "return_time_figure",
+__all__ = ["use_agg", "region_outline", "plot_outline", "frs_figure", "tuning_figure",
+           "return_time_figure",
            "switching_curves_figure", "surface_slices_figure", "sweep_figure",
            "return_time_map_figure", "envelope_figure", "interpolation_figure"]
 
@@ -46,6 +47,16 @@ def region_outline(region: BaseGeometry) -> list[np.ndarray]:
     """Exterior rings of a (Multi)Polygon as arrays (k, 2)."""
     geoms = getattr(region, "geoms", [region])
     return [np.asarray(g.exterior.coords) for g in geoms if hasattr(g, "exterior")]
+
+
+def plot_outline(ax, region: BaseGeometry, fmt: str = "-", label: str | None = None,
+                 **kw) -> None:
+    """Plot the exterior rings of ``region`` on ``ax``, the legend ``label`` on the first only
+    (empty rings are skipped)."""
+    for ring in region_outline(region):
+        if len(ring):
+            ax.plot(ring[:, 0], ring[:, 1], fmt, label=label, **kw)
+            label = None
 
 
 def frs_figure(sets: list[tuple[str, np.ndarray, BaseGeometry]], title: str = ""):

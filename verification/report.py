@@ -14,7 +14,10 @@ from pathlib import Path
 
 from verification import io
 
-__all__ = ["Report", "fmt"]
+__all__ = ["Report", "check_lines", "fmt"]
+
+#: a checked claim's verdict by its ``held`` (None: the run cannot test it)
+VERDICTS = {True: "held", False: "not held", None: "not tested"}
 
 
 def fmt(value, spec: str = ".4g") -> str:
@@ -28,6 +31,11 @@ def fmt(value, spec: str = ".4g") -> str:
     if isinstance(value, (list, tuple)):
         return ", ".join(fmt(v, spec) for v in value)
     return str(value)
+
+
+def check_lines(checks: list[dict]) -> list[str]:
+    """Markdown bullets of checked claims ``{"claim", "held", "detail"}``."""
+    return [f"- {c['claim']}: **{VERDICTS[c['held']]}** ({c['detail']})." for c in checks]
 
 
 @dataclass

@@ -75,8 +75,8 @@ def lag_set(cfg: StudyConfig) -> str:
     return next((a for a in cfg.actuators if a != "none"), "none")
 
 
-def _held(ok: bool) -> str:
-    return "held" if ok else "did NOT hold"
+def _held(ok: bool | None) -> str:
+    return "not tested" if ok is None else "held" if ok else "did NOT hold"
 
 
 def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
@@ -582,8 +582,7 @@ def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
                  "misclassified (% of the reference's) and the a = 0 slice's area error. "
                  f"Rerun with `sfe verify levelset --system lumped --model {LUMPED_MODEL}"
                  + (" --quick" if cfg.verify_quick else "") + " --out DIR`.")
-        verdict = {True: "held", False: "did NOT hold", None: "not tested"}
-        rep.text(" ".join(f"{c['claim']}: {verdict[c['held']]} ({c['detail']})."
+        rep.text(" ".join(f"{c['claim']}: {_held(c['held'])} ({c['detail']})."
                           for c in lumped["checks"]))
         rep.table(lumped["rows"], [("set", "set"), ("method", "method"), ("N", "N"),
                                    ("T_s", "T [s]"), ("missed_pct", "missed [%]"),

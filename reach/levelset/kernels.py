@@ -395,18 +395,24 @@ def slab_stage(y: np.ndarray, y0: np.ndarray, out: np.ndarray, rows: slice, firs
     return [(float(lo), float(hi)) for lo, hi in ext]
 
 
+@numba.njit(inline="always", **_JIT)
+def _plane(eq, f, pts, i):  # pragma: no cover - compiled
+    """``n_f . x_i + c_f`` of facet ``f`` and point ``i``."""
+    d = pts.shape[1]
+    s = eq[f, d]
+    for k in range(d):
+        s += eq[f, k] * pts[i, k]
+    return s
+
+
 @numba.njit(**_JIT)
 def _incident_planes_max(pts, near, indptr, facets, eq, out):  # pragma: no cover - compiled
-    d = pts.shape[1]
     for i in range(pts.shape[0]):
         best = -np.inf
         for j in range(near.shape[1]):
             v = near[i, j]
             for m in range(indptr[v], indptr[v + 1]):
-                f = facets[m]
-                s = eq[f, d]
-                for k in range(d):
-                    s += eq[f, k] * pts[i, k]
+                s = _plane(eq, facets[m], pts, i)
                 if s > best:
                     best = s
         out[i] = best
@@ -435,13 +441,10 @@ def incident_planes_max(pts: np.ndarray, near: np.ndarray, indptr: np.ndarray,
 
 @numba.njit(**_JIT)
 def _planes_max(pts, eq, out):  # pragma: no cover - compiled
-    d = pts.shape[1]
     for i in range(pts.shape[0]):
         best = -np.inf
         for f in range(eq.shape[0]):
-            s = eq[f, d]
-            for k in range(d):
-                s += eq[f, k] * pts[i, k]
+            s = _plane(eq, f, pts, i)
             if s > best:
                 best = s
         out[i] = best

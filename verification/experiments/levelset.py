@@ -36,6 +36,7 @@ from verification.cli_common import (
     check_work,
     executor_from_args,
 )
+from verification.report import check_lines
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
@@ -257,21 +258,16 @@ def checks(rows: list[dict], cfg: dict) -> list[dict]:
 
 
 def figure(shapes, refs, cfg):
-    from verification.plots import plt  # the CLI has selected the Agg backend
+    from verification.plots import plot_outline, plt  # the CLI has selected Agg
 
     n = max(cfg["grids"])
     fig, axes = plt.subplots(1, len(cfg["T"]), figsize=(4.4 * len(cfg["T"]), 4.0),
                              squeeze=False)
     for ax, T in zip(axes[0], cfg["T"]):
-        for g in getattr(refs[T], "geoms", [refs[T]]):
-            ax.plot(*g.exterior.xy, "k-", lw=1.6, label="exact")
+        plot_outline(ax, refs[T], "k-", label="exact", lw=1.6)
         for i, method in enumerate(LEVELSET):
-            geom = shapes[(method, n, T)]
-            for g in getattr(geom, "geoms", [geom]):
-                ax.plot(*g.exterior.xy, "--", color=f"C{i}", lw=1.0, label=method)
-        handles, labels = ax.get_legend_handles_labels()
-        uniq = dict(zip(labels, handles))
-        ax.legend(uniq.values(), uniq.keys(), fontsize=7)
+            plot_outline(ax, shapes[(method, n, T)], "--", label=method, color=f"C{i}", lw=1.0)
+        ax.legend(fontsize=7)
         ax.set_title(f"BRS T = {T:g} s, N = {n}", fontsize=9)
         ax.set_xlabel("x1")
         ax.set_ylabel("x2")
@@ -296,9 +292,7 @@ def write_report(out: Path, result, shapes, refs, cfg, args) -> None:
              f"s; time-dependent numerics {st['time_dependent']}; Monte Carlo "
              f"{st['mc_trajectories']} trajectories (dt = {st['mc_dt_s']:g} s, seed "
              f"{st['seed']}).", "", "## Checks", ""]
-    for c in result["checks"]:
-        verdict = {True: "held", False: "not held", None: "not tested"}[c["held"]]
-        lines.append(f"- {c['claim']}: **{verdict}** ({c['detail']}).")
+    lines += check_lines(result["checks"])
     lines += ["", "![overlay](levelset.png)", "",
               "| method | N | T [s] | area | exact | area error [%] | underestimate [%] | "
               "wall [s] | reference |", "|---|---|---|---|---|---|---|---|---|"]
