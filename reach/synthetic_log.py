@@ -457,6 +457,10 @@ class ManoeuvreConfig:
     hover_throttle : throttle channel at hover, in (0, 1]
     gyro_noise_deg_s, gyro_bias_deg_s, rotor_noise_eRPM, disturbance_Nm : as
         :class:`SynthConfig` (the loop sees the noisy gyro)
+    disturbance_hz : 0 (default): the disturbance is white, ``disturbance_Nm`` per step; > 0:
+        a coloured moment (Ornstein-Uhlenbeck, first order) with bandwidth ``disturbance_hz``
+        [Hz] and stationary std ``disturbance_Nm`` [N m], as propwash that the rate loop
+        rejects: the closed-loop case in which equation-error OLS is biased (science §10)
     """
 
     n: int = 10
@@ -478,6 +482,7 @@ class ManoeuvreConfig:
     gyro_bias_deg_s: float = 1.5
     rotor_noise_eRPM: float = 10.0
     disturbance_Nm: float = 0.002
+    disturbance_hz: float = 0.0
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
@@ -487,7 +492,7 @@ class ManoeuvreConfig:
             if not (math.isfinite(v) and v > 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number > 0")
         for k in ("ground_s", "free_s", "ramp_s", "kp", "ki", "kd", "level_gain",
-                  "gyro_noise_deg_s", "rotor_noise_eRPM", "disturbance_Nm"):
+                  "gyro_noise_deg_s", "rotor_noise_eRPM", "disturbance_Nm", "disturbance_hz"):
             v = getattr(self, k)
             if not (math.isfinite(v) and v >= 0):
                 raise InputError(f"{k} = {v!r} is invalid: must be a finite number >= 0")
@@ -530,6 +535,20 @@ def _stick_plan(cfg: ManoeuvreConfig, seed: int) -> tuple[np.ndarray, np.ndarray
     stick.append(np.zeros(k_set))
     level.append(np.ones(k_set, bool))
     return np.concatenate(stick), np.concatenate(level)
+
+
+def _disturbance(rng: np.random.Generator, cfg: ManoeuvreConfig, k: int) -> np.ndarray:
+    """Disturbance moment per step (k,) [N m]: white, or Ornstein-Uhlenbeck with bandwidth
+    ``cfg.disturbance_hz`` and stationary std ``cfg.disturbance_Nm`` (exact discretization)."""
+    from scipy.signal import lfilter
+
+    white = rng.normal(0.0, cfg.disturbance_Nm, k)
+    if cfg.disturbance_hz == 0:
+        return white
+    a = math.exp(-2.0 * math.pi * cfg.disturbance_hz * cfg.dt)
+    x0 = white[0]                                   # start in the stationary distribution
+    out, _ = lfilter([math.sqrt(1.0 - a * a)], [1.0, -a], white[1:], zi=[a * x0])
+    return np.concatenate([[x0], out])
 
 
 def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | None = None
@@ -575,7 +594,7 @@ def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | N
     plan, level = _stick_plan(cfg, seed)
     k_fly = plan.size
     noise = np.radians(rng.normal(0.0, cfg.gyro_noise_deg_s, k_fly + 1))
-    dist = rng.normal(0.0, cfg.disturbance_Nm, k_fly)
+    dist = _disturbance(rng, cfg, k_fly)
     theta, q, w = np.zeros(1), np.zeros(1), hover[None, :].copy()
     th_h, q_h, w_h = np.empty(k_fly + 1), np.empty(k_fly + 1), np.empty((k_fly + 1, 4))
     c_h, s_h = np.empty((k_fly + 1, 4)), np.empty(k_fly + 1)

@@ -20,8 +20,10 @@ from sysid.models import FRONT, UQ_SIGNS, PitchModel
 from sysid.preprocess import Prepared, concat, derivative, first_order_lag, lowpass, resample
 
 COEFFS: tuple[str, ...] = ("M0", "M1", "M2")
-#: moment structures: the thesis' linear form in Uq (science §7) and the rotor-thrust form
-STRUCTURES: dict[str, tuple[str, ...]] = {"linear": COEFFS, "thrust": ("M0", "kF", "kA")}
+#: moment structures: the thesis' linear form in Uq (science §7), the linear form with one
+#: slope for both directions (``M1 = M2 = M``), and the rotor-thrust form
+STRUCTURES: dict[str, tuple[str, ...]] = {"linear": COEFFS, "symmetric": ("M0", "M"),
+                                          "thrust": ("M0", "kF", "kA")}
 
 
 # --- metrics and OLS ----------------------------------------------------------------------
@@ -280,7 +282,12 @@ def regressors(prep: Prepared, structure: str, segs: list[tuple[int, int]]) -> n
     if structure not in STRUCTURES:
         raise InputError(f"structure = {structure!r} is invalid: choose one of "
                          f"{', '.join(STRUCTURES)}")
-    A = moment_regressors(prep.uq) if structure == "linear" else thrust_regressors(prep.w)
+    if structure == "thrust":
+        A = thrust_regressors(prep.w)
+    else:
+        A = moment_regressors(prep.uq)
+        if structure == "symmetric":
+            A = np.stack([A[:, 0], A[:, 1] + A[:, 2]], axis=1)
     A[1:-1] = 0.25 * A[:-2] + 0.5 * A[1:-1] + 0.25 * A[2:]
     (out,) = concat(segs, A)
     return out
@@ -299,6 +306,10 @@ class MomentFit:
     train, validation : :func:`fit_metrics` dicts (validation empty without a validation set)
     acf : residual autocorrelation of the training fit (:func:`autocorrelation`)
     structure : ``"linear"`` or ``"thrust"``
+    method : ``"ols"``, ``"iv"`` or ``"oe"`` (:mod:`sysid.closed_loop`); ``ols`` holds the
+        estimates of any method
+    instruments : estimator details (IV: first-stage F per regressor; OE: windows, lag)
+    samples : (train, validation) index ranges when they differ from the prepared segments
     """
 
     ols: OLSResult
@@ -306,6 +317,9 @@ class MomentFit:
     validation: dict[str, float]
     acf: dict = field(repr=False)
     structure: str = "linear"
+    method: str = "ols"
+    instruments: dict | None = None
+    samples: tuple | None = field(default=None, repr=False)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -748,7 +762,8 @@ def hover_trim(fit: MomentFit, prep: Prepared, limits: tuple[float, float]
     info : dict
         ``{"uq_trim", "uq_median_data", "collective"}``.
     """
-    m0, m1, m2 = fit.ols.theta
+    c = linear_coefficients(fit)
+    m0, m1, m2 = c["M0"], c["M1"], c["M2"]
     uq0 = -m0 / m1 if m0 < 0 else -m0 / m2
     w_train, uq_train = concat(prep.train, prep.w, prep.uq)
     coll = float(np.median(w_train.mean(axis=1)))
@@ -760,6 +775,23 @@ def hover_trim(fit: MomentFit, prep: Prepared, limits: tuple[float, float]
                          "trimmed model")
     return hover, {"uq_trim": float(uq0), "uq_median_data": float(np.median(uq_train)),
                    "collective": coll}
+
+
+def linear_coefficients(fit: MomentFit) -> dict[str, float]:
+    """``M0, M1, M2`` of a linear or symmetric fit (``M1 = M2 = M`` for the symmetric one)."""
+    c = fit.coefficients
+    if fit.structure == "symmetric":
+        return {"M0": c["M0"], "M1": c["M"], "M2": c["M"]}
+    return c
+
+
+def _linear_covariance(fit: MomentFit, covariance: str) -> np.ndarray:
+    """The 3x3 covariance of ``(M0, M1, M2)`` (a symmetric fit's slope counts for both)."""
+    c = fit.ols.cov_hac if covariance == "hac" and fit.ols.cov_hac is not None else fit.ols.cov
+    if fit.structure != "symmetric":
+        return c
+    J = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
+    return J @ c @ J.T
 
 
 def rotor_limits(log: FlightLog) -> tuple[float, float]:
@@ -796,17 +828,16 @@ def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str =
     ModelError
         The fitted coefficients do not make a valid model (e.g. ``M1`` or ``M2`` not > 0).
     """
-    if fit.structure != "linear":
+    if fit.structure not in ("linear", "symmetric"):
         raise ModelError(f"a model file holds the linear moment structure, not {fit.structure!r}")
     lo, hi = rotor_limits(log)
-    c = fit.coefficients
+    c = linear_coefficients(fit)
     for k in ("M1", "M2"):
         if not c[k] > 0:
             raise ModelError(f"fitted {k} = {c[k]:.4g} is not > 0: the log does not identify a "
                              "usable pitching-moment model (no model file written)")
     hover, info = hover_trim(fit, prep, (lo, hi))
-    c_mat = fit.ols.cov_hac if covariance == "hac" and fit.ols.cov_hac is not None else fit.ols.cov
-    cov = tuple(tuple(float(x) for x in row) for row in c_mat)
+    cov = tuple(tuple(float(x) for x in row) for row in _linear_covariance(fit, covariance))
     model = PitchModel(name=name, I_yy=prep.config.inertia, M0=c["M0"], M1=c["M1"], M2=c["M2"],
                        hover_eRPM=hover, tau_s=None if tau_s is None else tuple(tau_s),
                        rotor_min_eRPM=lo, rotor_max_eRPM=hi, covariance=cov,

@@ -18,22 +18,21 @@ from pathlib import Path
 
 import numpy as np
 
+from sysid.authority import authority_check
 from sysid.errors import InputError, LogError, ModelError
 from sysid.estimate import (
     MomentFit,
     autocorrelation,
     fit_actuators,
-    fit_moment,
     identified_model,
 )
 from sysid.lag import LagFit, fit_lag
 from sysid.logs import FlightLog, read_log
 from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
+from sysid.selection import METHODS, choose, fit_estimators, fit_with
 
-__all__ = ["FitReport", "fit_log", "LAG_CHOICES"]
-
-#: how the rotor lag of a motor-command log is obtained
+__all__ = ["FitReport", "fit_log", "LAG_CHOICES", "METHODS"]
 
 
 @dataclass(frozen=True)
@@ -76,7 +75,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
             fmt: str | None = None, input: str | None = None, log_index: int = 1,
             lag: str | tuple[float, float, float, float] = "identify",
             config: PrepConfig | None = None, covariance: str = "hac",
-            name: str | None = None) -> tuple[PitchModel | None, FitReport]:
+            name: str | None = None, method: str = "auto"
+            ) -> tuple[PitchModel | None, FitReport]:
     """Identify the pitch model of a flight log.
 
     Parameters
@@ -98,6 +98,11 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         Covariance reported and written to the model (Newey-West or the science §7 formula).
     name : str, optional
         Model name (default: the log's file stem).
+    method : {"auto", "ols", "iv", "oe"}
+        Estimator of the moment model (:mod:`sysid.selection`): ``auto`` fits all that the log
+        allows and takes ``iv`` (consistent in closed loop) when the log has a pitch stick and
+        the instruments are strong, else ``ols``. The summary keeps every estimator's result
+        side by side (``estimators``) and says which was used and why (``method_reason``).
 
     Returns
     -------
@@ -124,6 +129,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     >>> round(model.M1 / 9.8e-05, 1), report.summary["inertia_convention"]
     (1.0, 'given')
     """
+    if method not in METHODS:
+        raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
     if covariance not in ("hac", "ols"):
         raise InputError(f"covariance = {covariance!r} is invalid: choose hac or ols")
     if isinstance(lag, str) and lag not in LAG_CHOICES:
@@ -155,10 +162,17 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
             tau_note = ("none: raw motor commands" if taus is None else
                         f"assumed, not identified: {lag if isinstance(lag, str) else 'given'}")
         tau_model = prep.tau_s
-    fit = fit_moment(prep)
+    fits, notes = fit_estimators(prep, method)
+    chosen, reason = choose(fits, method, notes)
+    fit = fits[chosen]
+    tau_lag = tau_model
+    if fit.method == "oe" and fit.instruments.get("tau_s") is not None:
+        tau_model = _own_lag(fit, tau_model)
+        prep = prep.with_lag(tau_model)
+        tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
     try:
-        thrust = fit_moment(prep, structure="thrust")
-    except LogError:
+        thrust = fit_with(prep, chosen, "thrust")
+    except (LogError, InputError):
         thrust = None
     if log.cmd is not None:
         try:
@@ -176,17 +190,64 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     summary = _summary(log, prep, fit, thrust, lag_fit, covariance, per_unit, tau_model,
                        tau_note)
     summary["hover"] = info if model is not None else {"error": error}
+    summary["usable"] = model is not None
+    summary["method"], summary["method_reason"] = chosen, reason
+    summary["estimators"] = _estimator_table(fits, notes, prep, log, tau_lag, covariance)
     return model, FitReport(summary, log, prep, fit, thrust, lag_fit, error)
+
+
+def _as_linear(d: dict | None) -> dict | None:
+    """A symmetric fit's ``{M0, M}`` as ``{M0, M1, M2}`` (the model-file form)."""
+    return d if d is None or "M" not in d else {"M0": d["M0"], "M1": d["M"], "M2": d["M"]}
+
+
+def _own_lag(fit: MomentFit, tau_model):
+    """The rotor lags of a fit's model: the output-error fit identifies its own."""
+    tau = (fit.instruments or {}).get("tau_s") if fit.method == "oe" else None
+    return tau_model if tau is None else (tau,) * 4
+
+
+def _events(log: FlightLog, prep: Prepared) -> tuple[list[tuple[float, int]], list[bool]]:
+    """Full-stick events of the log and whether each was held out of the fit."""
+    from sysid.manoeuvres import DetectConfig, detect_manoeuvres
+
+    det = detect_manoeuvres(log, DetectConfig(bias_window_s=prep.config.bias_window_s))
+    held = [any(a <= m.t_start <= b for a, b in prep.config.holdout_s) for m in det.manoeuvres]
+    return [(m.t_start, m.direction) for m in det.manoeuvres], held
+
+
+def _estimator_table(fits: dict[str, MomentFit], notes: dict[str, str], prep: Prepared,
+                     log: FlightLog, tau_model, covariance: str) -> dict:
+    """Per estimator: coefficients, std, metrics, its model's authority on the events."""
+    events, held = _events(log, prep)
+    out = {}
+    for name, f in fits.items():
+        row = {"structure": f.structure, "coefficients": f.coefficients,
+               "std": f.std_hac or f.std, "train": _finite(f.train),
+               "validation": _finite(f.validation), "details": f.instruments,
+               "note": notes.get(name)}
+        tau = _own_lag(f, tau_model)
+        try:
+            m, _ = identified_model(f, prep, log, name, tau, covariance)
+            row["authority"] = authority_check(prep, m, events)
+            row["authority"]["held_out"] = bool(held) and all(held)
+        except ModelError as exc:
+            row["model_error"] = str(exc)
+        out[name] = row
+    for name, note in notes.items():
+        out.setdefault(name, {"note": note})
+    return out
 
 
 def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit | None,
              lag: LagFit | None, covariance: str, per_unit: bool,
              tau_model: tuple[float, ...] | None, tau_note: str) -> dict:
-    hac = fit.std_hac
-    std = hac if covariance == "hac" and hac is not None else fit.std
+    hac = _as_linear(fit.std_hac)
+    std = hac if covariance == "hac" and hac is not None else _as_linear(fit.std)
     head = fit.headline
     acf = fit.acf
-    structures = {"linear": {"train": _finite(fit.train), "validation": _finite(fit.validation)}}
+    structures = {fit.structure: {"train": _finite(fit.train),
+                                  "validation": _finite(fit.validation)}}
     if thrust is not None:
         structures["thrust"] = {"coefficients": thrust.coefficients, "std_hac": thrust.std_hac,
                                 "train": _finite(thrust.train),
@@ -194,16 +255,17 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit |
         key = "r2" if thrust.validation else None
         if key:
             better = ("thrust" if (thrust.validation["r2"] or -np.inf) >
-                      (fit.validation["r2"] or -np.inf) else "linear")
+                      (fit.validation["r2"] or -np.inf) else fit.structure)
             structures["better_on_validation"] = better
     segs = prep.segment_times()
     out = {
         "n_samples": fit.train["n"],
         "n_validation": fit.validation.get("n", 0),
-        "coefficients": fit.coefficients,
+        "coefficients": _as_linear(fit.coefficients),
+        "structure": fit.structure,
         "std": std,
         "std_method": covariance if hac is not None else "ols",
-        "std_ols": fit.std,
+        "std_ols": _as_linear(fit.std),
         "std_hac": hac,
         "hac_lags": fit.ols.hac_lags,
         "r2": head["r2"], "r2_adj": head["r2_adj"], "nrmse": head["nrmse"],

@@ -279,11 +279,11 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
                        f"(need {c.min_samples})")
     label[excited] = TRAIN
     if c.validation_fraction > 0:
-        label[excited & _validation_blocks(K, rate_hz, flights, c)] = VALID
+        label[excited & validation_blocks(K, rate_hz, flights, c)] = VALID
     return Phases(label, flights, thr, evidence)
 
 
-def _validation_blocks(K: int, rate_hz: float, flights: list[tuple[int, int]],
+def validation_blocks(K: int, rate_hz: float, flights: list[tuple[int, int]],
                        c: PhaseConfig) -> np.ndarray:
     """Every k-th time block of the flights (k = round(1 / fraction)) validates.
 

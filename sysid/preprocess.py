@@ -268,6 +268,8 @@ class Prepared:
     bias : gyro bias removed [rad/s]; phases : :class:`sysid.phases.Phases`
     train, validation : index ranges of the fit and validation samples; segments : both
     tau_s : lag applied to the rotor signals (None: as logged)
+    stick : (K,) or None, pitch stick in [-1, 1] (resampled, not filtered): the instrument of
+    the closed-loop estimators (:mod:`sysid.closed_loop`)
     w_logged : (K, 4) filtered rotor signals as logged; w_hold : (K, 4) or None, motor commands
     as step means for :meth:`with_lag` (motor-command logs only)
     """
@@ -287,6 +289,7 @@ class Prepared:
     w_logged: np.ndarray | None = field(default=None, repr=False, compare=False)
     w_hold: np.ndarray | None = field(default=None, repr=False, compare=False)
     tau_s: tuple[float, ...] | None = None
+    stick: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @property
     def segments(self) -> list[tuple[int, int]]:
@@ -391,7 +394,7 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
         raise LogError(f"{log.source}: log is too short ({log.duration_s:.3f} s) for "
                        f"identification at {c.rate_hz:g} Hz")
     cols = {"q": log.q[:, None], "w": log.w}
-    for name in ("cmd", "p", "r", "throttle", "acc", "armed"):
+    for name in ("cmd", "p", "r", "throttle", "acc", "armed", "stick"):
         v = getattr(log, name)
         if v is not None:
             cols[name] = np.asarray(v, float).reshape(log.n, -1)
@@ -433,7 +436,8 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
                     moment=moment, bias=bias, phases=phases,
                     train=runs(phases.mask("train")), validation=runs(phases.mask("validation")),
                     config=c, w_logged=w,
-                    w_hold=hold_means(log.t, log.w, t) if log.input == "motor" else None)
+                    w_hold=hold_means(log.t, log.w, t) if log.input == "motor" else None,
+                    stick=sig.get("stick"))
 
 
 def sample_accounting(prep: Prepared) -> dict:

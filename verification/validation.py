@@ -320,7 +320,8 @@ def validate_log(log: FlightLog, model: PitchModel, detect: DetectConfig | None 
 
 
 def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float | None = None,
-                 *, lag="identify", config=None, name: str | None = None):
+                 *, lag="identify", config=None, name: str | None = None,
+                 method: str = "auto"):
     """Identify the model of ``log`` with its manoeuvres held out of the fit.
 
     The manoeuvres' times depend on the stick and the gyro only, so they are found on the log
@@ -332,7 +333,7 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
     log : FlightLog
     detect : DetectConfig, optional
         Manoeuvre thresholds (as :func:`validate_log` will use them).
-    I_yy, lag, config, name
+    I_yy, lag, config, name, method
         As :func:`sysid.identify.fit_log` (``config.holdout_s`` is replaced).
 
     Returns
@@ -354,7 +355,8 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
 
     spans = detect_manoeuvres(log, detect).spans()
     model, rep = fit_log(log, I_yy, lag=lag, config=replace(config or PrepConfig(),
-                                                              holdout_s=spans), name=name)
+                                                              holdout_s=spans), name=name,
+                         method=method)
     if model is None:
         raise ModelError(rep.model_error or "the fit gives no valid model")
     return model, rep

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from verification.cli_common import (
@@ -57,6 +58,7 @@ def _window(text: str) -> tuple[float, float] | None:
 
 def _add_log_args(p, processing: bool = True) -> None:
     from sysid.models import LAG_CHOICES
+    from sysid.selection import METHODS
 
     p.add_argument("log", metavar="LOG", help="flight log: .csv (workbench schema) or "
                    "Betaflight blackbox .bbl/.bfl")
@@ -91,6 +93,11 @@ def _add_log_args(p, processing: bool = True) -> None:
                    "over the whole airborne flight (default 50)")
     p.add_argument("--min-flight", type=positive_float, default=3.0,
                    help="shortest powered stretch that counts as a flight [s] (default 3)")
+    p.add_argument("--method", choices=METHODS, default="auto",
+                   help="estimator of the moment model: auto (iv when the log has a pitch "
+                   "stick and the instruments are strong, else ols), ols (equation error, "
+                   "biased in closed loop), iv (two-stage least squares with the stick as "
+                   "instrument), oe (output error of the rate)")
     p.add_argument("--validation-fraction", type=_fraction, default=0.3,
                    help="share of the excited samples kept for validation, in 10 s blocks "
                    "(default 0.3; 0 = none)")
@@ -138,7 +145,11 @@ def register(sub) -> None:
     ps.add_argument("--rotor-noise", type=nonneg_float, default=None,
                     help="rotor speed noise std [eRPM] (default 10)")
     ps.add_argument("--disturbance", type=nonneg_float, default=None,
-                    help="white disturbance moment std per 1 ms step [N m] (default 0.005)")
+                    help="disturbance moment std [N m]: white, per 1 ms step (default 0.005; "
+                    "0.002 with --manoeuvres), or the stationary std with --disturbance-hz")
+    ps.add_argument("--disturbance-hz", type=nonneg_float, default=None, metavar="F",
+                    help="with --manoeuvres: a coloured (Ornstein-Uhlenbeck) disturbance of "
+                    "bandwidth F [Hz] that the rate loop rejects, as propwash (default: white)")
     add_output_args(ps, out=False)
     ps.set_defaults(func=run_synth)
 
@@ -231,10 +242,11 @@ def run_synth(args) -> None:
         if args.duration is not None or args.ground != "stand" or args.landing:
             raise InputError("--duration, --ground idle and --landing do not apply to "
                              "--manoeuvres (the flight starts on a stand and ends in flight)")
-        cfg = ManoeuvreConfig(n=args.manoeuvres, free_s=args.free_flight or 0.0)
+        cfg = ManoeuvreConfig(n=args.manoeuvres, free_s=args.free_flight or 0.0,
+                              disturbance_hz=args.disturbance_hz or 0.0)
     else:
-        if args.free_flight is not None:
-            raise InputError("--free-flight applies to --manoeuvres")
+        if args.free_flight is not None or args.disturbance_hz is not None:
+            raise InputError("--free-flight and --disturbance-hz apply to --manoeuvres")
         cfg = SynthConfig(duration_s=args.duration or 30.0, ground=args.ground,
                           landing_s=args.landing)
     for opt, fld in (("gyro_noise", "gyro_noise_deg_s"), ("rotor_noise", "rotor_noise_eRPM"),
@@ -268,8 +280,11 @@ def run_fit(args) -> None:
     log = _read(args)
     model, rep = fit_log(log, args.inertia, lag=args.lag, config=_prep_config(args),
                          covariance=args.covariance,
-                         name=args.name or Path(args.log).stem)
+                         name=args.name or Path(args.log).stem, method=args.method)
     out = dict(rep.summary)
+    if model is None:
+        out["warnings"] = [f"no usable model: {rep.model_error}"]
+        sys.stderr.write(f"warning: no usable model: {rep.model_error}\n")
     if args.model_out is not None and model is None:
         raise ModelError(rep.model_error or "the fit gives no valid model")
     model_text = None
@@ -310,8 +325,22 @@ def run_fit(args) -> None:
             f"{out['metrics_on']} R2 = {out['r2']:.3f}, NRMSE = {out['nrmse']:.3f}"
             + (f"; tau = {lag['tau_s']:.4f} s [{lag['interval_s'][0]:.4f}, "
                f"{lag['interval_s'][1]:.4f}]" if lag else "")
-            + f"; rotor speeds: {out['log'].get('rotor_source') or out['input']}")
+            + f"; rotor speeds: {out['log'].get('rotor_source') or out['input']}"
+            + f"; estimator {out['method_reason']}" + _authority_text(out))
     emit(args, out, text)
+
+
+def _authority_text(out: dict) -> str:
+    """The chosen estimator's full-stick authority, one clause (empty without events)."""
+    a = out["estimators"].get(out["method"], {}).get("authority")
+    if not a or not a["n_events"]:
+        return ""
+    r, r2 = a["ratio_median"], a["rate_change_r2"]
+    ratio = ", ".join(f"{k} {v:.2f}" for k, v in r.items() if v is not None)
+    held = "held out of the fit" if a["held_out"] else "not held out"
+    return (f"; full-stick authority over {a['n_events']} events ({held}): measured / model "
+            f"peak acceleration {ratio}, R2 of the 0.05 s rate change "
+            + (f"{r2['0.05']:.2f}" if r2.get("0.05") is not None else "n/a"))
 
 
 # --- actuator ---------------------------------------------------------------------------------

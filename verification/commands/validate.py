@@ -22,8 +22,9 @@ from verification.cli_common import (
 )
 
 #: the parts of the fit's summary that `sfe validate --fit` reports
-FIT_KEYS = ("coefficients", "std", "r2", "nrmse", "metrics_on", "tau_s", "tau_note",
-            "inertia_convention", "units", "samples", "held_out_s")
+FIT_KEYS = ("coefficients", "std", "structure", "r2", "nrmse", "metrics_on", "tau_s",
+            "tau_note", "inertia_convention", "units", "samples", "held_out_s", "method",
+            "method_reason", "estimators")
 
 
 def _fraction_open(text: str) -> float:
@@ -103,7 +104,27 @@ def _text(summary: dict) -> str:
     for name, s in summary["predictions"].items():
         parts.append(f"{name}: containment {100 * s['containment']:.1f} % (largest violation "
                      f"{s['max_violation_deg']:.2f} deg, {s['max_violation_deg_s']:.1f} deg/s)")
+    a = summary.get("authority", {})
+    if a.get("n_events"):
+        r = ", ".join(f"{k} {v:.2f}" for k, v in a["ratio_median"].items() if v is not None)
+        r2 = a["rate_change_r2"].get("0.05")
+        parts.append(f"measured / model peak acceleration {r}; R2 of the 0.05 s rate change "
+                     + ("n/a" if r2 is None else f"{r2:.2f}"))
     return "; ".join(parts)
+
+
+def _authority(log, model, detection, config) -> dict:
+    """The model's full-stick authority on the validated manoeuvres (sysid.authority)."""
+    from sysid.authority import authority_check
+    from sysid.errors import LogError
+    from sysid.preprocess import prepare
+
+    try:
+        prep = prepare(log, config)
+    except LogError as exc:
+        return {"error": f"not checked: {exc}"}
+    events = [(m.t_start, m.direction) for m in detection.manoeuvres]
+    return authority_check(prep, model, events, detection.config.window_s)
 
 
 def run(args) -> None:
@@ -154,7 +175,7 @@ def run(args) -> None:
 
         model, rep = fit_held_out(log, det_cfg, args.inertia, lag=args.lag,
                                   config=_prep_config(args),
-                                  name=args.name or Path(args.log).stem)
+                                  name=args.name or Path(args.log).stem, method=args.method)
         fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
     else:
         model = load_model(args.model, args.actuator)
@@ -168,6 +189,7 @@ def run(args) -> None:
                                                                        desc="manoeuvres"))
     out = dict(val.summary)
     out["log"] = {"source": log.source, "input": log.input, "duration_s": log.duration_s}
+    out["authority"] = _authority(log, model, detection, _prep_config(args))
     if fit_summary is not None:
         out["fit"] = fit_summary
     if args.out is not None:

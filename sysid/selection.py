@@ -1,0 +1,109 @@
+"""Every estimator of the moment model side by side, and the choice among them (science §10).
+
+:func:`fit_estimators` fits the linear structure with each estimator that the log allows:
+``ols`` (:func:`sysid.estimate.fit_moment`), ``iv`` and ``oe`` (:mod:`sysid.closed_loop`).
+Front/rear coefficients the data cannot separate are regularised to symmetry: when the relative
+standard deviation of ``M1`` or ``M2`` exceeds :data:`SEPARATION_REL_SD`, the fit is repeated
+with one slope for both directions (``M1 = M2``), and the fit says so.
+
+:func:`choose` picks the estimator of the model. ``"auto"`` takes ``iv`` when the log has a
+pitch stick and the instruments are strong, because it is the one estimator of the three that
+is consistent in closed loop: on synthetic rate-mode logs with a known truth OLS and OE are
+biased towards zero and IV is not, and on real flights only IV gives models whose full-stick
+acceleration and envelope match the held-out manoeuvres (docs/sysid.md, the tables). Without a
+stick it falls back to ``ols`` and says that the result is biased in closed loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sysid.closed_loop import fit_moment_iv, fit_moment_oe
+from sysid.errors import InputError, LogError
+from sysid.estimate import MomentFit, fit_moment
+from sysid.preprocess import Prepared
+
+__all__ = ["METHODS", "SEPARATION_REL_SD", "choose", "fit_estimators", "fit_with"]
+
+#: estimator choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose`)
+METHODS: tuple[str, ...] = ("auto", "ols", "iv", "oe")
+#: relative standard deviation of M1 or M2 above which the two are not separated
+SEPARATION_REL_SD = 0.25
+
+
+def fit_with(prep: Prepared, method: str, structure: str = "linear") -> MomentFit:
+    """One estimator (``ols``, ``iv`` or ``oe``) of one structure."""
+    if method == "ols":
+        return fit_moment(prep, structure=structure)
+    if method == "iv":
+        return fit_moment_iv(prep, structure)
+    if method == "oe":
+        return fit_moment_oe(prep, structure)
+    raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
+
+
+def _separation(fit: MomentFit) -> tuple[float, str]:
+    """Largest relative standard deviation of M1 and M2, and a sentence on it."""
+    c, sd = fit.coefficients, fit.std_hac or fit.std
+    rel = {k: (sd[k] / c[k] if c[k] > 0 else math.inf) for k in ("M1", "M2")}
+    worst = max(rel, key=rel.get)
+    text = (f"{worst} = {c[worst]:.4g} +- {sd[worst]:.2g} (relative sd "
+            f"{100 * rel[worst]:.0f} % > {100 * SEPARATION_REL_SD:.0f} %): the data do not "
+            "separate the two directions, so one slope serves both (M1 = M2)")
+    return rel[worst], text
+
+
+def _regularised(prep: Prepared, method: str) -> tuple[MomentFit, str | None]:
+    fit = fit_with(prep, method)
+    rel, text = _separation(fit)
+    if rel <= SEPARATION_REL_SD:
+        return fit, None
+    return fit_with(prep, method, "symmetric"), text
+
+
+def fit_estimators(prep: Prepared, method: str = "auto"
+                   ) -> tuple[dict[str, MomentFit], dict[str, str]]:
+    """Fit every estimator the log allows (``method = "auto"``) or only ``method``.
+
+    Returns
+    -------
+    fits : dict of name -> MomentFit
+        Each regularised to symmetry where the data do not separate M1 and M2 (its
+        ``structure`` is then ``"symmetric"``).
+    notes : dict of name -> str
+        Why an estimator was regularised, or why it could not be fitted.
+
+    Raises
+    ------
+    InputError, LogError
+        When the one requested ``method`` cannot be fitted (no stick for ``iv``, weak
+        instruments, too few samples).
+    """
+    if method not in METHODS:
+        raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
+    names = ("ols", "iv", "oe") if method == "auto" else (method,)
+    fits, notes = {}, {}
+    for name in names:
+        try:
+            fits[name], note = _regularised(prep, name)
+        except (InputError, LogError) as exc:
+            if method != "auto" or name == "ols":
+                raise
+            notes[name] = f"not fitted: {exc}"
+            continue
+        if note is not None:
+            notes[name] = note
+    return fits, notes
+
+
+def choose(fits: dict[str, MomentFit], method: str, notes: dict[str, str]) -> tuple[str, str]:
+    """The estimator of the model and the reason, one sentence (module docstring)."""
+    if method != "auto":
+        return method, f"{method}: requested"
+    if "iv" in fits:
+        F = min(fits["iv"].instruments["first_stage_F"].values())
+        return "iv", (f"iv (default): consistent in closed loop; the pitch stick is a strong "
+                      f"instrument (smallest first-stage F = {F:.0f})")
+    why = notes.get("iv", "iv not fitted")
+    return "ols", (f"ols (fallback): {why}; equation-error OLS is biased towards zero in "
+                   "closed loop (rate mode), so the model's authority is a lower bound")
