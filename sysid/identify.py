@@ -290,6 +290,7 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit |
         "input": log.input,
         "units": _units(log, per_unit),
         "gyro_bias_deg_s": math.degrees(prep.bias),
+        "gyro_bias_note": prep.bias_note,
         "tau_s": None if tau_model is None else list(tau_model),
         "tau_note": tau_note,
         "lag": None if lag is None else {

@@ -32,7 +32,7 @@ import numpy as np
 from sysid.errors import InputError
 from sysid.logs import FlightLog
 from sysid.models import UQ_SIGNS
-from sysid.preprocess import gyro_bias
+from sysid.preprocess import stationary_bias
 
 __all__ = ["DetectConfig", "Detection", "Manoeuvre", "detect_manoeuvres"]
 
@@ -152,6 +152,7 @@ class Detection:
     rejected : one dict per full-stick stretch not used, with its time and the reason
     reason : why there are no manoeuvres (None when there are some)
     config : the thresholds used; bias_deg_s : gyro bias removed [deg/s]
+    bias_note : where the bias came from (:func:`sysid.preprocess.stationary_bias`)
     """
 
     manoeuvres: list[Manoeuvre]
@@ -159,6 +160,7 @@ class Detection:
     reason: str | None = None
     config: DetectConfig = field(default_factory=DetectConfig)
     bias_deg_s: float = 0.0
+    bias_note: str = ""
 
     def spans(self) -> tuple[tuple[float, float], ...]:
         """Log-time span ``(start, end)`` [s] of each manoeuvre's window, for holding the
@@ -241,9 +243,9 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
         return Detection([], [], f"{log.source or 'log'} has no pitch stick channel "
                          "(rcCommand[1] or a stick column): no manoeuvres to detect", cfg)
     t = log.t
-    bias = 0.0
+    bias, bias_note = 0.0, "no gyro bias removed (the log is shorter than the bias window)"
     if cfg.bias_window_s is not None and t[-1] - t[0] >= cfg.bias_window_s[1]:
-        bias = gyro_bias(t, log.q, cfg.bias_window_s)
+        bias, bias_note = stationary_bias(t, log.q, cfg.bias_window_s)
     q = log.q - bias
     dt = 1.0 / log.rate_hz
     found, rejected = [], []
@@ -296,4 +298,4 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
                   f"{cfg.min_hold_s:g} s" if n_full == 0 else
                   f"all {n_full} full-stick stretches were rejected ("
                   + "; ".join(sorted({r['reason'] for r in rejected})) + ")")
-    return Detection(found, rejected, reason, cfg, math.degrees(bias))
+    return Detection(found, rejected, reason, cfg, math.degrees(bias), bias_note)

@@ -110,6 +110,45 @@ def gyro_bias(t: np.ndarray, q: np.ndarray, window_s: tuple[float, float] = (0.0
     return float(np.mean(q[sel]))
 
 
+#: largest rate std [rad/s] and |mean| [rad/s] of a window that counts as stationary
+STATIONARY_STD = math.radians(2.0)
+STATIONARY_MEAN = math.radians(10.0)
+
+
+def stationary_bias(t: np.ndarray, q: np.ndarray, window_s: tuple[float, float] | None
+                    ) -> tuple[float, str]:
+    """Gyro bias from ``window_s`` (:func:`gyro_bias`), or from another stationary window
+    when that one holds fewer than 5 samples (a log that starts with a gap).
+
+    The other window is the first of the same length, anywhere in the log, with at least 5
+    samples, a rate std below 2 deg/s and a mean below 10 deg/s. Without one, no bias is
+    removed. The note says which it was.
+
+    Returns
+    -------
+    bias : float
+        [rad/s]
+    note : str
+    """
+    if window_s is None:
+        return 0.0, "no gyro bias removed (no bias window)"
+    a, b = window_s
+    sel = (t - t[0] >= a) & (t - t[0] <= b)
+    if sel.sum() >= 5:
+        return float(np.mean(q[sel])), f"gyro bias from {a:g}..{b:g} s"
+    span = b - a
+    edges = np.searchsorted(t, t + span, side="right")
+    for i in range(0, t.size, max(1, t.size // 2000)):
+        w = q[i:edges[i]]
+        if w.size >= 5 and w.std() < STATIONARY_STD and abs(w.mean()) < STATIONARY_MEAN:
+            t0 = float(t[i] - t[0])
+            return float(w.mean()), (f"bias window {a:g}..{b:g} s holds {int(sel.sum())} "
+                                     f"samples: gyro bias from the stationary window "
+                                     f"{t0:.3g}..{t0 + span:.3g} s instead")
+    return 0.0, (f"bias window {a:g}..{b:g} s holds {int(sel.sum())} samples and the log has "
+                 "no other stationary window: no gyro bias removed")
+
+
 def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float = 100.0, order: int = 4
             ) -> np.ndarray:
     """Zero-phase Butterworth low-pass (``butter`` + ``sosfiltfilt``) along axis 0.
@@ -268,6 +307,7 @@ class Prepared:
     bias : gyro bias removed [rad/s]; phases : :class:`sysid.phases.Phases`
     train, validation : index ranges of the fit and validation samples; segments : both
     tau_s : lag applied to the rotor signals (None: as logged)
+    bias_note : where the gyro bias came from (:func:`stationary_bias`)
     stick : (K,) or None, pitch stick in [-1, 1] (resampled, not filtered): the instrument of
     the closed-loop estimators (:mod:`sysid.closed_loop`)
     w_logged : (K, 4) filtered rotor signals as logged; w_hold : (K, 4) or None, motor commands
@@ -290,6 +330,7 @@ class Prepared:
     w_hold: np.ndarray | None = field(default=None, repr=False, compare=False)
     tau_s: tuple[float, ...] | None = None
     stick: np.ndarray | None = field(default=None, repr=False, compare=False)
+    bias_note: str = field(default="", compare=False)
 
     @property
     def segments(self) -> list[tuple[int, int]]:
@@ -404,7 +445,7 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
     for name, wdt in widths.items():
         sig[name] = x[:, k:k + wdt] if wdt > 1 else x[:, k]
         k += wdt
-    bias = 0.0 if c.bias_window_s is None else gyro_bias(t, sig["q"], c.bias_window_s)
+    bias, bias_note = stationary_bias(t, sig["q"], c.bias_window_s)
     filt = [n for n in ("q", "w", "cmd", "p", "r") if n in sig]
     xf = lowpass(np.column_stack([sig[n] for n in filt]), c.rate_hz, c.cutoff_hz, c.order)
     f, k = {}, 0
@@ -437,7 +478,7 @@ def prepare(log: FlightLog, config: PrepConfig | None = None) -> Prepared:
                     train=runs(phases.mask("train")), validation=runs(phases.mask("validation")),
                     config=c, w_logged=w,
                     w_hold=hold_means(log.t, log.w, t) if log.input == "motor" else None,
-                    stick=sig.get("stick"))
+                    stick=sig.get("stick"), bias_note=bias_note)
 
 
 def sample_accounting(prep: Prepared) -> dict:

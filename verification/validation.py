@@ -267,6 +267,7 @@ def validate(model: PitchModel, detection: Detection, config: ValidationConfig |
     base = {"n_manoeuvres": len(ms), "reason": detection.reason,
             "n_up": sum(m.direction > 0 for m in ms), "n_down": sum(m.direction < 0 for m in ms),
             "rejected": detection.rejected, "gyro_bias_deg_s": detection.bias_deg_s,
+            "gyro_bias_note": detection.bias_note,
             "model": model.name, "actuator": model.actuator, "tau_s": model.tau_s,
             "rotor_range_measured": ranges, "config": {
                 "windows_s": list(cfg.windows_s), "n_traj": cfg.n_traj, "dt_s": cfg.dt,

@@ -1,0 +1,131 @@
+"""Closed-loop identification (science §10): IV/2SLS and output error against OLS, the
+authority check, the coloured disturbance of synthetic rate-mode logs and the bias window."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from reach.synthetic_log import ManoeuvreConfig, _disturbance, fly_manoeuvres
+from sysid.authority import authority_check
+from sysid.closed_loop import tsls
+from sysid.errors import InputError
+from sysid.logs import FlightLog
+from sysid.models import load_model
+from sysid.preprocess import PrepConfig, prepare, stationary_bias
+from verification.validation import fit_held_out
+
+#: a rate-mode flight with propwash-like disturbance: 0.05 N m std, 2 Hz bandwidth
+CLOSED_LOOP = ManoeuvreConfig(n=6, free_s=40.0, disturbance_Nm=0.05, disturbance_hz=2.0)
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return load_model("neutral")
+
+
+@pytest.fixture(scope="module")
+def rate_mode_log(truth):
+    syn = fly_manoeuvres(truth, 0, CLOSED_LOOP)
+    return FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.w[:, 0],
+                     cmd=syn.cmd[:, 0], throttle=syn.throttle[:, 0], stick=syn.stick[:, 0],
+                     theta=syn.theta[:, 0], source="closed-loop")
+
+
+@pytest.fixture(scope="module")
+def fits(rate_mode_log, truth):
+    return {m: fit_held_out(rate_mode_log, I_yy=truth.I_yy, method=m)[1].summary
+            for m in ("ols", "iv")}
+
+
+def test_tsls_is_consistent_where_ols_is_biased():
+    # y = 2 u + d, with u answering the disturbance d (a loop): OLS -> 2 - 0.8 / (1 + 0.64)
+    rng = np.random.default_rng(1)
+    s, d = rng.normal(size=(2, 200_000))
+    u = s - 0.8 * d
+    y = 2.0 * u + d
+    A = np.column_stack([np.ones_like(u), u])
+    b_ols = np.linalg.lstsq(A, y, rcond=None)[0][1]
+    res, F = tsls(A, np.column_stack([np.ones_like(s), s]), y, ("c", "b"))
+    assert b_ols == pytest.approx(2.0 - 0.8 / 1.64, abs=0.01)
+    assert abs(res.theta[1] - 2.0) < 3 * res.std[1]
+    assert F["b"] > 1e4
+
+
+def test_ou_disturbance_has_its_stationary_std_and_bandwidth():
+    cfg = ManoeuvreConfig(disturbance_Nm=0.03, disturbance_hz=5.0)
+    x = _disturbance(np.random.default_rng(0), cfg, 400_000)
+    a = math.exp(-2 * math.pi * 5.0 * cfg.dt)
+    assert x.std() == pytest.approx(0.03, rel=0.03)
+    assert np.corrcoef(x[1:], x[:-1])[0, 1] == pytest.approx(a, abs=0.002)
+
+
+def test_ols_is_biased_in_closed_loop_and_iv_is_not(fits, truth):
+    for key, true in (("M1", truth.M1), ("M2", truth.M2)):
+        ols, iv = fits["ols"], fits["iv"]
+        assert ols["coefficients"][key] < 0.9 * true          # biased by more than 10 %
+        err = iv["coefficients"][key] - true
+        assert abs(err) < 3 * iv["std"][key]                   # within its calibrated std
+        assert abs(err) < abs(ols["coefficients"][key] - true)
+    assert fits["iv"]["method"] == "iv"
+    assert min(fits["iv"]["estimators"]["iv"]["details"]["first_stage_F"].values()) > 10
+
+
+def test_default_is_iv_with_a_stick_and_keeps_every_estimator(rate_mode_log, truth):
+    _, rep = fit_held_out(rate_mode_log, I_yy=truth.I_yy)
+    s = rep.summary
+    assert s["method"] == "iv" and "consistent in closed loop" in s["method_reason"]
+    assert set(s["estimators"]) == {"ols", "iv", "oe"}
+    assert all(s["estimators"][m]["authority"]["held_out"] for m in s["estimators"])
+
+
+def test_authority_of_the_true_model_is_one(rate_mode_log, truth):
+    prep = prepare(rate_mode_log, PrepConfig(I_yy=truth.I_yy))
+    from sysid.manoeuvres import detect_manoeuvres
+
+    events = [(m.t_start, m.direction) for m in detect_manoeuvres(rate_mode_log).manoeuvres]
+    right = authority_check(prep, truth, events)
+    from dataclasses import replace
+
+    weak = authority_check(prep, replace(truth, M1=truth.M1 / 3, M2=truth.M2 / 3,
+                                         M0=truth.M0 / 3), events)
+    assert right["n_events"] == len(events) >= CLOSED_LOOP.n - 2   # some start too fast
+    for d in ("up", "down"):
+        assert 0.8 < right["ratio_median"][d] < 1.25
+        assert weak["ratio_median"][d] == pytest.approx(3 * right["ratio_median"][d], rel=0.05)
+    # a third of the authority predicts a third of each change: R^2 about 1 - (2/3)^2 / ...
+    assert right["rate_change_r2"]["0.05"] > 0.85
+    assert right["rate_change_r2"]["0.05"] > weak["rate_change_r2"]["0.05"] + 0.2
+
+
+def test_iv_without_a_stick_is_refused(rate_mode_log, truth):
+    from dataclasses import replace
+
+    with pytest.raises(InputError, match="pitch stick"):
+        fit_held_out(replace(rate_mode_log, stick=None), I_yy=truth.I_yy, method="iv")
+
+
+def test_cli_iv_without_a_stick_is_one_line_status_2(tmp_path):
+    log = tmp_path / "open.csv"
+    subprocess.run([sys.executable, "-m", "verification.entry", "sysid", "synth", "--model",
+                    "neutral", "--duration", "8", "--out", str(log)], check=True,
+                   capture_output=True)
+    r = subprocess.run([sys.executable, "-m", "verification.entry", "sysid", "fit", str(log),
+                        "--method", "iv"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "pitch stick" in r.stderr
+
+
+def test_bias_from_another_window_when_the_log_starts_with_a_gap():
+    t = np.concatenate([[0.0], np.arange(1000) * 0.002 + 0.5])
+    q = np.full(t.size, 0.01)
+    q[0] = 5.0
+    bias, note = stationary_bias(t, q, (0.0, 0.25))
+    assert bias == pytest.approx(0.01) and "instead" in note
+    moving = np.concatenate([[0.0], np.sin(np.arange(1000) * 0.05) * 3.0])
+    bias, note = stationary_bias(t, moving, (0.0, 0.25))
+    assert bias == 0.0 and "no gyro bias removed" in note
