@@ -142,26 +142,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         raise InputError(f"{log.source}: the log has measured rotor speeds; a rotor lag "
                          "(--lag) applies to motor-command logs only")
     cfg = replace(config or PrepConfig(), I_yy=I_yy)
-    prep = prepare(log, cfg)
-    lag_fit = None
-    tau_note = "measured rotor speeds: no lag applied"
-    tau_model: tuple[float, ...] | None = None
-    if log.input == "motor":
-        if lag == "identify":
-            lag_fit = fit_lag(prep)
-            prep = prep.with_lag(lag_fit.tau_s)
-            lo, hi = lag_fit.interval_s
-            tau_note = (f"identified from the gyro: {lag_fit.tau_s:.4f} s, "
-                        f"{100 * lag_fit.level:.0f}% profile-likelihood interval "
-                        f"[{lo:.4f}, {hi:.4f}] s"
-                        + (" (open at the search bound: not identified)"
-                           if lag_fit.open_low or lag_fit.open_high else ""))
-        else:
-            taus = load_tau_set(lag) if isinstance(lag, str) else tuple(map(float, lag))
-            prep = prep.with_lag(taus)
-            tau_note = ("none: raw motor commands" if taus is None else
-                        f"assumed, not identified: {lag if isinstance(lag, str) else 'given'}")
-        tau_model = prep.tau_s
+    prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
+    tau_model = prep.tau_s
     fits, notes = fit_estimators(prep, method)
     chosen, reason = choose(fits, method, notes)
     fit = fits[chosen]
@@ -194,6 +176,26 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     summary["method"], summary["method_reason"] = chosen, reason
     summary["estimators"] = _estimator_table(fits, notes, prep, log, tau_lag, covariance)
     return model, FitReport(summary, log, prep, fit, thrust, lag_fit, error)
+
+
+def _with_rotor_lag(prep: Prepared, log: FlightLog, lag
+                    ) -> tuple[Prepared, LagFit | None, str]:
+    """The prepared log with the rotor lag of ``lag`` applied (motor-command logs), the lag
+    fit when identified from the gyro, and a note on where the lag came from."""
+    if log.input != "motor":
+        return prep, None, "measured rotor speeds: no lag applied"
+    if lag == "identify":
+        lag_fit = fit_lag(prep)
+        lo, hi = lag_fit.interval_s
+        note = (f"identified from the gyro: {lag_fit.tau_s:.4f} s, "
+                f"{100 * lag_fit.level:.0f}% profile-likelihood interval [{lo:.4f}, {hi:.4f}] s"
+                + (" (open at the search bound: not identified)"
+                   if lag_fit.open_low or lag_fit.open_high else ""))
+        return prep.with_lag(lag_fit.tau_s), lag_fit, note
+    taus = load_tau_set(lag) if isinstance(lag, str) else tuple(map(float, lag))
+    note = ("none: raw motor commands" if taus is None else
+            f"assumed, not identified: {lag if isinstance(lag, str) else 'given'}")
+    return prep.with_lag(taus), None, note
 
 
 def _as_linear(d: dict | None) -> dict | None:
