@@ -42,6 +42,11 @@ _LAZY = {
     "report_files": "sysid.report",
     "DetectConfig": "sysid.manoeuvres",
     "detect_manoeuvres": "sysid.manoeuvres",
+    "authority_check": "sysid.authority",
+    "fit_moment_iv": "sysid.closed_loop",
+    "fit_moment_oe": "sysid.closed_loop",
+    "tsls": "sysid.closed_loop",
+    "METHODS": "sysid.selection",
 }
 
 
@@ -61,6 +66,7 @@ __all__ = [
     "FitReport",
     "FlightLog",
     "ImplausibleInputWarning",
+    "METHODS",
     "InputError",
     "LagFit",
     "LogError",
@@ -75,14 +81,18 @@ __all__ = [
     "WorkSizeError",
     "WorkbenchError",
     "as_lumped",
+    "authority_check",
     "builtin_models",
     "detect_manoeuvres",
     "fit_lag",
     "fit_log",
+    "fit_moment_iv",
+    "fit_moment_oe",
     "load_model",
     "prepare",
     "read_log",
     "report_files",
     "state_from_deg",
+    "tsls",
     "warn_if_not_si",
 ]

@@ -32,7 +32,7 @@ from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
 from sysid.selection import METHODS, choose, fit_estimators, fit_with
 
-__all__ = ["FitReport", "fit_log", "LAG_CHOICES", "METHODS"]
+__all__ = ["FitReport", "fit_log", "LAG_CHOICES"]
 
 
 @dataclass(frozen=True)
