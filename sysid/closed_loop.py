@@ -204,8 +204,7 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
                        f"{min(F, key=F.get)}: the stick does not move the motors enough on "
                        "these samples; use --method ols or oe")
     return MomentFit(res, res.metrics, _validation_metrics(prep, structure, res.theta, val),
-                     autocorrelation(res.residuals, acf_lags), structure, "iv", info,
-                     (train, val))
+                     autocorrelation(res.residuals, acf_lags), structure, "iv", info)
 
 
 def _oe_windows(segs: list[tuple[int, int]], k: int) -> np.ndarray:
@@ -271,6 +270,5 @@ def fit_moment_oe(prep: Prepared, structure: str = "linear", horizon_s: float = 
     info = {"horizon_s": horizon_s, "n_windows": int(starts.size), "tau_s": tau,
             "rate_rmse_rad_s": math.sqrt(float(e @ e) / e.size) / prep.config.inertia}
     return MomentFit(res, res.metrics, _validation_metrics(p, structure, theta, val),
-                     autocorrelation(res.residuals, acf_lags), structure, "oe", info,
-                     (train, val))
+                     autocorrelation(res.residuals, acf_lags), structure, "oe", info)
 

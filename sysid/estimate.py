@@ -305,11 +305,10 @@ class MomentFit:
     ols : :class:`OLSResult` on the training samples
     train, validation : :func:`fit_metrics` dicts (validation empty without a validation set)
     acf : residual autocorrelation of the training fit (:func:`autocorrelation`)
-    structure : ``"linear"`` or ``"thrust"``
+    structure : ``"linear"``, ``"symmetric"`` or ``"thrust"``
     method : ``"ols"``, ``"iv"`` or ``"oe"`` (:mod:`sysid.closed_loop`); ``ols`` holds the
         estimates of any method
     instruments : estimator details (IV: first-stage F per regressor; OE: windows, lag)
-    samples : (train, validation) index ranges when they differ from the prepared segments
     """
 
     ols: OLSResult
@@ -319,7 +318,6 @@ class MomentFit:
     structure: str = "linear"
     method: str = "ols"
     instruments: dict | None = None
-    samples: tuple | None = field(default=None, repr=False)
 
     @property
     def names(self) -> tuple[str, ...]:

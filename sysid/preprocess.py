@@ -135,7 +135,7 @@ def stationary_bias(t: np.ndarray, q: np.ndarray, window_s: tuple[float, float] 
     a, b = window_s
     sel = (t - t[0] >= a) & (t - t[0] <= b)
     if sel.sum() >= 5:
-        return float(np.mean(q[sel])), f"gyro bias from {a:g}..{b:g} s"
+        return gyro_bias(t, q, window_s), f"gyro bias from {a:g}..{b:g} s"
     span = b - a
     edges = np.searchsorted(t, t + span, side="right")
     for i in range(0, t.size, max(1, t.size // 2000)):
