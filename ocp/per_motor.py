@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ocp.formulations import Formulation, accel_scale
-from sysid.errors import InputError
+from sysid.errors import InputError, ModelError
 from sysid.models import UQ_SIGNS, PitchModel
 
 __all__ = ["KINK_WIDTH_ERPM", "bang_rotor_commands", "per_motor", "smooth_moment"]
@@ -44,7 +44,11 @@ def bang_rotor_commands(model: PitchModel, frac: np.ndarray) -> np.ndarray:
 
 
 def per_motor(model: PitchModel, kink_width: float = KINK_WIDTH_ERPM) -> Formulation:
-    """The per-motor formulation of ``model``; ``kink_width`` [eRPM] > 0."""
+    """The per-motor formulation of ``model``; ``kink_width`` [eRPM] > 0 (linear moment
+    structure only: a rotor-thrust model is a ModelError)."""
+    if model.structure != "linear":
+        raise ModelError(f"model {model.name!r} has the {model.structure} moment structure: "
+                         "the per-motor OCP formulates the linear one (use the lumped model)")
     if not kink_width > 0:
         raise InputError(f"kink_width = {kink_width!r} is invalid: must be > 0 eRPM")
     s, tc = accel_scale(model.u_lo, model.u_hi)

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.models import UQ_SIGNS, DoubleIntegrator, PitchModel
+from sysid.models import FRONT, UQ_SIGNS, DoubleIntegrator, PitchModel
+from sysid.moment import moment_of
 from sysid.units import warn_if_not_si
 
 __all__ = ["DEFAULT_DT", "INTEGRATION_SCHEMES", "Plant", "SimResult", "constant_input",
@@ -111,8 +112,9 @@ class Plant:
         Step [s], > 0.
     scheme : {"euler", "exact"}
     coeffs : array (n, 3), optional
-        Moment coefficients ``(M0, M1, M2)`` of each of ``n`` trajectories [N m, N m/eRPM]
-        instead of the model's (parameter draws, :mod:`reach.uncertain`); not validated as a
+        Moment coefficients of each of ``n`` trajectories (``(M0, M1, M2)`` [N m, N m/eRPM],
+        or ``(M0, kF, kA)`` for the rotor-thrust structure, :mod:`sysid.moment`) instead of
+        the model's (parameter draws, :mod:`reach.uncertain`); not validated as a
         model is, so any values (also unit vectors) may be given. The plant then steps
         exactly ``n`` trajectories.
     tau : array (n, 4), optional
@@ -152,9 +154,7 @@ class Plant:
         coefficients if given."""
         if self._coeffs is None:
             return self.model.moment(w)
-        uq = np.asarray(w) @ UQ_SIGNS
-        m0, m1, m2 = self._coeffs.T
-        return m0 + m1 * np.maximum(uq, 0.0) + m2 * np.minimum(uq, 0.0)
+        return moment_of(w, self._coeffs, self.model.structure)
 
     def accel(self, w: np.ndarray) -> np.ndarray:
         """Angular acceleration ``M_y / I_yy`` [rad/s^2] for rotor speeds (n, 4)."""
@@ -181,6 +181,8 @@ class Plant:
         return self._exact_lag_step(theta, q, w, cmd)
 
     def _exact_lag_step(self, theta, q, w, cmd):
+        if self.model.structure == "thrust":
+            return self._exact_thrust_step(theta, q, w, cmd)
         dt, tau, i_yy = self.dt, self.tau, self.model.I_yy
         m0, m1, m2 = ((self.model.M0, self.model.M1, self.model.M2) if self._coeffs is None
                       else self._coeffs.T)
@@ -219,6 +221,27 @@ class Plant:
             s1 = tau * ((alpha[:, None] + tau) * ea - (beta[:, None] + tau) * eb)
             j1 += m0 * length + slope * (c_uq * length + (sd * e1).sum(axis=1))
             j2 += m0 * lever + slope * (c_uq * lever + (sd * (dt * e1 - s1)).sum(axis=1))
+        w_new = np.clip(self._ad * w + self._bd * cmd, self.w_lo, self.w_hi)
+        return theta + dt * q + j2 / i_yy, q + j1 / i_yy, w_new
+
+    def _exact_thrust_step(self, theta, q, w, cmd):
+        """Exact ZOH step of the rotor-thrust structure: with ``w_i(s) = c_i + d_i e^{-s/tau_i}``
+        the moment ``M0 + sum_i k_i w_i^2`` (``k_i = kF`` front, ``-kA`` aft) holds the rates
+        ``0, 1/tau_i, 2/tau_i``, each integrated once and twice in closed form."""
+        dt, tau, i_yy = self.dt, self.tau, self.model.I_yy
+        c = self.model.coefficients[None, :] if self._coeffs is None else self._coeffs
+        k = np.where(FRONT, c[:, 1:2], -c[:, 2:3])               # (n, 4)
+        d = w - cmd
+
+        def ints(rate):          # int_0^dt exp(-r s) ds and int_0^dt (dt - s) exp(-r s) ds
+            em = np.expm1(-rate * dt)
+            return -em / rate, (rate * dt + em) / rate ** 2
+
+        e1, f1 = ints(1.0 / tau)
+        e2, f2 = ints(2.0 / tau)
+        j1 = c[:, 0] * dt + (k * (cmd * cmd * dt + 2 * cmd * d * e1 + d * d * e2)).sum(axis=1)
+        j2 = (c[:, 0] * dt * dt / 2
+              + (k * (cmd * cmd * dt * dt / 2 + 2 * cmd * d * f1 + d * d * f2)).sum(axis=1))
         w_new = np.clip(self._ad * w + self._bd * cmd, self.w_lo, self.w_hi)
         return theta + dt * q + j2 / i_yy, q + j1 / i_yy, w_new
 

@@ -52,6 +52,7 @@ from sysid.blackbox_writer import encode_blackbox
 from sysid.errors import InputError
 from sysid.files import write_atomic
 from sysid.models import UQ_SIGNS, PitchModel
+from sysid.moment import COEFFICIENT_NAMES
 
 __all__ = ["ManoeuvreConfig", "SynthConfig", "SynthLog", "fly_manoeuvres", "synthesize",
            "write_synth", "synth_truth"]
@@ -210,8 +211,9 @@ class SynthLog:
 
     def _provenance(self, j: int) -> str:
         m = self.model
-        return (f"synthetic log: model={m.name} I_yy={m.I_yy!r} M0={m.M0!r} M1={m.M1!r} "
-                f"M2={m.M2!r} tau_s={list(m.tau_s) if m.tau_s else None} seed={self.seeds[j]}")
+        coeffs = " ".join(f"{k}={getattr(m, k)!r}" for k in COEFFICIENT_NAMES[m.structure])
+        return (f"synthetic log: model={m.name} I_yy={m.I_yy!r} {coeffs} "
+                f"tau_s={list(m.tau_s) if m.tau_s else None} seed={self.seeds[j]}")
 
     def csv_text(self, j: int = 0) -> str:
         """Log ``j`` in the CSV schema of :mod:`sysid.logs` (with ``#`` provenance lines)."""
@@ -675,7 +677,8 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
 
 def synth_truth(model: PitchModel) -> dict[str, float]:
     """The parameters a fit of a synthetic log of ``model`` should recover (SI, eRPM)."""
-    out = {"M0": model.M0, "M1": model.M1, "M2": model.M2, "I_yy": model.I_yy}
+    out = {k: getattr(model, k) for k in COEFFICIENT_NAMES[model.structure]}
+    out["I_yy"] = model.I_yy
     if model.tau_s is not None:
         out.update({f"tau{i + 1}_s": float(t) for i, t in enumerate(model.tau_s)})
     return {k: float(v) for k, v in out.items() if math.isfinite(v)}

@@ -37,6 +37,7 @@ from sysid.models import (
     PitchModel,
     UntrimmedHoverWarning,
 )
+from sysid.moment import COEFFICIENT_NAMES, moment_basis
 
 __all__ = ["ParameterDraws", "REJECTION_RULES", "draw_parameters"]
 
@@ -113,20 +114,28 @@ class ParameterDraws:
         return out
 
 
+def _rules(model: PitchModel) -> tuple[str, ...]:
+    """:data:`REJECTION_RULES` with the coefficient names of the model's structure."""
+    names = COEFFICIENT_NAMES[model.structure]
+    return (f"{names[1]}<=0", f"{names[2]}<=0", *REJECTION_RULES[2:])
+
+
 def _rejections(model: PitchModel, coeffs: np.ndarray, tau: np.ndarray | None
                 ) -> tuple[np.ndarray, dict]:
     """Mask (m,) of the physical draws and the count of each broken rule."""
-    m0, m1, m2 = coeffs.T
-    uq, none = model.uq_max, np.zeros(len(coeffs), bool)
-    # science §1.3: u_hi = (M0 + M1 Uq_max) / I > 0 > u_lo = (M0 - M2 Uq_max) / I
-    u_hi, u_lo = (m0 + m1 * uq) / model.I_yy, (m0 - m2 * uq) / model.I_yy
+    _, c1, c2 = coeffs.T
+    none = np.zeros(len(coeffs), bool)
+    # science §1.3: the bang accelerations u_hi > 0 > u_lo (the moment is linear in coeffs)
+    u_hi, u_lo = (coeffs @ moment_basis(np.stack([model.bang_commands(s) for s in (1, -1)]),
+                                        model.structure).T / model.I_yy).T
     a_lo, a_hi = PLAUSIBLE["accel"]
     t_lo, t_hi = PLAUSIBLE["tau_s"]
     implausible = ~((a_lo <= np.abs(u_hi)) & (np.abs(u_hi) <= a_hi)
                     & (a_lo <= np.abs(u_lo)) & (np.abs(u_lo) <= a_hi))
     if tau is not None:
         implausible |= np.any((tau < t_lo) | (tau > t_hi), axis=1)
-    broken = {"M1<=0": m1 <= 0, "M2<=0": m2 <= 0,
+    rules = _rules(model)
+    broken = {rules[0]: c1 <= 0, rules[1]: c2 <= 0,
               "bang_not_bracketing_0": ~((u_hi > 0) & (u_lo < 0)),
               "tau<=0": np.any(tau <= 0, axis=1) if tau is not None else none,
               "implausible": implausible}
@@ -194,12 +203,12 @@ def draw_parameters(model: PitchModel, n: int, *, seed: int = 0, tau_rel_sd: flo
     # a factor L with L L^T = cov that also exists for a singular (or zero) covariance
     s, u = np.linalg.eigh(0.5 * (cov + cov.T))
     factor = u * np.sqrt(np.clip(s, 0.0, None))
-    mean = np.array([model.M0, model.M1, model.M2])
+    mean = model.coefficients
     tau_nom = None if model.tau_s is None else np.asarray(model.tau_s, dtype=float)
     rng = np.random.default_rng([seed, DRAW_STREAM])
     coeffs, taus = [], []
     accepted = drawn = 0
-    rejected_by = dict.fromkeys(REJECTION_RULES, 0)
+    rejected_by = dict.fromkeys(_rules(model), 0)
     while accepted < n:
         m = max(16, int(1.1 * (n - accepted)))
         c = mean + rng.standard_normal((m, 3)) @ factor.T

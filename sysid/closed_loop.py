@@ -10,7 +10,7 @@ alternatives sit beside OLS (:func:`sysid.estimate.fit_moment`):
     positive and negative parts at the delays :data:`INSTRUMENT_DELAYS_S`. The stick moves
     ``Uq`` through the rate loop but does not respond to the disturbance within those delays.
     The samples are all usable airborne samples (excited or not: selecting on ``Uq`` would
-    select on the disturbance), outside the validation blocks and the held-out spans. The
+    select on the disturbance) outside the held-out spans. The
     first-stage F statistic of each regressor measures the instruments' strength; below
     :data:`WEAK_F` they are weak and the estimate is refused.
 ``oe``
@@ -19,6 +19,10 @@ alternatives sit beside OLS (:func:`sysid.estimate.fit_moment`):
     measured rate with ``scipy.optimize.least_squares`` (coefficients and one common lag). No
     differentiation of the gyro; still biased in closed loop, because the disturbance that the
     loop answers stays in the simulated error.
+
+Both fit on every usable sample; their validation metrics are cross-validated over the time
+blocks of :func:`sysid.phases.block_folds` (each block fold predicted by the fit on the
+others), so that no sample is both fitted and validated.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ from sysid.estimate import (
     regressors,
     segment_groups,
 )
-from sysid.phases import QUIET, TRAIN, VALID, runs, validation_blocks
+from sysid.phases import QUIET, TRAIN, VALID, block_folds, runs
 from sysid.preprocess import Prepared, concat
 
 __all__ = ["INSTRUMENT_DELAYS_S", "OE_HORIZON_S", "WEAK_F", "fit_moment_iv", "fit_moment_oe",
@@ -140,24 +144,43 @@ def tsls(A: np.ndarray, Z: np.ndarray, z: np.ndarray, names: tuple[str, ...],
     return res, F
 
 
-def iv_samples(prep: Prepared) -> tuple[list[tuple[int, int]], list[tuple[int, int]]]:
-    """Training and validation ranges of the closed-loop estimators: every usable airborne
-    sample (excited or not), split by the validation blocks of :mod:`sysid.phases`."""
+def iv_samples(prep: Prepared) -> tuple[np.ndarray, np.ndarray]:
+    """The samples of the closed-loop estimators: a mask (K,) of every usable airborne sample
+    (excited or not, not held out) and the block fold of each sample (:func:`block_folds`)."""
     usable = np.isin(prep.phases.label, (QUIET, TRAIN, VALID))
-    c = prep.config.phases
-    blocks = (validation_blocks(prep.t.size, prep.config.rate_hz, prep.phases.flights, c)
-              if c.validation_fraction > 0 else np.zeros(prep.t.size, bool))
-    return runs(usable & ~blocks), runs(usable & blocks)
+    folds = block_folds(prep.t.size, prep.config.rate_hz, prep.phases.flights,
+                        prep.config.phases)
+    return usable, folds
 
 
-def _validation_metrics(prep: Prepared, structure: str, theta: np.ndarray,
-                        segs: list[tuple[int, int]]) -> dict[str, float]:
-    if not segs:
+def _cross_validated(prep: Prepared, fit_on, usable: np.ndarray, folds: np.ndarray
+                     ) -> dict[str, float]:
+    """Metrics of the moment predicted on each block fold by ``fit_on(segs)`` fitted on the
+    other folds; ``fit_on`` returns ``(prepared log with its lag, coefficients, structure)``."""
+    if prep.config.phases.validation_fraction == 0:
         return {}
-    (zv,) = concat(segs, prep.moment)
-    if zv.shape[0] <= 4:
+    z_all, z_hat = [], []
+    for f in np.unique(folds[usable]):
+        test = runs(usable & (folds == f))
+        try:
+            p, theta, structure = fit_on(runs(usable & (folds != f)))
+        except LogError:
+            continue
+        (z,) = concat(test, prep.moment)
+        z_all.append(z)
+        z_hat.append(regressors(p, structure, test) @ theta)
+    if not z_all:
         return {}
-    return fit_metrics(zv, regressors(prep, structure, segs) @ theta, 2)
+    return fit_metrics(np.concatenate(z_all), np.concatenate(z_hat), 2)
+
+
+def _iv_on(prep: Prepared, structure: str, segs: list[tuple[int, int]], Z: np.ndarray
+           ) -> tuple[OLSResult, dict[str, float]]:
+    (z, Zs) = concat(segs, prep.moment, Z)
+    if not np.ptp(Zs[:, 1:], axis=0).any():
+        raise LogError("the pitch stick never moves on the training samples: no instrument")
+    return tsls(regressors(prep, structure, segs), Zs, z, STRUCTURES[structure],
+                segment_groups(segs))
 
 
 def fit_moment_iv(prep: Prepared, structure: str = "linear",
@@ -169,7 +192,7 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
     ----------
     prep : Prepared
         With ``prep.stick`` (the log's pitch stick) and the rotor lag applied.
-    structure : {"linear", "thrust"}
+    structure : {"linear", "symmetric", "thrust"}
     delays_s : delays of the stick instruments [s]
     acf_lags : lags of the residual autocorrelation
 
@@ -177,7 +200,8 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
     -------
     MomentFit
         ``method = "iv"``; ``instruments`` holds the first-stage F per regressor, the delays
-        and whether any F is below :data:`WEAK_F`.
+        and whether any F is below :data:`WEAK_F`; validation metrics cross-validated over
+        the block folds.
 
     Raises
     ------
@@ -189,22 +213,21 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
     if prep.stick is None:
         raise InputError("the iv estimator needs the pitch stick (rcCommand[1], or a CSV "
                          "stick column): this log has none; use --method ols or oe")
-    train, val = iv_samples(prep)
+    usable, folds = iv_samples(prep)
     Z = stick_instruments(prep.stick, prep.config.rate_hz, delays_s)
-    (z, Zt) = concat(train, prep.moment, Z)
-    if not np.ptp(Zt[:, 1:], axis=0).any():
-        raise LogError("the pitch stick never moves on the training samples: no instrument")
-    res, F = tsls(regressors(prep, structure, train), Zt, z, STRUCTURES[structure],
-                  segment_groups(train))
+    res, F = _iv_on(prep, structure, runs(usable), Z)
     weakest = min(F.values())
-    info = {"first_stage_F": F, "delays_s": list(delays_s), "n_instruments": Zt.shape[1],
-            "weak": weakest < WEAK_F, "threshold_F": WEAK_F}
     if weakest < WEAK_F:
         raise LogError(f"weak instruments: first-stage F = {weakest:.3g} (< {WEAK_F:g}) for "
                        f"{min(F, key=F.get)}: the stick does not move the motors enough on "
                        "these samples; use --method ols or oe")
-    return MomentFit(res, res.metrics, _validation_metrics(prep, structure, res.theta, val),
-                     autocorrelation(res.residuals, acf_lags), structure, "iv", info)
+    info = {"first_stage_F": F, "delays_s": list(delays_s), "n_instruments": Z.shape[1],
+            "weak": False, "threshold_F": WEAK_F, "validation": "cross-validated over the "
+            "time blocks"}
+    val = _cross_validated(prep, lambda segs: (prep, _iv_on(prep, structure, segs, Z)[0].theta,
+                                               structure), usable, folds)
+    return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags),
+                     structure, "iv", info)
 
 
 def _oe_windows(segs: list[tuple[int, int]], k: int) -> np.ndarray:
@@ -214,24 +237,15 @@ def _oe_windows(segs: list[tuple[int, int]], k: int) -> np.ndarray:
     return np.concatenate(starts) if starts else np.zeros(0, np.intp)
 
 
-def fit_moment_oe(prep: Prepared, structure: str = "linear", horizon_s: float = OE_HORIZON_S,
-                  acf_lags: int = 50) -> MomentFit:
-    """Output-error fit: the rate over windows of ``horizon_s`` simulated from the measured
-    rate at each window's start and the lagged commands (module docstring).
-
-    For a motor-command log the common rotor lag is fitted with the coefficients (its value is
-    in ``MomentFit.instruments["tau_s"]``); a log with measured speeds keeps them as they are.
-    The metrics are those of the moment, as for the other estimators; the rate error is in
-    ``instruments["rate_rmse_rad_s"]``.
-    """
+def _oe_on(prep: Prepared, structure: str, segs: list[tuple[int, int]], horizon_s: float
+           ) -> tuple[Prepared, np.ndarray, np.ndarray, dict]:
+    """Output-error fit on ``segs``: (log with the fitted lag, coefficients, covariance,
+    details)."""
     from scipy.optimize import least_squares
 
-    if not (math.isfinite(horizon_s) and horizon_s > 0):
-        raise InputError(f"horizon_s = {horizon_s!r} is invalid: must be > 0 s")
-    train, val = iv_samples(prep)
     dt = 1.0 / prep.config.rate_hz
     k = max(2, int(round(horizon_s / dt)))
-    starts = _oe_windows(train, k)
+    starts = _oe_windows(segs, k)
     if starts.size < 10:
         raise LogError(f"only {starts.size} output-error windows of {horizon_s:g} s in the "
                        "training samples: not enough data to fit")
@@ -241,34 +255,52 @@ def fit_moment_oe(prep: Prepared, structure: str = "linear", horizon_s: float = 
                                 - prep.q[starts[:, None]]).ravel()
     lagged = prep.w_hold is not None
 
-    def design(tau: float | None) -> np.ndarray:
-        p = prep.with_lag(tau) if lagged else prep
+    def design(p: Prepared) -> np.ndarray:
         A = regressors(p, structure, [(0, p.t.size)])
         C = np.concatenate([np.zeros((1, A.shape[1])), np.cumsum(A, axis=0) * dt])
         return (C[starts[:, None] + steps] - C[starts][:, None, :]).reshape(-1, A.shape[1])
 
-    def coefficients(tau: float | None) -> tuple[np.ndarray, np.ndarray]:
-        D = design(tau)
+    def solve(p: Prepared) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        D = design(p)
         theta, *_ = np.linalg.lstsq(D, dq, rcond=None)
-        return theta, dq - D @ theta
+        return theta, dq - D @ theta, D
 
-    tau0 = prep.tau_s[0] if prep.tau_s else 0.02
+    p = prep
     if lagged:
-        sol = least_squares(lambda x: coefficients(math.exp(x[0]))[1], [math.log(tau0)],
-                            bounds=([math.log(1e-3)], [math.log(0.2)]), x_scale=[0.3])
-        tau = math.exp(float(sol.x[0]))
-        p = prep.with_lag(tau)
-    else:
-        tau, p = None, prep
-    theta, e = coefficients(tau)
-    D = design(tau)
-    names = STRUCTURES[structure]
-    cov = float(e @ e) / max(1, e.size - len(names)) * np.linalg.inv(D.T @ D)
-    (z,) = concat(train, p.moment)
-    A = regressors(p, structure, train)
-    res = OLSResult(theta, cov, z - A @ theta, names, fit_metrics(z, A @ theta, 2))
-    info = {"horizon_s": horizon_s, "n_windows": int(starts.size), "tau_s": tau,
+        tau0 = prep.tau_s[0] if prep.tau_s else 0.02
+        sol = least_squares(lambda x: solve(prep.with_lag(math.exp(x[0])))[1],
+                            [math.log(tau0)], bounds=([math.log(1e-3)], [math.log(0.2)]),
+                            x_scale=[0.3])
+        p = prep.with_lag(math.exp(float(sol.x[0])))
+    theta, e, D = solve(p)
+    cov = float(e @ e) / max(1, e.size - D.shape[1]) * np.linalg.inv(D.T @ D)
+    info = {"horizon_s": horizon_s, "n_windows": int(starts.size),
+            "tau_s": p.tau_s[0] if lagged else None,
             "rate_rmse_rad_s": math.sqrt(float(e @ e) / e.size) / prep.config.inertia}
-    return MomentFit(res, res.metrics, _validation_metrics(p, structure, theta, val),
-                     autocorrelation(res.residuals, acf_lags), structure, "oe", info)
+    return p, theta, cov, info
 
+
+def fit_moment_oe(prep: Prepared, structure: str = "linear", horizon_s: float = OE_HORIZON_S,
+                  acf_lags: int = 50) -> MomentFit:
+    """Output-error fit: the rate over windows of ``horizon_s`` simulated from the measured
+    rate at each window's start and the lagged commands (module docstring).
+
+    For a motor-command log the common rotor lag is fitted with the coefficients (its value is
+    in ``MomentFit.instruments["tau_s"]``); a log with measured speeds keeps them as they are.
+    The metrics are those of the moment, as for the other estimators (validation
+    cross-validated over the block folds); the rate error is in
+    ``instruments["rate_rmse_rad_s"]``.
+    """
+    if not (math.isfinite(horizon_s) and horizon_s > 0):
+        raise InputError(f"horizon_s = {horizon_s!r} is invalid: must be > 0 s")
+    usable, folds = iv_samples(prep)
+    segs = runs(usable)
+    p, theta, cov, info = _oe_on(prep, structure, segs, horizon_s)
+    (z,) = concat(segs, p.moment)
+    A = regressors(p, structure, segs)
+    res = OLSResult(theta, cov, z - A @ theta, STRUCTURES[structure],
+                    fit_metrics(z, A @ theta, 2))
+    val = _cross_validated(prep, lambda s: (*_oe_on(prep, structure, s, horizon_s)[:2],
+                                            structure), usable, folds)
+    return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags),
+                     structure, "oe", info)

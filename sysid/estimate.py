@@ -1,5 +1,6 @@
 """Estimation (science §7): OLS pitching-moment model, actuator time constants, stepwise
-regression, residual autocorrelation, and the export of an identified :class:`PitchModel`.
+regression and residual autocorrelation (the export of an identified model is
+:mod:`sysid.export`).
 
 Metrics follow science §7: ``NRMSE = RMSE / (y_max - y_min)``, ``R^2 = 1 - RSS / TSS`` and
 ``R^2_adj = 1 - (1 - R^2) (N - 1) / (N - k - 1)`` with ``k`` the number of regressors
@@ -14,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sysid.errors import InputError, LogError, ModelError
+from sysid.errors import InputError, LogError
 from sysid.logs import FlightLog
-from sysid.models import FRONT, UQ_SIGNS, PitchModel
+from sysid.models import UQ_SIGNS
+from sysid.moment import moment_basis
 from sysid.preprocess import Prepared, concat, derivative, first_order_lag, lowpass, resample
 
 COEFFS: tuple[str, ...] = ("M0", "M1", "M2")
@@ -257,18 +259,15 @@ def thrust_regressors(w: np.ndarray) -> np.ndarray:
 
     Rotor thrust grows with the square of the rotor speed, so ``M_y = M0 + kF (w2^2 + w4^2) -
     kA (w1^2 + w3^2)`` with the front and aft arms in ``kF`` and ``kA`` (both > 0; they differ
-    when the centre of gravity is off the middle). ``w`` has shape (N, 4), motors 1-4.
+    when the centre of gravity is off the middle). ``w`` has shape (N, 4), motors 1-4
+    (:func:`sysid.moment.moment_basis`).
 
     Examples
     --------
     >>> thrust_regressors(np.array([[1.0, 2.0, 3.0, 4.0]])).tolist()
     [[1.0, 20.0, -10.0]]
     """
-    w = np.asarray(w, float)
-    sq = w * w
-    front = sq[:, FRONT].sum(axis=1)
-    aft = sq[:, ~FRONT].sum(axis=1)
-    return np.stack([np.ones_like(front), front, -aft], axis=1)
+    return moment_basis(w, "thrust")
 
 
 def regressors(prep: Prepared, structure: str, segs: list[tuple[int, int]]) -> np.ndarray:
@@ -741,117 +740,3 @@ def stepwise_moment(prep: Prepared, max_order: int = 4, max_terms: int = 15) -> 
         _, X_val, _ = candidate_pool(variables(prep.validation), max_order, scales)
         (y_val,) = concat(prep.validation, prep.moment)
     return stepwise(X, y, names, max_terms=max_terms, X_val=X_val, y_val=y_val)
-
-
-# --- export -------------------------------------------------------------------------------
-def hover_trim(fit: MomentFit, prep: Prepared, limits: tuple[float, float]
-               ) -> tuple[tuple[float, float, float, float], dict]:
-    """Hover trim of the identified model: the ``Uq`` with ``M_y(Uq) = 0``.
-
-    The collective level is the median of the mean rotor signal over the training segments; the
-    front/aft split solves ``M0 + M1 Uq_plus + M2 Uq_minus = 0`` (``Uq = -M0/M1`` if ``M0 < 0``,
-    else ``-M0/M2``), so hover is an exact equilibrium of the exported model. The data's own
-    median ``Uq`` is returned for comparison.
-
-    Returns
-    -------
-    hover : 4-tuple
-        Trim of motors 1-4 (front ``c + Uq/4``, aft ``c - Uq/4``).
-    info : dict
-        ``{"uq_trim", "uq_median_data", "collective"}``.
-    """
-    c = linear_coefficients(fit)
-    m0, m1, m2 = c["M0"], c["M1"], c["M2"]
-    uq0 = -m0 / m1 if m0 < 0 else -m0 / m2
-    w_train, uq_train = concat(prep.train, prep.w, prep.uq)
-    coll = float(np.median(w_train.mean(axis=1)))
-    hover = tuple(float(coll + uq0 / 4 if f else coll - uq0 / 4) for f in FRONT)
-    lo, hi = limits
-    if not all(lo <= h <= hi for h in hover):
-        raise ModelError(f"hover trim {np.round(hover, 1).tolist()} (Uq = {uq0:.1f}) lies outside "
-                         f"the rotor limits [{lo:g}, {hi:g}]: the fit does not give a usable "
-                         "trimmed model")
-    return hover, {"uq_trim": float(uq0), "uq_median_data": float(np.median(uq_train)),
-                   "collective": coll}
-
-
-def linear_coefficients(fit: MomentFit) -> dict[str, float]:
-    """``M0, M1, M2`` of a linear or symmetric fit (``M1 = M2 = M`` for the symmetric one)."""
-    c = fit.coefficients
-    if fit.structure == "symmetric":
-        return {"M0": c["M0"], "M1": c["M"], "M2": c["M"]}
-    return c
-
-
-def _linear_covariance(fit: MomentFit, covariance: str) -> np.ndarray:
-    """The 3x3 covariance of ``(M0, M1, M2)`` (a symmetric fit's slope counts for both)."""
-    c = fit.ols.cov_hac if covariance == "hac" and fit.ols.cov_hac is not None else fit.ols.cov
-    if fit.structure != "symmetric":
-        return c
-    J = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
-    return J @ c @ J.T
-
-
-def rotor_limits(log: FlightLog) -> tuple[float, float]:
-    """Rotor limits for the model: the blackbox ``motorOutput`` range for motor-command proxies,
-    else the science §1.2 eRPM limits [200, 2100]."""
-    mo = log.meta.get("motor_output")
-    if log.input == "motor" and isinstance(mo, list) and len(mo) == 2:
-        return float(mo[0]), float(mo[1])
-    return 200.0, 2100.0
-
-
-def identified_model(fit: MomentFit, prep: Prepared, log: FlightLog, name: str = "identified",
-                     tau_s: tuple[float, ...] | None = None, covariance: str = "hac"
-                     ) -> tuple[PitchModel, dict]:
-    """The :class:`PitchModel` of a fit (with its covariance and hover trim, :func:`hover_trim`).
-
-    Parameters
-    ----------
-    fit : MomentFit
-        A fit of the linear structure (the model-file schema).
-    prep : Prepared
-        Its data; ``I_yy`` comes from ``prep.config`` (1 for per-unit inertia).
-    log : FlightLog
-    name : str
-    tau_s : 4 floats or None
-        Rotor lags [s] for the model file.
-    covariance : {"hac", "ols"}
-        Which parameter covariance goes into the model file: Newey-West (robust to the
-        correlated residuals that filtering and differentiation produce) or the science §7 OLS
-        formula ``eps^T eps / (N - k) (A^T A)^-1``.
-
-    Raises
-    ------
-    ModelError
-        The fitted coefficients do not make a valid model (e.g. ``M1`` or ``M2`` not > 0).
-    """
-    if fit.structure not in ("linear", "symmetric"):
-        raise ModelError(f"a model file holds the linear moment structure, not {fit.structure!r}")
-    lo, hi = rotor_limits(log)
-    c = linear_coefficients(fit)
-    for k in ("M1", "M2"):
-        if not c[k] > 0:
-            raise ModelError(f"fitted {k} = {c[k]:.4g} is not > 0: the log does not identify a "
-                             "usable pitching-moment model (no model file written)")
-    hover, info = hover_trim(fit, prep, (lo, hi))
-    cov = tuple(tuple(float(x) for x in row) for row in _linear_covariance(fit, covariance))
-    model = PitchModel(name=name, I_yy=prep.config.inertia, M0=c["M0"], M1=c["M1"], M2=c["M2"],
-                       hover_eRPM=hover, tau_s=None if tau_s is None else tuple(tau_s),
-                       rotor_min_eRPM=lo, rotor_max_eRPM=hi, covariance=cov,
-                       actuator="custom" if tau_s is not None else "none")
-    return model, info
-
-
-def model_toml(model: PitchModel, provenance: dict, inertia_convention: str = "given") -> str:
-    """Model-file text: ``#`` comment lines with the provenance, then :meth:`PitchModel.to_toml`.
-
-    ``inertia_convention = "per-unit"`` adds that key to the file (``I_yy = 1`` by convention,
-    moments per unit inertia), so that no reader mistakes the coefficients for N m.
-    """
-    head = ["# Identified by `sfe sysid fit` (science §7)."]
-    head += [f"# {k}: {v}" for k, v in provenance.items()]
-    text = model.to_toml()
-    if inertia_convention == "per-unit":
-        text = f'inertia_convention = "per-unit"   # I_yy = 1: M0, M1, M2 are M_y / I_yy\n{text}'
-    return "\n".join(head) + "\n" + text

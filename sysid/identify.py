@@ -16,21 +16,22 @@ import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
 from sysid.authority import authority_check
 from sysid.errors import InputError, LogError, ModelError
-from sysid.estimate import (
-    MomentFit,
-    autocorrelation,
-    fit_actuators,
-    identified_model,
-)
+from sysid.estimate import MomentFit, autocorrelation, fit_actuators
+from sysid.export import identified_model
 from sysid.lag import LagFit, fit_lag
 from sysid.logs import FlightLog, read_log
 from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
-from sysid.selection import METHODS, choose, fit_estimators, fit_with
+from sysid.selection import (
+    METHODS,
+    STRUCTURE_CHOICES,
+    choose,
+    choose_structure,
+    fit_estimators,
+    fit_with,
+)
 
 __all__ = ["FitReport", "fit_log", "LAG_CHOICES"]
 
@@ -75,7 +76,7 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
             fmt: str | None = None, input: str | None = None, log_index: int = 1,
             lag: str | tuple[float, float, float, float] = "identify",
             config: PrepConfig | None = None, covariance: str = "hac",
-            name: str | None = None, method: str = "auto"
+            name: str | None = None, method: str = "auto", structure: str = "auto"
             ) -> tuple[PitchModel | None, FitReport]:
     """Identify the pitch model of a flight log.
 
@@ -103,6 +104,10 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         allows and takes ``iv`` (consistent in closed loop) when the log has a pitch stick and
         the instruments are strong, else ``ols``. The summary keeps every estimator's result
         side by side (``estimators``) and says which was used and why (``method_reason``).
+    structure : {"auto", "linear", "thrust"}
+        Moment structure of the model (:func:`sysid.selection.choose_structure`): ``auto``
+        takes the rotor-thrust structure for motor commands and the linear one for measured
+        rotor speeds; the reason is ``structure_reason``.
 
     Returns
     -------
@@ -131,6 +136,9 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     """
     if method not in METHODS:
         raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
+    if structure not in STRUCTURE_CHOICES:
+        raise InputError(f"structure = {structure!r} is invalid: choose one of "
+                         f"{', '.join(STRUCTURE_CHOICES)}")
     if covariance not in ("hac", "ols"):
         raise InputError(f"covariance = {covariance!r} is invalid: choose hac or ols")
     if isinstance(lag, str) and lag not in LAG_CHOICES:
@@ -156,6 +164,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         thrust = fit_with(prep, chosen, "thrust")
     except (LogError, InputError):
         thrust = None
+    linear = fit
+    fit, structure_reason = choose_structure(linear, thrust, structure, log.input)
     if log.cmd is not None:
         try:
             tau_model = tuple(float(x) for x in fit_actuators(log, rate_hz=cfg.rate_hz).tau_s)
@@ -169,12 +179,19 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
                                        tau_model, covariance)
     except ModelError as exc:
         error = str(exc)
-    summary = _summary(log, prep, fit, thrust, lag_fit, covariance, per_unit, tau_model,
-                       tau_note)
+    summary = _summary(log, prep, fit, linear, thrust, lag_fit, covariance, per_unit,
+                       tau_model, tau_note)
+    summary["structure_reason"] = structure_reason
     summary["hover"] = info if model is not None else {"error": error}
     summary["usable"] = model is not None
     summary["method"], summary["method_reason"] = chosen, reason
-    summary["estimators"] = _estimator_table(fits, notes, prep, log, tau_lag, covariance)
+    events = _events(log, prep)
+    summary["estimators"] = _estimator_table(fits, notes, prep, log, tau_lag, covariance,
+                                             events)
+    for f in (linear, thrust):
+        if f is not None:
+            summary["structures"][f.structure].update(
+                _authority(f, prep, log, tau_lag, covariance, events))
     return model, FitReport(summary, log, prep, fit, thrust, lag_fit, error)
 
 
@@ -218,47 +235,49 @@ def _events(log: FlightLog, prep: Prepared) -> tuple[list[tuple[float, int]], li
     return [(m.t_start, m.direction) for m in det.manoeuvres], held
 
 
+def _authority(f: MomentFit, prep: Prepared, log: FlightLog, tau, covariance: str,
+               events: tuple) -> dict:
+    """``{"authority": ...}`` of the model of ``f`` on the full-stick ``events`` (and whether
+    they were held out of the fit), or ``{"model_error": ...}``."""
+    starts, held = events
+    try:
+        m, _ = identified_model(f, prep, log, f.method, _own_lag(f, tau), covariance)
+    except ModelError as exc:
+        return {"model_error": str(exc)}
+    a = authority_check(prep, m, starts)
+    a["held_out"] = bool(held) and all(held)
+    return {"authority": a}
+
+
 def _estimator_table(fits: dict[str, MomentFit], notes: dict[str, str], prep: Prepared,
-                     log: FlightLog, tau_model, covariance: str) -> dict:
+                     log: FlightLog, tau_model, covariance: str, events: tuple) -> dict:
     """Per estimator: coefficients, std, metrics, its model's authority on the events."""
-    events, held = _events(log, prep)
     out = {}
     for name, f in fits.items():
-        row = {"structure": f.structure, "coefficients": f.coefficients,
-               "std": f.std_hac or f.std, "train": _finite(f.train),
-               "validation": _finite(f.validation), "details": f.instruments,
-               "note": notes.get(name)}
-        tau = _own_lag(f, tau_model)
-        try:
-            m, _ = identified_model(f, prep, log, name, tau, covariance)
-            row["authority"] = authority_check(prep, m, events)
-            row["authority"]["held_out"] = bool(held) and all(held)
-        except ModelError as exc:
-            row["model_error"] = str(exc)
-        out[name] = row
+        out[name] = {"structure": f.structure, "coefficients": f.coefficients,
+                     "std": f.std_hac or f.std, "train": _finite(f.train),
+                     "validation": _finite(f.validation), "details": f.instruments,
+                     "note": notes.get(name),
+                     **_authority(f, prep, log, tau_model, covariance, events)}
     for name, note in notes.items():
         out.setdefault(name, {"note": note})
     return out
 
 
-def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, thrust: MomentFit | None,
-             lag: LagFit | None, covariance: str, per_unit: bool,
+def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, linear: MomentFit,
+             thrust: MomentFit | None, lag: LagFit | None, covariance: str, per_unit: bool,
              tau_model: tuple[float, ...] | None, tau_note: str) -> dict:
     hac = _as_linear(fit.std_hac)
     std = hac if covariance == "hac" and hac is not None else _as_linear(fit.std)
     head = fit.headline
     acf = fit.acf
-    structures = {fit.structure: {"train": _finite(fit.train),
-                                  "validation": _finite(fit.validation)}}
-    if thrust is not None:
-        structures["thrust"] = {"coefficients": thrust.coefficients, "std_hac": thrust.std_hac,
-                                "train": _finite(thrust.train),
-                                "validation": _finite(thrust.validation)}
-        key = "r2" if thrust.validation else None
-        if key:
-            better = ("thrust" if (thrust.validation["r2"] or -np.inf) >
-                      (fit.validation["r2"] or -np.inf) else fit.structure)
-            structures["better_on_validation"] = better
+    structures = {}
+    for f in (linear, thrust):
+        if f is not None:
+            structures[f.structure] = {"coefficients": f.coefficients, "std_hac": f.std_hac,
+                                       "train": _finite(f.train),
+                                       "validation": _finite(f.validation)}
+    structures["better_on_validation"] = fit.structure
     segs = prep.segment_times()
     out = {
         "n_samples": fit.train["n"],

@@ -26,6 +26,7 @@ import numpy as np
 
 from sysid.errors import ModelError
 from sysid.files import regular_input
+from sysid.moment import COEFFICIENT_NAMES, MOMENT_STRUCTURES, moment_of
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -127,7 +128,8 @@ class PitchModel:
     I_yy : float
         Pitch inertia [kg m^2], > 0.
     M0, M1, M2 : float
-        Moment model ``M_y = M0 + M1 * max(Uq, 0) + M2 * min(Uq, 0)`` [N m, N m/eRPM].
+        Moment model ``M_y = M0 + M1 * max(Uq, 0) + M2 * min(Uq, 0)`` [N m, N m/eRPM]; M1 and
+        M2 are None for the rotor-thrust structure.
     hover_eRPM : tuple of 4 floats
         Hover trim speeds of motors 1-4 [eRPM].
     tau_s : tuple of 4 floats or None
@@ -141,6 +143,11 @@ class PitchModel:
         Provenance of ``tau_s``: ``"default"`` or ``"updated"`` (the thesis sets), ``"file"``
         (a model file's own), ``"none"`` (no lag) or ``"custom"`` (given in code). ``None``
         (the default) derives it: ``"none"`` without ``tau_s``, else ``"custom"``.
+    structure : {"linear", "thrust"}
+        Moment structure (:mod:`sysid.moment`); ``"thrust"`` is ``M0 + kF (w2^2 + w4^2) -
+        kA (w1^2 + w3^2)`` and its covariance is that of ``(M0, kF, kA)``.
+    kF, kA : float or None
+        Coefficients of the rotor-thrust structure [N m/eRPM^2] (None for the linear one).
 
     Sequences are stored as tuples (the model is hashable). A hover whose moment exceeds
     :data:`TRIM_TOLERANCE` of the smaller bang moment warns with :class:`UntrimmedHoverWarning`.
@@ -157,17 +164,27 @@ class PitchModel:
     name: str
     I_yy: float
     M0: float
-    M1: float
-    M2: float
+    M1: float | None
+    M2: float | None
     hover_eRPM: tuple[float, float, float, float]
     tau_s: tuple[float, float, float, float] | None = None
     rotor_min_eRPM: float = 200.0
     rotor_max_eRPM: float = 2100.0
     covariance: tuple[tuple[float, ...], ...] | None = field(default=None, compare=False)
     actuator: str | None = None
+    structure: str = "linear"
+    kF: float | None = None
+    kA: float | None = None
 
     def __post_init__(self) -> None:
-        for k in ("I_yy", "M0", "M1", "M2", "rotor_min_eRPM", "rotor_max_eRPM"):
+        _check(self.structure in MOMENT_STRUCTURES, "structure", self.structure,
+               f"choose one of {', '.join(MOMENT_STRUCTURES)}")
+        own, other = ((("M1", "M2"), ("kF", "kA")) if self.structure == "linear"
+                      else (("kF", "kA"), ("M1", "M2")))
+        for k in other:
+            _check(getattr(self, k) is None, k, getattr(self, k),
+                   f"must be None for the {self.structure} structure")
+        for k in ("I_yy", "M0", *own, "rotor_min_eRPM", "rotor_max_eRPM"):
             object.__setattr__(self, k, _finite(k, getattr(self, k)))
         _check(self.I_yy > 0, "I_yy", self.I_yy, "must be > 0 kg m^2")
         lo_i, hi_i = PLAUSIBLE["I_yy"]
@@ -188,8 +205,9 @@ class PitchModel:
                "must be 'none' exactly when tau_s is None")
         if self.covariance is not None:
             object.__setattr__(self, "covariance", _covariance(self.covariance, "covariance"))
-        _check(self.M1 > 0, "M1", self.M1, "must be > 0 N m/eRPM (pitch up must raise the moment)")
-        _check(self.M2 > 0, "M2", self.M2, "must be > 0 N m/eRPM (Uq_minus is signed, <= 0)")
+        for k in own:
+            _check(getattr(self, k) > 0, k, getattr(self, k),
+                   "must be > 0 (pitch up must raise the moment, pitch down lower it)")
         lo = _finite("rotor_min_eRPM", self.rotor_min_eRPM)
         hi = _finite("rotor_max_eRPM", self.rotor_max_eRPM)
         _check(0 <= lo < hi, "rotor_min_eRPM/rotor_max_eRPM", (lo, hi), "need 0 <= min < max")
@@ -215,7 +233,7 @@ class PitchModel:
             _check(a_lo <= v <= a_hi, k, getattr(self, k),
                    f"implausible bang angular acceleration: expected |{k}| in {a_lo:g} to "
                    f"{a_hi:g} rad/s^2 (check the units of I_yy, M0, M1, M2)")
-        bang = min(self.M0 + self.M1 * self.uq_max, self.M2 * self.uq_max - self.M0)
+        bang = self.I_yy * min(self.u_hi, -self.u_lo)
         if abs(self.hover_moment) > TRIM_TOLERANCE * bang:
             warnings.warn(f"model {self.name!r}: hover_eRPM leaves M_y = {self.hover_moment:.3g} "
                           f"N m, above {TRIM_TOLERANCE:g} of the bang moment {bang:.3g} N m: "
@@ -248,13 +266,21 @@ class PitchModel:
         hi, lo = self.rotor_max_eRPM, self.rotor_min_eRPM
         return np.where(FRONT == front_hi, hi, lo).astype(float)
 
+    @property
+    def coefficients(self) -> np.ndarray:
+        """The structure's coefficients, shape (3,): ``(M0, M1, M2)`` or ``(M0, kF, kA)``."""
+        names = COEFFICIENT_NAMES[self.structure]
+        return np.array([getattr(self, k) for k in names], dtype=float)
+
     def moment(self, w: np.ndarray) -> np.ndarray:
         """Pitching moment ``M_y`` [N m] of rotor speeds ``w`` [eRPM], shape (..., 4) -> (...)."""
-        uq = np.asarray(w) @ UQ_SIGNS
-        return self.moment_of_uq(uq)
+        return moment_of(w, self.coefficients, self.structure)
 
     def moment_of_uq(self, uq: np.ndarray) -> np.ndarray:
-        """``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` [N m] for ``Uq`` [eRPM]."""
+        """``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` [N m] for ``Uq`` [eRPM] (linear structure)."""
+        if self.structure != "linear":
+            raise ModelError(f"model {self.name!r} has the {self.structure} structure: its "
+                             "moment depends on each rotor, not on Uq alone")
         uq = np.asarray(uq, dtype=float)
         return self.M0 + self.M1 * np.maximum(uq, 0.0) + self.M2 * np.minimum(uq, 0.0)
 
@@ -266,12 +292,12 @@ class PitchModel:
     @property
     def u_hi(self) -> float:
         """Pitch-up angular acceleration [rad/s^2] (science §1.3)."""
-        return (self.M0 + self.M1 * self.uq_max) / self.I_yy
+        return float(self.moment(self.bang_commands(1.0))) / self.I_yy
 
     @property
     def u_lo(self) -> float:
         """Pitch-down angular acceleration [rad/s^2] (science §1.3), < 0."""
-        return (self.M0 - self.M2 * self.uq_max) / self.I_yy
+        return float(self.moment(self.bang_commands(-1.0))) / self.I_yy
 
     @property
     def tau_mean(self) -> float | None:
@@ -295,14 +321,15 @@ class PitchModel:
             f'name = "{self.name}"',
             f"I_yy = {self.I_yy!r}",
             f"M0 = {self.M0!r}",
-            f"M1 = {self.M1!r}",
-            f"M2 = {self.M2!r}",
+            *(f"{k} = {getattr(self, k)!r}" for k in COEFFICIENT_NAMES[self.structure][1:]),
             f"hover_eRPM = {arr(self.hover_eRPM)}",
             f"rotor_min_eRPM = {self.rotor_min_eRPM!r}",
             f"rotor_max_eRPM = {self.rotor_max_eRPM!r}",
         ]
         if self.tau_s is not None:
             lines.append(f"tau_s = {arr(self.tau_s)}")
+        if self.structure != "linear":
+            lines.insert(1, f'structure = "{self.structure}"')
         if self.covariance is not None:
             lines += ["", "[covariance]", "matrix = ["]
             lines += [f"    {arr(row)}," for row in self.covariance]
@@ -331,7 +358,8 @@ def load_tau_set(actuator: str) -> tuple[float, float, float, float] | None:
 
 #: keys a model file may hold (``x_c_cm`` and ``[variance]`` are informational)
 MODEL_KEYS = ("name", "I_yy", "M0", "M1", "M2", "hover_eRPM", "tau_s", "rotor_min_eRPM",
-              "rotor_max_eRPM", "covariance", "variance", "x_c_cm", "inertia_convention")
+              "rotor_max_eRPM", "covariance", "variance", "x_c_cm", "inertia_convention",
+              "structure", "kF", "kA")
 
 
 def _covariance(cov, origin: str) -> tuple[tuple[float, ...], ...]:
@@ -361,7 +389,12 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
     if unknown:
         raise ModelError(f"{origin}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
                          f"{', '.join(MODEL_KEYS)}")
-    required = ("I_yy", "M0", "M1", "M2", "hover_eRPM")
+    structure = d.get("structure", "linear")
+    if structure not in MOMENT_STRUCTURES:
+        raise ModelError(f"{origin}: structure = {structure!r} is invalid: choose one of "
+                         f"{', '.join(MOMENT_STRUCTURES)}")
+    coeffs = COEFFICIENT_NAMES[structure]
+    required = ("I_yy", *coeffs, "hover_eRPM")
     for k in required:
         if k not in d:
             raise ModelError(f"{origin}: missing field {k!r} (required: {', '.join(required)})")
@@ -383,8 +416,8 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
             name=str(d.get("name", origin)),
             I_yy=_finite("I_yy", d["I_yy"]),
             M0=_finite("M0", d["M0"]),
-            M1=_finite("M1", d["M1"]),
-            M2=_finite("M2", d["M2"]),
+            M1=d.get("M1"), M2=d.get("M2"), kF=d.get("kF"), kA=d.get("kA"),
+            structure=structure,
             hover_eRPM=tuple(_finite(f"hover_eRPM[{i}]", w) for i, w in enumerate(hover)),
             tau_s=None if tau is None else tuple(_finite(f"tau_s[{i}]", t)
                                                  for i, t in enumerate(tau)),

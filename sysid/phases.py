@@ -283,29 +283,40 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     return Phases(label, flights, thr, evidence)
 
 
-def validation_blocks(K: int, rate_hz: float, flights: list[tuple[int, int]],
-                       c: PhaseConfig) -> np.ndarray:
-    """Every k-th time block of the flights (k = round(1 / fraction)) validates.
-
-    With fewer than three blocks, the last ``validation_fraction`` of the flight time does.
-    """
-    out = np.zeros(K, bool)
-    k = max(2, int(round(1.0 / c.validation_fraction)))
+def block_folds(K: int, rate_hz: float, flights: list[tuple[int, int]], c: PhaseConfig
+                ) -> np.ndarray:
+    """Fold of each sample (K,): the flights cut into ``block_s`` blocks, block ``b`` in fold
+    ``b mod k`` (``k = round(1 / validation_fraction)``, at least 2); -1 outside the flights.
+    With fewer than three blocks, the last ``validation_fraction`` of the flight time is fold
+    ``k - 1`` and the rest fold 0."""
+    out = np.full(K, -1, np.int64)
+    k = max(2, int(round(1.0 / c.validation_fraction))) if c.validation_fraction > 0 else 2
     n_block = max(1, int(round(c.block_s * rate_hz)))
     total = sum(b - a for a, b in flights)
     if total < 3 * n_block:
         cut = int(round((1 - c.validation_fraction) * total))
         seen = 0
         for a, b in flights:
+            out[a:b] = 0
             lo = a + max(0, cut - seen)
             if lo < b:
-                out[lo:b] = True
+                out[lo:b] = k - 1
             seen += b - a
         return out
     pos = 0
     for a, b in flights:
         for s in range(a, b, n_block):
-            if (pos // n_block) % k == k - 1:
-                out[s:min(b, s + n_block)] = True
+            out[s:min(b, s + n_block)] = (pos // n_block) % k
             pos += min(b, s + n_block) - s
     return out
+
+
+def validation_blocks(K: int, rate_hz: float, flights: list[tuple[int, int]],
+                      c: PhaseConfig) -> np.ndarray:
+    """Every k-th time block of the flights (k = round(1 / fraction)) validates: the last fold
+    of :func:`block_folds`.
+
+    With fewer than three blocks, the last ``validation_fraction`` of the flight time does.
+    """
+    k = max(2, int(round(1.0 / c.validation_fraction)))
+    return block_folds(K, rate_hz, flights, c) == k - 1

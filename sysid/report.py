@@ -61,14 +61,14 @@ def fit_png(rep: FitReport) -> bytes:
     """Measured and modelled moment with the training and validation segments, and Uq."""
     from matplotlib.figure import Figure
 
-    from sysid.estimate import moment_regressors
+    from sysid.estimate import regressors
 
     prep, fit = rep.prep, rep.fit
-    pred = moment_regressors(prep.uq) @ fit.ols.theta
+    pred = regressors(prep, fit.structure, [(0, prep.t.size)]) @ fit.ols.theta
     fig = Figure(figsize=(10, 6))
     axes = fig.subplots(2, 1, sharex=True)
     axes[0].plot(prep.t, prep.moment, lw=0.5, color="0.5", label="measured $I_{yy} \\dot q$")
-    axes[0].plot(prep.t, pred, lw=0.6, color="C0", label="linear model")
+    axes[0].plot(prep.t, pred, lw=0.6, color="C0", label=f"{fit.structure} model ({fit.method})")
     for segs, color in ((prep.train, "C2"), (prep.validation, "C1")):
         for lo, hi in segs:
             axes[0].axvspan(prep.t[lo], prep.t[hi - 1], color=color, alpha=0.15, lw=0)
@@ -127,7 +127,9 @@ def report_markdown(rep: FitReport) -> str:
     lines += ["", f"Excitation threshold: rolling RMS of Uq about its median above "
               f"{s['excitation_threshold']:.4g} (a percentile over the usable airborne "
               "samples).", "", "![timeline](timeline.png)", "",
-              "## Linear model (model file)", "",
+              f"## Model file: {s['structure']} structure, {s['method']} estimator", "",
+              f"Estimator: {s['method_reason']}.", "", f"Structure: {s['structure_reason']}.",
+              "",
               "| parameter | estimate | std (" + s["std_method"] + ") | std (OLS, science §7) "
               "| unit |",
               "|---|---|---|---|---|"]
@@ -151,6 +153,15 @@ def report_markdown(rep: FitReport) -> str:
     if th:
         lines += ["", "Rotor-thrust structure: "
                   + ", ".join(f"{k} = {v:.4g} {u[k]}" for k, v in th["coefficients"].items())]
+    lines += ["", "| structure | measured / model peak acceleration (up, down) | R^2 of the 0.05 s "
+              "rate change |", "|---|---|---|"]
+    for name, st in s["structures"].items():
+        a = st.get("authority") if isinstance(st, dict) else None
+        if a:
+            lines.append(f"| {name} | " + ", ".join(_fmt(a["ratio_median"][d])
+                                                   for d in ("up", "down"))
+                         + f" | {_fmt(a['rate_change_r2'].get('0.05'))} |")
+    lines += _estimator_lines(s)
     acf = s["residual_acf"]
     lines += ["", f"Residual ACF: lag 1 = {acf['lag1']:.3f}; {100 * acf['frac_outside']:.0f}% of "
               f"lags 1-50 outside +-{acf['bound']:.3g} (a white residual has about 5%).", "",
@@ -159,6 +170,31 @@ def report_markdown(rep: FitReport) -> str:
     if rep.model_error:
         lines += [f"No model file: {rep.model_error}", ""]
     return "\n".join(lines)
+
+
+def _estimator_lines(s: dict) -> list[str]:
+    """The estimators side by side, with their full-stick authority (:mod:`sysid.authority`)."""
+    lines = ["", "## Estimators side by side", "",
+             "| estimator | structure | coefficients | validation R^2 | measured / model peak "
+             "acceleration (up, down) | R^2 of the 0.05 / 0.1 / 0.2 s rate change | note |",
+             "|---|---|---|---|---|---|---|"]
+    for name, e in s["estimators"].items():
+        if "coefficients" not in e:
+            lines.append(f"| {name} | | | | | | {e.get('note') or ''} |")
+            continue
+        a = e.get("authority") or {}
+        ratio = ", ".join(_fmt(a.get("ratio_median", {}).get(d)) for d in ("up", "down"))
+        r2 = " / ".join(_fmt(v) for v in (a.get("rate_change_r2") or {}).values())
+        coeffs = ", ".join(f"{k} = {v:.4g}" for k, v in e["coefficients"].items())
+        lines.append(f"| {name} | {e['structure']} | {coeffs} | "
+                     f"{_fmt((e.get('validation') or {}).get('r2'))} | {ratio or 'n/a'} | "
+                     f"{r2 or 'n/a'} | {e.get('note') or e.get('model_error') or ''} |")
+    held = [e["authority"]["held_out"] for e in s["estimators"].values() if e.get("authority")]
+    lines += ["", "Authority: the full-stick manoeuvres of the log were "
+              + ("held out of the fit." if held and all(held) else "part of the fit data "
+                 "(fit with the manoeuvres held out, as `sfe validate --fit` does, to judge "
+                 "the model on data it was not fitted to).")]
+    return lines
 
 
 def report_files(rep: FitReport) -> dict[str, bytes]:

@@ -23,7 +23,8 @@ from sysid.errors import InputError, LogError
 from sysid.estimate import MomentFit, fit_moment
 from sysid.preprocess import Prepared
 
-__all__ = ["METHODS", "SEPARATION_REL_SD", "choose", "fit_estimators", "fit_with"]
+__all__ = ["METHODS", "SEPARATION_REL_SD", "STRUCTURE_CHOICES", "choose", "choose_structure",
+           "fit_estimators", "fit_with"]
 
 #: estimator choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose`)
 METHODS: tuple[str, ...] = ("auto", "ols", "iv", "oe")
@@ -107,3 +108,46 @@ def choose(fits: dict[str, MomentFit], method: str, notes: dict[str, str]) -> tu
     why = notes.get("iv", "iv not fitted")
     return "ols", (f"ols (fallback): {why}; equation-error OLS is biased towards zero in "
                    "closed loop (rate mode), so the model's authority is a lower bound")
+
+
+#: structure choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose_structure`)
+STRUCTURE_CHOICES: tuple[str, ...] = ("auto", "linear", "thrust")
+
+
+def choose_structure(linear: MomentFit, thrust: MomentFit | None, structure: str = "auto",
+                     log_input: str = "rpm") -> tuple[MomentFit, str]:
+    """The structure of the model file: ``"linear"`` (the linear or symmetric fit),
+    ``"thrust"``, or ``"auto"``: the rotor-thrust structure for a motor-command log
+    (``log_input = "motor"``), the linear one for measured rotor speeds.
+
+    Motor commands are not rotor speeds: thrust grows with the square of the speed, and the
+    speed is roughly affine in the command above idle (science §10), so the effectiveness of a
+    differential grows with the collective. The free-flight validation R^2 cannot choose
+    between the structures in closed loop (on LOG00016 it prefers the linear one, whose
+    full-stick acceleration is 2x short of the flight's, and on a synthetic rate-mode log of a
+    linear model it prefers the rotor-thrust one), so the choice is by the log's rotor signal;
+    docs/sysid.md has the held-out comparison. Rotor-speed logs keep the thesis' structure.
+
+    Raises
+    ------
+    LogError
+        ``structure = "thrust"`` when the rotor-thrust structure could not be fitted.
+    """
+    if structure not in STRUCTURE_CHOICES:
+        raise InputError(f"structure = {structure!r} is invalid: choose one of "
+                         f"{', '.join(STRUCTURE_CHOICES)}")
+    if structure == "linear":
+        return linear, f"{linear.structure}: requested"
+    if structure == "thrust":
+        if thrust is None:
+            raise LogError("the rotor-thrust structure could not be fitted on this log")
+        return thrust, "thrust: requested"
+    if log_input != "motor":
+        return linear, (f"{linear.structure} (default for measured rotor speeds, the thesis' "
+                        "structure)")
+    if thrust is None:
+        return linear, (f"{linear.structure}: the rotor-thrust structure (the default for motor "
+                        "commands) could not be fitted")
+    return thrust, ("thrust (default for motor commands: thrust grows with the square of the "
+                    "rotor speed, so the effectiveness of a differential grows with the "
+                    "collective)")

@@ -68,7 +68,9 @@ def test_lag_without_speed_channels_inside_interval(tmp_path):
     # logged at 1 kHz and fitted at 500 Hz: the commands' hold between log samples matters
     p = _bfl(tmp_path, "lag.bfl", model, SynthConfig(duration_s=20.0, ground="idle",
                                                      landing_s=1.0), speeds=False)
-    m, rep = fit_log(p, MODEL.I_yy)
+    # the synthetic truth is linear in the commands (the default for motor commands is the
+    # rotor-thrust structure, which real motors follow)
+    m, rep = fit_log(p, MODEL.I_yy, structure="linear")
     lo, hi = rep.lag.interval_s
     assert rep.log.input == "motor" and lo < 0.03 < hi and hi - lo < 0.01
     assert m.tau_s == pytest.approx((rep.lag.tau_s,) * 4)

@@ -322,7 +322,7 @@ def validate_log(log: FlightLog, model: PitchModel, detect: DetectConfig | None 
 
 def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float | None = None,
                  *, lag="identify", config=None, name: str | None = None,
-                 method: str = "auto"):
+                 method: str = "auto", structure: str = "auto"):
     """Identify the model of ``log`` with its manoeuvres held out of the fit.
 
     The manoeuvres' times depend on the stick and the gyro only, so they are found on the log
@@ -334,7 +334,7 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
     log : FlightLog
     detect : DetectConfig, optional
         Manoeuvre thresholds (as :func:`validate_log` will use them).
-    I_yy, lag, config, name, method
+    I_yy, lag, config, name, method, structure
         As :func:`sysid.identify.fit_log` (``config.holdout_s`` is replaced).
 
     Returns
@@ -357,7 +357,7 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
     spans = detect_manoeuvres(log, detect).spans()
     model, rep = fit_log(log, I_yy, lag=lag, config=replace(config or PrepConfig(),
                                                               holdout_s=spans), name=name,
-                         method=method)
+                         method=method, structure=structure)
     if model is None:
         raise ModelError(rep.model_error or "the fit gives no valid model")
     return model, rep

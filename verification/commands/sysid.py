@@ -58,7 +58,7 @@ def _window(text: str) -> tuple[float, float] | None:
 
 def _add_log_args(p, processing: bool = True) -> None:
     from sysid.models import LAG_CHOICES
-    from sysid.selection import METHODS
+    from sysid.selection import METHODS, STRUCTURE_CHOICES
 
     p.add_argument("log", metavar="LOG", help="flight log: .csv (workbench schema) or "
                    "Betaflight blackbox .bbl/.bfl")
@@ -98,6 +98,10 @@ def _add_log_args(p, processing: bool = True) -> None:
                    "stick and the instruments are strong, else ols), ols (equation error, "
                    "biased in closed loop), iv (two-stage least squares with the stick as "
                    "instrument), oe (output error of the rate)")
+    p.add_argument("--structure", choices=STRUCTURE_CHOICES, default="auto",
+                   help="moment structure of the model: linear (M0 + M1 Uq+ + M2 Uq-), thrust "
+                   "(M0 + kF (w2^2 + w4^2) - kA (w1^2 + w3^2)), or auto (thrust for motor "
+                   "commands, linear for measured rotor speeds)")
     p.add_argument("--validation-fraction", type=_fraction, default=0.3,
                    help="share of the excited samples kept for validation, in 10 s blocks "
                    "(default 0.3; 0 = none)")
@@ -270,7 +274,7 @@ def run_synth(args) -> None:
 # --- fit ------------------------------------------------------------------------------------
 def run_fit(args) -> None:
     from sysid.errors import ModelError
-    from sysid.estimate import model_toml
+    from sysid.export import model_toml
     from sysid.files import check_output_target
     from sysid.identify import fit_log
     from verification import io
@@ -280,7 +284,8 @@ def run_fit(args) -> None:
     log = _read(args)
     model, rep = fit_log(log, args.inertia, lag=args.lag, config=_prep_config(args),
                          covariance=args.covariance,
-                         name=args.name or Path(args.log).stem, method=args.method)
+                         name=args.name or Path(args.log).stem, method=args.method,
+                         structure=args.structure)
     out = dict(rep.summary)
     if model is None:
         out["warnings"] = [f"no usable model: {rep.model_error}"]
@@ -290,7 +295,10 @@ def run_fit(args) -> None:
     model_text = None
     if model is not None and args.model_out is not None:
         prov = {"log": out["log"]["source"], "input": out["input"],
-                "units": f"M1, M2 in {out['units']['M1']}; hover and limits in the same units",
+                "units": ", ".join(f"{k} in {out['units'][k]}" for k in out["coefficients"])
+                         + "; hover and limits in the rotor units",
+                "structure": out["structure_reason"],
+                "estimator": out["method_reason"],
                 "I_yy": (f"{out['I_yy']} kg m^2 (given)" if out["inertia_convention"] == "given"
                          else "1 by convention: per unit inertia, M0-M2 are M_y / I_yy"),
                 "covariance": out["std_method"],
@@ -320,8 +328,8 @@ def run_fit(args) -> None:
     text = (f"{out['samples']['used']} of {out['samples']['airborne']} airborne samples used "
             f"({out['n_samples']} training, {out['n_validation']} validation) in "
             f"{out['segments']} segment(s); "
-            f"M0 = {c['M0']:.4g} +- {sd['M0']:.2g} {u['M0']}, M1 = {c['M1']:.4g} +- "
-            f"{sd['M1']:.2g}, M2 = {c['M2']:.4g} +- {sd['M2']:.2g} {u['M1']}; "
+            + "; ".join(f"{k} = {v:.4g} +- {sd[k]:.2g} {u[k]}" for k, v in c.items())
+            + f" ({out['structure']} structure); "
             f"{out['metrics_on']} R2 = {out['r2']:.3f}, NRMSE = {out['nrmse']:.3f}"
             + (f"; tau = {lag['tau_s']:.4f} s [{lag['interval_s'][0]:.4f}, "
                f"{lag['interval_s'][1]:.4f}]" if lag else "")

@@ -24,7 +24,7 @@ from verification.cli_common import (
 #: the parts of the fit's summary that `sfe validate --fit` reports
 FIT_KEYS = ("coefficients", "std", "structure", "r2", "nrmse", "metrics_on", "tau_s",
             "tau_note", "inertia_convention", "units", "samples", "held_out_s", "method",
-            "method_reason", "estimators")
+            "method_reason", "structure_reason", "estimators")
 
 
 def _fraction_open(text: str) -> float:
@@ -175,7 +175,8 @@ def run(args) -> None:
 
         model, rep = fit_held_out(log, det_cfg, args.inertia, lag=args.lag,
                                   config=_prep_config(args),
-                                  name=args.name or Path(args.log).stem, method=args.method)
+                                  name=args.name or Path(args.log).stem, method=args.method,
+                                  structure=args.structure)
         fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
     else:
         model = load_model(args.model, args.actuator)

@@ -1,0 +1,64 @@
+"""Moment structures of the pitch model: ``M_y = c . basis(w)``, linear in its coefficients.
+
+``"linear"`` (science §1.2, the thesis)
+    ``M_y = M0 + M1 max(Uq, 0) + M2 min(Uq, 0)``, ``Uq = w2 + w4 - w1 - w3``; coefficients
+    ``(M0, M1, M2)`` [N m, N m per rotor unit].
+``"thrust"`` (science §10: thrust grows with the square of the rotor speed)
+    ``M_y = M0 + kF (w2^2 + w4^2) - kA (w1^2 + w3^2)``; coefficients ``(M0, kF, kA)`` [N m,
+    N m per rotor unit^2], the front and aft arms times the thrust coefficient. The
+    effectiveness of a differential grows with the collective: with ``kF = kA = k`` and the
+    front at ``C + d``, the aft at ``C - d``, ``M_y = M0 + 2 k C Uq``.
+
+Both are linear in the coefficients, so everything that draws or interpolates coefficients
+(parameter uncertainty, the probabilistic sets) works for both through :func:`moment_basis`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["COEFFICIENT_NAMES", "MOMENT_STRUCTURES", "moment_basis", "moment_of"]
+
+#: the moment structures a model may have
+MOMENT_STRUCTURES: tuple[str, ...] = ("linear", "thrust")
+#: coefficient names of each structure, in the order of :func:`moment_basis`
+COEFFICIENT_NAMES: dict[str, tuple[str, str, str]] = {"linear": ("M0", "M1", "M2"),
+                                                      "thrust": ("M0", "kF", "kA")}
+#: sign of each motor in Uq (front +, aft -), motors 1-4 (Betaflight quad-X)
+_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
+
+
+def moment_basis(w: np.ndarray, structure: str = "linear") -> np.ndarray:
+    """The basis ``[1, f1(w), f2(w)]`` of a structure, shape (..., 3), for rotor signals
+    ``w`` (..., 4), motors 1-4; the moment is ``basis @ coefficients``.
+
+    Examples
+    --------
+    >>> moment_basis(np.array([1.0, 2.0, 3.0, 4.0])).tolist()
+    [1.0, 2.0, 0.0]
+    >>> moment_basis(np.array([[1.0, 2.0, 3.0, 4.0]]), "thrust").tolist()
+    [[1.0, 20.0, -10.0]]
+    """
+    w = np.asarray(w, float)
+    one = np.ones(w.shape[:-1])
+    if structure == "linear":
+        uq = w @ _SIGNS
+        return np.stack([one, np.maximum(uq, 0.0), np.minimum(uq, 0.0)], axis=-1)
+    if structure == "thrust":
+        sq = w * w
+        return np.stack([one, sq[..., 1] + sq[..., 3], -(sq[..., 0] + sq[..., 2])], axis=-1)
+    raise ValueError(f"structure = {structure!r} is invalid: choose one of "
+                     f"{', '.join(MOMENT_STRUCTURES)}")
+
+
+def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear") -> np.ndarray:
+    """The moment [N m] of rotor signals ``w`` (..., 4) with ``coefficients`` (3,) or
+    (..., 3), term by term (``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` in this order, so that a
+    model and per-trajectory copies of its coefficients round alike).
+
+    >>> float(moment_of(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.5, 2.0, 3.0])))
+    4.5
+    """
+    c = np.asarray(coefficients, float)
+    b = moment_basis(w, structure)
+    return c[..., 0] + c[..., 1] * b[..., 1] + c[..., 2] * b[..., 2]
