@@ -145,5 +145,6 @@ def model_toml(model: PitchModel, provenance: dict, inertia_convention: str = "g
     head += [f"# {k}: {v}" for k, v in provenance.items()]
     text = model.to_toml()
     if inertia_convention == "per-unit":
-        text = f'inertia_convention = "per-unit"   # I_yy = 1: M0, M1, M2 are M_y / I_yy\n{text}'
+        text = ('inertia_convention = "per-unit"   # I_yy = 1: the coefficients are M_y / '
+                f'I_yy\n{text}')
     return "\n".join(head) + "\n" + text

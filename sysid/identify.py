@@ -277,11 +277,12 @@ def _summary(log: FlightLog, prep: Prepared, fit: MomentFit, linear: MomentFit,
             structures[f.structure] = {"coefficients": f.coefficients, "std_hac": f.std_hac,
                                        "train": _finite(f.train),
                                        "validation": _finite(f.validation)}
-    structures["better_on_validation"] = fit.structure
     segs = prep.segment_times()
     out = {
         "n_samples": fit.train["n"],
         "n_validation": fit.validation.get("n", 0),
+        "validation_kind": ("cross-validated over the time blocks" if fit.method != "ols"
+                            else "held-out time blocks"),
         "coefficients": _as_linear(fit.coefficients),
         "structure": fit.structure,
         "std": std,

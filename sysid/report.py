@@ -146,9 +146,7 @@ def report_markdown(rep: FitReport) -> str:
             if m:
                 lines.append(f"| {name} | {part} | {m['n']} | {_fmt(m['r2'])} | "
                              f"{_fmt(m['r2_adj'])} | {_fmt(m['nrmse'])} |")
-    if "better_on_validation" in s["structures"]:
-        lines += ["", f"The **{s['structures']['better_on_validation']}** structure explains the "
-                  "validation data better (higher R^2)."]
+    lines += ["", f"Validation rows: {s['validation_kind']}."]
     th = s["structures"].get("thrust")
     if th:
         lines += ["", "Rotor-thrust structure: "

@@ -67,9 +67,9 @@ def test_per_trajectory_coefficients_are_the_models():
 
 
 def test_file_round_trip_and_refusals():
-    import tomllib
-
     from dataclasses import replace
+
+    import tomllib
 
     back = model_from_dict(tomllib.loads(THRUST.to_toml()), "thrust.toml")
     assert back == replace(THRUST, actuator="file")       # the lags now come from a file

@@ -68,13 +68,12 @@ def part_identification(cfg: StudyConfig) -> PartResult:
             "airborne_s": smp["airborne"] / smp["rate_hz"], "used": smp["used"],
             "train": smp["train"], "validation": smp["validation"],
             "held_out": smp["by_label"]["held out"], "manoeuvres_held_out": len(s["held_out_s"]),
-            "M0": s["coefficients"]["M0"], "M1": s["coefficients"]["M1"],
-            "M2": s["coefficients"]["M2"],
-            "std_M1": s["std"]["M1"], "std_M2": s["std"]["M2"],
+            "structure": s["structure"], "estimator": s["method"],
+            "coefficients": ", ".join(f"{k} = {v:.4g} +- {s['std'][k]:.2g}"
+                                      for k, v in s["coefficients"].items()),
             "tau_mean_s": None if s["tau_s"] is None else float(np.mean(s["tau_s"])),
             "tau_interval_s": None if lag is None else lag["interval_s"],
             "r2": s["r2"], "nrmse": s["nrmse"], "metrics_on": s["metrics_on"],
-            "better_structure": s["structures"].get("better_on_validation"),
         })
         models.append({"log": str(path), "name": name, "toml": model.to_toml(),
                        "tau_note": s["tau_note"], "units": s["units"]})
@@ -84,13 +83,13 @@ def part_identification(cfg: StudyConfig) -> PartResult:
                  f"{r['validation']} validation), {r['held_out']} samples of "
                  f"{r['manoeuvres_held_out']} manoeuvre window(s) held out. Rotor lag: "
                  f"{s['tau_note']}. R^2 {r['r2']:.3f}, NRMSE {r['nrmse']:.3f} on "
-                 f"{r['metrics_on']} data"
-                 + (f"; the {r['better_structure']} moment structure explains the validation "
-                    "data better" if r["better_structure"] else "") + ".")
+                 f"{r['metrics_on']} data. Estimator: {s['method_reason']}. Structure: "
+                 f"{s['structure_reason']}.")
         rep.figure(f"timeline_{io.safe_name(name)}.png", timeline_png(fit),
                    f"Flight timeline of {r['log']}: samples used, held out and excluded")
     rep.table(rows, [("log", "log"), ("used", "samples used"), ("held_out", "held out"),
-                     ("M0", "M0 [rad/s^2]"), ("M1", "M1"), ("M2", "M2"), ("std_M1", "sd M1"),
+                     ("estimator", "estimator"), ("structure", "structure"),
+                     ("coefficients", "coefficients (per unit inertia)"),
                      ("tau_mean_s", "mean tau [s]"), ("tau_interval_s", "tau interval [s]"),
                      ("r2", "R^2"), ("nrmse", "NRMSE")], ".4g")
     return PartResult({"identification": rows, "identified_models": models},

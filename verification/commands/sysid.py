@@ -300,7 +300,7 @@ def run_fit(args) -> None:
                 "structure": out["structure_reason"],
                 "estimator": out["method_reason"],
                 "I_yy": (f"{out['I_yy']} kg m^2 (given)" if out["inertia_convention"] == "given"
-                         else "1 by convention: per unit inertia, M0-M2 are M_y / I_yy"),
+                         else "1 by convention: per unit inertia, the coefficients are M_y / I_yy"),
                 "covariance": out["std_method"],
                 "samples": f"{out['samples']['used']} used of {out['samples']['airborne']} "
                            f"airborne at {out['samples']['rate_hz']:g} Hz",
@@ -326,8 +326,8 @@ def run_fit(args) -> None:
     c, sd, u = out["coefficients"], out["std"], out["units"]
     lag = out["lag"]
     text = (f"{out['samples']['used']} of {out['samples']['airborne']} airborne samples used "
-            f"({out['n_samples']} training, {out['n_validation']} validation) in "
-            f"{out['segments']} segment(s); "
+            f"for the excitation segments; the {out['method']} fit: {out['n_samples']} samples, "
+            f"validation on {out['n_validation']} ({out['validation_kind']}); "
             + "; ".join(f"{k} = {v:.4g} +- {sd[k]:.2g} {u[k]}" for k, v in c.items())
             + f" ({out['structure']} structure); "
             f"{out['metrics_on']} R2 = {out['r2']:.3f}, NRMSE = {out['nrmse']:.3f}"
