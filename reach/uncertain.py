@@ -89,12 +89,12 @@ class ParameterDraws:
 
     def pitch_model(self, i: int) -> PitchModel:
         """Draw ``i`` as a :class:`PitchModel` (without covariance; same name and limits)."""
-        m0, m1, m2 = (float(c) for c in self.coeffs[i])
         tau = self.model.tau_s if self.tau is None else tuple(float(t) for t in self.tau[i])
         with warnings.catch_warnings():     # the kept hover speeds are the measured trim
             warnings.simplefilter("ignore", UntrimmedHoverWarning)
-            return replace(self.model, M0=m0, M1=m1, M2=m2, tau_s=tau, covariance=None,
-                           actuator=self.model.actuator if self.tau is None else "custom")
+            return self.model.with_coefficients(
+                self.coeffs[i], tau_s=tau, covariance=None,
+                actuator=self.model.actuator if self.tau is None else "custom")
 
     def lumped(self, i: int) -> LumpedModel | DoubleIntegrator:
         """Draw ``i``'s lumped model (science §1.3), as the exact law takes it."""

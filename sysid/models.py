@@ -272,6 +272,12 @@ class PitchModel:
         names = COEFFICIENT_NAMES[self.structure]
         return np.array([getattr(self, k) for k in names], dtype=float)
 
+    def with_coefficients(self, coefficients, **changes) -> PitchModel:
+        """A copy with the structure's coefficients (3,) replaced (and any other ``changes``)."""
+        names = COEFFICIENT_NAMES[self.structure]
+        return replace(self, **{k: float(v) for k, v in zip(names, coefficients, strict=True)},
+                       **changes)
+
     def moment(self, w: np.ndarray) -> np.ndarray:
         """Pitching moment ``M_y`` [N m] of rotor speeds ``w`` [eRPM], shape (..., 4) -> (...)."""
         return moment_of(w, self.coefficients, self.structure)

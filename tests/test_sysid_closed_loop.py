@@ -17,7 +17,7 @@ from sysid.errors import InputError
 from sysid.logs import FlightLog
 from sysid.models import load_model
 from sysid.preprocess import PrepConfig, prepare, stationary_bias
-from verification.validation import fit_held_out
+from verification.holdout import fit_held_out
 
 #: a rate-mode flight with propwash-like disturbance: 0.05 N m std, 2 Hz bandwidth
 CLOSED_LOOP = ManoeuvreConfig(n=6, free_s=40.0, disturbance_Nm=0.05, disturbance_hz=2.0)

@@ -47,7 +47,7 @@ def part_identification(cfg: StudyConfig) -> PartResult:
     from sysid.logs import read_log
     from sysid.report import timeline_png
     from verification import io
-    from verification.validation import fit_held_out
+    from verification.holdout import fit_held_out
 
     rows, models, rep = [], [], Report("")
     rep.text("Each log is read whole; the airborne, excited samples identify the pitch model "
@@ -79,8 +79,9 @@ def part_identification(cfg: StudyConfig) -> PartResult:
                        "tau_note": s["tau_note"], "units": s["units"]})
         r = rows[-1]
         rep.text(f"{r['log']}: {log.duration_s:.1f} s, {r['airborne_s']:.1f} s airborne; the fit"
-                 f" used {r['used']} samples at {smp['rate_hz']:g} Hz ({r['train']} training, "
-                 f"{r['validation']} validation), {r['held_out']} samples of "
+                 f" ({s['method']}) used {s['n_samples']} samples at {smp['rate_hz']:g} Hz, "
+                 f"validated on {s['n_validation']} ({s['validation_kind']}), {r['held_out']} "
+                 "samples of "
                  f"{r['manoeuvres_held_out']} manoeuvre window(s) held out. Rotor lag: "
                  f"{s['tau_note']}. R^2 {r['r2']:.3f}, NRMSE {r['nrmse']:.3f} on "
                  f"{r['metrics_on']} data. Estimator: {s['method_reason']}. Structure: "

@@ -49,7 +49,7 @@ from sysid.models import FRONT, PitchModel
 
 __all__ = ["PREDICTIONS", "THESIS_WINDOWS", "ManoeuvreResult", "Validation", "ValidationConfig",
            "error_table", "format_table", "frs_windows_figure", "rotor_ranges",
-           "fit_held_out", "rotor_state_log", "trace_figure", "validate", "validate_log"]
+           "rotor_state_log", "trace_figure", "validate", "validate_log"]
 
 #: the thesis' validation windows [s]
 THESIS_WINDOWS: tuple[float, ...] = (0.04, 0.08, 0.1, 0.14, 0.18, 0.2)
@@ -140,17 +140,40 @@ class Validation:
     tables: dict = field(default_factory=dict)
 
 
+#: span of the smoothing of measured rotor speeds in the rotor-state estimate [s]
+ROTOR_SMOOTH_S = 0.02
+
+
 def rotor_state_log(log: FlightLog, model: PitchModel) -> FlightLog:
-    """For a motor-command log and a lagged model: the commands through the model's lags as the
-    rotor state ``w`` (the commands kept as ``cmd``); any other log is returned as it is."""
+    """The log with its best estimate of the rotor state as ``w``.
+
+    * Motor-command log, lagged model: the commands through the model's lags (the commands
+      kept as ``cmd``).
+    * Measured speeds with commands, lagged model: the commands through the lags plus the
+      measured offset from them, averaged over ``ROTOR_SMOOTH_S`` (20 ms): the speed noise of
+      one sample would otherwise move the start of every predicted set (with 10 eRPM of noise
+      the true model's containment from the initial state fell to 92-98 % on synthetic logs).
+    * Measured speeds without commands: the speeds smoothed by a quadratic Savitzky-Golay
+      filter over the same span.
+    * Otherwise the log as it is.
+    """
+    from scipy.ndimage import uniform_filter1d
+    from scipy.signal import savgol_filter
+
     from sysid.preprocess import first_order_lag
 
-    if log.input != "motor" or model.tau_s is None:
-        return log
     dt = 1.0 / log.rate_hz
-    w = np.column_stack([first_order_lag(log.w[:, i], tau, dt)
-                         for i, tau in enumerate(model.tau_s)])
-    return replace(log, w=w, cmd=log.w)
+    n = max(3, int(round(ROTOR_SMOOTH_S / dt)) | 1)
+    if log.input != "motor" and log.cmd is None:
+        return replace(log, w=savgol_filter(log.w, n, 2, axis=0)) if log.n > n else log
+    if model.tau_s is None:
+        return log
+    cmd = log.w if log.input == "motor" else log.cmd
+    lagged = np.column_stack([first_order_lag(cmd[:, i], tau, dt)
+                              for i, tau in enumerate(model.tau_s)])
+    if log.input == "motor":
+        return replace(log, w=lagged, cmd=log.w)
+    return replace(log, w=lagged + uniform_filter1d(log.w - lagged, n, axis=0, mode="nearest"))
 
 
 def rotor_ranges(manoeuvres: list[Manoeuvre]) -> dict[str, tuple[float, float] | None]:
@@ -238,7 +261,7 @@ def _errors(res_theta, res_q, m: Manoeuvre, t_sim, theta_m, q_m, windows) -> lis
 
 
 def validate(model: PitchModel, detection: Detection, config: ValidationConfig | None = None,
-             progress=None) -> Validation:
+             progress=None, models: list[PitchModel] | None = None) -> Validation:
     """Compare the predicted FRS(t) of ``model`` with every detected manoeuvre.
 
     Parameters
@@ -251,6 +274,9 @@ def validate(model: PitchModel, detection: Detection, config: ValidationConfig |
     config : ValidationConfig, optional
     progress : callable, optional
         Wraps the loop over manoeuvres (a progress bar).
+    models : list of PitchModel, optional
+        One model per manoeuvre (leave-one-manoeuvre-out, :mod:`verification.holdout`),
+        used instead of ``model`` for its manoeuvre's predictions.
 
     Returns
     -------
@@ -281,13 +307,15 @@ def validate(model: PitchModel, detection: Detection, config: ValidationConfig |
     tol = np.radians([cfg.tol_deg, cfg.tol_deg_s])
     results = []
     loop = progress(ms) if progress is not None else ms
+    own = dict(zip((m.index for m in ms), models)) if models is not None else {}
     for m in loop:
+        mdl = own.get(m.index, model)
         span = t_sim <= min(m.t[-1], cfg.horizon_s) + 1e-12
         theta_m = np.where(span, np.interp(t_sim, m.t, m.theta), np.nan)
         q_m = np.where(span, np.interp(t_sim, m.t, m.q), np.nan)
         compared = span & (t_sim > 0) & (t_sim <= m.t_steady + 1e-9)
         for pred in PREDICTIONS:
-            th, q, rng = _predict(model, m, pred, ranges[m.name], cfg, k)
+            th, q, rng = _predict(mdl, m, pred, ranges[m.name], cfg, k)
             inside = np.zeros(k + 1, bool)
             offset = np.zeros((k + 1, 2))
             depth = np.zeros((k + 1, 2))
@@ -318,49 +346,6 @@ def validate_log(log: FlightLog, model: PitchModel, detect: DetectConfig | None 
     :func:`validate` ``model`` against them."""
     detection = detect_manoeuvres(rotor_state_log(log, model), detect)
     return detection, validate(model, detection, config, progress)
-
-
-def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float | None = None,
-                 *, lag="identify", config=None, name: str | None = None,
-                 method: str = "auto", structure: str = "auto"):
-    """Identify the model of ``log`` with its manoeuvres held out of the fit.
-
-    The manoeuvres' times depend on the stick and the gyro only, so they are found on the log
-    as logged; their windows (:meth:`sysid.manoeuvres.Detection.spans`) are labelled ``held
-    out`` and neither train nor validate the model that is then compared with them.
-
-    Parameters
-    ----------
-    log : FlightLog
-    detect : DetectConfig, optional
-        Manoeuvre thresholds (as :func:`validate_log` will use them).
-    I_yy, lag, config, name, method, structure
-        As :func:`sysid.identify.fit_log` (``config.holdout_s`` is replaced).
-
-    Returns
-    -------
-    model : PitchModel
-    report : sysid.identify.FitReport
-        Its ``summary["held_out_s"]`` lists the spans, ``summary["samples"]`` counts them.
-
-    Raises
-    ------
-    ModelError
-        When the fit gives no valid model (the reason from the fit).
-    LogError
-        As :func:`sysid.identify.fit_log`.
-    """
-    from sysid.errors import ModelError
-    from sysid.identify import fit_log
-    from sysid.preprocess import PrepConfig
-
-    spans = detect_manoeuvres(log, detect).spans()
-    model, rep = fit_log(log, I_yy, lag=lag, config=replace(config or PrepConfig(),
-                                                              holdout_s=spans), name=name,
-                         method=method, structure=structure)
-    if model is None:
-        raise ModelError(rep.model_error or "the fit gives no valid model")
-    return model, rep
 
 
 def _mean_sd(x: list[float]) -> tuple[float, float]:

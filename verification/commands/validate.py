@@ -61,6 +61,10 @@ def register(sub) -> None:
     p.add_argument("--actuator", choices=("default", "updated", "none"), default=None,
                    help="with --model: rotor lag set (default: the file's tau_s, else default)")
     p.add_argument("--name", default=None, help="with --fit: model name (default: log stem)")
+    p.add_argument("--holdout", choices=("auto", "all", "each"), default="auto",
+                   help="with --fit: hold all manoeuvres out of one fit (all), fit one model "
+                   "per manoeuvre with only it held out (each: leave one out), or all and, "
+                   "when the flight without its manoeuvres identifies no model, each (auto)")
     g = p.add_argument_group("manoeuvre detection")
     g.add_argument("--full-stick", type=_fraction_open, default=0.9,
                    help="stick deflection that counts as full, fraction of its range (0.9)")
@@ -169,16 +173,21 @@ def run(args) -> None:
     check_work(args, f"one predicted set of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=steps)
     log = _read(args)
-    fit_summary = None
+    fit_summary, models = None, None
     if args.fit:
-        from verification.validation import fit_held_out
+        from verification.holdout import held_out_models
 
-        model, rep = fit_held_out(log, det_cfg, args.inertia, lag=args.lag,
-                                  config=_prep_config(args),
-                                  name=args.name or Path(args.log).stem, method=args.method,
-                                  structure=args.structure)
+        model, models, rep, note = held_out_models(
+            log, det_cfg, args.holdout, I_yy=args.inertia, lag=args.lag,
+            config=_prep_config(args), name=args.name or Path(args.log).stem,
+            method=args.method, structure=args.structure)
         fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
+        fit_summary["holdout"] = note
+        if models is not None:
+            fit_summary["models"] = [m.to_toml() for m in models]
     else:
+        if args.holdout != "auto":
+            raise InputError("--holdout applies to --fit")
         model = load_model(args.model, args.actuator)
     from sysid.manoeuvres import detect_manoeuvres
 
@@ -187,7 +196,8 @@ def run(args) -> None:
     check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=n_sets * steps)
     val = validate(model, detection, cfg, progress=lambda it: progress(it, args,
-                                                                       desc="manoeuvres"))
+                                                                       desc="manoeuvres"),
+                   models=models)
     out = dict(val.summary)
     out["log"] = {"source": log.source, "input": log.input, "duration_s": log.duration_s}
     out["authority"] = _authority(log, model, detection, _prep_config(args))
