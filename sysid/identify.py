@@ -125,6 +125,7 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
 
     Examples
     --------
+    >>> import numpy as np
     >>> from reach import SynthConfig, synthesize
     >>> from sysid import load_model
     >>> syn = synthesize(load_model("neutral"), 0, SynthConfig(duration_s=8.0))

@@ -68,7 +68,8 @@ def part_identification(cfg: StudyConfig) -> PartResult:
             "airborne_s": smp["airborne"] / smp["rate_hz"], "used": smp["used"],
             "train": smp["train"], "validation": smp["validation"],
             "held_out": smp["by_label"]["held out"], "manoeuvres_held_out": len(s["held_out_s"]),
-            "structure": s["structure"], "estimator": s["method"],
+            "structure": s["structure"], "estimator": s["method"], **s["coefficients"],
+            **{f"std_{k}": v for k, v in s["std"].items()},
             "coefficients": ", ".join(f"{k} = {v:.4g} +- {s['std'][k]:.2g}"
                                       for k, v in s["coefficients"].items()),
             "tau_mean_s": None if s["tau_s"] is None else float(np.mean(s["tau_s"])),
