@@ -348,7 +348,8 @@ def compare(pm: PitchModel, cfg: CompareConfig,
     nc = min(cfg.n_convergence, cfg.n)
     conv = _convergence(lm, methods, states[:nc], t_ref[:nc], switches[:nc], cfg, progress)
     pmr = None
-    if cfg.per_motor_n and pm.has_lag:
+    # the per-motor OCP formulates the linear moment structure (a rotor-thrust model has none)
+    if cfg.per_motor_n and pm.has_lag and pm.structure == "linear":
         pmr = _per_motor(pm, methods, cfg, progress)
     result = {
         "config": asdict(cfg) | {"methods": [m.name for m in methods]},
