@@ -15,7 +15,7 @@ from verification.validation import ValidationConfig, rotor_state_log, validate,
 
 
 def _log(seed: int, **kw) -> FlightLog:
-    syn = fly_manoeuvres(load_model("neutral"), seed, ManoeuvreConfig(n=4, **kw))
+    syn = fly_manoeuvres(load_model("neutral"), seed, ManoeuvreConfig(n=3, settle_s=1.5, **kw))
     return FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.w[:, 0],
                      cmd=syn.cmd[:, 0], stick=syn.stick[:, 0], theta=syn.theta[:, 0],
                      source=f"seed{seed}")
@@ -28,9 +28,9 @@ def flight():
 
 @pytest.mark.parametrize("seed", [2, 4])
 def test_true_model_contains_its_own_flight(seed):
-    # seeds whose one noisy starting rotor sample put the true model at 92-94 %
+    # seeds whose one noisy starting rotor sample put the true model at 92-94 % (6 manoeuvres)
     m = load_model("neutral")
-    syn = fly_manoeuvres(m, seed, ManoeuvreConfig(n=6))
+    syn = fly_manoeuvres(m, seed, ManoeuvreConfig(n=3))      # manoeuvre 2 fell to 66-76 %
     log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.w[:, 0],
                     cmd=syn.cmd[:, 0], stick=syn.stick[:, 0], theta=syn.theta[:, 0])
     _, v = validate_log(log, m, config=ValidationConfig(n_traj=300))

@@ -109,6 +109,16 @@ def test_iv_without_a_stick_is_refused(rate_mode_log, truth):
         fit_held_out(replace(rate_mode_log, stick=None), I_yy=truth.I_yy, method="iv")
 
 
+def test_weak_instruments_are_refused(rate_mode_log, truth):
+    from dataclasses import replace
+
+    from sysid.errors import LogError
+
+    noise = np.random.default_rng(0).uniform(-1, 1, rate_mode_log.n)   # moves no motor
+    with pytest.raises(LogError, match="weak instruments: first-stage F"):
+        fit_held_out(replace(rate_mode_log, stick=noise), I_yy=truth.I_yy, method="iv")
+
+
 def test_cli_iv_without_a_stick_is_one_line_status_2(tmp_path):
     log = tmp_path / "open.csv"
     subprocess.run([sys.executable, "-m", "verification.entry", "sysid", "synth", "--model",
