@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import NamedTuple
 
 from sysid.authority import authority_check
 from sysid.errors import InputError, LogError, ModelError
@@ -29,6 +30,7 @@ from sysid.selection import (
     STRUCTURE_CHOICES,
     choose,
     choose_structure,
+    condition_number,
     fit_estimators,
     fit_with,
 )
@@ -153,20 +155,13 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     cfg = replace(config or PrepConfig(), I_yy=I_yy)
     prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
     tau_model = prep.tau_s
-    fits, notes = fit_estimators(prep, method)
-    chosen, reason = choose(fits, method, notes)
-    fit = fits[chosen]
     tau_lag = tau_model
-    if fit.method == "oe" and fit.instruments.get("tau_s") is not None:
-        tau_model = _own_lag(fit, tau_model)
+    est = _estimate(prep, log, method, structure)
+    fit = est.fit
+    if est.chosen == "oe" and est.linear.instruments.get("tau_s") is not None:
+        tau_model = _own_lag(est.linear, tau_model)
         prep = prep.with_lag(tau_model)
         tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
-    try:
-        thrust = fit_with(prep, chosen, "thrust")
-    except (LogError, InputError):
-        thrust = None
-    linear = fit
-    fit, structure_reason = choose_structure(linear, thrust, structure, log.input)
     if log.cmd is not None:
         try:
             tau_model = tuple(float(x) for x in fit_actuators(log, rate_hz=cfg.rate_hz).tau_s)
@@ -180,20 +175,55 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
                                        tau_model, covariance)
     except ModelError as exc:
         error = str(exc)
-    summary = _summary(log, prep, fit, linear, thrust, lag_fit, covariance, per_unit,
+    summary = _summary(log, prep, fit, est.linear, est.thrust, lag_fit, covariance, per_unit,
                        tau_model, tau_note)
-    summary["structure_reason"] = structure_reason
     summary["hover"] = info if model is not None else {"error": error}
     summary["usable"] = model is not None
-    summary["method"], summary["method_reason"] = chosen, reason
+    _compare(summary, est, prep, log, tau_lag, covariance)
+    return model, FitReport(summary, log, prep, fit, est.thrust, lag_fit, error)
+
+
+class _Estimates(NamedTuple):
+    """Every estimator's fit and the choices among them (:mod:`sysid.selection`)."""
+
+    fits: dict[str, MomentFit]
+    notes: dict[str, str]
+    chosen: str
+    reason: str
+    linear: MomentFit
+    thrust: MomentFit | None
+    fit: MomentFit
+    structure_reason: str
+
+
+def _estimate(prep: Prepared, log: FlightLog, method: str, structure: str) -> _Estimates:
+    """Fit the estimators, choose one, fit its rotor-thrust structure, choose the structure."""
+    fits, notes = fit_estimators(prep, method)
+    chosen, reason = choose(fits, method, notes)
+    linear = fits[chosen]
+    p = prep
+    if linear.method == "oe" and linear.instruments.get("tau_s") is not None:
+        p = prep.with_lag(_own_lag(linear, prep.tau_s))
+    try:
+        thrust = fit_with(p, chosen, "thrust")
+    except (LogError, InputError):
+        thrust = None
+    fit, why = choose_structure(linear, thrust, structure, log.input)
+    return _Estimates(fits, notes, chosen, reason, linear, thrust, fit, why)
+
+
+def _compare(summary: dict, est: _Estimates, prep: Prepared, log: FlightLog, tau,
+             covariance: str) -> None:
+    """Add the choices, every estimator side by side and each structure's authority."""
+    summary["method"], summary["method_reason"] = est.chosen, est.reason
+    summary["structure_reason"] = est.structure_reason
     events = _events(log, prep)
-    summary["estimators"] = _estimator_table(fits, notes, prep, log, tau_lag, covariance,
+    summary["estimators"] = _estimator_table(est.fits, est.notes, prep, log, tau, covariance,
                                              events)
-    for f in (linear, thrust):
+    for f in (est.linear, est.thrust):
         if f is not None:
             summary["structures"][f.structure].update(
-                _authority(f, prep, log, tau_lag, covariance, events))
-    return model, FitReport(summary, log, prep, fit, thrust, lag_fit, error)
+                _authority(f, prep, log, tau, covariance, events))
 
 
 def _with_rotor_lag(prep: Prepared, log: FlightLog, lag
@@ -258,7 +288,7 @@ def _estimator_table(fits: dict[str, MomentFit], notes: dict[str, str], prep: Pr
         out[name] = {"structure": f.structure, "coefficients": f.coefficients,
                      "std": f.std_hac or f.std, "train": _finite(f.train),
                      "validation": _finite(f.validation), "details": f.instruments,
-                     "note": notes.get(name),
+                     "condition_number": condition_number(prep, f), "note": notes.get(name),
                      **_authority(f, prep, log, tau_model, covariance, events)}
     for name, note in notes.items():
         out.setdefault(name, {"note": note})

@@ -173,18 +173,19 @@ def report_markdown(rep: FitReport) -> str:
 def _estimator_lines(s: dict) -> list[str]:
     """The estimators side by side, with their full-stick authority (:mod:`sysid.authority`)."""
     lines = ["", "## Estimators side by side", "",
-             "| estimator | structure | coefficients | validation R^2 | measured / model peak "
-             "acceleration (up, down) | R^2 of the 0.05 / 0.1 / 0.2 s rate change | note |",
-             "|---|---|---|---|---|---|---|"]
+             "| estimator | structure | coefficients | condition number | validation R^2 | "
+             "measured / model peak acceleration (up, down) | R^2 of the 0.05 / 0.1 / 0.2 s "
+             "rate change | note |",
+             "|---|---|---|---|---|---|---|---|"]
     for name, e in s["estimators"].items():
         if "coefficients" not in e:
-            lines.append(f"| {name} | | | | | | {e.get('note') or ''} |")
+            lines.append(f"| {name} | | | | | | | {e.get('note') or ''} |")
             continue
         a = e.get("authority") or {}
         ratio = ", ".join(_fmt(a.get("ratio_median", {}).get(d)) for d in ("up", "down"))
         r2 = " / ".join(_fmt(v) for v in (a.get("rate_change_r2") or {}).values())
         coeffs = ", ".join(f"{k} = {v:.4g}" for k, v in e["coefficients"].items())
-        lines.append(f"| {name} | {e['structure']} | {coeffs} | "
+        lines.append(f"| {name} | {e['structure']} | {coeffs} | {e['condition_number']:.3g} | "
                      f"{_fmt((e.get('validation') or {}).get('r2'))} | {ratio or 'n/a'} | "
                      f"{r2 or 'n/a'} | {e.get('note') or e.get('model_error') or ''} |")
     held = [e["authority"]["held_out"] for e in s["estimators"].values() if e.get("authority")]

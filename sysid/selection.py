@@ -19,13 +19,15 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from sysid.closed_loop import fit_moment_iv, fit_moment_oe
 from sysid.errors import InputError, LogError
 from sysid.estimate import MomentFit, fit_moment
 from sysid.preprocess import Prepared
 
 __all__ = ["METHODS", "SEPARATION_REL_SD", "STRUCTURE_CHOICES", "choose", "choose_structure",
-           "fit_estimators", "fit_with"]
+           "condition_number", "fit_estimators", "fit_with"]
 
 #: estimator choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose`)
 METHODS: tuple[str, ...] = ("auto", "ols", "iv", "oe")
@@ -42,6 +44,20 @@ def fit_with(prep: Prepared, method: str, structure: str = "linear") -> MomentFi
     if method == "oe":
         return fit_moment_oe(prep, structure)
     raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
+
+
+def condition_number(prep: Prepared, fit: MomentFit) -> float:
+    """Condition number of the fit's regressors with unit-norm columns, on its samples (the
+    excited training samples for OLS, every usable sample for IV and OE): how far the data
+    separate the coefficients (1 = orthogonal; the OLS fit refuses above 1e6, i.e. a Gram
+    condition of 1e12)."""
+    from sysid.closed_loop import iv_samples
+    from sysid.estimate import regressors
+    from sysid.phases import runs
+
+    segs = prep.train if fit.method == "ols" else runs(iv_samples(prep)[0])
+    A = regressors(prep, fit.structure, segs)
+    return float(np.linalg.cond(A / np.maximum(np.linalg.norm(A, axis=0), 1e-300)))
 
 
 def _separation(fit: MomentFit) -> str | None:
@@ -68,9 +84,9 @@ def _regularised(prep: Prepared, method: str) -> tuple[MomentFit, str | None]:
     why = _separation(fit)
     if why is None:
         return fit, None
-    return fit_with(prep, method, "symmetric"), (f"{why}: the data do not separate the two "
-                                                 "directions, so one slope serves both "
-                                                 "(M1 = M2)")
+    return fit_with(prep, method, "symmetric"), (
+        f"{why}; condition number of [1, Uq+, Uq-] {condition_number(prep, fit):.3g}: the "
+        "data do not separate the two directions, so one slope serves both (M1 = M2)")
 
 
 def fit_estimators(prep: Prepared, method: str = "auto"
