@@ -169,12 +169,10 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         except LogError as exc:
             tau_note = f"actuator fit failed: {exc}"
     per_unit = cfg.inertia_convention == "per-unit"
-    model, info, error = None, {}, None
-    try:
-        model, info = identified_model(fit, prep, log, name or Path(log.source or "log").stem,
-                                       tau_model, covariance)
-    except ModelError as exc:
-        error = str(exc)
+    name = name or Path(log.source or "log").stem
+    est, model, info, error = _usable_model(est, prep, log, name, tau_model, covariance, method,
+                                            structure)
+    fit = est.fit
     summary = _summary(log, prep, fit, est.linear, est.thrust, lag_fit, covariance, per_unit,
                        tau_model, tau_note)
     summary["hover"] = info if model is not None else {"error": error}
@@ -210,6 +208,34 @@ def _estimate(prep: Prepared, log: FlightLog, method: str, structure: str) -> _E
         thrust = None
     fit, why = choose_structure(linear, thrust, structure, log.input)
     return _Estimates(fits, notes, chosen, reason, linear, thrust, fit, why)
+
+
+def _usable_model(est: _Estimates, prep: Prepared, log: FlightLog, name: str, tau, covariance,
+                  method: str, structure: str):
+    """The model of the chosen fit; when it is not a usable model and the choice was
+    automatic, the linear structure of the same estimator, then OLS (the reasons say so).
+    Returns ``(estimates, model or None, trim info, error or None)``."""
+    tried = [(est.fit, None)]
+    if est.fit is not est.linear and structure == "auto":
+        tried.append((est.linear, "structure"))
+    if method == "auto" and est.chosen != "ols" and "ols" in est.fits:
+        tried.append((est.fits["ols"], "method"))
+    errors = []
+    for f, what in tried:
+        try:
+            model, info = identified_model(f, prep, log, name, tau, covariance)
+        except ModelError as exc:
+            errors.append(f"{f.method} {f.structure}: {exc}")
+            continue
+        if what == "structure":
+            est = est._replace(fit=f, structure_reason=f"{f.structure}: the rotor-thrust model "
+                               f"is not usable ({errors[0]})")
+        elif what == "method":
+            est = est._replace(fit=f, linear=f, thrust=None, chosen="ols",
+                               reason="ols (fallback): " + "; ".join(errors)
+                               + "; OLS is biased towards zero in closed loop")
+        return est, model, info, None
+    return est, None, {}, errors[0]
 
 
 def _compare(summary: dict, est: _Estimates, prep: Prepared, log: FlightLog, tau,

@@ -165,3 +165,24 @@ def test_twenty_seeds_ols_biased_iv_unbiased():
     assert np.all(ols < -0.1)
     assert np.all(np.abs(iv) < 0.05)
     assert abs(np.mean(tau)) < 0.05
+
+
+def test_an_unusable_rotor_thrust_model_falls_back_to_the_linear_one(rate_mode_log, truth,
+                                                                     monkeypatch):
+    from dataclasses import replace
+
+    import sysid.identify as ident
+    from sysid.errors import ModelError
+
+    real = ident.identified_model
+
+    def no_thrust_trim(fit, *a, **kw):
+        if fit.structure == "thrust":
+            raise ModelError("the rotor-thrust fit has no trim within the rotor limits")
+        return real(fit, *a, **kw)
+
+    monkeypatch.setattr(ident, "identified_model", no_thrust_trim)
+    motor = replace(rate_mode_log, w=rate_mode_log.cmd, cmd=None, input="motor")
+    model, rep = fit_held_out(motor, I_yy=truth.I_yy)
+    assert model.structure == "linear" and rep.summary["usable"]
+    assert "rotor-thrust model is not usable" in rep.summary["structure_reason"]
