@@ -134,7 +134,7 @@ def choose(fits: dict[str, MomentFit], method: str, notes: dict[str, str]) -> tu
                       f"instrument (smallest first-stage F = {F:.0f})")
     why = notes.get("iv", "iv not fitted")
     return "ols", (f"ols (fallback): {why}; equation-error OLS is biased towards zero in "
-                   "closed loop (rate mode), so the model's authority is a lower bound")
+                   "closed loop (rate mode), so the model's authority is likely too small")
 
 
 #: structure choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose_structure`)

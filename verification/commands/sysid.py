@@ -56,9 +56,8 @@ def _window(text: str) -> tuple[float, float] | None:
     return a, b
 
 
-def _add_log_args(p, processing: bool = True) -> None:
+def _add_log_args(p, processing: bool = True, estimator: bool = True) -> None:
     from sysid.models import LAG_CHOICES
-    from sysid.selection import METHODS, STRUCTURE_CHOICES
 
     p.add_argument("log", metavar="LOG", help="flight log: .csv (workbench schema) or "
                    "Betaflight blackbox .bbl/.bfl")
@@ -93,6 +92,16 @@ def _add_log_args(p, processing: bool = True) -> None:
                    "over the whole airborne flight (default 50)")
     p.add_argument("--min-flight", type=positive_float, default=3.0,
                    help="shortest powered stretch that counts as a flight [s] (default 3)")
+    if estimator:
+        _add_estimator_args(p)
+    p.add_argument("--validation-fraction", type=_fraction, default=0.3,
+                   help="share of the excited samples kept for validation, in 10 s blocks "
+                   "(default 0.3; 0 = none)")
+
+
+def _add_estimator_args(p) -> None:
+    from sysid.selection import METHODS, STRUCTURE_CHOICES
+
     p.add_argument("--method", choices=METHODS, default="auto",
                    help="estimator of the moment model: auto (iv when the log has a pitch "
                    "stick and the instruments are strong, else ols), ols (equation error, "
@@ -102,9 +111,6 @@ def _add_log_args(p, processing: bool = True) -> None:
                    help="moment structure of the model: linear (M0 + M1 Uq+ + M2 Uq-), thrust "
                    "(M0 + kF (w2^2 + w4^2) - kA (w1^2 + w3^2)), or auto (thrust for motor "
                    "commands, linear for measured rotor speeds)")
-    p.add_argument("--validation-fraction", type=_fraction, default=0.3,
-                   help="share of the excited samples kept for validation, in 10 s blocks "
-                   "(default 0.3; 0 = none)")
 
 
 def register(sub) -> None:
@@ -192,7 +198,7 @@ def register(sub) -> None:
                       description="Forward/backward stepwise regression of M_y over monomials "
                       "of Uq_plus, Uq_minus, q, the collective W and the rotor-thrust input "
                       "Uq2 up to 4th order.")
-    _add_log_args(pw)
+    _add_log_args(pw, estimator=False)
     pw.add_argument("--max-order", type=int_at_least(1), default=4,
                     help="highest total degree (default 4)")
     pw.add_argument("--max-terms", type=int_at_least(1), default=15,
