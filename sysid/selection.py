@@ -3,9 +3,8 @@
 :func:`fit_estimators` fits the linear structure with each estimator that the log allows:
 ``ols`` (:func:`sysid.estimate.fit_moment`), ``iv`` and ``oe`` (:mod:`sysid.closed_loop`).
 Front/rear coefficients the data cannot separate are regularised to symmetry: when the relative
-standard deviation of ``M1`` or ``M2`` exceeds :data:`SEPARATION_REL_SD`, or the Wald test does
-not reject ``M1 = M2`` at 5 %, the fit is repeated with one slope for both directions
-(``M1 = M2``), and the fit says so.
+standard deviation of ``M1`` or ``M2`` exceeds :data:`SEPARATION_REL_SD`, the fit is repeated
+with one slope for both directions (``M1 = M2``), and the fit says so.
 
 :func:`choose` picks the estimator of the model. ``"auto"`` takes ``iv`` when the log has a
 pitch stick and the instruments are strong, because it is the one estimator of the three that
@@ -62,20 +61,18 @@ def condition_number(prep: Prepared, fit: MomentFit) -> float:
 
 def _separation(fit: MomentFit) -> str | None:
     """Why the data do not separate M1 and M2 (None when they do): a relative standard
-    deviation above :data:`SEPARATION_REL_SD`, or a difference within 1.96 of its standard
-    deviation (the Wald test does not reject M1 = M2 at 5 %)."""
+    deviation above :data:`SEPARATION_REL_SD`.
+
+    A Wald test of ``M1 = M2`` is not used: it merged slopes that differ by a few % (their
+    difference within its std) and the merged fit's std no longer covered that difference (on
+    the synthetic rate-mode logs of docs/sysid.md, scatter / std 1.5-1.9 with it, 1.06-1.15
+    without)."""
     c, sd = fit.coefficients, fit.std_hac or fit.std
     rel = {k: (sd[k] / c[k] if c[k] > 0 else math.inf) for k in ("M1", "M2")}
     worst = max(rel, key=rel.get)
     if rel[worst] > SEPARATION_REL_SD:
         return (f"{worst} = {c[worst]:.4g} +- {sd[worst]:.2g} (relative sd "
                 f"{100 * rel[worst]:.0f} % > {100 * SEPARATION_REL_SD:.0f} %)")
-    cov = fit.ols.cov_hac if fit.ols.cov_hac is not None else fit.ols.cov
-    sd_diff = math.sqrt(max(cov[1, 1] + cov[2, 2] - 2 * cov[1, 2], 0.0))
-    diff = c["M1"] - c["M2"]
-    if abs(diff) < 1.96 * sd_diff:
-        return (f"M1 - M2 = {diff:.3g} +- {sd_diff:.2g} is within 1.96 of its std (M1 = M2 "
-                "is not rejected at 5 %)")
     return None
 
 

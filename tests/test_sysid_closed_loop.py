@@ -142,16 +142,16 @@ def test_bias_from_another_window_when_the_log_starts_with_a_gap():
 
 
 @pytest.mark.slow
-def test_twenty_seeds_ols_biased_iv_unbiased():
-    """Over 20 rate-mode flights (docs/sysid.md, `python -m bench.closed_loop`): OLS is biased
-    by more than 10 %, IV is unbiased within 5 % on average, and the lag identified from the
-    gyro of the motor-command log within 5 % on average."""
+def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated():
+    """Over 20 rate-mode flights (docs/sysid.md, `python -m bench.closed_loop`), from motor
+    commands: OLS is biased by more than 10 %; IV is unbiased within 3 % on average with a
+    calibrated std; the lag identified from the gyro is within 5 % on average."""
     from dataclasses import replace
 
     m = replace(load_model("neutral"), tau_s=(0.03,) * 4, actuator="custom")
     cfg = replace(CLOSED_LOOP, free_s=60.0)
     err = {k: [] for k in ("ols", "iv")}
-    tau = []
+    sd, tau = [], []
     for seed in range(20):
         syn = fly_manoeuvres(m, seed, cfg)
         log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.cmd[:, 0],
@@ -160,10 +160,13 @@ def test_twenty_seeds_ols_biased_iv_unbiased():
             s = fit_held_out(log, I_yy=m.I_yy, method=method, structure="linear")[1].summary
             err[method].append([s["coefficients"]["M1"] / m.M1 - 1,
                                 s["coefficients"]["M2"] / m.M2 - 1])
+        sd.append([s["std"]["M1"] / m.M1, s["std"]["M2"] / m.M2])
         tau.append(s["tau_s"][0] / 0.03 - 1)
-    ols, iv = np.mean(err["ols"], axis=0), np.mean(err["iv"], axis=0)
+    ols, iv = np.mean(err["ols"], axis=0), np.array(err["iv"])
     assert np.all(ols < -0.1)
-    assert np.all(np.abs(iv) < 0.05)
+    assert np.all(np.abs(iv.mean(axis=0)) < 0.03)
+    ratio = iv.std(axis=0, ddof=1) / np.mean(sd, axis=0)
+    assert np.all((0.7 < ratio) & (ratio < 1.5))
     assert abs(np.mean(tau)) < 0.05
 
 
