@@ -155,7 +155,8 @@ def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated():
     for seed in range(20):
         syn = fly_manoeuvres(m, seed, cfg)
         log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.cmd[:, 0],
-                        input="motor", stick=syn.stick[:, 0], source=f"s{seed}")
+                        input="motor", throttle=syn.throttle[:, 0], stick=syn.stick[:, 0],
+                        theta=syn.theta[:, 0], source=f"s{seed}")
         for method in err:
             s = fit_held_out(log, I_yy=m.I_yy, method=method, structure="linear")[1].summary
             err[method].append([s["coefficients"]["M1"] / m.M1 - 1,
