@@ -142,10 +142,11 @@ def test_bias_from_another_window_when_the_log_starts_with_a_gap():
 
 
 @pytest.mark.slow
-def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated():
-    """Over 20 rate-mode flights (docs/sysid.md, `python -m bench.closed_loop`), from motor
-    commands: OLS is biased by more than 10 %; IV is unbiased within 3 % on average with a
-    calibrated std; the lag identified from the gyro is within 5 % on average."""
+@pytest.mark.parametrize("speeds", [True, False])
+def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated(speeds):
+    """Over 20 rate-mode flights (docs/sysid.md, `python -m bench.closed_loop`), from rotor
+    speeds and from motor commands only: OLS is biased by more than 10 %; IV is unbiased within
+    3 % on average with a calibrated std; the lag is within 5 % on average."""
     from dataclasses import replace
 
     m = replace(load_model("neutral"), tau_s=(0.03,) * 4, actuator="custom")
@@ -154,15 +155,16 @@ def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated():
     sd, tau = [], []
     for seed in range(20):
         syn = fly_manoeuvres(m, seed, cfg)
-        log = FlightLog(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), w=syn.cmd[:, 0],
-                        input="motor", throttle=syn.throttle[:, 0], stick=syn.stick[:, 0],
-                        theta=syn.theta[:, 0], source=f"s{seed}")
+        common = dict(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), throttle=syn.throttle[:, 0],
+                      stick=syn.stick[:, 0], theta=syn.theta[:, 0], source=f"s{seed}")
+        log = (FlightLog(w=syn.w[:, 0], cmd=syn.cmd[:, 0], **common) if speeds else
+               FlightLog(w=syn.cmd[:, 0], input="motor", **common))
         for method in err:
             s = fit_held_out(log, I_yy=m.I_yy, method=method, structure="linear")[1].summary
             err[method].append([s["coefficients"]["M1"] / m.M1 - 1,
                                 s["coefficients"]["M2"] / m.M2 - 1])
         sd.append([s["std"]["M1"] / m.M1, s["std"]["M2"] / m.M2])
-        tau.append(s["tau_s"][0] / 0.03 - 1)
+        tau.append(np.mean(s["tau_s"]) / 0.03 - 1)
     ols, iv = np.mean(err["ols"], axis=0), np.array(err["iv"])
     assert np.all(ols < -0.1)
     assert np.all(np.abs(iv.mean(axis=0)) < 0.03)
