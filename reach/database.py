@@ -581,6 +581,10 @@ class Envelope:
                                 np.asarray(q, float) / Q_REF)
         if T_back is None:
             return inside
+        if isinstance(T_back, bool) or not isinstance(T_back, (int, float, np.number)) or not (
+                math.isfinite(T_back) and T_back >= 0):
+            raise InputError(f"T_back = {T_back!r} is invalid: a window must be a finite number "
+                             ">= 0 s")
         return inside & (self.return_time(theta, q, x_c=x_c, s=s) <= T_back)
 
     def return_time(self, theta, q, *, x_c: float, s: float) -> np.ndarray:

@@ -66,7 +66,10 @@ class ReturnTimeMap:
     wraps: int | None = None
 
     def brs(self, T: float) -> np.ndarray:
-        """Mask (n1, n2) of ``t <= T`` (``T`` [s])."""
+        """Mask (n1, n2) of ``t <= T`` (``T`` [s], a finite number >= 0, else InputError)."""
+        if isinstance(T, bool) or not isinstance(T, (int, float, np.number)) or not (
+                math.isfinite(T) and T >= 0):
+            raise InputError(f"T = {T!r} is invalid: a window must be a finite number >= 0 s")
         return np.nan_to_num(self.time, nan=np.inf) <= T
 
     def brs_area(self, T: float) -> float:

@@ -116,6 +116,17 @@ class LumpedModel:
         DoubleIntegrator(self.u_lo, self.u_hi)
         tau = _finite("tau", self.tau)
         _check(tau > 0.0, "tau", tau, "must be > 0 s (use the no-lag double integrator instead)")
+        # the ranges of a PitchModel (a lag in ms is a unit error); no lower bound on tau:
+        # tau -> 0 is the no-lag limit that the convergence checks approach
+        t_hi = PLAUSIBLE["tau_s"][1]
+        _check(tau <= t_hi, "tau", tau, f"implausible: expected at most {t_hi:g} s (a lag in "
+               "ms?)")
+        a_lo, a_hi = PLAUSIBLE["accel"]
+        for k in ("u_lo", "u_hi"):
+            v = abs(float(getattr(self, k)))
+            _check(a_lo <= v <= a_hi, k, getattr(self, k),
+                   f"implausible bang angular acceleration: expected |{k}| in {a_lo:g} to "
+                   f"{a_hi:g} rad/s^2")
 
 
 @dataclass(frozen=True)

@@ -111,6 +111,8 @@ def test_queries_agree_with_shapely_and_refuse_extrapolation(db):
                      ({"x_c": 0.0, "s": 0.8, "T": 0.5}, "T_F")):
         with pytest.raises(InputError, match=f"{axis} = .* outside"):
             env.contains(np.zeros(1), np.zeros(1), **kw)
+    with pytest.raises(InputError, match="T_back = -0.1 is invalid"):
+        env.contains(np.zeros(1), np.zeros(1), x_c=0.0, s=0.8, T=0.07, T_back=-0.1)
 
 
 def test_incremental_build_and_foreign_stores(db, tmp_path):

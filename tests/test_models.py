@@ -82,3 +82,13 @@ def test_bad_files(tmp_path):
     with pytest.raises(ModelError, match="unknown model"):
         load_model("sideways")
     assert math.isfinite(load_model("neutral").u_hi)
+
+
+def test_lumped_model_refuses_implausible_units():
+    # a lag in ms (50 for 0.05 s) or bounds in deg/s^2 far beyond any multirotor
+    with pytest.raises(ModelError, match="tau = 50.0 is invalid: implausible"):
+        LumpedModel(-300.0, 350.0, 50.0)
+    with pytest.raises(ModelError, match="u_hi"):
+        LumpedModel(-300.0, 3.5e6, 0.05)
+    with pytest.raises(ModelError, match="u_lo"):
+        LumpedModel(-1e-3, 1.0, 0.05)

@@ -89,3 +89,15 @@ def test_grid_axes_refuse_bad_ranges():
                        ((0, 0), (1, 1), 0.0)):
         with pytest.raises(InputError):
             grid_axes(lo, hi, sp)
+
+
+def test_negative_windows_are_refused():
+    from reach.grid_brs import exact_map
+    from sysid.errors import InputError
+    from sysid.models import load_model
+
+    grid = exact_map(load_model("neutral"), np.linspace(-1, 1, 5), np.linspace(-5, 5, 5), 0.0)
+    assert grid.brs_area(0.0) >= 0.0
+    for bad in (-0.1, float("nan"), "0.1"):
+        with pytest.raises(InputError, match="window"):
+            grid.brs_area(bad)

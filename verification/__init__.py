@@ -45,6 +45,9 @@ _EXPORTS = {
     "ValidationConfig": "verification.validation",
     "validate": "verification.validation",
     "validate_log": "verification.validation",
+    # identification with the manoeuvres held out (all at once, or one at a time)
+    "fit_held_out": "verification.holdout",
+    "held_out_models": "verification.holdout",
 }
 
 __all__ = sorted(_EXPORTS)
