@@ -66,6 +66,20 @@ class SafeEnvelope:
     states_inside: float
     states_returning: float
 
+    def contains(self, theta, q) -> np.ndarray:
+        """Whether states ``(theta [rad], q [rad/s])`` (arrays of one shape) lie in the SFE
+        region (its boundary included), elementwise.
+
+        >>> from sysid.models import load_model
+        >>> env = safe_envelope(load_model("neutral"), 0.05, 0.3, n_traj=200, nodes=41)
+        >>> env.contains(np.array([0.0, 3.0]), np.array([0.0, 0.0])).tolist()
+        [True, False]
+        """
+        import shapely
+
+        th, qq = np.broadcast_arrays(np.asarray(theta, float), np.asarray(q, float))
+        return shapely.covers(self.region, shapely.points(th, qq))
+
     @property
     def area_fraction(self) -> float:
         """Area of the SFE over the area of FRS(T_F)."""

@@ -158,3 +158,18 @@ def test_ghost_nodes_extrapolate_away_from_zero():
         _pad(src.ravel(), np.uint64(1), np.uint64(n), np.uint64(inner), np.uint64(3),
              np.uint64(3), dst, np.arange(4, dtype=float))
         assert np.array_equal(dst.reshape((n + 6,) + src.shape[1:]), np.moveaxis(ref, axis, 0))
+
+
+def test_dynamics_take_a_pitch_model_or_refuse_with_type_error():
+    from reach.levelset.dynamics import DoubleIntegratorDynamics, LumpedLagDynamics
+    from sysid.models import load_model
+
+    lagged = LumpedLagDynamics(load_model("neutral"))
+    assert lagged.tau == pytest.approx(load_model("neutral").tau_mean)
+    plain = DoubleIntegratorDynamics(load_model("neutral", "none"))
+    assert plain.model.u_hi == pytest.approx(load_model("neutral", "none").u_hi)
+    for cls, bad in ((LumpedLagDynamics, load_model("neutral", "none")),
+                     (DoubleIntegratorDynamics, load_model("neutral")),
+                     (LumpedLagDynamics, 0.05)):
+        with pytest.raises(TypeError):
+            cls(bad)

@@ -225,8 +225,12 @@ class DoubleIntegratorDynamics(ControlAffineDynamics):
 
     n_states = 2
 
-    def __init__(self, model: DoubleIntegrator | None = None):
-        model = model if model is not None else DoubleIntegrator()
+    def __init__(self, model: DoubleIntegrator | PitchModel | None = None):
+        model = as_lumped(model) if model is not None else DoubleIntegrator()
+        if not isinstance(model, DoubleIntegrator):
+            raise TypeError("DoubleIntegratorDynamics takes a model without lag (a "
+                            "DoubleIntegrator, or a PitchModel without tau_s); for a lagged "
+                            "model use LumpedLagDynamics")
         super().__init__([model.u_lo], [model.u_hi])
         self.model = model
 
@@ -249,13 +253,20 @@ class LumpedLagDynamics(ControlAffineDynamics):
 
     Parameters
     ----------
-    model : LumpedModel
-        Bounds ``u_lo, u_hi`` [rad/s^2] and lag ``tau`` [s].
+    model : LumpedModel or PitchModel
+        Bounds ``u_lo, u_hi`` [rad/s^2] and lag ``tau`` [s]; a pitch model is converted to
+        its lumped model (:func:`sysid.models.as_lumped`). TypeError for anything else, or for
+        a model without lag.
     """
 
     n_states = 3
 
-    def __init__(self, model: LumpedModel):
+    def __init__(self, model: LumpedModel | PitchModel):
+        model = as_lumped(model)
+        if not isinstance(model, LumpedModel):
+            raise TypeError("LumpedLagDynamics takes a lagged model (a LumpedModel, or a "
+                            "PitchModel with tau_s); for a model without lag use "
+                            "DoubleIntegratorDynamics")
         super().__init__([model.u_lo], [model.u_hi])
         self.model = model
         self.tau = float(model.tau)
