@@ -27,7 +27,7 @@ import numpy as np
 
 from sysid.preprocess import Prepared, derivative, lowpass
 
-__all__ = ["AUTHORITY_CUTOFF_HZ", "RATE_HORIZONS_S", "authority_check"]
+__all__ = ["AUTHORITY_CUTOFF_HZ", "RATE_HORIZONS_S", "authority_check", "authority_text"]
 
 #: low-pass of the gyro and of the model's acceleration [Hz]
 AUTHORITY_CUTOFF_HZ = 30.0
@@ -106,3 +106,12 @@ def authority_check(prep: Prepared, model, events: list[tuple[float, int]],
         r2[f"{h:g}"] = 1.0 - float(np.sum((meas - pred) ** 2)) / sst if sst > 0 else None
     return {"events": rows, "ratio_median": medians, "rate_change_r2": r2,
             "cutoff_hz": cutoff_hz, "window_s": window_s, "n_events": len(rows)}
+
+
+def authority_text(check: dict) -> str:
+    """One clause of an :func:`authority_check` result: the median ratios and the 0.05 s
+    rate-change R^2."""
+    ratio = ", ".join(f"{k} {v:.2f}" for k, v in check["ratio_median"].items() if v is not None)
+    r2 = check["rate_change_r2"].get("0.05")
+    return (f"measured / model peak acceleration {ratio}; R2 of the 0.05 s rate change "
+            + ("n/a" if r2 is None else f"{r2:.2f}"))

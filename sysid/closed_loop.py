@@ -182,7 +182,7 @@ def _cross_validated(prep: Prepared, fit_on, usable: np.ndarray, folds: np.ndarr
     other folds; ``fit_on`` returns ``(prepared log with its lag, coefficients, structure)``."""
     if prep.config.phases.validation_fraction == 0:
         return {}
-    z_all, z_hat = [], []
+    z_all, z_hat, k = [], [], 0
     for f in np.unique(folds[usable]):
         test = runs(usable & (folds == f))
         try:
@@ -192,9 +192,10 @@ def _cross_validated(prep: Prepared, fit_on, usable: np.ndarray, folds: np.ndarr
         (z,) = concat(test, prep.moment)
         z_all.append(z)
         z_hat.append(regressors(p, structure, test) @ theta)
+        k = len(theta) - 1
     if not z_all:
         return {}
-    return fit_metrics(np.concatenate(z_all), np.concatenate(z_hat), 2)
+    return fit_metrics(np.concatenate(z_all), np.concatenate(z_hat), k)
 
 
 def _iv_on(prep: Prepared, structure: str, segs: list[tuple[int, int]], Z: np.ndarray
@@ -222,8 +223,8 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
     Returns
     -------
     MomentFit
-        ``method = "iv"``; ``instruments`` holds the first-stage F per regressor, the delays
-        and whether any F is below :data:`WEAK_F`; validation metrics cross-validated over
+        ``method = "iv"``; ``instruments`` holds the first-stage F per regressor (all at least
+        :data:`WEAK_F`) and the instruments' delays; validation metrics cross-validated over
         the block folds.
 
     Raises
@@ -246,9 +247,8 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
                        "these samples; use --method ols or oe")
     info = {"first_stage_F": F, "delays_s": list(delays_s),
             "change_spans_s": list(CHANGE_SPANS_S), "change_delays_s": list(CHANGE_DELAYS_S),
-            "n_instruments": Z.shape[1],
-            "weak": False, "threshold_F": WEAK_F, "validation": "cross-validated over the "
-            "time blocks"}
+            "n_instruments": Z.shape[1], "threshold_F": WEAK_F,
+            "validation": "cross-validated over the time blocks"}
     val = _cross_validated(prep, lambda segs: (prep, _iv_on(prep, structure, segs, Z)[0].theta,
                                                structure), usable, folds)
     return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags),
@@ -324,7 +324,7 @@ def fit_moment_oe(prep: Prepared, structure: str = "linear", horizon_s: float = 
     (z,) = concat(segs, p.moment)
     A = regressors(p, structure, segs)
     res = OLSResult(theta, cov, z - A @ theta, STRUCTURES[structure],
-                    fit_metrics(z, A @ theta, 2))
+                    fit_metrics(z, A @ theta, len(theta) - 1))
     val = _cross_validated(prep, lambda s: (*_oe_on(prep, structure, s, horizon_s)[:2],
                                             structure), usable, folds)
     return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags),

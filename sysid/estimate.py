@@ -368,7 +368,8 @@ def fit_moment(prep: Prepared, hac_lags: int | None = None, acf_lags: int = 50,
     if prep.validation:
         (zv,) = concat(prep.validation, prep.moment)
         if zv.shape[0] > 4:
-            val = fit_metrics(zv, regressors(prep, structure, prep.validation) @ res.theta, 2)
+            val = fit_metrics(zv, regressors(prep, structure, prep.validation) @ res.theta,
+                              len(res.theta) - 1)
     return MomentFit(res, res.metrics, val, autocorrelation(res.residuals, acf_lags), structure)
 
 

@@ -157,10 +157,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     tau_model = prep.tau_s
     tau_lag = tau_model
     est = _estimate(prep, log, method, structure)
-    fit = est.fit
-    if est.chosen == "oe" and est.linear.instruments.get("tau_s") is not None:
-        tau_model = _own_lag(est.linear, tau_model)
-        prep = prep.with_lag(tau_model)
+    if est.prep is not prep:                     # the output-error fit has its own lag
+        prep, tau_model = est.prep, est.prep.tau_s
         tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
     if log.cmd is not None:
         try:
@@ -182,7 +180,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
 
 
 class _Estimates(NamedTuple):
-    """Every estimator's fit and the choices among them (:mod:`sysid.selection`)."""
+    """Every estimator's fit and the choices among them (:mod:`sysid.selection`), with the
+    prepared log of the chosen fit (re-lagged when output error fitted its own lag)."""
 
     fits: dict[str, MomentFit]
     notes: dict[str, str]
@@ -192,6 +191,7 @@ class _Estimates(NamedTuple):
     thrust: MomentFit | None
     fit: MomentFit
     structure_reason: str
+    prep: Prepared
 
 
 def _estimate(prep: Prepared, log: FlightLog, method: str, structure: str) -> _Estimates:
@@ -207,7 +207,7 @@ def _estimate(prep: Prepared, log: FlightLog, method: str, structure: str) -> _E
     except (LogError, InputError):
         thrust = None
     fit, why = choose_structure(linear, thrust, structure, log.input)
-    return _Estimates(fits, notes, chosen, reason, linear, thrust, fit, why)
+    return _Estimates(fits, notes, chosen, reason, linear, thrust, fit, why, p)
 
 
 def _usable_model(est: _Estimates, prep: Prepared, log: FlightLog, name: str, tau, covariance,

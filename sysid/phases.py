@@ -283,6 +283,12 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     return Phases(label, flights, thr, evidence)
 
 
+def fold_count(c: PhaseConfig) -> int:
+    """Number of block folds: ``round(1 / validation_fraction)``, at least 2 (2 without a
+    validation fraction)."""
+    return max(2, int(round(1.0 / c.validation_fraction))) if c.validation_fraction > 0 else 2
+
+
 def block_folds(K: int, rate_hz: float, flights: list[tuple[int, int]], c: PhaseConfig
                 ) -> np.ndarray:
     """Fold of each sample (K,): the flights cut into ``block_s`` blocks, block ``b`` in fold
@@ -290,7 +296,7 @@ def block_folds(K: int, rate_hz: float, flights: list[tuple[int, int]], c: Phase
     With fewer than three blocks, the last ``validation_fraction`` of the flight time is fold
     ``k - 1`` and the rest fold 0."""
     out = np.full(K, -1, np.int64)
-    k = max(2, int(round(1.0 / c.validation_fraction))) if c.validation_fraction > 0 else 2
+    k = fold_count(c)
     n_block = max(1, int(round(c.block_s * rate_hz)))
     total = sum(b - a for a, b in flights)
     if total < 3 * n_block:
@@ -318,5 +324,4 @@ def validation_blocks(K: int, rate_hz: float, flights: list[tuple[int, int]],
 
     With fewer than three blocks, the last ``validation_fraction`` of the flight time does.
     """
-    k = max(2, int(round(1.0 / c.validation_fraction)))
-    return block_folds(K, rate_hz, flights, c) == k - 1
+    return block_folds(K, rate_hz, flights, c) == fold_count(c) - 1

@@ -20,9 +20,10 @@ import math
 
 import numpy as np
 
-from sysid.closed_loop import fit_moment_iv, fit_moment_oe
+from sysid.closed_loop import fit_moment_iv, fit_moment_oe, iv_samples
 from sysid.errors import InputError, LogError
-from sysid.estimate import MomentFit, fit_moment
+from sysid.estimate import MomentFit, fit_moment, regressors
+from sysid.phases import runs
 from sysid.preprocess import Prepared
 
 __all__ = ["METHODS", "SEPARATION_REL_SD", "STRUCTURE_CHOICES", "choose", "choose_structure",
@@ -50,10 +51,6 @@ def condition_number(prep: Prepared, fit: MomentFit) -> float:
     excited training samples for OLS, every usable sample for IV and OE): how far the data
     separate the coefficients (1 = orthogonal; the OLS fit refuses above 1e6, i.e. a Gram
     condition of 1e12)."""
-    from sysid.closed_loop import iv_samples
-    from sysid.estimate import regressors
-    from sysid.phases import runs
-
     segs = prep.train if fit.method == "ols" else runs(iv_samples(prep)[0])
     A = regressors(prep, fit.structure, segs)
     return float(np.linalg.cond(A / np.maximum(np.linalg.norm(A, axis=0), 1e-300)))

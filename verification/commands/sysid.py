@@ -349,12 +349,11 @@ def _authority_text(out: dict) -> str:
     a = out["estimators"].get(out["method"], {}).get("authority")
     if not a or not a["n_events"]:
         return ""
-    r, r2 = a["ratio_median"], a["rate_change_r2"]
-    ratio = ", ".join(f"{k} {v:.2f}" for k, v in r.items() if v is not None)
+    from sysid.authority import authority_text
+
     held = "held out of the fit" if a["held_out"] else "not held out"
-    return (f"; full-stick authority over {a['n_events']} events ({held}): measured / model "
-            f"peak acceleration {ratio}, R2 of the 0.05 s rate change "
-            + (f"{r2['0.05']:.2f}" if r2.get("0.05") is not None else "n/a"))
+    return (f"; full-stick authority over {a['n_events']} events ({held}): "
+            + authority_text(a))
 
 
 # --- actuator ---------------------------------------------------------------------------------

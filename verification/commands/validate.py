@@ -110,10 +110,9 @@ def _text(summary: dict) -> str:
                      f"{s['max_violation_deg']:.2f} deg, {s['max_violation_deg_s']:.1f} deg/s)")
     a = summary.get("authority", {})
     if a.get("n_events"):
-        r = ", ".join(f"{k} {v:.2f}" for k, v in a["ratio_median"].items() if v is not None)
-        r2 = a["rate_change_r2"].get("0.05")
-        parts.append(f"measured / model peak acceleration {r}; R2 of the 0.05 s rate change "
-                     + ("n/a" if r2 is None else f"{r2:.2f}"))
+        from sysid.authority import authority_text
+
+        parts.append(authority_text(a))
     return "; ".join(parts)
 
 
