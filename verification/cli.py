@@ -74,6 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{command}: interrupted\n")
         return 130
+    except RuntimeError as exc:  # Python 3.11 wraps an interrupt inside a class body's set-up
+        if not isinstance(exc.__cause__, KeyboardInterrupt):
+            raise
+        sys.stderr.write(f"{command}: interrupted\n")
+        return 130
     return 0
 
 

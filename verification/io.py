@@ -30,7 +30,7 @@ from sysid.errors import InputError
 from sysid.files import check_output_target, write_atomic
 
 MANIFEST = "sfe-manifest.json"
-_STAGING_PREFIX = ".sfe-staging-"
+STAGING_PREFIX = ".sfe-staging-"
 
 
 def write_bytes(path: Path, data: bytes) -> Path:
@@ -48,7 +48,7 @@ def safe_name(text: str) -> str:
     return name or "_"
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -80,11 +80,11 @@ def staged(out: str | Path) -> Iterator[Path]:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
-    for old in out.glob(_STAGING_PREFIX + "*"):
-        pid = old.name[len(_STAGING_PREFIX):].split("-")[0]
-        if pid.isdigit() and not _pid_alive(int(pid)):
+    for old in out.glob(STAGING_PREFIX + "*"):
+        pid = old.name[len(STAGING_PREFIX):].split("-")[0]
+        if pid.isdigit() and not pid_alive(int(pid)):
             shutil.rmtree(old, ignore_errors=True)
-    stage = Path(tempfile.mkdtemp(prefix=f"{_STAGING_PREFIX}{os.getpid()}-", dir=out))
+    stage = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-", dir=out))
     try:
         yield stage
         files = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())

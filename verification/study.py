@@ -23,7 +23,7 @@ from ocp.feedback import LAWS
 from sysid.errors import InputError
 from sysid.files import check_output_target, regular_input
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
-from verification import io
+from verification import io, result_set
 from verification.report import Report
 
 __all__ = ["PART_NAMES", "LOG_PART_NAMES", "StudyConfig", "PartResult", "load_study_config",
@@ -332,12 +332,13 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     from verification.study_parts import PARTS
 
     out = _check_out(out)
+    result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"
     for stale in cache_dir.rglob(".*.tmp"):               # left by a killed run's write
         stale.unlink(missing_ok=True)
     code = code_hash()
     # a log's content, not its path, keys the parts that read it
-    log_hashes = [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in cfg.logs]
+    log_hashes = [_file_sha256(p) for p in cfg.logs]
     results: dict[str, PartResult] = {}
     reused = []
     models: dict[str, str] = {}
@@ -347,6 +348,8 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         settings = {k: getattr(cfg, k) for k in keys}
         if "logs" in keys:
             settings["log_sha256"] = log_hashes
+        if "models" in keys:                              # an edited model file re-runs
+            settings["model_sha256"] = [_file_sha256(m) for m in cfg.models]
         key = hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
                                         default=str).encode()).hexdigest()[:16]
         cache = cache_dir / f"{name}-{key}.json"
@@ -375,7 +378,7 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     summary: dict = {"config": asdict(asked), "code": code, "reused_parts": reused}
     if models:
         summary["models"] = {m: f"models/{io.safe_name(m)}.toml" for m in models}
-    with io.staged(out) as stage:
+    with result_set.replaced(out, owned=(*FINAL_FILES, *FINAL_DIRS)) as stage:
         for res in results.values():
             report.blocks += res.report.blocks
             summary.update(res.summary)
@@ -388,6 +391,13 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         report.write(stage)
         io.write_json(stage / "summary.json", summary)
     return summary
+
+
+def _file_sha256(spec: str) -> str | None:
+    """SHA-256 of an input file's content; None for a built-in model name."""
+    if spec in CONFIG_NAMES:
+        return None
+    return hashlib.sha256(Path(spec).read_bytes()).hexdigest()
 
 
 def _identified(res: PartResult, directory: Path) -> dict[str, str]:
