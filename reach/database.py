@@ -43,7 +43,8 @@ from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, PitchModel, UntrimmedHoverWarning, load_model, load_tau_set
 
 __all__ = ["DATABASE_SCHEMA", "DbSettings", "Envelope", "blend_models", "build_database",
-           "database_cell", "model_at", "node_models", "polygon_of", "support_function"]
+           "database_cell", "model_at", "support_excess", "check_support_directions",
+           "SUPPORT_EXCESS_TOL", "node_models", "polygon_of", "support_function"]
 
 #: identifies a store written by this module (format version in the suffix)
 DATABASE_SCHEMA = "sfe-envelope-database/1"
@@ -195,6 +196,55 @@ def polygon_of(h: np.ndarray):
 
     v = _vertices(h)
     return Polygon(np.column_stack([v[:, 0] * THETA_REF, v[:, 1] * Q_REF])).convex_hull
+
+
+#: largest accepted excess of the K-direction support polygon over the FRS hull (relative area,
+#: at any node and window): at the default K = 180 the thinnest default set (T_F = 0.02 s)
+#: is at most +10 %, T_F >= 0.05 s at most +1.5 % (docs/envelope.md)
+SUPPORT_EXCESS_TOL = 0.15
+
+
+def support_excess(support: np.ndarray, area: np.ndarray) -> np.ndarray:
+    """Relative area by which the support polygons exceed the hulls they were taken from.
+
+    Parameters
+    ----------
+    support : (..., K) support functions in scaled coordinates
+    area : (...) the hulls' areas [rad^2/s]
+
+    Returns ``polygon_of(h).area / area - 1``, shape ``area.shape`` (NaN where not computed).
+    """
+    h = np.asarray(support, float).reshape(-1, np.shape(support)[-1])
+    a = np.asarray(area, float).ravel()
+    out = np.full(a.shape, np.nan)
+    for i in np.flatnonzero(np.isfinite(a) & (a > 0) & np.isfinite(h).all(axis=1)):
+        out[i] = polygon_of(h[i]).area / a[i] - 1.0
+    return out.reshape(np.shape(area))
+
+
+def check_support_directions(settings: DbSettings, x_c: float, s: float) -> float:
+    """The support excess of the cell ``(x_c, s)`` over the settings' windows, before a build.
+
+    Raises
+    ------
+    InputError
+        If it is above :data:`SUPPORT_EXCESS_TOL`: ``K`` is too small for these windows.
+    """
+    from reach.frs import estimate
+
+    model = model_at(x_c, s)
+    worst, at = 0.0, settings.T_forward[0]
+    for T in settings.T_forward:
+        smp = _window_sample(model, T, settings, float(x_c), float(s), float(T))
+        _, m = estimate(smp)
+        e = float(support_excess(support_function(smp.theta, smp.q, settings.K),
+                                 np.array(m.area_rad2_s)))
+        worst, at = max((worst, at), (e, T))
+    if worst > SUPPORT_EXCESS_TOL:
+        raise InputError(f"K = {settings.K} support directions overestimate the FRS at "
+                         f"T_F = {at:g} s by {100 * worst:+.0f} % of its hull area (tolerance "
+                         f"{100 * SUPPORT_EXCESS_TOL:.0f} %): use a larger K, or longer windows")
+    return worst
 
 
 @dataclass(frozen=True)
@@ -414,6 +464,8 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
                         "sfe": c["sfe"].values, "params": c["params"].values}
     todo = [{"x_c": float(a), "s": float(b)} for a in xs for b in ss
             if (float(a), float(b)) not in cells]
+    if todo:
+        check_support_directions(settings, todo[0]["x_c"], todo[0]["s"])
     reused = len(cells)
     if todo:
         ex = executor or Executor()
@@ -421,9 +473,12 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         for t, r in zip(todo, results):
             cells[(t["x_c"], t["s"])] = r
     ds = _dataset(xs, ss, cells, settings)
+    excess = float(np.nanmax(support_excess(ds["support"].values, ds["area"].values)))
+    ds.attrs["support_excess_max"] = excess
     _write_store(path, ds)
     return {"path": str(path), "cells": int(xs.size * ss.size), "computed": len(todo),
-            "reused": reused, "x_c": xs.tolist(), "s": ss.tolist()}
+            "reused": reused, "x_c": xs.tolist(), "s": ss.tolist(),
+            "support_excess_max": excess}
 
 
 def _write_store(path: Path, ds) -> None:
@@ -494,13 +549,16 @@ class Envelope:
         self.settings = ds.attrs["settings"]
         self.K = self.support.shape[-1]
         self._d = directions(self.K)
+        #: largest relative area of the support polygons over their hulls, at the nodes
+        self.support_excess_max = float(np.nanmax(support_excess(self.support,
+                                                                 ds["area"].values)))
 
     def info(self) -> dict:
         """Axes, ranges and settings."""
         return {"path": self.path, "x_c_cm": self.x_c.tolist(), "s": self.s.tolist(),
                 "T_F_s": self.T_F.tolist(), "K": self.K, "grid_nodes": [self.theta.size,
                                                                         self.q.size],
-                "settings": self.settings}
+                "support_excess_max": self.support_excess_max, "settings": self.settings}
 
     def support_at(self, x_c: float, s: float, T: float) -> np.ndarray:
         """The support function (K,) of FRS(T) at one parameter point, scaled coordinates.

@@ -52,3 +52,22 @@ def test_limits_can_be_raised(capsys):
     assert main(argv + ["--max-steps", "1e3"]) == 2
     assert "--max-steps" in capsys.readouterr().err
     assert main(argv + ["--max-steps", "1e8"]) == 0
+
+
+def test_study_work_counts_every_part_that_runs_and_only_those():
+    from reach.probabilistic import BYTES_PER_END_STATE
+    from verification.study import StudyConfig, study_work
+    from verification.uncertainty import STUDY_DRAWS
+
+    base = dict(models=("neutral", "forward", "aft"), n_traj=500)
+    total = study_work(StudyConfig(**base))
+    alone = {p: study_work(StudyConfig(**base, parts=(p,)))
+             for p in ("frs", "windows", "tuning", "brs", "envelope", "uncertain")}
+    assert sum(s for _, s in alone.values()) == pytest.approx(total[1], rel=1e-12)
+    assert max(m for m, _ in alone.values()) == total[0]
+    assert study_work(StudyConfig(**base, parts=("ocp",))) == (0.0, 0.0)
+    # every draw of every model keeps its n_traj end states, and at least touches each
+    mem, steps = alone["uncertain"]
+    assert mem >= STUDY_DRAWS * 500 * BYTES_PER_END_STATE
+    assert steps >= 3 * STUDY_DRAWS * 500
+    assert steps > 0.3 * total[1]          # the part the old count left out is not small

@@ -163,8 +163,51 @@ def test_store_is_chunked_per_cell_and_needs_no_dask_scheduler(tmp_path, db):
         path = tmp_path / "small.zarr"
         build_database(path, x_c=(-0.2,), s=(1.0,),
                        settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
-                                           nodes=11, K=8))
+                                           nodes=11, K=180))
         env = Envelope(path)
         assert env.contains(0.0, 0.0, x_c=-0.2, s=1.0, T=0.05, T_back=0.1)
     ds = xr.open_zarr(db, consolidated=False)
     assert all(set(c) == {1} for c in ds["support"].chunks[:2])     # one chunk per cell
+
+
+def test_too_few_support_directions_are_refused_before_any_work(tmp_path, capsys):
+    """K = 8 circumscribes a thin FRS with a polygon several times its hull's area: the
+    build refuses it; the excess it reports is the polygon's area against shapely's hull of
+    the same sample."""
+    from reach.database import SUPPORT_EXCESS_TOL, check_support_directions
+
+    coarse = DbSettings(T_forward=(0.05, 0.1), T_back=(0.15,), n_traj=300, nodes=11, K=8)
+    with pytest.raises(InputError, match=r"K = 8 support directions overestimate"):
+        build_database(tmp_path / "k8.zarr", x_c=(-0.2,), s=(1.0,), settings=coarse)
+    assert not (tmp_path / "k8.zarr").exists()
+    assert check_support_directions(ST, -0.2, 1.0) < SUPPORT_EXCESS_TOL
+    # the excess of K = 8 against an independent computation: the octagon's area from the
+    # hull's own extreme coordinates along the eight directions
+    import shapely
+
+    from reach.database import Q_REF, THETA_REF, _window_sample, support_excess
+    from reach.frs import estimate
+
+    smp = _window_sample(model_at(-0.2, 1.0), 0.05, coarse, -0.2, 1.0, 0.05)
+    region, _ = estimate(smp)
+    hull = np.asarray(region.exterior.coords) / [THETA_REF, Q_REF]
+    half_planes = []
+    for phi in 2 * np.pi * np.arange(8) / 8:
+        d = np.array([np.cos(phi), np.sin(phi)])
+        h = (hull @ d).max()
+        # a big box's side cut by the half-plane d.x <= h
+        half_planes.append(shapely.Polygon([h * d + 1e3 * np.array([-d[1], d[0]]),
+                                            h * d - 1e3 * np.array([-d[1], d[0]]),
+                                            h * d - 1e3 * np.array([-d[1], d[0]]) - 1e3 * d,
+                                            h * d + 1e3 * np.array([-d[1], d[0]]) - 1e3 * d]))
+    octagon = shapely.intersection_all(half_planes)
+    expected = octagon.area * THETA_REF * Q_REF / region.area - 1
+    h8 = np.array([(hull @ np.array([np.cos(p), np.sin(p)])).max()
+                   for p in 2 * np.pi * np.arange(8) / 8])
+    assert float(support_excess(h8, np.array(region.area))) == pytest.approx(expected, rel=1e-6)
+    assert expected > 1.0
+
+
+def test_info_reports_the_support_excess(db):
+    info = Envelope(db).info()
+    assert 0 <= info["support_excess_max"] < 0.15

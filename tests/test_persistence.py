@@ -253,7 +253,7 @@ CHEAP = {
     "compare-ocp": "--model neutral --n 3 --N 10 --N-list 10 --convergence-states 1 "
                    "--per-motor-states 0 --methods ms-rk4 --starts analytic",
     "envelope build": "{tmp}/new.zarr --x-c -0.2 --s 1 --T-forward 0.05 --T-back 0.1 "
-                      "--n-traj 20 --nodes 11 --K 8",
+                      "--n-traj 20 --nodes 11",
     "envelope info": "{tmp}/db.zarr",
     "envelope query": "{tmp}/db.zarr --x-c -0.2 --s 1 --T 0.04 --theta 0 --q 0",
     "envelope sfe": "--model neutral --n-traj 30 --nodes 21 --T-back 0.15",
@@ -295,7 +295,7 @@ def scratch(tmp_path_factory, snapshot):
 
     build_database(tmp / "db.zarr", x_c=(-0.2,), s=(1.0,),
                    settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
-                                       nodes=11, K=8))
+                                       nodes=11, K=180))
     return tmp
 
 

@@ -243,23 +243,27 @@ def code_hash(root: str | Path | None = None) -> str:
 def study_work(cfg: StudyConfig) -> tuple[float, float]:
     """Size of the study's sampling work: ``(peak memory [bytes], trajectory-steps)``.
 
-    Counts the Monte Carlo parts (FRS, windows, tuning, return-time samples); the fixed-size
-    parts (maps, OCP, verification) are small.
+    Counts the Monte Carlo parts that will run (``cfg.selected``): the FRS, windows, tuning,
+    return-time samples, safe envelopes and probabilistic envelopes; the maps, the OCP and the
+    verification are of fixed, small size.
     """
     from reach.frs import sample_work
     from reach.frs_sweep import sweep_work
     from reach.frs_tuning import tune_work
+    from verification.uncertainty import study_uncertain_work
 
     # a log study: one identified model per log, with its own lags and without
     n_m, n_a = (len(cfg.logs), 2) if cfg.logs else (len(cfg.models), len(cfg.actuators))
-    sizes = [sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
-             sweep_work(n_m, n_a, cfg.windows, cfg.n_traj, cfg.dt),
-             tune_work(cfg.tune_n_traj, cfg.tune_realizations,
-                       len(cfg.tune_pc) * len(cfg.tune_nswitch), cfg.T, cfg.dt),
-             sample_work(cfg.brs_n_traj, cfg.T, cfg.dt, n_m)]
-    tune_steps = sizes[2][1] * n_m if "tuning" in cfg.selected else 0.0
-    return (max(m for m, _ in sizes),
-            sizes[0][1] + sizes[1][1] + tune_steps + sizes[3][1])
+    tune_mem, tune_steps = tune_work(cfg.tune_n_traj, cfg.tune_realizations,
+                                     len(cfg.tune_pc) * len(cfg.tune_nswitch), cfg.T, cfg.dt)
+    sizes = {"frs": sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
+             "windows": sweep_work(n_m, n_a, cfg.windows, cfg.n_traj, cfg.dt),
+             "tuning": (tune_mem, tune_steps * n_m),
+             "brs": sample_work(cfg.brs_n_traj, cfg.T, cfg.dt, n_m),
+             "envelope": sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
+             "uncertain": study_uncertain_work(cfg, n_m)}
+    run = [sizes[p] for p in cfg.selected if p in sizes]
+    return (max((m for m, _ in run), default=0.0), sum(s for _, s in run))
 
 
 @dataclass

@@ -30,7 +30,7 @@ from sysid.models import PitchModel
 
 __all__ = ["UncertainRun", "brs_summary", "contour_rows", "frs_summary",
            "probability_figure", "run_uncertain", "part_uncertain", "run_frs_command",
-           "run_brs_command", "FULL_SCALE", "STUDY_DRAWS", "STUDY_RETURN_DRAWS", "STUDY_T_BACK",
+           "run_brs_command", "study_uncertain_work", "FULL_SCALE", "STUDY_DRAWS", "STUDY_RETURN_DRAWS", "STUDY_T_BACK",
            "STUDY_NODES", "STUDY_RETURN_NODES", "CONTOUR_COLUMNS"]
 
 #: study sizes (quick study; the full study takes FULL_SCALE times the draws): draws and grid
@@ -327,6 +327,24 @@ def part_uncertain(cfg) -> object:
     return PartResult({"uncertain": {"frs": rows, "returns": back["summary"],
                                      "skipped": skipped}},
                       {"uncertain_frs": rows}, rep)
+
+
+def study_uncertain_work(cfg, n_models: int) -> tuple[float, float]:
+    """Size of :func:`part_uncertain`: ``(peak memory [bytes], steps)`` for ``n_models``
+    models (each drawn, as if every one had a covariance) and the return-time run of one."""
+    from reach.grid_brs import map_work
+    from reach.probabilistic import uncertain_work
+
+    scale = FULL_SCALE if cfg.mode == "full" else 1
+    m_frs, s_frs = uncertain_work(scale * STUDY_DRAWS, cfg.n_traj, cfg.T, cfg.dt,
+                                  float(STUDY_NODES) ** 2)
+    n_back = scale * STUDY_RETURN_DRAWS
+    m_back, s_back = uncertain_work(n_back, cfg.n_traj, cfg.T, cfg.dt,
+                                    float(STUDY_RETURN_NODES) ** 2)
+    m_map, s_map = map_work(STUDY_RETURN_NODES, STUDY_RETURN_NODES, exact=True)
+    nodes = float(STUDY_RETURN_NODES) ** 2
+    return (max(m_frs, m_back + m_map + 8.0 * n_back * nodes),   # one map at a time
+            n_models * s_frs + s_back + n_back * s_map)
 
 
 def _study_returns(run: UncertainRun, cfg, n_draws: int) -> dict:

@@ -181,7 +181,8 @@ def run_build(args) -> None:
     res["wall_s"] = time.perf_counter() - t0
     res["backend"] = ex.backend
     emit(args, res, f"{res['path']}: {res['cells']} cells ({res['computed']} computed, "
-         f"{res['reused']} kept) in {res['wall_s']:.1f} s")
+         f"{res['reused']} kept) in {res['wall_s']:.1f} s; support polygons at most "
+         f"{100 * res['support_excess_max']:+.1f} % over the FRS hulls")
 
 
 def run_info(args) -> None:
@@ -189,7 +190,8 @@ def run_info(args) -> None:
 
     info = Envelope(args.db).info()
     emit(args, info, f"{info['path']}: x_c {info['x_c_cm']} cm, s {info['s']}, T_F "
-         f"{info['T_F_s']} s, K = {info['K']}, grid {info['grid_nodes']}")
+         f"{info['T_F_s']} s, K = {info['K']} (support polygons at most "
+         f"{100 * info['support_excess_max']:+.1f} % over the hulls), grid {info['grid_nodes']}")
 
 
 def run_query(args) -> None:
