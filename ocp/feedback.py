@@ -30,6 +30,7 @@ import numpy as np
 from ocp.lumped import min_time
 from ocp.solution import wrap_angle
 from ocp.target import DEFAULT_WRAPS
+from sysid import checks
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 
@@ -94,10 +95,8 @@ class ThesisLaw:
 
     def __init__(self, model: Model, dt: float, margin: float = 2.0,
                  wrap: bool = True) -> None:
-        if not margin >= 0:
-            raise InputError(f"margin = {margin!r} is invalid: must be >= 0 (steps)")
-        if not dt > 0:
-            raise InputError(f"dt = {dt!r} is invalid: must be > 0 s")
+        checks.real("margin", margin, lo=0.0, unit="steps")
+        checks.real("dt", dt, lo=0.0, lo_open=True, unit="s")
         self.model, self.dt, self.margin, self.wrap = as_lumped(model), float(dt), \
             float(margin), wrap
 
@@ -163,12 +162,11 @@ class ExactLaw:
     def __init__(self, model: Model, dt: float, wraps: int = DEFAULT_WRAPS,
                  replan: float | None = None) -> None:
         model = as_lumped(model)
+        dt = checks.real("dt", dt, lo=0.0, lo_open=True, unit="s")
         if replan is None:
             replan = max(dt, 0.005) if isinstance(model, LumpedModel) else dt
-        if not replan >= dt > 0:
-            raise InputError(f"replan = {replan!r} is invalid: need replan >= dt > 0")
-        if isinstance(wraps, bool) or int(wraps) != wraps or wraps < 0:
-            raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
+        checks.real("replan", replan, lo=dt, unit="s (the step dt)")
+        wraps = checks.integer("wraps", wraps, lo=0)
         self.model, self.dt, self.wraps, self.replan = model, float(dt), wraps, float(replan)
 
     def plan(self, theta, q, a=0.0) -> tuple[np.ndarray, np.ndarray]:

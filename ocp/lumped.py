@@ -25,6 +25,7 @@ import numpy as np
 from ocp.double_integrator import time_to_origin
 from ocp.solution import check_times, merge_arcs, solution_summary, switch_times_of
 from ocp.target import DEFAULT_WRAPS
+from sysid import checks
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
@@ -427,8 +428,8 @@ def _solve_nolag(theta, q, model: DoubleIntegrator):
 
 
 def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarray,
-             q: np.ndarray, a: np.ndarray | float = 0.0, wraps: int = DEFAULT_WRAPS,
-             n_grid: int = 16) -> MinTimeSolution:
+             q: np.ndarray, a: np.ndarray | float = 0.0, wraps: int | None = None,
+             n_grid: int = 16, target: float | None = None) -> MinTimeSolution:
     """Exact minimum time to hover for many states (SI units throughout).
 
     Parameters
@@ -439,12 +440,15 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
         (:func:`sysid.models.as_lumped`); anything else raises TypeError.
     theta, q, a : arrays (n,) or scalars
         Pitch angle [rad], rate [rad/s], angular acceleration [rad/s^2] (broadcast).
-    wraps : int
+    wraps : int, optional
         Angle wraps searched (default :data:`ocp.target.DEFAULT_WRAPS`): the target attitude
         is the fastest of ``2 pi (k0 + k)``, ``|k| <= wraps``, with ``2 pi k0`` the multiple
         nearest to ``theta``; 0 targets ``theta = 0`` itself.
     n_grid : int
         Points of the root-bracketing grid in ``T`` per widening step.
+    target : float, optional
+        A chosen target attitude [rad] (e.g. ``2 pi``, the end of a flip) instead of the wrap
+        search; not together with ``wraps``. ``wrap`` is then ``target / (2 pi)``.
 
     Returns
     -------
@@ -455,7 +459,8 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     Raises
     ------
     InputError
-        If a state is not finite or ``wraps`` is not an integer >= 0.
+        If a state is not a finite number, ``wraps`` is not an integer >= 0, or both
+        ``wraps`` and ``target`` are given.
 
     Examples
     --------
@@ -463,21 +468,28 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     >>> sol = min_time(load_model("neutral"), np.radians(30.0), np.radians(500.0), wraps=0)
     >>> round(float(sol.time[0]), 3)                 # with the mean rotor lag
     0.193
+    >>> flip = min_time(load_model("neutral"), np.radians(300.0), np.radians(500.0),
+    ...                 target=2 * np.pi)
+    >>> float(flip.target_theta[0]) == 2 * np.pi
+    True
     """
     model = as_lumped(model)
-    if isinstance(wraps, bool) or int(wraps) != wraps or wraps < 0:
-        raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
-    wraps = int(wraps)
-    theta, q, a = (np.atleast_1d(np.asarray(v, float)) for v in np.broadcast_arrays(theta, q, a))
+    if target is not None and wraps is not None:
+        raise InputError("give either wraps or target, not both")
+    wraps = 0 if target is not None else checks.integer(
+        "wraps", DEFAULT_WRAPS if wraps is None else wraps, lo=0)
+    theta, q, a = (np.atleast_1d(v) for v in np.broadcast_arrays(
+        checks.reals("theta", theta), checks.reals("q", q), checks.reals("a", a)))
     shape = theta.shape
     theta, q, a = theta.ravel(), q.ravel(), a.ravel()
-    if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(a))):
-        raise InputError("states must be finite (theta, q, a)")
     lag = isinstance(model, LumpedModel)
     warn_if_not_si("min_time", theta=theta, q=q, a=a if lag else None)
     tau = model.tau if lag else 0.0
     # with wraps, search the targets nearest the attitude: 2 pi (k0 + k), |k| <= wraps
-    k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
+    if target is not None:
+        k0 = np.full(theta.shape, checks.real("target", target) / (2 * np.pi))
+    else:
+        k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
     base = theta - 2 * np.pi * k0
     with np.errstate(over="ignore", invalid="ignore"):
         t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag

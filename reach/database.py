@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ocp.target import DEFAULT_WRAPS
+from sysid import checks
 from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, PitchModel, UntrimmedHoverWarning, load_model, load_tau_set
 
@@ -274,13 +275,21 @@ class DbSettings:
 
     def __post_init__(self) -> None:
         for name in ("T_forward", "T_back"):
-            v = tuple(float(x) for x in getattr(self, name))
+            v = tuple(checks.real(name, x) for x in getattr(self, name))
             if not v or not all(math.isfinite(x) and x > 0 for x in v) or \
                     any(b <= a for a, b in zip(v, v[1:])):
                 raise InputError(f"{name} = {v!r} is invalid: need increasing windows > 0 s")
             object.__setattr__(self, name, v)
-        if self.K < 8 or self.K % 4 or self.nodes < 11 or self.n_traj < 3:
-            raise InputError("K >= 8 divisible by 4, nodes >= 11 and n_traj >= 3 are needed")
+        checks.integer("K", self.K, lo=8)
+        checks.require(self.K % 4 == 0, "K", self.K,
+                       "must be divisible by 4 (the axis directions)")
+        checks.integer("nodes", self.nodes, lo=11)
+        checks.integer("n_traj", self.n_traj, lo=3)
+        checks.integer("seed", self.seed, lo=0)
+        checks.integer("wraps", self.wraps, lo=0)
+        checks.real("dt", self.dt, lo=0.0, lo_open=True, unit="s")
+        checks.real("theta_deg", self.theta_deg, lo=0.0, lo_open=True, unit="deg")
+        checks.real("q_deg_s", self.q_deg_s, lo=0.0, lo_open=True, unit="deg/s")
 
     @property
     def grid(self) -> tuple[np.ndarray, np.ndarray]:
@@ -438,8 +447,12 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
 
     path = Path(path)
     settings = settings or DbSettings()
-    xs = np.array(sorted({float(v) for v in (x_c or node_models())}))
-    ss = np.array(sorted({float(v) for v in s}))
+    if x_c is not None and len(x_c) == 0 or len(s) == 0:
+        raise InputError("x_c and s must each hold at least one value (x_c=None: the five "
+                         "configurations)")
+    xs = np.array(sorted({checks.real("x_c", v) for v in (node_models() if x_c is None
+                                                           else x_c)}))
+    ss = np.array(sorted({checks.real("s", v) for v in s}))
     for v in xs:
         model_at(float(v))                              # range check before any work
     if not np.all(np.isfinite(ss) & (ss > 0)):

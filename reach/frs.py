@@ -32,6 +32,7 @@ from reach.simulate import (
     simulate_double_integrator,
     step_count,
 )
+from sysid import checks
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -133,8 +134,7 @@ def switch_signs(n_traj: int, k: int, rng: np.random.Generator, switches: int = 
     """
     if switches not in SWITCHES:
         raise InputError(f"switches = {switches!r} is invalid: choose 1 or 2")
-    if n_traj < 3:
-        raise InputError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+    checks.integer("n_traj", n_traj, lo=3)
     m = n_traj - 2
     start = np.where(np.arange(m) % 2 == 0, 1, -1).astype(np.int8)
     # stratified: trajectory j of each sign gets a switch time in its own slice of [0, 1)
@@ -184,8 +184,7 @@ def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
                p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1) -> np.ndarray:
     """Signs (k, n_traj), int8, of the named sampler (:data:`SAMPLERS`; settings as
     :func:`thesis_signs` and :func:`switch_signs`)."""
-    if n_traj < 3:
-        raise InputError(f"n_traj = {n_traj!r} is invalid: need at least 3 trajectories")
+    checks.integer("n_traj", n_traj, lo=3)
     if sampler == "thesis":
         return thesis_signs(n_traj, k, p_c, n_switch, rng)
     if sampler == "switch":
@@ -275,8 +274,8 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     (200, 2)
     """
     _check_model(model, "sample")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
+    checks.integer("seed", seed, lo=0)
+    checks.integer("n_traj", n_traj, lo=3)
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)

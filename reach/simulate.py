@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sysid import checks
 from sysid.errors import InputError
 from sysid.models import FRONT, UQ_SIGNS, DoubleIntegrator, PitchModel
 from sysid.moment import moment_of
@@ -276,10 +277,8 @@ def step_count(T: float, dt: float) -> float:
     InputError
         If ``T`` or ``dt`` is not a finite number > 0 [s], or the window is shorter than a step.
     """
-    if not (math.isfinite(T) and T > 0):
-        raise InputError(f"T = {T!r} is invalid: must be a finite number > 0 s")
-    if not (math.isfinite(dt) and dt > 0):
-        raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
+    T = checks.real("T", T, lo=0.0, lo_open=True, unit="s")
+    dt = checks.real("dt", dt, lo=0.0, lo_open=True, unit="s")
     k = round(T / dt) if math.isfinite(T / dt) else math.inf
     if k < 1:
         raise InputError(f"T = {T!r} s is shorter than one step dt = {dt!r} s")

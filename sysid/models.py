@@ -15,7 +15,6 @@ Rotor speeds are in eRPM as logged; everything else is SI.
 
 from __future__ import annotations
 
-import math
 import sys
 import warnings
 from dataclasses import dataclass, field, replace
@@ -24,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sysid import checks
 from sysid.errors import ModelError
 from sysid.files import regular_input
 from sysid.moment import COEFFICIENT_NAMES, MOMENT_STRUCTURES, moment_of
@@ -59,19 +59,11 @@ class UntrimmedHoverWarning(UserWarning):
 
 
 def _check(cond: bool, name: str, value: object, rule: str) -> None:
-    if not cond:
-        raise ModelError(f"{name} = {value!r} is invalid: {rule}")
+    checks.require(cond, name, value, rule, ModelError)
 
 
 def _finite(name: str, value: float) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ModelError(f"{name} = {value!r} is invalid: must be a number, not a boolean")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ModelError(f"{name} = {value!r} is invalid: must be a number") from None
-    _check(math.isfinite(v), name, value, "must be finite")
-    return v
+    return checks.real(name, value, error=ModelError)
 
 
 @dataclass(frozen=True)
