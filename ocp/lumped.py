@@ -82,14 +82,14 @@ def follow_arcs(theta, q, a, arcs_u: np.ndarray, arcs_t: np.ndarray, tau: float)
     return theta, q, a
 
 
-def arc_flow(model: LumpedModel | DoubleIntegrator, theta: float, q: float, a: float,
+def arc_flow(model: LumpedModel | DoubleIntegrator | PitchModel, theta: float, q: float, a: float,
              arc_u: np.ndarray, arc_t: np.ndarray, t: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """States and commands at times ``t`` along held arcs, by the exact flow.
 
     Parameters
     ----------
-    model : LumpedModel or DoubleIntegrator
+    model : LumpedModel, DoubleIntegrator or PitchModel (:func:`sysid.models.as_lumped`)
     theta, q, a : float
         Start state [rad, rad/s, rad/s^2] (``a`` is ignored without a lag).
     arc_u, arc_t : arrays (k,)
@@ -103,6 +103,7 @@ def arc_flow(model: LumpedModel | DoubleIntegrator, theta: float, q: float, a: f
         State [rad, rad/s, rad/s^2] at ``t`` and the command [rad/s^2] held from ``t`` on
         (at the end: the last arc of positive length). Without a lag ``a = u``.
     """
+    model = as_lumped(model)
     arc_u, arc_t = np.asarray(arc_u, float), np.asarray(arc_t, float)
     t = np.asarray(t, float)
     ends = np.cumsum(arc_t)

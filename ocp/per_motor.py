@@ -19,7 +19,7 @@ import numpy as np
 
 from ocp.formulations import Formulation, accel_scale
 from sysid.errors import InputError, ModelError
-from sysid.models import UQ_SIGNS, PitchModel
+from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
 
 __all__ = ["KINK_WIDTH_ERPM", "bang_rotor_commands", "per_motor", "smooth_moment"]
 
@@ -32,6 +32,7 @@ def smooth_moment(model: PitchModel, uq, width: float):
 
     Works on numbers, numpy arrays and CasADi expressions; ``Uq`` and ``width`` > 0 in eRPM.
     """
+    require_pitch_model(model, "smooth_moment")
     sqrt = ca.sqrt if isinstance(uq, (ca.SX, ca.MX, ca.DM)) else np.sqrt
     smax = 0.5 * (uq + sqrt(uq * uq + width * width))
     return model.M0 + model.M2 * uq + (model.M1 - model.M2) * smax

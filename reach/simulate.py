@@ -26,7 +26,7 @@ import numpy as np
 
 from sysid import checks
 from sysid.errors import InputError
-from sysid.models import FRONT, UQ_SIGNS, DoubleIntegrator, PitchModel
+from sysid.models import FRONT, UQ_SIGNS, DoubleIntegrator, PitchModel, require_pitch_model
 from sysid.moment import moment_of
 from sysid.units import warn_if_not_si
 
@@ -124,7 +124,7 @@ class Plant:
 
     def __init__(self, model: PitchModel, dt: float, scheme: str = "euler", *,
                  coeffs: np.ndarray | None = None, tau: np.ndarray | None = None) -> None:
-        _require_pitch_model(model, "Plant")
+        require_pitch_model(model, "Plant")
         if not (math.isfinite(dt) and dt > 0):
             raise InputError(f"dt = {dt!r} is invalid: must be a finite number > 0 s")
         _check_scheme(scheme)
@@ -261,14 +261,6 @@ def _check_scheme(scheme: str) -> None:
                          f"{', '.join(INTEGRATION_SCHEMES)}")
 
 
-def _require_pitch_model(model, where: str) -> None:
-    if not isinstance(model, PitchModel):
-        hint = {"DoubleIntegrator": "; for a double integrator use simulate_double_integrator",
-                "LumpedModel": "; for the lumped model use ocp.lumped.model_flow"}
-        raise TypeError(f"{where} expects a PitchModel (per-motor rotors), got "
-                        f"{type(model).__name__}{hint.get(type(model).__name__, '')}")
-
-
 def step_count(T: float, dt: float) -> float:
     """``T / dt`` rounded, as a float: the step count of a window, without integer overflow.
 
@@ -361,7 +353,7 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     >>> round(float(np.degrees(r.theta[0])), 1)
     118.2
     """
-    _require_pitch_model(model, "simulate")
+    require_pitch_model(model, "simulate")
     inputs = np.asarray(inputs)
     if inputs.dtype.kind not in "biuf":
         raise InputError(f"inputs have dtype {inputs.dtype}: need numbers")

@@ -51,7 +51,7 @@ import numpy as np
 from sysid.blackbox_writer import encode_blackbox
 from sysid.errors import InputError
 from sysid.files import write_atomic
-from sysid.models import UQ_SIGNS, PitchModel
+from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
 from sysid.moment import COEFFICIENT_NAMES
 
 __all__ = ["ManoeuvreConfig", "SynthConfig", "SynthLog", "fly_manoeuvres", "synthesize",
@@ -320,6 +320,7 @@ def synthesize(model: PitchModel, seeds: list[int] | int = 0,
     n = len(seeds)
     k_gnd, k_to, k_fly, k_post = _phase_lengths(cfg)
     rngs = [np.random.default_rng(s) for s in seeds]
+    require_pitch_model(model, "synthesize")
     hover = model.hover
     lo, hi = model.rotor_min_eRPM, model.rotor_max_eRPM
     idle = lo + cfg.idle_frac * (hi - lo)
@@ -677,6 +678,7 @@ def write_synth(path: str | Path, model: PitchModel, seed: int = 0,
 
 def synth_truth(model: PitchModel) -> dict[str, float]:
     """The parameters a fit of a synthetic log of ``model`` should recover (SI, eRPM)."""
+    require_pitch_model(model, "synth_truth")
     out = {k: getattr(model, k) for k in COEFFICIENT_NAMES[model.structure]}
     out["I_yy"] = model.I_yy
     if model.tau_s is not None:

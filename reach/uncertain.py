@@ -36,6 +36,7 @@ from sysid.models import (
     LumpedModel,
     PitchModel,
     UntrimmedHoverWarning,
+    require_pitch_model,
 )
 from sysid.moment import COEFFICIENT_NAMES, moment_basis
 
@@ -183,8 +184,7 @@ def draw_parameters(model: PitchModel, n: int, *, seed: int = 0, tau_rel_sd: flo
     >>> bool(abs(d.coeffs[:, 1].std() / 2.025016e-13 ** 0.5 - 1) < 0.1)   # sd of M1
     True
     """
-    if not isinstance(model, PitchModel):
-        raise TypeError(f"draw_parameters expects a PitchModel, got {type(model).__name__}")
+    require_pitch_model(model, "draw_parameters")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise InputError(f"n = {n!r} is invalid: need an integer >= 1 draws")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -494,6 +494,18 @@ def builtin_models(actuator: str = "default") -> list[PitchModel]:
     return [load_model(n, actuator) for n in CONFIG_NAMES]
 
 
+def require_pitch_model(model, where: str) -> PitchModel:
+    """``model`` if it is a :class:`PitchModel`; else TypeError naming ``where`` (a function
+    that needs the per-motor model) and what to use instead."""
+    if not isinstance(model, PitchModel):
+        hint = {"DoubleIntegrator": "; for a double integrator use "
+                                    "reach.simulate_double_integrator",
+                "LumpedModel": "; for the lumped model use ocp.model_flow"}
+        raise TypeError(f"{where} expects a PitchModel (per-motor rotors), got "
+                        f"{type(model).__name__}{hint.get(type(model).__name__, '')}")
+    return model
+
+
 def as_lumped(model: PitchModel | LumpedModel | DoubleIntegrator) -> LumpedModel | DoubleIntegrator:
     """The model as the solvers of science §1.3 take it, converting a :class:`PitchModel`.
 

@@ -30,7 +30,8 @@ from sysid.models import PitchModel
 
 __all__ = ["UncertainRun", "brs_summary", "contour_rows", "frs_summary",
            "probability_figure", "run_uncertain", "part_uncertain", "run_frs_command",
-           "run_brs_command", "study_uncertain_work", "FULL_SCALE", "STUDY_DRAWS", "STUDY_RETURN_DRAWS", "STUDY_T_BACK",
+           "run_brs_command", "study_uncertain_work", "FULL_SCALE", "STUDY_DRAWS",
+           "STUDY_RETURN_DRAWS", "STUDY_T_BACK",
            "STUDY_NODES", "STUDY_RETURN_NODES", "CONTOUR_COLUMNS"]
 
 #: study sizes (quick study; the full study takes FULL_SCALE times the draws): draws and grid

@@ -45,7 +45,7 @@ import numpy as np
 from sysid.errors import InputError
 from sysid.logs import FlightLog
 from sysid.manoeuvres import DetectConfig, Detection, Manoeuvre, detect_manoeuvres
-from sysid.models import FRONT, PitchModel
+from sysid.models import FRONT, PitchModel, require_pitch_model
 
 __all__ = ["PREDICTIONS", "THESIS_WINDOWS", "ManoeuvreResult", "Validation", "ValidationConfig",
            "error_table", "format_table", "frs_windows_figure", "rotor_ranges",
@@ -285,8 +285,7 @@ def validate(model: PitchModel, detection: Detection, config: ValidationConfig |
     """
     from reach.simulate import n_steps
 
-    if not isinstance(model, PitchModel):
-        raise TypeError(f"validate expects a PitchModel, got {type(model).__name__}")
+    require_pitch_model(model, "validate")
     cfg = config or ValidationConfig()
     ms = detection.manoeuvres
     ranges = rotor_ranges(ms)
