@@ -7,7 +7,8 @@ any other exception is a bug and keeps its traceback (status 1). Every subclass 
 
 from __future__ import annotations
 
-__all__ = ["WorkbenchError", "ModelError", "LogError", "InputError", "WorkSizeError"]
+__all__ = ["WorkbenchWarning", "WorkbenchError", "ModelError", "LogError", "InputError",
+           "WorkSizeError"]
 
 
 class WorkbenchError(Exception):
@@ -28,3 +29,8 @@ class InputError(WorkbenchError, ValueError):
 
 class WorkSizeError(InputError):
     """The requested work exceeds a stated memory or step limit (an option raises the limit)."""
+
+
+class WorkbenchWarning(UserWarning):
+    """Base of the workbench's warnings: a result is usable but the input was doubtful. The
+    ``sfe`` command prints each as one line after a successful run."""

@@ -50,18 +50,20 @@ from __future__ import annotations
 import logging
 import math
 import re
+import struct
+import warnings
 from dataclasses import dataclass, field
 from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
 
-from sysid.errors import LogError
+from sysid.errors import LogError, WorkbenchWarning
 from sysid.files import regular_input
 from sysid.models import UQ_SIGNS
 
-__all__ = ["FlightLog", "read_log", "read_csv", "read_blackbox", "check_timing", "debug_rpm",
-           "debug_mode_name", "firmware_version"]
+__all__ = ["FlightLog", "TruncatedLogWarning", "read_log", "read_csv", "read_blackbox",
+           "check_timing", "debug_rpm", "debug_mode_name", "firmware_version"]
 
 INPUTS: tuple[str, ...] = ("rpm", "motor")
 FORMATS: tuple[str, ...] = ("csv", "blackbox")
@@ -221,6 +223,16 @@ class FlightLog:
         """Median sample rate [Hz]."""
         return float(1.0 / np.median(np.diff(self.t)))
 
+
+
+class TruncatedLogWarning(WorkbenchWarning):
+    """A blackbox log stopped decoding before its end (cut or corrupt); the frames before
+    the failure are used and ``meta["frames"]["stopped_at"]`` says why."""
+
+
+#: what the blackbox decoder raises on a cut frame or garbage bytes (measured on cut and
+#: bit-flipped copies of a real log); anything else is a bug and keeps its traceback
+_DECODE_ERRORS = (TypeError, ValueError, IndexError, KeyError, EOFError, struct.error)
 
 def check_timing(t: np.ndarray, source: str = "log") -> None:
     """Refuse sample times that cannot belong to a flight log in seconds.
@@ -574,7 +586,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         raise
     except OSError as exc:
         raise LogError(f"cannot read log {src}: {exc.strerror or exc}") from None
-    except Exception as exc:  # orangebox raises bare exceptions on garbage
+    except _DECODE_ERRORS as exc:
         raise LogError(f"{src}: corrupt blackbox header ({type(exc).__name__}: {exc})") from None
 
     gyro = _field_block(names, "gyroADC", 3)
@@ -610,8 +622,10 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
     try:
         for fr in parser.frames():
             rows.append(pick(fr.data))
-    except Exception as exc:  # a frame cut by the end of the file, or garbage bytes
+    except _DECODE_ERRORS as exc:  # the decoder's ways to fail on a cut frame or garbage bytes
         error = f"{type(exc).__name__}: {exc}"
+        warnings.warn(f"{src}: decoding stopped after {len(rows)} frames ({error}); the rest "
+                      "of the log is not used", TruncatedLogWarning, stacklevel=2)
     if len(rows) < 10:
         why = f" ({error})" if error else ""
         raise LogError(f"{src}: log {log_index} has only {len(rows)} decodable frames "

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sysid import checks
-from sysid.errors import ModelError
+from sysid.errors import ModelError, WorkbenchWarning
 from sysid.files import regular_input
 from sysid.moment import COEFFICIENT_NAMES, MOMENT_STRUCTURES, moment_of
 
@@ -54,7 +54,7 @@ PLAUSIBLE = {
 TRIM_TOLERANCE = 0.01
 
 
-class UntrimmedHoverWarning(UserWarning):
+class UntrimmedHoverWarning(WorkbenchWarning):
     """The hover speeds of a model leave a pitching moment: hover is not an equilibrium."""
 
 

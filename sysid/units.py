@@ -10,13 +10,15 @@ import warnings
 
 import numpy as np
 
+from sysid.errors import WorkbenchWarning
+
 __all__ = ["ImplausibleInputWarning", "PLAUSIBLE_STATE", "state_from_deg", "warn_if_not_si"]
 
 #: largest plausible magnitudes of a pitch state in SI; beyond them an input is likely in degrees
 PLAUSIBLE_STATE = {"theta": 8 * np.pi, "q": 200.0, "a": 1e5}  # rad, rad/s, rad/s^2
 
 
-class ImplausibleInputWarning(UserWarning):
+class ImplausibleInputWarning(WorkbenchWarning):
     """An input is implausible in SI units (for example degrees given as radians)."""
 
 

@@ -317,3 +317,25 @@ def test_work_estimates_bound_the_allocations(solver, dims):
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak <= estimate <= 4 * peak
+
+
+def test_a_failing_process_worker_keeps_its_exception_type_and_traceback(monkeypatch):
+    """A bug in a forked worker reaches the caller as the same exception type, with the
+    worker's traceback as its cause (not a repr inside a RuntimeError)."""
+    from reach.levelset.stages import Stages
+
+    real = Stages.run_band
+
+    def broken(self, j, job):
+        if j > 0:
+            raise ZeroDivisionError("band arithmetic")
+        return real(self, j, job)
+
+    monkeypatch.setattr(Stages, "run_band", broken)
+    g = Grid.from_bounds(-1.0, 1.0, 61, ndim=2)
+    with pytest.raises(ZeroDivisionError, match="band arithmetic") as exc:
+        solve(g, DoubleIntegratorDynamics(), Ball((0.0, 0.0), 0.1), 0.05,
+              settings=SolverSettings(chunk_size=500, threads=2, workers="process"))
+    cause = str(exc.value.__cause__)
+    assert "in a level-set worker" in cause and ", in broken" in cause
+    assert "ZeroDivisionError: band arithmetic" in cause

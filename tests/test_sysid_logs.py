@@ -186,3 +186,36 @@ def test_debug_rpm_blackbox_fit_states_rotor_source(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["input"] == "motor" and out["log"]["rotor_source"].startswith("none")
     assert "debug mode 3 (GYRO_FILTERED), not rotor speeds" in out["log"]["notes"][0]
+
+
+@needs_real
+def test_a_log_cut_mid_flight_is_read_up_to_the_cut_and_says_so(tmp_path):
+    """Decoding stops at the cut frame: the frames before it are used, a warning and
+    ``meta['frames']['stopped_at']`` say so, and the kept time span ends before the full
+    log's (a cut at 60 % of the bytes)."""
+    from sysid.logs import TruncatedLogWarning
+
+    data = REAL.read_bytes()
+    p = tmp_path / "cut.bfl"
+    p.write_bytes(data[: int(0.6 * len(data))])
+    full = read_blackbox(REAL)
+    with pytest.warns(TruncatedLogWarning, match="decoding stopped after"):
+        cut = read_blackbox(p)
+    assert "stopped_at" in cut.meta["frames"] and "stopped_at" not in full.meta["frames"]
+    n = cut.t.size
+    assert 0.3 * full.t.size < n < 0.7 * full.t.size
+    assert np.array_equal(cut.q[: n - 1], full.q[: n - 1])       # the same frames, in order
+
+
+def test_cli_prints_held_warnings_as_one_line_each_only_after_success(tmp_path, capsys):
+    """A model whose hover leaves a moment warns (UntrimmedHoverWarning): one line after a
+    successful command; a refused command prints only its error line."""
+    text = (Path(__file__).parents[1] / "sysid/data/configs/neutral.toml").read_text()
+    bad = tmp_path / "untrimmed.toml"
+    bad.write_text(text.replace("M0 = 0.001716", "M0 = 0.0171", 1))
+    assert main(["simulate", "--model", str(bad), "--input", "up", "--T", "0.02"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warning:" in err[0] and "equilibrium" in err[0], err
+    assert main(["simulate", "--model", str(bad), "--input", "up", "--T", "-1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error:" in err[0], err

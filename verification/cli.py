@@ -17,10 +17,11 @@ import pkgutil
 import signal
 import sys
 import threading
+import warnings
 
 import verification.commands as commands_pkg
 from sysid import __version__
-from sysid.errors import WorkbenchError
+from sysid.errors import WorkbenchError, WorkbenchWarning
 from verification.cli_common import Parser, add_limit_args
 from verification.plots import use_agg
 
@@ -49,35 +50,56 @@ def _add_limits(sub) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``sfe`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    """Run ``sfe`` with ``argv`` (default ``sys.argv[1:]``); returns the exit status.
+
+    Warnings raised while the command runs are held: after a successful run each is printed
+    as one line; after a refusal (status 2) only the error line is printed.
+    """
     use_agg()  # figures are written to files; never open a window
     if (threading.current_thread() is threading.main_thread()
             and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
         signal.signal(signal.SIGINT, signal.default_int_handler)
-    command = "sfe"
+    command = ["sfe"]
+    with warnings.catch_warnings(record=True) as held:
+        warnings.simplefilter("default")
+        status = _dispatch(argv, command)
+    if status == 0:
+        for line in dict.fromkeys(_warning_line(w) for w in held):
+            sys.stderr.write(f"{command[0]}: warning: {line}\n")
+    return status
+
+
+def _warning_line(w: warnings.WarningMessage) -> str:
+    msg = str(w.message).splitlines()[0] if str(w.message) else ""
+    own = issubclass(w.category, WorkbenchWarning)
+    return msg if own else f"{w.category.__name__}: {msg}"
+
+
+def _dispatch(argv: list[str] | None, command: list[str]) -> int:
+    """Parse and run; ``command[0]`` becomes ``"sfe NAME"`` once the command is known."""
     try:
         parser = build_parser()
         try:
             args = parser.parse_args(argv)
         except SystemExit as exc:  # usage errors (status 2), --help and --version (0)
             return exc.code if isinstance(exc.code, int) else 0
-        command = f"sfe {args.command}"
+        command[0] = f"sfe {args.command}"
         args.func(args)
     except WorkbenchError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        sys.stderr.write(f"{command}: error: {msg}\n")
+        sys.stderr.write(f"{command[0]}: error: {msg}\n")
         return 2
     except OSError as exc:  # unreadable input, unwritable --out, full disk
         where = f": {exc.filename}" if exc.filename else ""
-        sys.stderr.write(f"{command}: error: {exc.strerror or exc}{where}\n")
+        sys.stderr.write(f"{command[0]}: error: {exc.strerror or exc}{where}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write(f"{command}: interrupted\n")
+        sys.stderr.write(f"{command[0]}: interrupted\n")
         return 130
     except RuntimeError as exc:  # Python 3.11 wraps an interrupt inside a class body's set-up
         if not isinstance(exc.__cause__, KeyboardInterrupt):
             raise
-        sys.stderr.write(f"{command}: interrupted\n")
+        sys.stderr.write(f"{command[0]}: interrupted\n")
         return 130
     return 0
 

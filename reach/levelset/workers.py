@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import mmap
 import multiprocessing
+import pickle
 import signal
+import traceback
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -23,6 +25,19 @@ def shared_copy(a: np.ndarray) -> np.ndarray:
     out = np.frombuffer(buf, a.dtype, a.size).reshape(a.shape)
     out[...] = a
     return out
+
+
+class WorkerFailure:
+    """What a forked worker sends back instead of a result: the exception and its traceback.
+
+    The parent re-raises the exception (its type kept, the worker's traceback as its cause),
+    so a bug keeps its traceback and a WorkbenchError stays a one-line refusal."""
+
+    def __init__(self, exc: Exception, trace: str) -> None:
+        self.exc, self.trace = exc, trace
+
+    def reraise(self) -> None:
+        raise self.exc from RuntimeError(f"in a level-set worker:\n{self.trace}")
 
 
 def _serve(conn, stages: Stages, j: int) -> None:
@@ -39,8 +54,12 @@ def _serve(conn, stages: Stages, j: int) -> None:
             if stages.slabs.region != region:
                 stages.set_region(region)
             conn.send(stages.run_band(j, job))
-        except BaseException as exc:  # report, keep serving until told to stop
-            conn.send(repr(exc))
+        except Exception as exc:  # report it with its traceback; keep serving until stopped
+            trace = traceback.format_exc()
+            try:
+                conn.send(WorkerFailure(exc, trace))
+            except (pickle.PicklingError, TypeError, AttributeError):   # not picklable
+                conn.send(WorkerFailure(RuntimeError(repr(exc)), trace))
 
 
 class Workers:
@@ -67,9 +86,9 @@ class Workers:
             for _, conn in self.procs:
                 conn.send((stages.slabs.region, job))
             results = [stages.run_band(0, job)] + [conn.recv() for _, conn in self.procs]
-            errors = [r for r in results if isinstance(r, str)]
-            if errors:
-                raise RuntimeError(f"level-set worker failed: {errors}")
+            for r in results:
+                if isinstance(r, WorkerFailure):
+                    r.reraise()
         elif self.pool is None:
             results = [stages.run_band(j, job) for j in bands]
         else:
