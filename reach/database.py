@@ -31,7 +31,6 @@ with the same settings are kept, only missing ones are computed (through
 from __future__ import annotations
 
 import math
-import shutil
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -39,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ocp.target import DEFAULT_WRAPS
+from reach.database_store import DATABASE_SCHEMA, build_lock, load_verified, open_store, write_store
 from sysid import checks
 from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, PitchModel, UntrimmedHoverWarning, load_model, load_tau_set
@@ -47,8 +47,6 @@ __all__ = ["DATABASE_SCHEMA", "DbSettings", "Envelope", "blend_models", "build_d
            "database_cell", "model_at", "support_excess", "check_support_directions",
            "SUPPORT_EXCESS_TOL", "node_models", "polygon_of", "support_function"]
 
-#: identifies a store written by this module (format version in the suffix)
-DATABASE_SCHEMA = "sfe-envelope-database/1"
 #: stand-in return time of a node that does not return, and the level above which an
 #: interpolated time counts as not returning [s]
 NEVER, NEVER_S = 1e6, 1e3
@@ -297,6 +295,18 @@ class DbSettings:
         return (np.radians(np.linspace(-self.theta_deg, self.theta_deg, self.nodes)),
                 np.radians(np.linspace(-self.q_deg_s, self.q_deg_s, self.nodes)))
 
+    @classmethod
+    def from_attrs(cls, attrs: dict) -> DbSettings:
+        """Inverse of :meth:`to_attrs`; InputError for unknown, missing or invalid fields
+        (a store whose settings were edited)."""
+        if not isinstance(attrs, dict):
+            raise InputError(f"settings = {attrs!r} is invalid: expected a table")
+        names = set(cls.__dataclass_fields__)
+        unknown = sorted(set(attrs) - names)
+        if unknown:
+            raise InputError(f"settings: unknown field(s) {', '.join(unknown)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in attrs.items()})
+
     def to_attrs(self) -> dict:
         """JSON-ready form for the store's attributes."""
         return {k: (list(v) if isinstance(v, tuple) else v)
@@ -395,24 +405,41 @@ def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DbSettings):
     return ds
 
 
-def _open(path: Path):
-    """The dataset of a store, or InputError for a corrupt or foreign one."""
-    import xarray as xr
+#: axis values closer than this to a stored node are that node [cm; lag-scale units]
+SNAP_TOL = 1e-6
 
+
+def _snap(values: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """``values`` with those within :data:`SNAP_TOL` of a node replaced by the node."""
+    out = values.copy()
+    for k, v in enumerate(values):
+        near = nodes[np.abs(nodes - v) <= SNAP_TOL]
+        if near.size:
+            out[k] = near[0]
+    return np.unique(out)
+
+
+def _kept_cells(path: Path, settings: DbSettings, xs: np.ndarray, ss: np.ndarray
+                ) -> tuple[dict, np.ndarray, np.ndarray]:
+    """The verified cells of an existing store (damaged ones are left to recompute) and the
+    axes extended by the store's (requested values snapped to its nodes)."""
     if not path.exists():
-        raise InputError(f"{path}: no such envelope database")
-    try:
-        ds = xr.open_zarr(path, consolidated=False, chunks=None)    # lazy, without dask
-    except Exception as exc:                    # zarr raises many types for a bad store
-        raise InputError(f"{path} is not a readable zarr store ({type(exc).__name__})") from None
-    if ds.attrs.get("schema") != DATABASE_SCHEMA:
-        raise InputError(f"{path} is not an envelope database of this workbench (schema "
-                         f"{ds.attrs.get('schema')!r}, expected {DATABASE_SCHEMA!r})")
-    needed = {"support", "area", "extremes", "return_time", "sfe", "params", "computed"}
-    if not needed <= set(ds.data_vars):
-        raise InputError(f"{path}: envelope database is missing "
-                         f"{', '.join(sorted(needed - set(ds.data_vars)))}")
-    return ds
+        return {}, xs, ss
+    old = open_store(path)
+    if old.attrs["settings"] != settings.to_attrs():
+        raise InputError(f"{path} was built with other settings ({old.attrs['settings']}); "
+                         "build into a new path")
+    arrays, _ = load_verified(path, old)
+    ox, os_ = old["x_c"].values.astype(float), old["s"].values.astype(float)
+    cells = {}
+    for i, a in enumerate(ox):
+        for j, b in enumerate(os_):
+            if arrays["computed"][i, j]:
+                cells[(float(a), float(b))] = {
+                    "support": arrays["support"][i, j], "area": arrays["area"][i, j],
+                    "extremes": arrays["extremes"][i, j], "time": arrays["return_time"][i, j],
+                    "sfe": arrays["sfe"][i, j], "params": arrays["params"][i, j]}
+    return cells, np.union1d(_snap(xs, ox), ox), np.union1d(_snap(ss, os_), os_)
 
 
 def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
@@ -457,65 +484,26 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         model_at(float(v))                              # range check before any work
     if not np.all(np.isfinite(ss) & (ss > 0)):
         raise InputError(f"s = {list(ss)} is invalid: lag scales must be finite and > 0")
-    cells: dict = {}
-    if path.exists():
-        old = _open(path)
-        if old.attrs["settings"] != settings.to_attrs():
-            raise InputError(f"{path} was built with other settings ({old.attrs['settings']}); "
-                             "build into a new path")
-        old = old.load()                                  # one read, then slices
-        xs = np.union1d(xs, old["x_c"].values)
-        ss = np.union1d(ss, old["s"].values)
-        done = old["computed"].values
-        for i, a in enumerate(old["x_c"].values):
-            for j, b in enumerate(old["s"].values):
-                if done[i, j]:
-                    c = old.isel(x_c=i, s=j)
-                    cells[(float(a), float(b))] = {
-                        "support": c["support"].values, "area": c["area"].values,
-                        "extremes": c["extremes"].values, "time": c["return_time"].values,
-                        "sfe": c["sfe"].values, "params": c["params"].values}
-    todo = [{"x_c": float(a), "s": float(b)} for a in xs for b in ss
-            if (float(a), float(b)) not in cells]
-    if todo:
-        check_support_directions(settings, todo[0]["x_c"], todo[0]["s"])
-    reused = len(cells)
-    if todo:
-        ex = executor or Executor()
-        results = ex.map(database_cell, todo, shared={"settings": settings}, desc="database cells")
-        for t, r in zip(todo, results):
-            cells[(t["x_c"], t["s"])] = r
-    ds = _dataset(xs, ss, cells, settings)
-    excess = float(np.nanmax(support_excess(ds["support"].values, ds["area"].values)))
-    ds.attrs["support_excess_max"] = excess
-    _write_store(path, ds)
+    with build_lock(path):
+        cells, xs, ss = _kept_cells(path, settings, xs, ss)
+        todo = [{"x_c": float(a), "s": float(b)} for a in xs for b in ss
+                if (float(a), float(b)) not in cells]
+        if todo:
+            check_support_directions(settings, todo[0]["x_c"], todo[0]["s"])
+        reused = len(cells)
+        if todo:
+            ex = executor or Executor()
+            results = ex.map(database_cell, todo, shared={"settings": settings},
+                             desc="database cells")
+            for t, r in zip(todo, results):
+                cells[(t["x_c"], t["s"])] = r
+        ds = _dataset(xs, ss, cells, settings)
+        excess = float(np.nanmax(support_excess(ds["support"].values, ds["area"].values)))
+        ds.attrs["support_excess_max"] = excess
+        write_store(path, ds)
     return {"path": str(path), "cells": int(xs.size * ss.size), "computed": len(todo),
             "reused": reused, "x_c": xs.tolist(), "s": ss.tolist(),
             "support_excess_max": excess}
-
-
-def _write_store(path: Path, ds) -> None:
-    """Write ``ds`` beside ``path`` and swap it in: the old store stays until the new one is
-    complete, and an interrupted write leaves no partial store at ``path``."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    old = path.with_name(f".{path.name}.old")
-    for p in (tmp, old):
-        if p.exists():
-            shutil.rmtree(p)
-    try:
-        # chunked per cell by the encoding, from numpy arrays: no dask computation, so the
-        # write does not depend on dask's global scheduler (a closed client's, say)
-        cell = {"x_c": 1, "s": 1}
-        enc = {k: {"chunks": tuple(cell.get(d, ds.sizes[d]) for d in v.dims)}
-               for k, v in ds.data_vars.items()}
-        ds.to_zarr(tmp, mode="w", consolidated=False, encoding=enc)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    if path.exists():
-        path.rename(old)
-    tmp.rename(path)
-    shutil.rmtree(old, ignore_errors=True)
 
 
 def _bilinear(x1: np.ndarray, x2: np.ndarray, z: np.ndarray, p1: np.ndarray, p2: np.ndarray
@@ -539,16 +527,24 @@ class Envelope:
     ----------
     path : str or Path
         The zarr store written by :func:`build_database`.
+    allow_damaged : bool
+        Open a store with damaged or missing cells (for :meth:`info`; queries there are not
+        to be trusted). ``damaged`` lists them as ``(x_c, s)``.
 
     Raises
     ------
     InputError
-        A missing, corrupt or foreign store, or one with cells not computed.
+        A missing, corrupt or foreign store, or one with damaged or uncomputed cells.
     """
 
-    def __init__(self, path: str | Path):
-        ds = _open(Path(path))
-        if not bool(ds["computed"].values.all()):
+    def __init__(self, path: str | Path, allow_damaged: bool = False):
+        ds = open_store(Path(path))
+        arrays, self.damaged = load_verified(Path(path), ds)
+        cells = ", ".join(f"(x_c={a:g}, s={b:g})" for a, b in self.damaged)
+        if self.damaged and not allow_damaged:
+            raise InputError(f"{path}: damaged cells {cells} (unreadable or not matching their "
+                             "checksums); rerun the build to recompute them")
+        if not allow_damaged and not bool(arrays["computed"].all()):
             raise InputError(f"{path}: some cells were never computed; rerun the build")
         self.path = str(path)
         self.x_c = ds["x_c"].values.astype(float)
@@ -556,22 +552,26 @@ class Envelope:
         self.T_F = ds["T_F"].values.astype(float)
         self.theta = ds["theta"].values.astype(float)
         self.q = ds["q"].values.astype(float)
-        self.support = ds["support"].values                  # (nx, ns, nF, K)
+        self.support = arrays["support"]                     # (nx, ns, nF, K)
         # (nx, ns, n1, n2); nodes that do not return as NEVER, so they blend as slow
-        self._time = np.nan_to_num(ds["return_time"].values, nan=NEVER)
+        self._time = np.nan_to_num(arrays["return_time"], nan=NEVER)
         self.settings = ds.attrs["settings"]
+        self.db_settings = DbSettings.from_attrs(self.settings)
         self.K = self.support.shape[-1]
         self._d = directions(self.K)
+        ok = arrays["computed"]
         #: largest relative area of the support polygons over their hulls, at the nodes
-        self.support_excess_max = float(np.nanmax(support_excess(self.support,
-                                                                 ds["area"].values)))
+        self.support_excess_max = float(np.nanmax(
+            support_excess(self.support[ok], arrays["area"][ok]), initial=0.0))
 
     def info(self) -> dict:
         """Axes, ranges and settings."""
         return {"path": self.path, "x_c_cm": self.x_c.tolist(), "s": self.s.tolist(),
                 "T_F_s": self.T_F.tolist(), "K": self.K, "grid_nodes": [self.theta.size,
                                                                         self.q.size],
-                "support_excess_max": self.support_excess_max, "settings": self.settings}
+                "support_excess_max": self.support_excess_max,
+                "damaged_cells": [{"x_c_cm": a, "s": b} for a, b in self.damaged],
+                "settings": self.settings}
 
     def support_at(self, x_c: float, s: float, T: float) -> np.ndarray:
         """The support function (K,) of FRS(T) at one parameter point, scaled coordinates.

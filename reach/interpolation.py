@@ -75,8 +75,7 @@ def interpolation_study(env: Envelope, progress=lambda it: it) -> list[dict]:
     """
     from reach.database import model_at
 
-    st = DbSettings(**{k: tuple(v) if isinstance(v, list) else v
-                       for k, v in env.settings.items()})
+    st = env.db_settings
     nodes = node_models()
     xs = [x for x in env.x_c if x in nodes]
     jobs = []

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from sysid.errors import InputError
 
-__all__ = ["regular_input", "check_output_target", "write_atomic"]
+__all__ = ["regular_input", "check_output_target", "write_atomic", "pid_alive"]
 
 
 def _umask() -> int:
@@ -91,3 +91,14 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` exists (signal 0; one of another user counts)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.files import check_output_target, write_atomic
+from sysid.files import check_output_target, pid_alive, write_atomic
 
 MANIFEST = "sfe-manifest.json"
 STAGING_PREFIX = ".sfe-staging-"
@@ -46,16 +46,6 @@ def safe_name(text: str) -> str:
     """
     name = re.sub(r"[^A-Za-z0-9._-]", "_", str(text)).lstrip(".")
     return name or "_"
-
-
-def pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 @contextlib.contextmanager

@@ -25,6 +25,7 @@ import threading
 from collections.abc import Collection, Iterator
 from pathlib import Path
 
+from sysid.files import pid_alive
 from verification import io
 
 _NEW, _OLD = "sfe-new", "sfe-old"
@@ -40,7 +41,7 @@ def _leftovers(out: Path) -> list[tuple[str, Path]]:
     found = []
     for p in out.parent.glob(f".{glob.escape(out.name)}.sfe-*-*"):
         kind, _, pid = p.name[len(out.name) + 2:].rpartition("-")
-        if kind in (_NEW, _OLD) and pid.isdigit() and not io.pid_alive(int(pid)):
+        if kind in (_NEW, _OLD) and pid.isdigit() and not pid_alive(int(pid)):
             found.append((kind, p))
     return found
 

@@ -188,10 +188,12 @@ def run_build(args) -> None:
 def run_info(args) -> None:
     from reach.database import Envelope
 
-    info = Envelope(args.db).info()
+    info = Envelope(args.db, allow_damaged=True).info()
+    damaged = ", ".join(f"(x_c={c['x_c_cm']:g}, s={c['s']:g})" for c in info["damaged_cells"])
     emit(args, info, f"{info['path']}: x_c {info['x_c_cm']} cm, s {info['s']}, T_F "
          f"{info['T_F_s']} s, K = {info['K']} (support polygons at most "
-         f"{100 * info['support_excess_max']:+.1f} % over the hulls), grid {info['grid_nodes']}")
+         f"{100 * info['support_excess_max']:+.1f} % over the hulls), grid {info['grid_nodes']}"
+         + (f"; DAMAGED cells {damaged}: rerun the build" if damaged else ""))
 
 
 def run_query(args) -> None:
