@@ -237,6 +237,16 @@ class PitchModel:
                    f"implausible bang angular acceleration: expected |{k}| in {a_lo:g} to "
                    f"{a_hi:g} rad/s^2 (check the units of I_yy, M0, M1, M2)")
         bang = self.I_yy * min(self.u_hi, -self.u_lo)
+        if self.covariance is not None:
+            # sd of M0 up to 10 bang moments, of a slope up to 10 times the slope
+            ref = np.abs(self.coefficients) * 10.0
+            ref[0] = 10.0 * self.I_yy * max(self.u_hi, -self.u_lo)
+            sd = np.sqrt(np.diag(self.covariance))
+            names = COEFFICIENT_NAMES[self.structure]
+            for k in range(3):
+                _check(sd[k] <= ref[k], f"covariance[{k}][{k}]", self.covariance[k][k],
+                       f"implausible: the sd of {names[k]} ({sd[k]:.3g}) is above {ref[k]:.3g} "
+                       "(10 bang moments for M0, 10 times the coefficient for a slope)")
         if abs(self.hover_moment) > TRIM_TOLERANCE * bang:
             warnings.warn(f"model {self.name!r}: hover_eRPM leaves M_y = {self.hover_moment:.3g} "
                           f"N m, above {TRIM_TOLERANCE:g} of the bang moment {bang:.3g} N m: "
@@ -352,6 +362,8 @@ def _read_toml(text: str, origin: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"{origin}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ModelError(f"{origin}: not a model file (nested too deeply)") from None
 
 
 def load_tau_set(actuator: str) -> tuple[float, float, float, float] | None:
@@ -374,19 +386,47 @@ MODEL_KEYS = ("name", "I_yy", "M0", "M1", "M2", "hover_eRPM", "tau_s", "rotor_mi
 def _covariance(cov, origin: str) -> tuple[tuple[float, ...], ...]:
     """A 3x3 symmetric positive semidefinite covariance as nested tuples, else ModelError."""
     try:
-        c = np.asarray(cov, dtype=float)
+        c = np.asarray(cov)
     except (TypeError, ValueError):
+        c = np.asarray(None)
+    if c.dtype.kind not in "iuf":                        # strings, booleans, ragged rows
         raise ModelError(f"{origin}: covariance matrix is invalid: needs a 3x3 matrix of "
                          "numbers") from None
+    c = c.astype(float)
     if c.shape != (3, 3) or not np.all(np.isfinite(c)):
         raise ModelError(f"{origin}: covariance matrix is invalid: needs a finite 3x3 matrix "
                          f"(order M0, M1, M2), got shape {c.shape}")
     scale = np.max(np.abs(c)) or 1.0
     if not np.allclose(c, c.T, rtol=1e-9, atol=1e-12 * scale):
         raise ModelError(f"{origin}: covariance matrix is invalid: not symmetric")
-    if np.linalg.eigvalsh(0.5 * (c + c.T)).min() < -1e-9 * scale:
+    if np.linalg.eigvalsh(0.5 * (c / scale + c.T / scale)).min() < -1e-9:
         raise ModelError(f"{origin}: covariance matrix is invalid: not positive semidefinite")
     return tuple(tuple(float(x) for x in row) for row in c)
+
+
+#: values of a model file's ``inertia_convention``
+INERTIA_CONVENTIONS = ("given", "per-unit")
+
+
+def _file_fields(d: dict, origin: str) -> None:
+    """Types of the informational fields of a model file (ModelError naming the field)."""
+    def bad(rule: str, key: str) -> None:
+        raise ModelError(f"{origin}: {key} = {d[key]!r} is invalid: {rule}")
+
+    if "name" in d and not isinstance(d["name"], str):
+        bad("must be a string", "name")
+    if "x_c_cm" in d:
+        try:
+            checks.real("x_c_cm", d["x_c_cm"], error=ModelError)
+        except ModelError:
+            bad("must be a number [cm]", "x_c_cm")
+    if "inertia_convention" in d and d["inertia_convention"] not in INERTIA_CONVENTIONS:
+        bad(f"choose one of {', '.join(INERTIA_CONVENTIONS)}", "inertia_convention")
+    if "variance" in d:
+        var = d["variance"]
+        if not isinstance(var, dict) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in var.values()):
+            bad("needs a table [variance] of numbers", "variance")
 
 
 def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
@@ -413,6 +453,7 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
     tau = d.get("tau_s")
     if tau is not None and (not isinstance(tau, list) or len(tau) != 4):
         raise ModelError(f"{origin}: tau_s = {tau!r} is invalid: needs a list of 4 values")
+    _file_fields(d, origin)
     cov_table = d.get("covariance", {})
     if not isinstance(cov_table, dict) or set(cov_table) - {"matrix"}:
         raise ModelError(f"{origin}: covariance = {cov_table!r} is invalid: needs a table "
@@ -479,6 +520,8 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
             text = path.read_text()
         except OSError as exc:
             raise ModelError(f"cannot read model file {spec_s}: {exc.strerror}") from None
+        except UnicodeDecodeError:
+            raise ModelError(f"model file {spec_s} is not UTF-8 text (a binary file?)") from None
         model = model_from_dict(_read_toml(text, spec_s), spec_s)
     if actuator == "own":
         if model.tau_s is None:

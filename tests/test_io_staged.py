@@ -75,3 +75,27 @@ def test_check_work_limits():
         check_work(args, "long", steps=1e6 + 1)
     with pytest.raises(WorkSizeError):
         check_work(args, "overflow", steps=float("inf"))
+
+
+@pytest.mark.parametrize("kind", ["fifo", "link-devnull", "link-dir", "link-fifo"])
+def test_a_manifest_that_is_not_a_regular_file_is_never_replaced(tmp_path, kind):
+    import os
+
+    out = tmp_path / "out"
+    out.mkdir()
+    target = out / io.MANIFEST
+    if kind == "fifo":
+        os.mkfifo(target)
+    elif kind == "link-devnull":
+        target.symlink_to("/dev/null")
+    elif kind == "link-dir":
+        target.symlink_to(tmp_path)
+    else:
+        os.mkfifo(tmp_path / "pipe")
+        target.symlink_to(tmp_path / "pipe")
+    before = os.lstat(target)
+    with pytest.raises(InputError, match="not a regular file"), io.staged(out) as d:
+        io.write_text(d / "a.txt", "new")
+    after = os.lstat(target)
+    assert (before.st_mode, before.st_ino) == (after.st_mode, after.st_ino)
+    assert not (out / "a.txt").exists()

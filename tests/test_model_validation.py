@@ -97,3 +97,48 @@ def test_as_lumped_converts_or_refuses():
     assert as_lumped(lm) is lm
     with pytest.raises(TypeError, match="PitchModel, LumpedModel or DoubleIntegrator"):
         as_lumped("neutral")
+
+
+_COV = "[[2.8e-08, -5.0e-11, 4.6e-11], [-5.0e-11, 2.0e-13, -8.1e-14], [4.6e-11, -8.1e-14, 1.7e-13]]"
+BAD_FILES = {
+    "string I_yy": (_toml(I_yy="0.0011"), "I_yy = '0.0011' is invalid: must be a number"),
+    "number name": (_toml(name=3), "name = 3 is invalid: must be a string"),
+    "list name": (_toml(name=["a"]), "name = \\['a'\\] is invalid"),
+    "string x_c": (_toml(x_c_cm="1"), "x_c_cm = '1' is invalid"),
+    "unknown convention": (_toml(inertia_convention="si"), "inertia_convention = 'si'"),
+    "string covariance": (_toml() + "[covariance]\nmatrix = " + _COV.replace("2.8e-08", '"2.8e-08"')
+                          + "\n", "covariance matrix is invalid: needs a 3x3 matrix of numbers"),
+    "covariance extra key": (_toml() + "[covariance]\nmatrix = " + _COV + "\nunits = 1\n",
+                             "only matrix"),
+    "covariance top-level": (_toml(matrix=[[1.0]]), "unknown key"),
+    "covariance 1e308": (_toml() + "[covariance]\nmatrix = [[1e308, 0, 0], [0, 1e308, 0], "
+                         "[0, 0, 1e308]]\n", "implausible: the sd of M0"),
+    "string variance": (_toml() + "[variance]\nM0 = \"big\"\n", "variance"),
+    "deeply nested": ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deeply|TOML"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_bad_model_file_fields_are_refused_by_the_cli(tmp_path, capsys, case):
+    from verification.cli import main
+
+    text, needle = BAD_FILES[case]
+    p = tmp_path / "m.toml"
+    p.write_text(text)
+    assert main(["frs", "--model", str(p), "--T", "0.02", "--n-traj", "10"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    import re
+
+    assert re.search(needle, err), err
+
+
+@pytest.mark.parametrize("data", [b"\x00\xff\xfe binary \x89PNG", "I_yy = 1".encode("utf-16")])
+def test_a_binary_or_utf16_model_file_is_refused(tmp_path, capsys, data):
+    from verification.cli import main
+
+    p = tmp_path / "m.toml"
+    p.write_bytes(data)
+    assert main(["frs", "--model", str(p), "--T", "0.02", "--n-traj", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "not UTF-8 text" in err and len(err.strip().splitlines()) == 1, err

@@ -78,6 +78,7 @@ def staged(out: str | Path) -> Iterator[Path]:
     try:
         yield stage
         files = sorted(p.relative_to(stage) for p in stage.rglob("*") if p.is_file())
+        check_output_target(out / MANIFEST)              # removed first, so checked too
         for rel in files:
             check_output_target(out / rel)
             if (out / rel).parent.exists() and not (out / rel).parent.is_dir():

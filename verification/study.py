@@ -175,6 +175,8 @@ def load_study_config(path: str | Path | None, full: bool = False,
         raise InputError(f"study file {path} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"study file {path} is not valid TOML ({exc})") from None
+    except RecursionError:
+        raise InputError(f"study file {path} is nested too deeply") from None
     data = data.get("study", data)
     if "methods" in data:
         data["laws"] = data.pop("methods")
