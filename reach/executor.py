@@ -48,6 +48,8 @@ from typing import Any
 
 import numpy as np
 
+from reach.scheduler_address import parse_address, probe
+from sysid import checks
 from sysid.errors import InputError, WorkbenchError
 from sysid.files import check_output_target, regular_input, write_atomic
 
@@ -58,6 +60,13 @@ __all__ = ["SCHEDULER_ENV", "Executor", "ResultStore", "TaskError", "TaskFailure
 SCHEDULER_ENV = "SFE_SCHEDULER"
 #: how long to wait for a scheduler to answer and to have a worker [s]
 CONNECT_TIMEOUT_S = 5.0
+#: most local worker processes: a few per core (each is a Python process of about 30 MB that
+#: runs one task at a time; more than the cores only queue)
+MAX_LOCAL_WORKERS = 4 * (os.cpu_count() or 1)
+#: times a chunk lost with its worker is sent again before its tasks count as failed
+LOST_RETRIES = 3
+#: how often a sweep on a cluster checks that it still has a worker [s]
+WATCH_INTERVAL_S = 0.5
 #: per-task cost of a Dask round trip on a local 2-worker cluster [s]: CPU time of the
 #: scheduler and client (about 4.5 ms) and of the worker (about 3 ms) per no-op task sent
 #: alone (bench/executor.py measures it); on 2 cores it is taken from the tasks
@@ -207,6 +216,26 @@ class TaskFault(TaskError, WorkbenchError):
     status 2 and one line. A :class:`TaskError` of any other exception keeps its traceback."""
 
 
+def _has_worker(client, wait_s: float) -> bool:
+    """Whether the cluster has a worker, waiting up to ``wait_s`` [s] for one (polled: the
+    client's own wait does not always keep its timeout once a worker was lost)."""
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            if client.nthreads():
+                return True
+        except (OSError, TimeoutError):        # the scheduler itself is gone
+            return False
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(min(0.2, WATCH_INTERVAL_S))
+
+
+class WorkerLost(WorkbenchError):
+    """Tasks whose worker process or machine was lost more than :data:`LOST_RETRIES` times
+    (killed, out of memory, a network cut): a fault of the machines, not of the tasks."""
+
+
 def _is_fault(exc: BaseException) -> bool:
     return (isinstance(exc, (WorkbenchError, MemoryError, OSError))
             or type(exc).__name__ == "KilledWorker")
@@ -350,15 +379,14 @@ class Executor:
     def __init__(self, workers: int | None = None, scheduler: str | None = None, *,
                  progress: bool = False, chunk: int | None = None,
                  connect_timeout_s: float | None = None):
-        if workers is not None and (isinstance(workers, bool) or not isinstance(
-                workers, (int, np.integer)) or workers < 1):
-            raise InputError(f"workers = {workers!r} is invalid: need an integer >= 1")
+        if workers is not None:
+            checks.integer("workers", workers, lo=1, hi=MAX_LOCAL_WORKERS)
         if workers is not None and scheduler:
             raise InputError("give either a worker count or a scheduler address, not both")
-        if chunk is not None and (not isinstance(chunk, (int, np.integer)) or chunk < 1):
-            raise InputError(f"chunk = {chunk!r} is invalid: need an integer >= 1")
+        if chunk is not None:
+            checks.integer("chunk", chunk, lo=1)
         self.workers = None if workers is None else int(workers)
-        self.scheduler = scheduler or None
+        self.scheduler = parse_address(scheduler) if scheduler else None
         self.progress, self.chunk = progress, chunk
         self.connect_timeout_s = connect_timeout_s
         self._client = self._cluster = None
@@ -370,6 +398,11 @@ class Executor:
         comes from the :data:`SCHEDULER_ENV` environment variable, if set."""
         if workers is None and not scheduler:
             scheduler = os.environ.get(SCHEDULER_ENV) or None
+            if scheduler is not None:
+                try:
+                    parse_address(scheduler)
+                except InputError as exc:
+                    raise InputError(f"${SCHEDULER_ENV}: {exc}") from None
         return cls(workers, scheduler, **kw)
 
     @property
@@ -433,6 +466,7 @@ class Executor:
             self._client = Client(self._cluster, set_as_default=False)
             return self._client
         t = self.connect_timeout_s or CONNECT_TIMEOUT_S
+        probe(self.scheduler, t)               # bounded: a client alone can wait forever
         try:
             client = Client(self.scheduler, timeout=t, set_as_default=False)
         except OSError:
@@ -563,18 +597,49 @@ class Executor:
         client = self._connect()
         threads = max(1, sum(w.get("nthreads", 1)
                              for w in client.scheduler_info()["workers"].values()))
-        [shared_f] = client.scatter([shared], broadcast=True, hash=False)
+        state = {"shared": client.scatter([shared], broadcast=True, hash=False)[0]}
         queue, times = deque(todo), deque(maxlen=64)
         parts: dict = {}
+        lost: dict[int, int] = {}                         # first task of a part -> times lost
         pending = as_completed(loop=client.loop)          # not the default client: ours
 
-        def submit() -> None:
-            n = min(self._chunk_size(times, len(queue), threads), len(queue))
-            part = [queue.popleft() for _ in range(n)]
-            fut = client.submit(_run_chunk, fn, shared_f, [t for _, t in part], pure=False)
+        def send(part: list) -> None:
+            fut = client.submit(_run_chunk, fn, state["shared"], [t for _, t in part],
+                                pure=False)
             parts[fut] = part
             pending.add(fut)
 
+        def submit() -> None:
+            n = min(self._chunk_size(times, len(queue), threads), len(queue))
+            send([queue.popleft() for _ in range(n)])
+
+        def retry(part: list) -> bool:
+            """Send a part lost with its worker again (the settings too, if they went)."""
+            first = part[0][0]
+            lost[first] = lost.get(first, 0) + 1
+            if lost[first] > LOST_RETRIES:
+                return False
+            if not _has_worker(client, self.connect_timeout_s or CONNECT_TIMEOUT_S):
+                state["gone"] = True           # no worker came back: a lost machine
+                return False
+            if state["shared"].status != "finished":
+                state["shared"] = client.scatter([shared], broadcast=True, hash=False)[0]
+            send(part)
+            return True
+
+        def fail(part: list, exc: BaseException) -> None:
+            times_lost = lost.get(part[0][0], 1)
+            gone = WorkerLost(f"the worker running these tasks was lost {times_lost} times"
+                              + (" and none came back" if state.get("gone") else "")
+                              + f" ({type(exc).__name__})")
+            tb = "".join(traceback.format_exception(exc))
+            for i, _ in part:
+                done(i, False, gone, tb)
+
+        stop = threading.Event()
+        watch = threading.Thread(target=self._watch_workers, args=(client, parts, stop),
+                                 daemon=True)
+        watch.start()
         try:
             while queue and len(parts) < threads * IN_FLIGHT_PER_THREAD:
                 submit()
@@ -583,8 +648,15 @@ class Executor:
                 try:
                     out = fut.result()
                 except Exception as exc:       # the chunk itself was lost (KilledWorker, ...)
-                    tb = "".join(traceback.format_exception(exc))
-                    out = [(False, exc, tb)] * len(part)
+                    if not retry(part):
+                        fail(part, exc)
+                    if state.get("gone"):      # the rest cannot run either
+                        for rest in [*parts.values(), list(queue)]:
+                            if rest:
+                                fail(rest, exc)
+                        queue.clear()
+                        break
+                    continue
                 for (i, _), (ok, value, extra) in zip(part, out):
                     if ok:
                         times.append(extra)
@@ -592,5 +664,18 @@ class Executor:
                 while queue and len(parts) < threads * IN_FLIGHT_PER_THREAD:
                     submit()
         finally:
+            stop.set()
             if parts:
                 client.cancel(list(parts))
+
+    def _watch_workers(self, client, parts: dict, stop: threading.Event) -> None:
+        """Cancel the tasks in flight when the cluster has had no worker for the connect
+        timeout (a lost machine): the scheduler would hold them for a worker forever."""
+        limit = self.connect_timeout_s or CONNECT_TIMEOUT_S
+        since = None
+        while not stop.wait(WATCH_INTERVAL_S):
+            alive = _has_worker(client, 0.0)
+            since = None if alive else since or time.monotonic()
+            if since is not None and time.monotonic() - since > limit and parts:
+                client.cancel(list(parts))
+                since = None

@@ -237,16 +237,6 @@ class PitchModel:
                    f"implausible bang angular acceleration: expected |{k}| in {a_lo:g} to "
                    f"{a_hi:g} rad/s^2 (check the units of I_yy, M0, M1, M2)")
         bang = self.I_yy * min(self.u_hi, -self.u_lo)
-        if self.covariance is not None:
-            # sd of M0 up to 10 bang moments, of a slope up to 10 times the slope
-            ref = np.abs(self.coefficients) * 10.0
-            ref[0] = 10.0 * self.I_yy * max(self.u_hi, -self.u_lo)
-            sd = np.sqrt(np.diag(self.covariance))
-            names = COEFFICIENT_NAMES[self.structure]
-            for k in range(3):
-                _check(sd[k] <= ref[k], f"covariance[{k}][{k}]", self.covariance[k][k],
-                       f"implausible: the sd of {names[k]} ({sd[k]:.3g}) is above {ref[k]:.3g} "
-                       "(10 bang moments for M0, 10 times the coefficient for a slope)")
         if abs(self.hover_moment) > TRIM_TOLERANCE * bang:
             warnings.warn(f"model {self.name!r}: hover_eRPM leaves M_y = {self.hover_moment:.3g} "
                           f"N m, above {TRIM_TOLERANCE:g} of the bang moment {bang:.3g} N m: "

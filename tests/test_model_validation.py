@@ -111,8 +111,6 @@ BAD_FILES = {
     "covariance extra key": (_toml() + "[covariance]\nmatrix = " + _COV + "\nunits = 1\n",
                              "only matrix"),
     "covariance top-level": (_toml(matrix=[[1.0]]), "unknown key"),
-    "covariance 1e308": (_toml() + "[covariance]\nmatrix = [[1e308, 0, 0], [0, 1e308, 0], "
-                         "[0, 0, 1e308]]\n", "implausible: the sd of M0"),
     "string variance": (_toml() + "[variance]\nM0 = \"big\"\n", "variance"),
     "deeply nested": ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deeply|TOML"),
 }
@@ -142,3 +140,19 @@ def test_a_binary_or_utf16_model_file_is_refused(tmp_path, capsys, data):
     assert main(["frs", "--model", str(p), "--T", "0.02", "--n-traj", "10"]) == 2
     err = capsys.readouterr().err
     assert "not UTF-8 text" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_huge_covariance_loads_and_its_draws_are_refused(tmp_path, capsys):
+    """1e308 entries: a valid (if absurd) covariance. Plain commands do not use it; drawing
+    from it is refused as too wide (status 2), no LinAlgError anywhere."""
+    from verification.cli import main
+
+    p = tmp_path / "m.toml"
+    p.write_text(_toml() + "[covariance]\nmatrix = [[1e308, 0, 0], [0, 1e308, 0], "
+                 "[0, 0, 1e308]]\n")
+    assert main(["frs", "--model", str(p), "--T", "0.02", "--n-traj", "10"]) == 0
+    capsys.readouterr()
+    assert main(["frs", "--model", str(p), "--T", "0.02", "--n-traj", "10",
+                 "--uncertain", "20"]) == 2
+    err = capsys.readouterr().err
+    assert "too wide" in err and len(err.strip().splitlines()) == 1, err

@@ -131,9 +131,23 @@ def add_output_args(p: argparse.ArgumentParser, out: bool = True) -> None:
 
 
 def _address(text: str) -> str:
-    if not text.strip():
-        raise argparse.ArgumentTypeError("the scheduler address is empty: give tcp://HOST:PORT")
-    return text
+    from reach.scheduler_address import parse_address
+    from sysid.errors import InputError
+
+    try:
+        return parse_address(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _worker_count(text: str) -> int:
+    from reach.executor import MAX_LOCAL_WORKERS
+
+    v = int_at_least(1)(text)
+    if v > MAX_LOCAL_WORKERS:
+        raise argparse.ArgumentTypeError(f"{text} is more than {MAX_LOCAL_WORKERS} (4 per core "
+                                         "of this machine); use --scheduler for a cluster")
+    return v
 
 
 def add_executor_args(p: argparse.ArgumentParser, checkpoint: bool = False) -> None:
@@ -143,7 +157,7 @@ def add_executor_args(p: argparse.ArgumentParser, checkpoint: bool = False) -> N
 
     g = p.add_argument_group("execution (docs/executor.md)")
     where = g.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int_at_least(1), default=None,
+    where.add_argument("--workers", type=_worker_count, default=None,
                        help="run the tasks on a local Dask cluster of N worker processes "
                        "(default: in this process)")
     where.add_argument("--scheduler", type=_address, default=None, metavar="ADDR",
