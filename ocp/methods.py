@@ -101,6 +101,11 @@ class OcpMethod:
         return opts
 
 
+#: most RK4 sub-steps per interval (``rk4xK``): beyond this the integration error is far
+#: below the solver's tolerance and the NLP only grows
+MAX_SUBSTEPS = 64
+
+
 def parse_method(text: str) -> OcpMethod:
     """The :class:`OcpMethod` named by ``text`` (see the module docstring for the forms).
 
@@ -113,9 +118,15 @@ def parse_method(text: str) -> OcpMethod:
     from sysid.errors import InputError
 
     raw = str(text).strip().lower()
-    body, _, solver = raw.partition("@")
+    body, at, solver = raw.partition("@")
+    if at and not solver:
+        raise InputError(f"method {text!r}: nothing after '@' (give @sqp, @sqp-QPSOL or "
+                         f"leave it out); allowed: {ALLOWED_METHODS}")
     solver = solver or "ipopt"
-    body, _, grid = body.partition(":")
+    body, colon, grid = body.partition(":")
+    if colon and not grid:
+        raise InputError(f"method {text!r}: nothing after ':' (give :free or :uniform); "
+                         f"allowed: {ALLOWED_METHODS}")
     if grid not in ("", "free", "uniform"):
         raise InputError(f"method {text!r}: unknown grid {grid!r} (:free or :uniform); "
                          f"allowed: {ALLOWED_METHODS}")
@@ -143,8 +154,9 @@ def parse_method(text: str) -> OcpMethod:
                          qpsol=qpsol, grid=grid)
     if rk is not None:
         steps = int(rk.group(1) or 1)
-        if steps < 1:
-            raise InputError(f"method {text!r}: rk4xK needs K >= 1 sub-steps")
+        if not 1 <= steps <= MAX_SUBSTEPS:
+            raise InputError(f"method {text!r}: rk4xK needs 1 <= K <= {MAX_SUBSTEPS} "
+                             "sub-steps")
         return OcpMethod(transcription, integrator="rk4", steps=steps, solver=solver_name,
                          qpsol=qpsol, grid=grid)
     if scheme in INTEGRATORS:
@@ -169,6 +181,9 @@ def parse_methods(texts) -> list[OcpMethod]:
 
     items = texts.split(",") if isinstance(texts, str) else [
         p for t in texts for p in str(t).split(",")]
+    if len(items) > 1 and not all(t.strip() for t in items):
+        raise InputError(f"methods {texts!r}: an empty name between commas; allowed: "
+                         f"{ALLOWED_METHODS}")
     methods = [parse_method(t) for t in items if t.strip()]
     if not methods:
         raise InputError(f"no method given; allowed: {ALLOWED_METHODS}")

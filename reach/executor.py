@@ -277,11 +277,18 @@ def _workbench_version() -> str:
 # --------------------------------------------------------------------------------------------
 # results file
 # --------------------------------------------------------------------------------------------
+def _digest(result: Any) -> str:
+    """SHA-256 of a stored result's canonical JSON."""
+    return hashlib.sha256(json.dumps(result, sort_keys=True).encode()).hexdigest()
+
+
 class ResultStore:
     """Finished task results in a JSON file, rewritten atomically as tasks complete.
 
     Entries are keyed by :func:`task_key`, so one file can hold tasks of several runs; a run
-    with other settings or changed code simply finds no entry. Results are kept as JSON
+    with other settings or changed code simply finds no entry. Each entry carries the SHA-256
+    of its result: an entry edited or damaged since it was written is dropped (``dropped``
+    counts them) and its task runs again. Results are kept as JSON
     (tuples become lists, dictionary keys strings); :meth:`put` returns that form so a
     resumed run returns exactly what a fresh one does.
 
@@ -314,7 +321,13 @@ class ResultStore:
                     or not isinstance(data.get("entries"), dict):
                 raise InputError(f"{self.path} is not a results file of sfe (format "
                                  f"{self.FORMAT!r})")
-            self._entries = data["entries"]
+            # an entry whose result does not match its checksum (edited, cut) is dropped:
+            # its task runs again
+            self._entries = {k: e for k, e in data["entries"].items()
+                             if isinstance(e, dict) and e.get("sha256") == _digest(e.get("result"))}
+            self.dropped = len(data["entries"]) - len(self._entries)
+        else:
+            self.dropped = 0
         self._dirty, self._written = False, 0.0
 
     def __len__(self) -> int:
@@ -330,7 +343,7 @@ class ResultStore:
     def put(self, key: str, task: Mapping[str, Any], result: Any) -> Any:
         """Store a result; returns its JSON form (what :meth:`get` gives on a rerun)."""
         stored = json.loads(json.dumps(result))
-        self._entries[key] = {"task": _canon(task), "result": stored}
+        self._entries[key] = {"task": _canon(task), "result": stored, "sha256": _digest(stored)}
         self._dirty = True
         return stored
 

@@ -264,6 +264,34 @@ def check_timing(t: np.ndarray, source: str = "log") -> None:
                        f"gap {gap[k]:.4g} s at t = {t[k]:.6g} s): time must be in seconds")
 
 
+#: physical range of the fields of every log, in FlightLog units: gyro rates as the blackbox
+#: reader's (+-4000 deg/s), rotor speeds and commands as the model files' rotor limit
+LOG_RANGES: dict[str, tuple[float, float]] = {
+    "q": (-math.radians(4000.0), math.radians(4000.0)),
+    "p": (-math.radians(4000.0), math.radians(4000.0)),
+    "r": (-math.radians(4000.0), math.radians(4000.0)),
+    "w": (0.0, 1e6),
+    "cmd": (0.0, 1e6),
+}
+
+
+def _check_ranges(log: FlightLog, src: str) -> None:
+    for name, (lo, hi) in LOG_RANGES.items():
+        a = getattr(log, name)
+        if a is None:
+            continue
+        out = (a < lo) | (a > hi)
+        if out.any():
+            row = int(np.argwhere(out)[0][0])
+            deg = name in ("q", "p", "r")
+            v = math.degrees(float(np.ravel(a[row])[0])) if deg else float(np.ravel(a[row])[0])
+            unit = "deg/s" if deg else "(rotor units)"
+            rng = (f"{math.degrees(lo):g} to {math.degrees(hi):g} deg/s" if deg
+                   else f"{lo:g} to {hi:g}")
+            raise LogError(f"{src}: field {name} = {v:.4g} {unit} at sample {row} is "
+                           f"implausible: expected {rng}")
+
+
 def validate(log: FlightLog) -> None:
     """Check shapes, finiteness and time order of a :class:`FlightLog`; raise :class:`LogError`."""
     src = log.source or "log"
@@ -286,6 +314,7 @@ def validate(log: FlightLog) -> None:
             row = int(np.argwhere(bad)[0][0])
             raise LogError(f"{src}: field {name} has NaN or infinite values (first at sample "
                            f"{row}, t = {t[row] if np.isfinite(t[row]) else 'nan'} s)")
+    _check_ranges(log, src)
     dt = np.diff(t)
     if np.any(dt <= 0):
         k = int(np.argmax(dt <= 0))

@@ -60,6 +60,11 @@ def main(argv: list[str] | None = None) -> int:
             and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
         signal.signal(signal.SIGINT, signal.default_int_handler)
     command = ["sfe"]
+    if sys.stdout is None or sys.stderr is None:        # closed by the caller (>&-)
+        if sys.stderr is not None:
+            sys.stderr.write("sfe: error: standard output is closed: nothing could be "
+                             "printed (redirect it to a file or /dev/null)\n")
+        return 2
     with warnings.catch_warnings(record=True) as held:
         warnings.simplefilter("default")
         status = _dispatch(argv, command)

@@ -159,7 +159,14 @@ def problems(model: LumpedModel, times: tuple[float, ...]) -> dict[str, Problem]
             lo = linprog(c, A_ub=eq[:, :3], b_ub=-eq[:, 3], bounds=bounds).fun
             ext.append(MARGIN * max(abs(hi), abs(lo)))
         ext[2] = min(ext[2], a_half)
-        out[mode] = Problem(model, mode, tuple(ext), tuple(times))
+        prob = Problem(model, mode, tuple(ext), tuple(times))
+        widest = max(abs(a) for a in prob.a_slices().values())
+        if widest > ext[2]:
+            raise InputError(f"tau = {model.tau:g} s: within {t_max:g} s the {mode.upper()} "
+                             f"reaches |a| <= {ext[2]:.3g} rad/s^2 only, short of the slice "
+                             f"at a = {widest:.3g} (half the input bound); this check needs "
+                             "a faster lag")
+        out[mode] = prob
     return out
 
 
@@ -263,8 +270,8 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
 
 def plan(args) -> dict:
     """Grid sizes and set times [s] of the run."""
-    return {"grids": tuple(args.grids or (QUICK_GRIDS if args.quick else GRIDS)),
-            "T": TIMES}
+    grids = args.grids or (QUICK_GRIDS if args.quick else GRIDS)
+    return {"grids": tuple(sorted(set(grids))), "T": TIMES}
 
 
 def _check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
@@ -281,6 +288,10 @@ def _check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
     for n in cfg["grids"]:
         if n < 5:
             raise InputError(f"--grids {n} is invalid: need N >= 5")
+        # a floor (the solvers hold several N^3 arrays) before the estimate, which itself
+        # allocates N^2 per axis
+        check_work(args, f"sfe verify levelset --system lumped on a grid of {n}^3 nodes",
+                   memory_bytes=4 * 8.0 * float(n) ** 3)
         for p in probs.values():
             grid, dyn = p.grid(n), p.dynamics()
             horizon = max(p.times) - p.eps

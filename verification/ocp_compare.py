@@ -116,9 +116,9 @@ def compare_work(cfg: CompareConfig, nx: int = 3) -> tuple[float, float]:
     """``(memory [bytes], steps)`` of :func:`compare` at worst, before anything runs.
 
     Steps are variable updates: every solver call at its iteration limit (300) times the NLP
-    variables (N intervals x (states x (collocation degree + 1) + controls)), over (states x
-    starts + convergence states x grids) x methods x candidate targets; memory is that of the
-    largest NLP (:func:`ocp.settings.shooting_work`) and the FRS sampler.
+    variables (N intervals x (states x (collocation degree + 1) x RK4 sub-steps + controls)),
+    over (states x starts + convergence states x grids) x methods x candidate targets; memory
+    is that of the largest NLP (:func:`ocp.settings.shooting_work`) and the FRS sampler.
     """
     methods = cfg.parsed()
     cands = 2 * cfg.wraps + 1
@@ -126,6 +126,7 @@ def compare_work(cfg: CompareConfig, nx: int = 3) -> tuple[float, float]:
     mem = steps = 0.0
     for m in methods:
         width = (m.degree or 0) + 1
+        sub = m.steps or 1                     # RK4 sub-steps: each one more state update
         jobs = [(cfg.N, nx, 1, cfg.n * _calls(cfg.starts))]
         jobs += [(k, nx, 1, float(cfg.n_convergence)) for k in cfg.N_list]
         if cfg.per_motor_n:
@@ -134,7 +135,7 @@ def compare_work(cfg: CompareConfig, nx: int = 3) -> tuple[float, float]:
         for N, n_x, n_u, calls in jobs:
             mm, _ = shooting_work(n_x * width, n_u, N, 1.0)
             mem = max(mem, mm)
-            steps += calls * cands * max_iter * float(N) * (n_x * width + n_u)
+            steps += calls * cands * max_iter * float(N) * (n_x * width * sub + n_u)
     mf, sf = sample_work(max(cfg.n, cfg.per_motor_n), T_FRS, cfg.dt)
     return mem + mf, steps + sf
 

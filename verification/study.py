@@ -107,8 +107,9 @@ class StudyConfig:
             if a not in STUDY_ACTUATORS:
                 raise InputError(f"actuators: {a!r} is invalid: choose from "
                                  f"{', '.join(STUDY_ACTUATORS)}")
-        if not self.actuators:
-            raise InputError("actuators: the list is empty")
+        for name in ("actuators", "windows", "laws", "tune_pc", "tune_nswitch"):
+            if not getattr(self, name):
+                raise InputError(f"{name}: the list is empty")
         for w in (self.T, *self.windows):
             if not (isinstance(w, (int, float)) and 0 < w < 1e3):
                 raise InputError(f"windows: {w!r} is invalid: every window must be in "
@@ -178,6 +179,9 @@ def load_study_config(path: str | Path | None, full: bool = False,
     except RecursionError:
         raise InputError(f"study file {path} is nested too deeply") from None
     data = data.get("study", data)
+    if not isinstance(data, dict):
+        raise InputError(f"study file {path}: study = {data!r} is invalid: must be a table "
+                         "[study] of settings")
     if "methods" in data:
         data["laws"] = data.pop("methods")
     known = {f.name: f for f in fields(StudyConfig)}

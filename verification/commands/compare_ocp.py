@@ -55,7 +55,7 @@ def register(sub) -> None:
                    help=f"angle wraps ({DEFAULT_WRAPS})")
     p.add_argument("--dt", type=positive_float, default=0.001,
                    help="step of the FRS sampler [s] (0.001)")
-    p.add_argument("--seed", type=int, default=0, help="FRS sampler seed (0)")
+    p.add_argument("--seed", type=int_at_least(0), default=0, help="FRS sampler seed (0)")
     add_output_args(p)
     p.set_defaults(func=run)
 

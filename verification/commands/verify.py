@@ -12,7 +12,7 @@ import pkgutil
 
 import verification.experiments as experiments_pkg
 from verification import io
-from verification.cli_common import Parser, add_output_args, emit
+from verification.cli_common import Parser, add_output_args, emit, int_at_least
 
 
 def experiments() -> dict:
@@ -33,7 +33,7 @@ def register(sub) -> None:
         q = names.add_parser(name, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(q)
         q.add_argument("--quick", action="store_true", help="CI-sized run (<= 30 s)")
-        q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+        q.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (default 0)")
         add_output_args(q)
         q.set_defaults(func=lambda args, mod=mod: emit(args, run_staged(mod, args)))
 

@@ -77,8 +77,8 @@ def add_arguments(p) -> None:
 def plan(args) -> dict:
     """Grid sizes and horizons [s] of the double-integrator run."""
     if args.quick:
-        return {"grids": tuple(args.grids or QUICK_GRIDS), "T": QUICK_WINDOWS}
-    return {"grids": tuple(args.grids or GRIDS), "T": WINDOWS}
+        return {"grids": tuple(sorted(set(args.grids or QUICK_GRIDS))), "T": QUICK_WINDOWS}
+    return {"grids": tuple(sorted(set(args.grids or GRIDS))), "T": WINDOWS}
 
 
 def _check_size(args, cfg, dyn, settings) -> None:
