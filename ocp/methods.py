@@ -85,6 +85,20 @@ class OcpMethod:
                                                    else f"@sqp-{self.qpsol}")
         return f"{prefix}-{body}{':free' if self.grid == 'free' else ''}{tail}"
 
+    def describe(self) -> str:
+        """The method in words (``"multiple shooting, RK4 x 4 sub-steps, IPOPT"``)."""
+        integ = {"rk4": "RK4", "exact": "the exact lag flow", "cvodes": "CVODES",
+                 "rk": "CasADi's RK"}
+        if self.transcription == "collocation":
+            body = f"{self.scheme.capitalize()} collocation of degree {self.degree}"
+        else:
+            body = (self.transcription.replace("-", " ") + ", "
+                    + integ.get(self.integrator, str(self.integrator))
+                    + (f" x {self.steps} sub-steps" if (self.steps or 1) > 1 else ""))
+        solver = ("IPOPT" if self.solver == "ipopt"
+                  else f"CasADi's SQP method ({self.qpsol or 'daqp'})")
+        return f"{body}, {solver}" + (", free grid" if self.grid == "free" else "")
+
     def problem_options(self) -> dict:
         """Keyword arguments of :class:`ocp.ShootingProblem` for this method (the SQP
         method's QP solver goes into its :class:`ocp.SqpSettings`)."""

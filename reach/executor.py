@@ -149,8 +149,10 @@ def task_key(fn: Callable, shared: Mapping[str, Any], task: Mapping[str, Any]) -
 
     >>> def f(x, y):
     ...     return x + y
-    >>> task_key(f, {"y": 1}, {"x": 2.0}) == task_key(f, {"y": 1}, {"x": 2.0})
+    >>> task_key(f, {}, {"x": 1.0, "y": 2}) == task_key(f, {}, {"y": 2, "x": 1.0})  # order
     True
+    >>> task_key(f, {"y": 1}, {"x": 2.0}) == task_key(f, {"y": 2}, {"x": 2.0})       # setting
+    False
     """
     return _key(_key_head(fn, shared), task)
 

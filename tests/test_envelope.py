@@ -64,7 +64,23 @@ def test_sfe_cli(tmp_path, capsys):
     assert main(["envelope", "sfe", "--model", "neutral", "--T-back", "0.15", "--n-traj", "300",
                  "--nodes", "81", "--out", str(out), "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
-    assert 0 < s["area_fraction"] < 1 and s["sfe"]["area_rad2_s"] > 0
+    # independently: the share of the FRS hull (a = 0) whose exact return time is <= T_B,
+    # by uniform points in the hull and the exact solver
+    import shapely
+
+    from ocp import min_time
+    from reach import estimate, sample
+    from sysid import load_model
+
+    m = load_model("neutral")
+    hull, _ = estimate(sample(m, 0.1, 300))
+    x0, y0, x1, y1 = hull.bounds
+    rng = np.random.default_rng(0)
+    pts = rng.uniform((x0, y0), (x1, y1), (40000, 2))
+    pts = pts[shapely.contains_xy(hull, pts[:, 0], pts[:, 1])]
+    share = float(np.mean(min_time(m, pts[:, 0], pts[:, 1]).time <= 0.15))
+    assert 0.05 < share < 0.95                     # a real cut, not all or nothing
+    assert s["area_fraction"] == pytest.approx(share, abs=0.03)
     assert (out / "sfe.png").stat().st_size > 1000 and (out / "sfe.json").exists()
     for argv, needle in ((["--T-back", "0"], "--T-back"), (["--nodes", "3"], "--nodes"),
                          (["--model", "sideways"], "unknown model")):

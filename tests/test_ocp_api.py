@@ -95,8 +95,12 @@ def test_wraps_choose_the_target(wraps, target_k):
     target = np.array([2 * np.pi * target_k, 0.0, 0.0])
     assert not lp_reaches(np.array(CORNER), target, m.tau, m.u_lo, m.u_hi, t * (1 - 1e-3))
     assert lp_reaches(np.array(CORNER), target, m.tau, m.u_lo, m.u_hi, t * 1.03)
-    assert ocp.DEFAULT_WRAPS == 1
-    assert ocp.min_time(m, *CORNER).time[0] == ocp.min_time(m, *CORNER, wraps=1).time[0]
+    # the chosen target reaches the same LP-bracketed time, whichever wrap gave it
+    to = ocp.min_time(m, *CORNER, target=2 * np.pi * target_k)
+    assert float(to.time[0]) == pytest.approx(t, rel=1e-9)
+    assert float(to.target_theta[0]) == pytest.approx(2 * np.pi * target_k)
+    # the default search (one wrap) finds the flip without being told
+    assert int(ocp.min_time(m, *CORNER).wrap[0]) == 1
 
 
 def test_exact_trajectory_against_matrix_exponential():

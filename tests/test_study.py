@@ -87,7 +87,12 @@ def test_study_outputs(small_study):
         assert (out / "tables" / f"{name}.csv").read_text().count("\n") >= 2
     check_html(out / "report.html")
     md = (out / "report.md").read_text()
-    assert "thesis" in md and "![" in md
+    # thesis Table XII areas (SPEC, typed here), each beside ours within the sampler's spread
+    published = {"neutral": 116.52, "forward": 42.90}
+    areas = {r["model"]: r for r in s["frs_vs_thesis"] if r["quantity"] == "area [rad^2/s]"}
+    assert {m: r["thesis"] for m, r in areas.items()} == published
+    assert all(abs(r["ours"] / r["thesis"] - 1) < 0.05 for r in areas.values())
+    assert "Table XII" in md and "116.5" in md and "![" in md
     for ref in re.findall(r"\]\((figures/[^)]+)\)", md):
         assert (out / ref).exists()
 
@@ -214,3 +219,31 @@ def test_study_text_follows_the_run(tmp_path):
     tun = _section(md, "MC-parameter tuning")
     for b in s["tuning"]:
         assert f"{b['model']} {b['converged_settings']}/{b['settings']}" in tun
+
+
+def test_report_sentences_follow_what_was_run(monkeypatch):
+    """Sentences that claim something are rendered from the run (issue 27 item 15)."""
+    from ocp.feedback import ExactLaw, ThesisLaw
+    from reach import probabilistic
+    from sysid import load_model
+    from verification import study_parts, uncertainty
+
+    m = load_model("neutral")
+    both = [ThesisLaw(m, 0.001), ExactLaw(m, 0.001, wraps=0), ExactLaw(m, 0.001, wraps=1)]
+    assert "separate the two improvements" in study_parts._separation(both)
+    assert study_parts._separation(both[1:]) == ""                 # no thesis law
+    assert study_parts._separation(both[:2]) == ""                 # no flips
+    assert "4.0 percentage points" in study_parts.rotor_state_sentence(0.04)
+    assert "changes no verdict" in study_parts.rotor_state_sentence(0.0)
+    assert uncertainty._levels_text() == "5, 50 and 95 %"
+    monkeypatch.setattr(probabilistic, "LEVELS", (0.1, 0.9))
+    assert uncertainty._levels_text() == "10 and 90 %"
+
+
+def test_method_descriptions_come_from_the_parsed_names():
+    from ocp.methods import parse_method
+
+    d = parse_method("ms-rk4x4@sqp-osqp").describe()
+    assert d == "multiple shooting, RK4 x 4 sub-steps, CasADi's SQP method (osqp)"
+    assert parse_method("col-legendre2:free").describe() == \
+        "Legendre collocation of degree 2, IPOPT, free grid"

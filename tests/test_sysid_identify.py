@@ -89,6 +89,11 @@ def test_per_unit_model_gives_the_same_sets(tmp_path, capsys):
         assert main(["frs", "--model", str(f), "--n-traj", "200", "--json"]) == 0
         areas.append(json.loads(capsys.readouterr().out)["area_rad2_s"])
     assert areas[0] == pytest.approx(areas[1], rel=1e-9)
+    # and the two files differ as they must: the moments scale with the inertia given
+    unit, given = load_model(tmp_path / "unit.toml"), load_model(tmp_path / "given.toml")
+    assert (unit.I_yy, given.I_yy) == (1.0, 0.000916)
+    for k in ("M0", "M1", "M2"):
+        assert getattr(given, k) == pytest.approx(0.000916 * getattr(unit, k), rel=1e-9)
 
 
 @needs_real

@@ -155,10 +155,11 @@ def part_validation(cfg: StudyConfig) -> PartResult:
         sat = [m.t_saturated for m in detection.manoeuvres]
         rep.text(f"{sum(t >= first for t in sat)} of {len(sat)} manoeuvres kept the extreme "
                  f"differential command up to the first window ({first:g} s; saturated for "
-                 f"{1e3 * min(sat):.0f}-{1e3 * max(sat):.0f} ms). Beyond its saturation time the "
-                 "rate loop, not the motor limits, shapes a manoeuvre, so the envelope (what the "
-                 "motors could do) is expected to lie beyond the flight there; containment, not "
-                 "the size of a positive error, is the check that matters.")
+                 f"{1e3 * min(sat):.0f}-{1e3 * max(sat):.0f} ms)."
+                 + (" Beyond its saturation time the rate loop, not the motor limits, shapes a "
+                    "manoeuvre, so the envelope (what the motors could do) is expected to lie "
+                    "beyond the flight there; containment, not the size of a positive error, is "
+                    "the check that matters." if min(sat) < max(vcfg.windows_s) else ""))
         for pred in val.tables:
             err = tables[f"validation_{io.safe_name(name)}_{pred}"]
             sat = [r for r in err if r.get("n_saturated")]

@@ -52,13 +52,12 @@ def part_ocp_compare(cfg: StudyConfig) -> PartResult:
                        dt=cfg.dt)
     res = compare(load_model(name, act), cc)
     rep = Report("")
-    rep.text(f"Each of {len(STUDY_METHODS)} OCP methods ({', '.join(STUDY_METHODS)}: multiple "
-             "shooting with RK4 or the exact lag flow, Radau collocation, single shooting with "
-             "CasADi's "
-             f"SQP method, the free grid) solves {cc.n} end states of the T = "
-             f"{res['T_frs_s']:g} s FRS of "
+    starts = {"analytic": "the warm (exact)", "naive": "naive", "previous": "previous-state"}
+    rep.text(f"Each of {len(cc.parsed())} OCP methods ("
+             + "; ".join(f"{m.name}: {m.describe()}" for m in cc.parsed())
+             + f") solves {cc.n} end states of the T = {res['T_frs_s']:g} s FRS of "
              f"{res['model']} ({res['actuator']}, lumped model) on N = {cc.N} intervals from "
-             "the warm (exact), naive and previous-state starts, against the exact two-switch "
+             + ", ".join(starts[s] for s in cc.starts) + " starts, against the exact two-switch "
              f"time. Rerun larger with `sfe compare-ocp --model {name} --n 50 --out DIR`.")
     rows = [r for r in res["summary"] if r["applicable"]]
     rep.table(rows, [("method", "method"), ("start", "start"),

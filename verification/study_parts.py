@@ -262,6 +262,30 @@ def _effect(before: np.ndarray, after: np.ndarray) -> dict:
             "n_faster": int(np.sum(d < -1e-9)), "n_slower": int(np.sum(d > 1e-9))}
 
 
+def rotor_state_sentence(gap: float) -> str:
+    """What the largest gap (a fraction) between the end states inside the plane set and
+    those that return from their own state says about the rotor state."""
+    if gap > 0:
+        return (f"The share of end states inside the plane set and the share that return from "
+                f"their own state differ by up to {100 * gap:.1f} percentage points: the rotor "
+                "state at the end of the window, which the a = 0 slice ignores, changes the "
+                "return time of those states.")
+    return ("The share of end states inside the plane set equals the share that return from "
+            "their own state in every row: here the rotor state at the end of the window, "
+            "which the a = 0 slice ignores, changes no verdict.")
+
+
+def _separation(laws: list) -> str:
+    """The sentence on what the exact-law columns separate, if the run has them."""
+    from ocp.feedback import ExactLaw, ThesisLaw
+
+    wraps = {law.wraps for law in laws if isinstance(law, ExactLaw)}
+    if any(isinstance(law, ThesisLaw) for law in laws) and 0 in wraps and len(wraps) > 1:
+        return ("The exact columns separate the two improvements over the thesis law: the "
+                "exact law alone (no flips), then the angle flips. ")
+    return ""
+
+
 def part_brs(cfg: StudyConfig) -> PartResult:
     """Return times of FRS end states: thesis law, exact law without and with flips."""
     act = lag_set(cfg)
@@ -312,9 +336,9 @@ def part_brs(cfg: StudyConfig) -> PartResult:
              f"seed {cfg.seed}) until the safe box |theta| < {np.degrees(SAFE_THETA):g} deg, "
              f"|q| < {np.degrees(SAFE_Q):g} deg/s. Plant: the per-motor pitch model with the "
              f"{act} actuator set at dt = {cfg.dt:g} s; the laws act on its lumped model. "
-             + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. The two exact columns "
-             "separate the two improvements over the thesis law: the exact law alone (no "
-             "flips), then the angle flips. Rerun with `sfe brs --model M --law L --wraps K`.")
+             + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. "
+             + _separation(laws_used)
+             + "Rerun with `sfe brs --model M --law L --wraps K`.")
     rep.blocks.insert(0, ("p", intro))
     rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
                                     "max [s]", "states", "not recovered"],
@@ -453,11 +477,9 @@ def part_envelope(cfg: StudyConfig) -> PartResult:
                      ("q_min_deg_s", "q min"), ("q_max_deg_s", "q max"),
                      ("states_inside", "inside"), ("states_returning", "returning")], ".4g")
     full = [r for r in rows if r["area_fraction"] > 1 - 1e-9]
-    gaps = [abs(r["states_inside"] - r["states_returning"]) for r in rows]
-    rep.text(f"The SFE is the whole FRS in {len(full)} of {len(rows)} rows. The share of end "
-             "states inside the plane set and the share that return from their own state differ"
-             f" by up to {100 * max(gaps):.1f} percentage points: the rotor state at the end of "
-             "the window, which the a = 0 slice ignores, changes the return time.")
+    gap = max(abs(r["states_inside"] - r["states_returning"]) for r in rows)
+    rep.text(f"The SFE is the whole FRS in {len(full)} of {len(rows)} rows. "
+             + rotor_state_sentence(gap))
     worst = max(di_rows, key=lambda r: r["area_error_pct"])
     rep.text(f"Double integrator (u in [-1, 1]) against the closed-form sets: largest area error "
              f"{worst['area_error_pct']:.3f} % (T_F = {worst['T_forward']:g}, T_B = "

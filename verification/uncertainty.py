@@ -305,8 +305,8 @@ def part_uncertain(cfg) -> object:
     rep.text(f"Parameter uncertainty ({act} actuator set): {n_draws} draws of (M0, M1, M2) "
              f"from each model's covariance (for the built-in models the thesis', science "
              f"§1.4), the FRS at T = {cfg.T:g} s of each draw with the same {cfg.n_traj} "
-             f"inputs, its convex hull, and the regions of the states held by at least 5, 50 "
-             f"and 95 % of the draws' sets. Rerun with "
+             f"inputs, its convex hull, and the regions of the states held by at least "
+             f"{_levels_text()} of the draws' sets. Rerun with "
              f"`sfe frs --model M --uncertain {n_draws} --out DIR`.")
     if skipped:
         rep.text(f"Without a covariance, skipped: {', '.join(skipped)}.")
@@ -328,6 +328,14 @@ def part_uncertain(cfg) -> object:
     return PartResult({"uncertain": {"frs": rows, "returns": back["summary"],
                                      "skipped": skipped}},
                       {"uncertain_frs": rows}, rep)
+
+
+def _levels_text() -> str:
+    """The probability levels as prose, ``5, 50 and 95 %`` (from :data:`LEVELS`)."""
+    from reach.probabilistic import LEVELS
+
+    pct = [f"{100 * lv:g}" for lv in LEVELS]
+    return (", ".join(pct[:-1]) + " and " + pct[-1] if len(pct) > 1 else pct[0]) + " %"
 
 
 def study_uncertain_work(cfg, n_models: int) -> tuple[float, float]:
