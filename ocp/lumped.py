@@ -428,6 +428,25 @@ def _solve_nolag(theta, q, model: DoubleIntegrator):
     return t, arc_u, arc_t
 
 
+def _min_time_inputs(theta, q, a, wraps, target):
+    """Checked flat states, their shape, the wrap count and the base wrap ``k0`` of each
+    state: with wraps, the search covers ``2 pi (k0 + k)``, ``|k| <= wraps``, around the
+    multiple nearest the attitude; with a target, ``2 pi k0`` is the target."""
+    if target is not None and wraps is not None:
+        raise InputError("give either wraps or target, not both")
+    wraps = 0 if target is not None else checks.integer(
+        "wraps", DEFAULT_WRAPS if wraps is None else wraps, lo=0)
+    theta, q, a = (np.atleast_1d(v) for v in np.broadcast_arrays(
+        checks.reals("theta", theta), checks.reals("q", q), checks.reals("a", a)))
+    shape = theta.shape
+    theta, q, a = theta.ravel(), q.ravel(), a.ravel()
+    if target is not None:
+        k0 = np.full(theta.shape, checks.real("target", target) / (2 * np.pi))
+    else:
+        k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
+    return theta, q, a, shape, wraps, k0
+
+
 def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarray,
              q: np.ndarray, a: np.ndarray | float = 0.0, wraps: int | None = None,
              n_grid: int = 16, target: float | None = None) -> MinTimeSolution:
@@ -475,22 +494,10 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     True
     """
     model = as_lumped(model)
-    if target is not None and wraps is not None:
-        raise InputError("give either wraps or target, not both")
-    wraps = 0 if target is not None else checks.integer(
-        "wraps", DEFAULT_WRAPS if wraps is None else wraps, lo=0)
-    theta, q, a = (np.atleast_1d(v) for v in np.broadcast_arrays(
-        checks.reals("theta", theta), checks.reals("q", q), checks.reals("a", a)))
-    shape = theta.shape
-    theta, q, a = theta.ravel(), q.ravel(), a.ravel()
+    theta, q, a, shape, wraps, k0 = _min_time_inputs(theta, q, a, wraps, target)
     lag = isinstance(model, LumpedModel)
     warn_if_not_si("min_time", theta=theta, q=q, a=a if lag else None)
     tau = model.tau if lag else 0.0
-    # with wraps, search the targets nearest the attitude: 2 pi (k0 + k), |k| <= wraps
-    if target is not None:
-        k0 = np.full(theta.shape, checks.real("target", target) / (2 * np.pi))
-    else:
-        k0 = np.round(theta / (2 * np.pi)) if wraps > 0 else np.zeros(theta.shape)
     base = theta - 2 * np.pi * k0
     with np.errstate(over="ignore", invalid="ignore"):
         t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag

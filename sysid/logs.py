@@ -57,6 +57,7 @@ from operator import itemgetter
 from pathlib import Path
 
 import numpy as np
+from orangebox.errors import InvalidHeaderException
 
 from sysid.errors import LogError, WorkbenchWarning
 from sysid.files import regular_input
@@ -230,9 +231,10 @@ class TruncatedLogWarning(WorkbenchWarning):
     the failure are used and ``meta["frames"]["stopped_at"]`` says why."""
 
 
-#: what the blackbox decoder raises on a cut frame or garbage bytes (measured on cut and
-#: bit-flipped copies of a real log); anything else is a bug and keeps its traceback
-_DECODE_ERRORS = (TypeError, ValueError, IndexError, KeyError, EOFError, struct.error)
+#: what the blackbox decoder raises on a cut frame or garbage bytes (measured on 400 cut and
+#: bit-flipped copies of the real logs); anything else is a bug and keeps its traceback
+_DECODE_ERRORS = (TypeError, ValueError, IndexError, KeyError, EOFError, ArithmeticError,
+                  struct.error, InvalidHeaderException)
 
 def check_timing(t: np.ndarray, source: str = "log") -> None:
     """Refuse sample times that cannot belong to a flight log in seconds.

@@ -170,7 +170,9 @@ def test_real_log_manoeuvres_and_fit(capsys):
     assert s["n_manoeuvres"] + len(s["rejected"]) == 12
     assert s["n_manoeuvres"] == 10
     assert all(m["theta0_source"] == "assumed 0" for m in s["manoeuvres"])
-    assert 0.0 < s["predictions"]["initial"]["containment"] <= 1.0
+    # the numbers docs/validation.md quotes for this flight (held-out fit, IV + thrust)
+    assert s["predictions"]["initial"]["containment"] == 1.0
+    assert s["predictions"]["hover"]["containment"] == pytest.approx(0.944, abs=0.005)
 
 
 def test_both_predictions_against_closed_form_manoeuvres():

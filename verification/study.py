@@ -355,14 +355,7 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     asked = cfg                                           # as given (models set below)
     for name in progress(list(cfg.selected), desc="study"):
         title, fn, keys = (PARTS | LOG_PARTS)[name]
-        settings = {k: getattr(cfg, k) for k in keys}
-        if "logs" in keys:
-            settings["log_sha256"] = log_hashes
-        if "models" in keys:                              # an edited model file re-runs
-            settings["model_sha256"] = [_file_sha256(m) for m in cfg.models]
-        key = hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
-                                        default=str).encode()).hexdigest()[:16]
-        cache = cache_dir / f"{name}-{key}.json"
+        cache = cache_dir / f"{name}-{_part_key(name, cfg, keys, code, log_hashes)}.json"
         if cache.exists():
             results[name] = PartResult.from_json(json.loads(cache.read_text()))
             reused.append(name)
@@ -401,6 +394,19 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         report.write(stage)
         io.write_json(stage / "summary.json", summary)
     return summary
+
+
+def _part_key(name: str, cfg: StudyConfig, keys: tuple[str, ...], code: str,
+              log_hashes: list[str | None]) -> str:
+    """The cache key of a part: its name, its settings, the content of the logs and model
+    files it reads, and the code hash."""
+    settings = {k: getattr(cfg, k) for k in keys}
+    if "logs" in keys:
+        settings["log_sha256"] = log_hashes
+    if "models" in keys:                                  # an edited model file re-runs
+        settings["model_sha256"] = [_file_sha256(m) for m in cfg.models]
+    return hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
+                                     default=str).encode()).hexdigest()[:16]
 
 
 def _file_sha256(spec: str) -> str | None:
