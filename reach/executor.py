@@ -663,7 +663,11 @@ class Executor:
                 try:
                     out = fut.result()
                 except Exception as exc:       # the chunk itself was lost (KilledWorker, ...)
-                    if not retry(part):
+                    if type(exc).__name__ == "KilledWorker":   # the scheduler retried it
+                        tb = "".join(traceback.format_exception(exc))
+                        for i, _ in part:
+                            done(i, False, exc, tb)
+                    elif not retry(part):
                         fail(part, exc)
                     if state.get("gone"):      # the rest cannot run either
                         for rest in [*parts.values(), list(queue)]:

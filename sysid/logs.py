@@ -225,7 +225,6 @@ class FlightLog:
         return float(1.0 / np.median(np.diff(self.t)))
 
 
-
 class TruncatedLogWarning(WorkbenchWarning):
     """A blackbox log stopped decoding before its end (cut or corrupt); the frames before
     the failure are used and ``meta["frames"]["stopped_at"]`` says why."""
@@ -235,6 +234,7 @@ class TruncatedLogWarning(WorkbenchWarning):
 #: bit-flipped copies of the real logs); anything else is a bug and keeps its traceback
 _DECODE_ERRORS = (TypeError, ValueError, IndexError, KeyError, EOFError, ArithmeticError,
                   struct.error, InvalidHeaderException)
+
 
 def check_timing(t: np.ndarray, source: str = "log") -> None:
     """Refuse sample times that cannot belong to a flight log in seconds.

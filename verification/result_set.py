@@ -49,6 +49,7 @@ def _leftovers(out: Path) -> list[tuple[str, Path]]:
 def recover(out: Path) -> None:
     """Finish or undo the swap of a killed run: if ``out`` is missing, a complete new set (it
     has its manifest) or else the old set becomes ``out``; the other leftovers are removed."""
+    out = Path(os.path.realpath(out))
     left = _leftovers(out)
     if not out.exists():
         for kind, p in sorted(left, key=lambda kp: kp[0] != _NEW):
