@@ -25,7 +25,7 @@ import numpy as np
 from ocp.lumped import model_flow
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 
-__all__ = ["Formulation", "formulation_of"]
+__all__ = ["BUILDERS", "Formulation", "formulation_of", "register"]
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,19 @@ def lumped(model: LumpedModel) -> Formulation:
             *model_flow(model, x[0], x[1], x[2], u[0], h, exp=ca.exp)))
 
 
+#: formulation builders ``(model, kink_width) -> Formulation`` by model type; the per-motor
+#: model's is registered by :mod:`ocp.per_motor` (which builds on this module)
+BUILDERS: dict[type, Callable] = {
+    DoubleIntegrator: lambda model, kink_width: no_lag(model),
+    LumpedModel: lambda model, kink_width: lumped(model),
+}
+
+
+def register(model_type: type, builder: Callable) -> None:
+    """Make ``builder(model, kink_width) -> Formulation`` the formulation of ``model_type``."""
+    BUILDERS[model_type] = builder
+
+
 def formulation_of(model: DoubleIntegrator | LumpedModel | PitchModel,
                    kink_width: float) -> Formulation:
     """The formulation of ``model`` (``kink_width`` [eRPM]: per-motor only).
@@ -118,15 +131,11 @@ def formulation_of(model: DoubleIntegrator | LumpedModel | PitchModel,
     Raises
     ------
     TypeError
-        For anything but a DoubleIntegrator, LumpedModel or PitchModel.
+        For a model type without a registered formulation (a PitchModel's comes with
+        :mod:`ocp.per_motor`, which :mod:`ocp.shooting` imports).
     """
-    if isinstance(model, DoubleIntegrator):
-        return no_lag(model)
-    if isinstance(model, LumpedModel):
-        return lumped(model)
-    if isinstance(model, PitchModel):
-        from ocp.per_motor import per_motor
-
-        return per_motor(model, kink_width)
+    for model_type, builder in BUILDERS.items():
+        if isinstance(model, model_type):
+            return builder(model, kink_width)
     raise TypeError(f"model of type {type(model).__name__} is not supported: pass a "
                     "DoubleIntegrator, LumpedModel or PitchModel")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ocp.formulations import Formulation, accel_scale
+from ocp.formulations import Formulation, accel_scale, register
 from sysid.errors import InputError, ModelError
 from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
 
@@ -98,3 +98,6 @@ def per_motor(model: PitchModel, kink_width: float = KINK_WIDTH_ERPM) -> Formula
         terminal_g=lambda x: smooth_moment(model, uq_of([x[2 + i] for i in range(4)]),
                                            kink_width) / inertia / s,
         terminal_g_name="terminal angular acceleration / U")
+
+
+register(PitchModel, per_motor)

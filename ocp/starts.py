@@ -12,7 +12,7 @@ feasibility phase.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -21,8 +21,22 @@ from ocp.per_motor import bang_rotor_commands
 from ocp.settings import CONVERGED
 from sysid.models import as_lumped
 
-if TYPE_CHECKING:
-    from ocp.shooting import ShootingProblem
+
+class ShootingProblem(Protocol):
+    """What a start reads of a shooting problem (:class:`ocp.shooting.ShootingProblem` is one):
+    the model and its formulation, the grid, the NLP, the time limits, and two calls."""
+
+    model: Any
+    form: Any
+    N: int
+    grid: str
+    nlp: Any
+    t_max: float
+    naive_tf: float
+
+    def rollout(self, x0: np.ndarray, U: np.ndarray, tf: float) -> np.ndarray: ...
+
+    def run(self, warm: bool, z0: np.ndarray, x0: np.ndarray, bounds): ...
 
 __all__ = ["analytic_guess", "feasibility_phase", "naive_guess"]
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from sysid.manoeuvres import DetectConfig
 from verification.report import Report
-from verification.study import PartResult, StudyConfig
+from verification.study_config import PartResult, StudyConfig
 
 __all__ = ["LOG_PARTS", "detect_config", "part_identification", "part_validation",
            "validation_config"]

@@ -16,7 +16,7 @@ from verification.ocp_compare import (
     pareto_figure,
 )
 from verification.report import Report
-from verification.study import PartResult, StudyConfig
+from verification.study_config import PartResult, StudyConfig
 
 __all__ = ["STUDY_METHODS", "part_ocp_compare"]
 

@@ -25,7 +25,7 @@ from sysid.models import load_model
 from verification import io
 from verification.plots import frs_figure, return_time_figure, sweep_figure, tuning_figure
 from verification.report import Report
-from verification.study import PART_NAMES, PartResult, StudyConfig
+from verification.study_config import PART_NAMES, PartResult, StudyConfig, lag_set
 from verification.study_ocp_compare import part_ocp_compare
 from verification.uncertainty import part_uncertain
 
@@ -64,15 +64,6 @@ LUMPED_MODEL = "neutral"
 def _names(cfg: StudyConfig) -> dict[str, str]:
     """Model spec (name or file) -> the model's name, as results label it."""
     return {m: load_model(m, "none").name for m in cfg.models}
-
-
-def lag_set(cfg: StudyConfig) -> str:
-    """The actuator set of the lagged parts (tuning, returns, maps): ``default`` if studied,
-    else the first studied set other than ``none`` (``own`` in a log study: the identified
-    lags), else ``none``."""
-    if "default" in cfg.actuators:
-        return "default"
-    return next((a for a in cfg.actuators if a != "none"), "none")
 
 
 def _held(ok: bool | None) -> str:

@@ -271,8 +271,7 @@ def part_uncertain(cfg) -> object:
     """
     from sysid.models import load_model
     from verification.report import Report
-    from verification.study import PartResult
-    from verification.study_parts import lag_set
+    from verification.study_config import PartResult, lag_set
 
     act = lag_set(cfg)
     scale = FULL_SCALE if cfg.mode == "full" else 1

@@ -37,7 +37,8 @@ from reach.levelset.mintime import (
     solve_min_time,
 )
 from reach.levelset.sets import Ball, Box, ConvexHullSet, Intersection, Target, Union
-from reach.levelset.solver import PRESETS, LevelSetResult, SolverSettings, estimate_work, solve
+from reach.levelset.settings import PRESETS, SolverSettings
+from reach.levelset.solver import LevelSetResult, estimate_work, solve
 
 __all__ = [
     "FD_SCHEMES", "PRESETS", "Grid", "Dynamics", "ControlAffineDynamics",

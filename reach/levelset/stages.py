@@ -13,7 +13,6 @@ from __future__ import annotations
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,9 +21,7 @@ from reach.levelset.dynamics import ControlAffineDynamics, Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.hamiltonian import dissipation_coefficients, lax_friedrichs
 from reach.levelset.integration import stage_update
-
-if TYPE_CHECKING:
-    from reach.levelset.solver import SolverSettings
+from reach.levelset.settings import SolverSettings
 
 #: smallest number of rows of a slab (where the region has them)
 MIN_ROWS = 8

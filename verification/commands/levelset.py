@@ -18,7 +18,8 @@ from reach.levelset.derivatives import FD_SCHEMES
 from reach.levelset.hamiltonian import DISSIPATIONS
 from reach.levelset.integration import ORDERS
 from reach.levelset.mintime import MinTimeSettings
-from reach.levelset.solver import DTYPES, MODES, SolverSettings
+from reach.levelset.settings import DTYPES, SolverSettings
+from reach.levelset.solver import MODES
 from verification.cli_common import (
     InputError,
     add_output_args,
