@@ -140,6 +140,15 @@ def test_envelope_cli(db, tmp_path, capsys):
                  "--T-back", "0.2", "--theta", "0", "2", "--q", "1", "50", "--json"]) == 0
     q = json.loads(capsys.readouterr().out)
     assert q["in_frs"] == [True, True] and len(q["return_time_s"]) == 2
+    # at grid nodes of a node cell the stored time is the exact solver's there
+    from ocp import min_time
+
+    qs = np.linspace(-ST.q_deg_s, ST.q_deg_s, ST.nodes)[[16, 20]]        # 133.3, 666.7 deg/s
+    assert main(["envelope", "query", str(db), "--x-c", "-0.2", "--s", "1", "--T", "0.1",
+                 "--T-back", "0.3", "--theta", "0", "0", "--q", *map(str, qs), "--json"]) == 0
+    at_nodes = json.loads(capsys.readouterr().out)["return_time_s"]
+    exact = min_time(model_at(-0.2, 1.0), np.zeros(2), np.radians(qs)).time
+    assert at_nodes == pytest.approx(exact, rel=1e-6)
     for argv, needle in (
             (["query", str(db), "--x-c", "9", "--s", "1", "--T", "0.1", "--theta", "0",
               "--q", "0"], "x_c = 9"),

@@ -97,7 +97,24 @@ def test_recover_cli(capsys):
     from ocp.lumped import min_time
 
     ref = min_time(m, np.radians(30), np.radians(-300)).time[0]
-    assert code == 0 and d["time_s"] == pytest.approx(ref) and len(d["switch_times_s"]) == 2
+    assert code == 0 and d["time_s"] == pytest.approx(ref)
+    # independently: the lumped model flown bang-bang with these switch times, piece by piece
+    # with scipy's integrator, ends at hover (for one of the two sign patterns)
+    from scipy.integrate import solve_ivp
+
+    t1, t2 = d["switch_times_s"]
+    bounds = [0.0, t1, t2, d["time_s"]]
+
+    def fly(uA, uB):
+        x = [np.radians(30), np.radians(-300), 0.0]
+        for k, u in enumerate((uA, uB, uA)):
+            x = solve_ivp(lambda t, x: [x[1], x[2], (u - x[2]) / m.tau], bounds[k:k + 2], x,
+                          rtol=1e-11, atol=1e-12).y[:, -1]
+        return x
+
+    ends = [fly(m.u_hi, m.u_lo), fly(m.u_lo, m.u_hi)]
+    best = min(ends, key=lambda x: np.abs(x).sum())
+    assert np.allclose(best, 0.0, atol=1e-5), ends
     assert d["box_time_s"] < d["time_s"]
     code = main(["recover", "--model", "neutral", "--theta", "30", "--q", "-300", "--method",
                  "thesis", "--json"])
@@ -127,7 +144,8 @@ def test_recover_ocp_matches_analytic(capsys):
     d = json.loads(capsys.readouterr().out)
     assert code == 0 and d["success"] and d["status"] == "Solve_Succeeded"
     assert d["time_s"] == pytest.approx(ref["time_s"], rel=5e-3)
-    assert len(d["switch_times_s"]) == 2
+    # the OCP's switches lie where the exact solution has them, to about one interval
+    assert np.allclose(d["switch_times_s"], ref["switch_times_s"], atol=1.5 * d["time_s"] / 60)
 
 
 def test_brs_map_cli(capsys, tmp_path):

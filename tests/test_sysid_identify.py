@@ -114,3 +114,10 @@ def test_real_freestyle_flight(tmp_path, capsys):
     assert not d["lag"]["open_low"] and not d["lag"]["open_high"]
     assert (rep / "timeline.png").exists()
     assert main(["frs", "--model", str(model_file), "--T", "0.1", "--json"]) == 0
+    capsys.readouterr()
+    # judged by the flight: the model's sets contain every flown full-stick manoeuvre from its
+    # measured initial state
+    assert main(["validate", str(DATA / "LOG00016.BFL"), "--model", str(model_file),
+                 "--json"]) == 0
+    v = json.loads(capsys.readouterr().out)
+    assert v["n_manoeuvres"] == 10 and v["predictions"]["initial"]["containment"] == 1.0
