@@ -108,7 +108,7 @@ def test_recover_cli(capsys):
     def fly(uA, uB):
         x = [np.radians(30), np.radians(-300), 0.0]
         for k, u in enumerate((uA, uB, uA)):
-            x = solve_ivp(lambda t, x: [x[1], x[2], (u - x[2]) / m.tau], bounds[k:k + 2], x,
+            x = solve_ivp(lambda t, x, u=u: [x[1], x[2], (u - x[2]) / m.tau], bounds[k:k + 2], x,
                           rtol=1e-11, atol=1e-12).y[:, -1]
         return x
 
