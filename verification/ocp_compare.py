@@ -30,6 +30,7 @@ from ocp.target import DEFAULT_WRAPS
 from reach.frs import sample, sample_work
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
+from verification.ocp_vs_exact import ACCEPT_REL, T_FRS, finite_or_none
 
 __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compare_work",
            "conclusions", "convergence_conclusions", "convergence_figure", "fastest_within",
@@ -39,16 +40,11 @@ __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compa
 #: grid with the exact flow; ms-rk4:free is left out: slow and often in local minima)
 DEFAULT_METHODS = ("ms-rk4", "ms-rk4x4", "ms-exact", "ss-rk4", "col-legendre3", "col-radau3",
                    "ss-rk4@sqp", "ms-exact:free")
-#: a converged solve whose time is above the exact one by more than this (relative) is a local
-#: minimum, not the optimum (the grid error at N >= 20 is below 1e-2, see the convergence table)
-LOCAL_MIN_REL = 5e-3
 #: relative time error of "within 0.1 %" (the question of the report's last line)
 ACCURATE_REL = 1e-3
 #: relative time error below which the error is the solver's tolerance (IPOPT tol 1e-9 on
 #: scaled variables of order one), not a discretization error with an order
 SOLVER_FLOOR = 1e-7
-#: FRS window whose end states are recovered [s] (as `sfe verify ocp`)
-T_FRS = 0.1
 #: RK4 sub-steps and grid factor of the per-motor reference solve
 REF_METHOD, REF_FACTOR = "ms-rk4x4", 4
 
@@ -140,11 +136,6 @@ def compare_work(cfg: CompareConfig, nx: int = 3) -> tuple[float, float]:
     return mem + mf, steps + sf
 
 
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 def _median(values) -> float | None:
     vals = [float(v) for v in values if v is not None and math.isfinite(v)]
     return statistics.median(vals) if vals else None
@@ -183,8 +174,8 @@ def _rows(prob, states, t_ref, switches, starts, wraps, what, progress) -> list[
             rel = (sol.time - t_ref[i]) / t_ref[i] if math.isfinite(t_ref[i]) else math.nan
             rows.append({
                 "state": i, "start": start, "warm_used": sol.warm, "status": sol.status,
-                "converged": bool(sol.success), "time_s": _num(sol.time),
-                "t_ref_s": _num(t_ref[i]), "rel_error": _num(rel),
+                "converged": bool(sol.success), "time_s": finite_or_none(sol.time),
+                "t_ref_s": finite_or_none(t_ref[i]), "rel_error": finite_or_none(rel),
                 "switch_error_s": _switch_error(sol, switches[i]) if switches else None,
                 "iterations": int(sol.iterations), "solve_s": float(sol.solve_s),
                 "target_theta_deg": float(np.degrees(sol.target_theta))})
@@ -200,7 +191,7 @@ def _summary(method: str, start: str, rows: list[dict], build_s: float | None,
     conv = [r for r in rows if r["converged"]]
     err = [abs(r["rel_error"]) for r in conv if r["rel_error"] is not None]
     optimal = [r for r in conv
-               if r["rel_error"] is not None and abs(r["rel_error"]) <= LOCAL_MIN_REL]
+               if r["rel_error"] is not None and abs(r["rel_error"]) <= ACCEPT_REL]
     statuses: dict[str, int] = {}
     for r in rows:
         statuses[r["status"]] = statuses.get(r["status"], 0) + 1
@@ -298,8 +289,8 @@ def _per_motor(pm: PitchModel, methods, cfg, progress) -> dict:
                     for st in cfg.starts]
     return {"n": k, "reference": {"method": REF_METHOD, "N": REF_FACTOR * cfg.N,
                                   "statuses": [x.status for x in ref_sols],
-                                  "time_s": [_num(t) for t in t_ref]},
-            "lumped_exact_time_s": [_num(t) for t in lumped],
+                                  "time_s": [finite_or_none(t) for t in t_ref]},
+            "lumped_exact_time_s": [finite_or_none(t) for t in lumped],
             "summary": summary, "rows": rows}
 
 
@@ -356,8 +347,8 @@ def compare(pm: PitchModel, cfg: CompareConfig,
         "config": asdict(cfg) | {"methods": [m.name for m in methods]},
         "model": pm.name, "actuator": pm.actuator,
         "formulation": "no-lag" if no_lag else "lumped",
-        "T_frs_s": T_FRS, "local_min_rel": LOCAL_MIN_REL, "accurate_rel": ACCURATE_REL,
-        "exact_time_s": [_num(t) for t in t_ref],
+        "T_frs_s": T_FRS, "local_min_rel": ACCEPT_REL, "accurate_rel": ACCURATE_REL,
+        "exact_time_s": [finite_or_none(t) for t in t_ref],
         "states": states.tolist(), "state_names": ["theta", "q"] if no_lag
         else ["theta", "q", "a"],
         "summary": summary, "rows": rows, "convergence": conv, "per_motor": pmr}

@@ -30,19 +30,16 @@ from reach.simulate import constant_input, simulate
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, DoubleIntegrator, PitchModel, load_model
 from verification import io
 from verification.cli_common import check_work, int_at_least, positive_float, progress
+from verification.ocp_vs_exact import ACCEPT_REL, T_FRS, finite_or_none
 
 if TYPE_CHECKING:  # casadi is imported only when the experiment runs (fast `sfe` start-up)
     from ocp.shooting import OcpSolution, ShootingProblem
 
 NAME = "ocp"
 HELP = "multiple shooting (CasADi/IPOPT) vs the exact minimum-time recovery on FRS states"
-#: FRS window whose end states are recovered [s]
-T_FRS = 0.1
 #: relative tolerance of "the OCP time is not below the exact time": IPOPT's tolerance (1e-9,
 #: scaled) and the RK4 defect (below 1e-6 of the state scale at these steps) are far below it
 NOT_BELOW_TOL = 1e-6
-#: acceptance of the OCP time, relative to the exact time (science §4 acceptance)
-ACCEPT_REL = 5e-3
 #: memory of one result row (a dict of numbers) beside the trajectories [bytes]
 ROW_BYTES = 4096
 
@@ -68,11 +65,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="skip the per-motor corner comparison of the five configurations")
 
 
-def _num(v) -> float | None:
-    v = float(v)
-    return v if math.isfinite(v) else None
-
-
 def _switch_error(sol: OcpSolution, exact: MinTimeSolution, i: int) -> float | None:
     """Largest switch-time difference in intervals; None if the counts differ or failed."""
     if not sol.success:
@@ -93,8 +85,8 @@ def _stats(sols: list[OcpSolution], t_ref: np.ndarray) -> dict:
     good = ok & np.isfinite(rel)
     return {
         "success_rate": float(ok.mean()),
-        "max_rel_error": _num(rel[good].max()) if good.any() else None,
-        "median_rel_error": _num(np.median(rel[good])) if good.any() else None,
+        "max_rel_error": finite_or_none(rel[good].max()) if good.any() else None,
+        "median_rel_error": finite_or_none(np.median(rel[good])) if good.any() else None,
         "median_solve_s": float(np.median([s.solve_s for s in sols])),
         "median_iterations": float(np.median([s.iterations for s in sols])),
         "statuses": {st: int(sum(s.status == st for s in sols))
@@ -167,10 +159,11 @@ def _per_motor(args, N: int, wraps: int) -> list[dict]:
                 "M1_over_M2": m.M1 / m.M2,
                 "tau_min_s": min(m.tau_s) if m.has_lag else None,
                 "tau_max_s": max(m.tau_s) if m.has_lag else None,
-                "t_per_motor_s": _num(sol.time), "t_lumped_analytic_s": _num(lumped.time),
+                "t_per_motor_s": finite_or_none(sol.time),
+                "t_lumped_analytic_s": finite_or_none(lumped.time),
                 "target_theta_deg": float(np.degrees(sol.target_theta)),
                 "lumped_target_theta_deg": float(np.degrees(lumped.target_theta)),
-                "ratio": _num(sol.time / lumped.time), "status": sol.status,
+                "ratio": finite_or_none(sol.time / lumped.time), "status": sol.status,
                 "success": sol.success, "iterations": sol.iterations, "solve_s": sol.solve_s,
                 "build_s": prob.build_s, "switch_times_s": list(sol.switch_times),
                 "at_bound_fraction": sol.at_bound_fraction, **replay})
@@ -262,8 +255,8 @@ def run(args) -> dict:
         rows.append({
             "theta_deg": float(np.degrees(th[i])), "q_deg_s": float(np.degrees(q[i])),
             "a_rad_s2": 0.0 if no_lag else float(a[i]),
-            "t_ocp_s": _num(s.time), "t_analytic_s": _num(t_an),
-            "rel_error": _num(abs(s.time - t_an) / t_an),
+            "t_ocp_s": finite_or_none(s.time), "t_analytic_s": finite_or_none(t_an),
+            "rel_error": finite_or_none(abs(s.time - t_an) / t_an),
             "target_theta_deg": float(np.degrees(s.target_theta)),
             "target_theta_analytic_deg": float(np.degrees(exact.target_theta[i])),
             "status": s.status, "success": s.success, "solve_s": s.solve_s,
@@ -272,7 +265,7 @@ def run(args) -> dict:
             "switch_times_analytic_s": exact.switches(i, min_arc=0.0),
             "switch_error_intervals": _switch_error(s, exact, i),
             "at_bound_fraction": s.at_bound_fraction,
-            "t_other_start_s": _num(sn.time), "status_other_start": sn.status,
+            "t_other_start_s": finite_or_none(sn.time), "status_other_start": sn.status,
         })
     st = {w: _stats(sols[w], exact.time) for w in sols}
     sw = [r["switch_error_intervals"] for r in rows]
@@ -301,7 +294,7 @@ def run(args) -> dict:
         "statuses_warm": st["analytic"]["statuses"],
         "statuses_naive": st["naive"]["statuses"],
         "switch_agreement_rate": float(np.mean(sw_ok)),
-        "max_switch_error_intervals": _num(max((e for e in sw if e is not None),
+        "max_switch_error_intervals": finite_or_none(max((e for e in sw if e is not None),
                                                default=math.nan)),
         "median_at_bound_fraction": float(np.median([r["at_bound_fraction"] for r in rows])),
         "same_target_rate": float(np.mean(same_target)) if same_target else None,
