@@ -16,7 +16,7 @@ from verification.ocp_compare import (
     pareto_figure,
 )
 from verification.report import Report
-from verification.study_config import PartResult, StudyConfig
+from verification.study_config import PartResult, StudyConfig, lag_set
 
 __all__ = ["STUDY_METHODS", "part_ocp_compare"]
 
@@ -27,15 +27,6 @@ STUDY_METHODS = ("ms-rk4", "ms-exact", "col-radau3", "ss-rk4@sqp", "ms-exact:fre
 QUICK_STATES = 3
 
 
-def _model_and_lags(cfg: StudyConfig) -> tuple[str, str]:
-    """neutral if studied (else the first model), with the default lags if studied (else the
-    first lagged set, else none)."""
-    model = "neutral" if "neutral" in cfg.models else cfg.models[0]
-    if "default" in cfg.actuators:
-        return model, "default"
-    return model, next((a for a in cfg.actuators if a != "none"), "none")
-
-
 def part_ocp_compare(cfg: StudyConfig) -> PartResult:
     """OCP methods side by side against the exact minimum time, at the study's sizes.
 
@@ -43,7 +34,8 @@ def part_ocp_compare(cfg: StudyConfig) -> PartResult:
     """
     from sysid.models import load_model
 
-    name, act = _model_and_lags(cfg)
+    # neutral if studied (else the first model), with the lagged parts' set
+    name, act = ("neutral" if "neutral" in cfg.models else cfg.models[0]), lag_set(cfg)
     full = cfg.mode == "full"
     cc = CompareConfig(methods=STUDY_METHODS, n=cfg.ocp_n if full else QUICK_STATES,
                        N=80 if full else 40,
