@@ -479,11 +479,9 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
                          "configurations)")
     xs = np.array(sorted({checks.real("x_c", v) for v in (node_models() if x_c is None
                                                            else x_c)}))
-    ss = np.array(sorted({checks.real("s", v) for v in s}))
+    ss = np.array(sorted({checks.real("s", v, lo=0.0, lo_open=True) for v in s}))
     for v in xs:
         model_at(float(v))                              # range check before any work
-    if not np.all(np.isfinite(ss) & (ss > 0)):
-        raise InputError(f"s = {list(ss)} is invalid: lag scales must be finite and > 0")
     with build_lock(path):
         cells, xs, ss = _kept_cells(path, settings, xs, ss)
         todo = [{"x_c": float(a), "s": float(b)} for a in xs for b in ss

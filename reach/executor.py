@@ -411,13 +411,11 @@ class Executor:
                  **kw) -> Executor:
         """As the constructor; without ``workers`` or ``scheduler`` the scheduler address
         comes from the :data:`SCHEDULER_ENV` environment variable, if set."""
-        if workers is None and not scheduler:
-            scheduler = os.environ.get(SCHEDULER_ENV) or None
-            if scheduler is not None:
-                try:
-                    parse_address(scheduler)
-                except InputError as exc:
-                    raise InputError(f"${SCHEDULER_ENV}: {exc}") from None
+        if workers is None and not scheduler and os.environ.get(SCHEDULER_ENV):
+            try:
+                return cls(None, os.environ[SCHEDULER_ENV], **kw)
+            except InputError as exc:
+                raise InputError(f"${SCHEDULER_ENV}: {exc}") from None
         return cls(workers, scheduler, **kw)
 
     @property

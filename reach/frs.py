@@ -275,7 +275,6 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     """
     _check_model(model, "sample")
     checks.integer("seed", seed, lo=0)
-    checks.integer("n_traj", n_traj, lo=3)
     k = n_steps(T, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)

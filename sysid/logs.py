@@ -266,14 +266,11 @@ def check_timing(t: np.ndarray, source: str = "log") -> None:
                        f"gap {gap[k]:.4g} s at t = {t[k]:.6g} s): time must be in seconds")
 
 
-#: physical range of the fields of every log, in FlightLog units: gyro rates as the blackbox
-#: reader's (+-4000 deg/s), rotor speeds and commands as the model files' rotor limit
+#: physical range of the fields of every log, in FlightLog units: the blackbox reader's gyro and
+#: eRPM ranges (FIELD_RANGES) for the rates and the rotor speeds and commands
+_GYRO = tuple(math.radians(v) for v in FIELD_RANGES["gyroADC"])
 LOG_RANGES: dict[str, tuple[float, float]] = {
-    "q": (-math.radians(4000.0), math.radians(4000.0)),
-    "p": (-math.radians(4000.0), math.radians(4000.0)),
-    "r": (-math.radians(4000.0), math.radians(4000.0)),
-    "w": (0.0, 1e6),
-    "cmd": (0.0, 1e6),
+    "q": _GYRO, "p": _GYRO, "r": _GYRO, "w": FIELD_RANGES["eRPM"], "cmd": FIELD_RANGES["eRPM"],
 }
 
 

@@ -381,7 +381,7 @@ def _covariance(cov, origin: str) -> tuple[tuple[float, ...], ...]:
         c = np.asarray(None)
     if c.dtype.kind not in "iuf":                        # strings, booleans, ragged rows
         raise ModelError(f"{origin}: covariance matrix is invalid: needs a 3x3 matrix of "
-                         "numbers") from None
+                         "numbers")
     c = c.astype(float)
     if c.shape != (3, 3) or not np.all(np.isfinite(c)):
         raise ModelError(f"{origin}: covariance matrix is invalid: needs a finite 3x3 matrix "

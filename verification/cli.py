@@ -98,11 +98,9 @@ def _dispatch(argv: list[str] | None, command: list[str]) -> int:
         where = f": {exc.filename}" if exc.filename else ""
         sys.stderr.write(f"{command[0]}: error: {exc.strerror or exc}{where}\n")
         return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{command[0]}: interrupted\n")
-        return 130
-    except RuntimeError as exc:  # Python 3.11 wraps an interrupt inside a class body's set-up
-        if not isinstance(exc.__cause__, KeyboardInterrupt):
+    except (KeyboardInterrupt, RuntimeError) as exc:
+        # Python 3.11 wraps an interrupt inside a class body's set-up in a RuntimeError
+        if isinstance(exc, RuntimeError) and not isinstance(exc.__cause__, KeyboardInterrupt):
             raise
         sys.stderr.write(f"{command[0]}: interrupted\n")
         return 130

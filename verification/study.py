@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
+from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
 
@@ -132,15 +133,14 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     for stale in cache_dir.rglob(".*.tmp"):               # left by a killed run's write
         stale.unlink(missing_ok=True)
     code = code_hash()
-    # a log's content, not its path, keys the parts that read it
-    log_hashes = [_file_sha256(p) for p in cfg.logs]
+    digest = _digests()               # a file's content, not its path, keys the parts
     results: dict[str, PartResult] = {}
     reused = []
     models: dict[str, str] = {}
     asked = cfg                                           # as given (models set below)
     for name in progress(list(cfg.selected), desc="study"):
         title, fn, keys = (PARTS | LOG_PARTS)[name]
-        cache = cache_dir / f"{name}-{_part_key(name, cfg, keys, code, log_hashes)}.json"
+        cache = cache_dir / f"{name}-{_part_key(name, cfg, keys, code, digest)}.json"
         if cache.exists():
             results[name] = PartResult.from_json(json.loads(cache.read_text()))
             reused.append(name)
@@ -182,16 +182,28 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
 
 
 def _part_key(name: str, cfg: StudyConfig, keys: tuple[str, ...], code: str,
-              log_hashes: list[str | None]) -> str:
-    """The cache key of a part: its name, its settings, the content of the logs and model
-    files it reads, and the code hash."""
+              digest: Callable[[str], str | None]) -> str:
+    """The cache key of a part: its name, its settings, the content (``digest``) of the logs
+    and model files it reads, and the code hash."""
     settings = {k: getattr(cfg, k) for k in keys}
     if "logs" in keys:
-        settings["log_sha256"] = log_hashes
+        settings["log_sha256"] = [digest(p) for p in cfg.logs]
     if "models" in keys:                                  # an edited model file re-runs
-        settings["model_sha256"] = [_file_sha256(m) for m in cfg.models]
+        settings["model_sha256"] = [digest(m) for m in cfg.models]
     return hashlib.sha256(json.dumps([name, settings, code], sort_keys=True,
                                      default=str).encode()).hexdigest()[:16]
+
+
+def _digests() -> Callable[[str], str | None]:
+    """:func:`_file_sha256` for one run: each log and model file is read once."""
+    memo: dict[str, str | None] = {}
+
+    def digest(spec: str) -> str | None:
+        if spec not in memo:
+            memo[spec] = _file_sha256(spec)
+        return memo[spec]
+
+    return digest
 
 
 def _file_sha256(spec: str) -> str | None:
