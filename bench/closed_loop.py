@@ -21,7 +21,7 @@ from dataclasses import replace
 import numpy as np
 
 from reach.synthetic_log import ManoeuvreConfig, fly_manoeuvres
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.models import load_model
 from verification.holdout import fit_held_out
 

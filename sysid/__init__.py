@@ -31,7 +31,7 @@ except PackageNotFoundError:  # pragma: no cover - a source tree that was never 
 _LAZY = {
     "FitReport": "sysid.identify",
     "fit_log": "sysid.identify",
-    "FlightLog": "sysid.logs",
+    "FlightLog": "sysid.flight_log",
     "read_log": "sysid.logs",
     "PrepConfig": "sysid.preprocess",
     "Prepared": "sysid.preprocess",

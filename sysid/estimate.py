@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sysid.errors import InputError, LogError
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.models import UQ_SIGNS
 from sysid.moment import moment_basis
 from sysid.preprocess import Prepared, concat, derivative, first_order_lag, lowpass, resample

@@ -7,7 +7,7 @@ import numpy as np
 
 from sysid.errors import ModelError
 from sysid.estimate import MomentFit
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.models import FRONT, PitchModel
 from sysid.preprocess import Prepared, concat
 

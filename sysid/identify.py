@@ -21,8 +21,9 @@ from sysid.authority import authority_check
 from sysid.errors import InputError, LogError, ModelError
 from sysid.estimate import MomentFit, autocorrelation, fit_actuators
 from sysid.export import identified_model
+from sysid.flight_log import FlightLog
 from sysid.lag import LagFit, fit_lag
-from sysid.logs import FlightLog, read_log
+from sysid.logs import read_log
 from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
 from sysid.selection import (

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.models import UQ_SIGNS
 from sysid.preprocess import stationary_bias
 

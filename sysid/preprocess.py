@@ -20,7 +20,7 @@ import numpy as np
 from scipy.signal import butter, lfilter, sosfiltfilt
 
 from sysid.errors import InputError, LogError, WorkSizeError
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.models import UQ_SIGNS
 from sysid.phases import PhaseConfig, Phases, detect_phases, runs
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from sysid.errors import InputError, LogError, ModelError
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.manoeuvres import DetectConfig, detect_manoeuvres
 from sysid.models import PitchModel
 

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.logs import FlightLog
+from sysid.flight_log import FlightLog
 from sysid.manoeuvres import DetectConfig, Detection, Manoeuvre, detect_manoeuvres
 from sysid.models import FRONT, PitchModel, require_pitch_model
 
