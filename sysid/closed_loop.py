@@ -3,7 +3,7 @@
 In rate mode the flight controller drives ``Uq`` against the disturbance moments (propwash,
 aerodynamic moments, vibration), so the regressor of equation-error OLS is correlated with its
 error and the slopes are biased towards zero (Ljung, *System Identification*, ch. 13). Two
-alternatives sit beside OLS (:func:`sysid.estimate.fit_moment`):
+alternatives sit beside OLS (:func:`sysid.moment_fit.fit_moment`):
 
 ``iv``
     Two-stage least squares with the pilot's reference as instruments: the pitch stick's
@@ -33,15 +33,13 @@ import math
 import numpy as np
 
 from sysid.errors import InputError, LogError
-from sysid.estimate import (
-    STRUCTURES,
-    MomentFit,
+from sysid.moment_fit import STRUCTURES, MomentFit, regressors
+from sysid.ols import (
     OLSResult,
     autocorrelation,
     fit_metrics,
     hac_covariance,
     newey_west_bandwidth,
-    regressors,
     segment_groups,
 )
 from sysid.phases import QUIET, TRAIN, VALID, block_folds, runs

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from sysid.errors import ModelError
-from sysid.estimate import MomentFit
 from sysid.flight_log import FlightLog
 from sysid.models import FRONT, PitchModel
+from sysid.moment_fit import MomentFit
 from sysid.preprocess import Prepared, concat
 
 __all__ = ["hover_trim", "identified_model", "model_coefficients", "model_toml", "rotor_limits"]

@@ -17,14 +17,16 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import NamedTuple
 
+from sysid.actuator_fit import fit_actuators
 from sysid.authority import authority_check
 from sysid.errors import InputError, LogError, ModelError
-from sysid.estimate import MomentFit, autocorrelation, fit_actuators
 from sysid.export import identified_model
 from sysid.flight_log import FlightLog
 from sysid.lag import LagFit, fit_lag
 from sysid.logs import read_log
 from sysid.models import LAG_CHOICES, PitchModel, load_tau_set
+from sysid.moment_fit import MomentFit
+from sysid.ols import autocorrelation
 from sysid.preprocess import Prepared, PrepConfig, prepare, sample_accounting
 from sysid.selection import (
     METHODS,

@@ -12,7 +12,7 @@ Interval: the profile likelihood of ``tau`` with Gaussian errors,
 filtered, differentiated data are correlated, so ``N`` is replaced by an effective sample size
 ``N_eff = N / (1 + 2 sum_l (1 - l/(L+1)) rho_l)`` with the residual autocorrelation ``rho_l``
 within the training segments and the Bartlett window of the Newey-West covariance (``L``
-lags by the automatic bandwidth, :func:`sysid.estimate.effective_size`). The coefficients'
+lags by the automatic bandwidth, :func:`sysid.ols.effective_size`). The coefficients'
 covariance is conditional on ``tau``.
 """
 
@@ -26,7 +26,8 @@ from scipy.optimize import brentq, minimize_scalar
 from scipy.stats import chi2
 
 from sysid.errors import InputError
-from sysid.estimate import effective_size, regressors, segment_groups
+from sysid.moment_fit import regressors
+from sysid.ols import effective_size, segment_groups
 from sysid.preprocess import Prepared, concat
 
 __all__ = ["LagFit", "fit_lag"]

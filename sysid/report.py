@@ -61,7 +61,7 @@ def fit_png(rep: FitReport) -> bytes:
     """Measured and modelled moment with the training and validation segments, and Uq."""
     from matplotlib.figure import Figure
 
-    from sysid.estimate import regressors
+    from sysid.moment_fit import regressors
 
     prep, fit = rep.prep, rep.fit
     pred = regressors(prep, fit.structure, [(0, prep.t.size)]) @ fit.ols.theta

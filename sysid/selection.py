@@ -1,7 +1,7 @@
 """Every estimator of the moment model side by side, and the choice among them (science §10).
 
 :func:`fit_estimators` fits the linear structure with each estimator that the log allows:
-``ols`` (:func:`sysid.estimate.fit_moment`), ``iv`` and ``oe`` (:mod:`sysid.closed_loop`).
+``ols`` (:func:`sysid.moment_fit.fit_moment`), ``iv`` and ``oe`` (:mod:`sysid.closed_loop`).
 Front/rear coefficients the data cannot separate are regularised to symmetry: when the relative
 standard deviation of ``M1`` or ``M2`` exceeds :data:`SEPARATION_REL_SD`, the fit is repeated
 with one slope for both directions (``M1 = M2``), and the fit says so.
@@ -22,7 +22,7 @@ import numpy as np
 
 from sysid.closed_loop import fit_moment_iv, fit_moment_oe, iv_samples
 from sysid.errors import InputError, LogError
-from sysid.estimate import MomentFit, fit_moment, regressors
+from sysid.moment_fit import MomentFit, fit_moment, regressors
 from sysid.phases import runs
 from sysid.preprocess import Prepared
 

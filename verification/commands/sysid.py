@@ -358,7 +358,7 @@ def _authority_text(out: dict) -> str:
 
 # --- actuator ---------------------------------------------------------------------------------
 def run_actuator(args) -> None:
-    from sysid.estimate import fit_actuators
+    from sysid.actuator_fit import fit_actuators
 
     log = _read(args)
     act = fit_actuators(log, rate_hz=args.rate, cutoff_rad_s=args.cutoff_rad_s,
@@ -375,9 +375,9 @@ def run_actuator(args) -> None:
 
 # --- stepwise ---------------------------------------------------------------------------------
 def run_stepwise(args) -> None:
-    from sysid.estimate import STEPWISE_VARIABLES, pool_size, stepwise_moment
     from sysid.lag import fit_lag
     from sysid.preprocess import prepare, sample_accounting
+    from sysid.stepwise import STEPWISE_VARIABLES, pool_size, stepwise_moment
 
     pool = pool_size(len(STEPWISE_VARIABLES), args.max_order)
     log = _read(args)
