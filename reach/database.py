@@ -61,12 +61,12 @@ def node_models() -> dict[float, PitchModel]:
     default lags."""
     from importlib import resources
 
-    from sysid.models import _read_toml
+    from sysid.tau_sets import read_toml
 
     out = {}
     for n in CONFIG_NAMES:
         text = resources.files("sysid").joinpath(f"data/configs/{n}.toml").read_text()
-        out[float(_read_toml(text, n)["x_c_cm"])] = load_model(n, "default")
+        out[float(read_toml(text, n)["x_c_cm"])] = load_model(n, "default")
     return dict(sorted(out.items()))
 
 
