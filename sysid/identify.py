@@ -105,14 +105,12 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     name : str, optional
         Model name (default: the log's file stem).
     method : {"auto", "ols", "iv", "oe"}
-        Estimator of the moment model (:mod:`sysid.selection`): ``auto`` fits all that the log
-        allows and takes ``iv`` (consistent in closed loop) when the log has a pitch stick and
-        the instruments are strong, else ``ols``. The summary keeps every estimator's result
-        side by side (``estimators``) and says which was used and why (``method_reason``).
+        Moment estimator (:mod:`sysid.selection`): ``auto`` takes ``iv`` (consistent in closed
+        loop) when the log has a pitch stick and strong instruments, else ``ols``; the summary
+        keeps every estimator's result (``estimators``) and the reason (``method_reason``).
     structure : {"auto", "linear", "thrust"}
-        Moment structure of the model (:func:`sysid.selection.choose_structure`): ``auto``
-        takes the rotor-thrust structure for motor commands and the linear one for measured
-        rotor speeds; the reason is ``structure_reason``.
+        Moment structure (:func:`sysid.selection.choose_structure`): ``auto`` takes thrust for
+        motor commands, linear for measured rotor speeds (reason: ``structure_reason``).
 
     Returns
     -------
@@ -140,6 +138,41 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     >>> round(model.M1 / 9.8e-05, 1), report.summary["inertia_convention"]
     (1.0, 'given')
     """
+    _check_choices(method, structure, covariance, lag)
+    log = _flight_log(path_or_log, fmt, input, log_index, lag)
+    cfg = replace(config or PrepConfig(), I_yy=I_yy)
+    prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
+    tau_lag = tau_model = prep.tau_s
+    est = _estimate(prep, log, method, structure)
+    if est.prep is not prep:                     # the output-error fit has its own lag
+        prep, tau_model = est.prep, est.prep.tau_s
+        tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
+    tau_model, tau_note = _actuator_lags(log, cfg.rate_hz, tau_model, tau_note)
+    name = name or Path(log.source or "log").stem
+    est, model, info, error = _usable_model(est, prep, log, name, tau_model, covariance, method,
+                                            structure)
+    summary = _summary(log, prep, est.fit, est.linear, est.thrust, lag_fit, covariance,
+                       cfg.inertia_convention == "per-unit", tau_model, tau_note)
+    summary["hover"] = info if model is not None else {"error": error}
+    summary["usable"] = model is not None
+    _compare(summary, est, prep, log, tau_lag, covariance)
+    return model, FitReport(summary, log, prep, est.fit, est.thrust, lag_fit, error)
+
+
+def _flight_log(path_or_log, fmt: str | None, input: str | None, log_index: int, lag
+                ) -> FlightLog:
+    """The log to fit (read when given a path); a rotor lag given for measured speeds is an
+    InputError."""
+    log = path_or_log if isinstance(path_or_log, FlightLog) else \
+        read_log(path_or_log, fmt, input, log_index)
+    if log.input == "rpm" and not (isinstance(lag, str) and lag == "identify"):
+        raise InputError(f"{log.source}: the log has measured rotor speeds; a rotor lag "
+                         "(--lag) applies to motor-command logs only")
+    return log
+
+
+def _check_choices(method: str, structure: str, covariance: str, lag) -> None:
+    """InputError naming the first argument of :func:`fit_log` outside its choices."""
     if method not in METHODS:
         raise InputError(f"method = {method!r} is invalid: choose one of {', '.join(METHODS)}")
     if structure not in STRUCTURE_CHOICES:
@@ -150,36 +183,18 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     if isinstance(lag, str) and lag not in LAG_CHOICES:
         raise InputError(f"lag = {lag!r} is invalid: choose one of {', '.join(LAG_CHOICES)} "
                          "or give 4 time constants")
-    log = path_or_log if isinstance(path_or_log, FlightLog) else \
-        read_log(path_or_log, fmt, input, log_index)
-    if log.input == "rpm" and not (isinstance(lag, str) and lag == "identify"):
-        raise InputError(f"{log.source}: the log has measured rotor speeds; a rotor lag "
-                         "(--lag) applies to motor-command logs only")
-    cfg = replace(config or PrepConfig(), I_yy=I_yy)
-    prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
-    tau_model = prep.tau_s
-    tau_lag = tau_model
-    est = _estimate(prep, log, method, structure)
-    if est.prep is not prep:                     # the output-error fit has its own lag
-        prep, tau_model = est.prep, est.prep.tau_s
-        tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
-    if log.cmd is not None:
-        try:
-            tau_model = tuple(float(x) for x in fit_actuators(log, rate_hz=cfg.rate_hz).tau_s)
-            tau_note = "fitted from commands and rotor speeds"
-        except LogError as exc:
-            tau_note = f"actuator fit failed: {exc}"
-    per_unit = cfg.inertia_convention == "per-unit"
-    name = name or Path(log.source or "log").stem
-    est, model, info, error = _usable_model(est, prep, log, name, tau_model, covariance, method,
-                                            structure)
-    fit = est.fit
-    summary = _summary(log, prep, fit, est.linear, est.thrust, lag_fit, covariance, per_unit,
-                       tau_model, tau_note)
-    summary["hover"] = info if model is not None else {"error": error}
-    summary["usable"] = model is not None
-    _compare(summary, est, prep, log, tau_lag, covariance)
-    return model, FitReport(summary, log, prep, fit, est.thrust, lag_fit, error)
+
+
+def _actuator_lags(log: FlightLog, rate_hz: float, tau_s, note: str) -> tuple:
+    """The model's rotor lags [s] and the note on where they came from: fitted from commands
+    and speeds when the log has both, else ``tau_s`` and ``note`` unchanged."""
+    if log.cmd is None:
+        return tau_s, note
+    try:
+        return (tuple(float(x) for x in fit_actuators(log, rate_hz=rate_hz).tau_s),
+                "fitted from commands and rotor speeds")
+    except LogError as exc:
+        return tau_s, f"actuator fit failed: {exc}"
 
 
 class _Estimates(NamedTuple):

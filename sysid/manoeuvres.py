@@ -210,6 +210,50 @@ def _saturated_time(tg: np.ndarray, uq: np.ndarray, cfg: DetectConfig) -> float:
     return float(tg[first + end[0] - 1]) if end.size else float(tg[-1])
 
 
+def _start_angle(log: FlightLog, t0: float, cfg: DetectConfig) -> tuple[float, str, str | None]:
+    """Pitch angle at the start [rad], its source, and the rejection reason (None: accepted)."""
+    if log.theta is None:
+        return 0.0, "assumed 0", None
+    att = float(np.interp(t0, log.t, log.theta))
+    theta0 = (att + math.pi) % (2 * math.pi) - math.pi
+    if abs(theta0) > math.radians(cfg.max_start_angle_deg):
+        return theta0, "attitude", (f"starts at {math.degrees(theta0):.0f} deg, beyond "
+                                    f"{cfg.max_start_angle_deg:g} deg")
+    return theta0, "attitude", None
+
+
+def _candidate(log: FlightLog, q: np.ndarray, direction: int, a: int, hold: float,
+               cfg: DetectConfig) -> Manoeuvre | dict:
+    """The manoeuvre of a full-stick stretch starting at sample ``a``, or its rejection
+    (a dict with ``reason``). ``q`` is the bias-corrected pitch rate [rad/s], shape (N,)."""
+    from scipy.integrate import cumulative_trapezoid
+
+    t, dt = log.t, 1.0 / log.rate_hz
+    s = direction * log.stick
+    j = _start_index(s, t, a, cfg)
+    where = {"t_full_s": float(t[a]), "direction": "up" if direction > 0 else "down",
+             "hold_s": hold}
+    if t[j] + cfg.window_s + dt > t[-1]:
+        return {**where, "reason": "the log ends within the window"}
+    # the grid covers the whole window (the log's step rarely divides it)
+    rel = np.arange(int(math.ceil(cfg.window_s / dt - 1e-9)) + 1) * dt
+    tg = t[j] + rel
+    qg = np.interp(tg, t, q)
+    if abs(qg[0]) > math.radians(cfg.max_start_rate_deg_s):
+        return {**where, "reason": f"starts at {math.degrees(qg[0]):.0f} deg/s, above "
+                f"{cfg.max_start_rate_deg_s:g} deg/s"}
+    theta0, source, why = _start_angle(log, tg[0], cfg)
+    if why is not None:
+        return {**where, "reason": why}
+    wg = np.column_stack([np.interp(tg, t, log.w[:, i]) for i in range(4)])
+    cg = (None if log.cmd is None else
+          np.column_stack([np.interp(tg, t, log.cmd[:, i]) for i in range(4)]))
+    uq = direction * ((wg if cg is None else cg) @ UQ_SIGNS)
+    return Manoeuvre(0, direction, float(t[j]), float(t[a]), hold,
+                     _steady_time(rel, direction * qg, cfg), _saturated_time(rel, uq, cfg), rel,
+                     theta0 + cumulative_trapezoid(qg, rel, initial=0.0), qg, wg, cg, source)
+
+
 def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Detection:
     """Find the full-stick pitch manoeuvres of a log (module docstring).
 
@@ -236,8 +280,6 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
     >>> len(d.manoeuvres), d.manoeuvres[0].name, round(d.manoeuvres[0].t_steady, 2)
     (1, 'up', 0.15)
     """
-    from scipy.integrate import cumulative_trapezoid
-
     cfg = config or DetectConfig()
     if log.stick is None:
         return Detection([], [], f"{log.source or 'log'} has no pitch stick channel "
@@ -247,48 +289,16 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
     if cfg.bias_window_s is not None and t[-1] - t[0] >= cfg.bias_window_s[1]:
         bias, bias_note = stationary_bias(t, log.q, cfg.bias_window_s)
     q = log.q - bias
-    dt = 1.0 / log.rate_hz
     found, rejected = [], []
     n_full = 0
     for direction in (1, -1):
-        s = direction * log.stick
-        for a, b in _runs(s >= cfg.full_frac):
-            hold = float(t[b - 1] - t[a]) + dt
+        for a, b in _runs(direction * log.stick >= cfg.full_frac):
+            hold = float(t[b - 1] - t[a]) + 1.0 / log.rate_hz
             if hold < cfg.min_hold_s:
                 continue
             n_full += 1
-            j = _start_index(s, t, a, cfg)
-            where = {"t_full_s": float(t[a]), "direction": "up" if direction > 0 else "down",
-                     "hold_s": hold}
-            if t[j] + cfg.window_s + dt > t[-1]:
-                rejected.append({**where, "reason": "the log ends within the window"})
-                continue
-            # the grid covers the whole window (the log's step rarely divides it)
-            rel = np.arange(int(math.ceil(cfg.window_s / dt - 1e-9)) + 1) * dt
-            tg = t[j] + rel
-            qg = np.interp(tg, t, q)
-            if abs(qg[0]) > math.radians(cfg.max_start_rate_deg_s):
-                rejected.append({**where, "reason": f"starts at {math.degrees(qg[0]):.0f} "
-                                 f"deg/s, above {cfg.max_start_rate_deg_s:g} deg/s"})
-                continue
-            if log.theta is not None:
-                att = float(np.interp(tg[0], t, log.theta))
-                theta0, source = (att + math.pi) % (2 * math.pi) - math.pi, "attitude"
-                if abs(theta0) > math.radians(cfg.max_start_angle_deg):
-                    rejected.append({**where, "reason": f"starts at {math.degrees(theta0):.0f}"
-                                     f" deg, beyond {cfg.max_start_angle_deg:g} deg"})
-                    continue
-            else:
-                theta0, source = 0.0, "assumed 0"
-            wg = np.column_stack([np.interp(tg, t, log.w[:, i]) for i in range(4)])
-            cg = (None if log.cmd is None else
-                  np.column_stack([np.interp(tg, t, log.cmd[:, i]) for i in range(4)]))
-            uq = direction * ((wg if cg is None else cg) @ UQ_SIGNS)
-            found.append(Manoeuvre(0, direction, float(t[j]), float(t[a]), hold,
-                                   _steady_time(rel, direction * qg, cfg),
-                                   _saturated_time(rel, uq, cfg), rel,
-                                   theta0 + cumulative_trapezoid(qg, rel, initial=0.0), qg,
-                                   wg, cg, source))
+            got = _candidate(log, q, direction, a, hold, cfg)
+            (found if isinstance(got, Manoeuvre) else rejected).append(got)
     found.sort(key=lambda m: m.t_start)
     found = [Manoeuvre(i + 1, *(getattr(m, f) for f in Manoeuvre.__dataclass_fields__
                                 if f != "index")) for i, m in enumerate(found)]

@@ -33,6 +33,7 @@ robust statistic of the whole flight, not a fraction of its largest peak.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from scipy.ndimage import binary_dilation, uniform_filter1d
@@ -201,28 +202,51 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     """
     c = config or PhaseConfig()
     K = excitation.shape[0]
-    sec = lambda s: max(1, int(round(s * rate_hz)))  # noqa: E731 - samples of a duration
-    label = np.full(K, GROUND, dtype=np.int8)
-    gap = np.zeros(K, bool) if gap is None else gap
-    armed = np.ones(K, bool) if armed is None else armed
     evidence: dict = {}
+    powered = _powered(rate_hz, K, throttle, motor, motor_limits, c, evidence)
+    powered &= np.ones(K, bool) if armed is None else armed
+    flights = _flights(rate_hz, powered, acc_norm, c, evidence, source)
+    label = _flight_labels(rate_hz, K, flights, angacc, c, evidence)
+    if held is not None:
+        label[held & (label == QUIET)] = HELD
+    if gap is not None:
+        label[gap] = GAP
+    excited, thr = _excited(rate_hz, excitation, label == QUIET, c, source)
+    label[excited] = TRAIN
+    if c.validation_fraction > 0:
+        label[excited & validation_blocks(K, rate_hz, flights, c)] = VALID
+    return Phases(label, flights, thr, evidence)
+
+
+def _samples(rate_hz: float, seconds: float) -> int:
+    """Samples of a duration, at least one."""
+    return max(1, int(round(seconds * rate_hz)))
+
+
+def _powered(rate_hz: float, K: int, throttle: np.ndarray | None, motor: np.ndarray | None,
+             motor_limits: tuple[float, float] | None, c: PhaseConfig, evidence: dict
+             ) -> np.ndarray:
+    """Samples with the motors powered above idle, shape (K,); ``evidence["power"]`` says how."""
+    window = _samples(rate_hz, 0.2)
     if throttle is not None:
-        powered = uniform_filter1d(throttle, sec(0.2)) > c.idle_throttle
         evidence["power"] = "throttle"
-    elif motor is not None:
+        return uniform_filter1d(throttle, window) > c.idle_throttle
+    if motor is not None:
         lo, hi = motor_limits or (float(np.percentile(motor, 0.5)),
                                   float(np.percentile(motor, 99.5)))
-        powered = uniform_filter1d(motor, sec(0.2)) > lo + c.idle_motor_frac * (hi - lo)
         evidence["power"] = "motors"
-    else:
-        powered = np.ones(K, bool)
-        evidence["power"] = "none (no throttle or motor channel: the whole log is one flight)"
-    powered &= armed
-    # one flight across short throttle cuts
-    on = runs(powered)
+        return uniform_filter1d(motor, window) > lo + c.idle_motor_frac * (hi - lo)
+    evidence["power"] = "none (no throttle or motor channel: the whole log is one flight)"
+    return np.ones(K, bool)
+
+
+def _flights(rate_hz: float, powered: np.ndarray, acc_norm: np.ndarray | None, c: PhaseConfig,
+             evidence: dict, source: str) -> list[tuple[int, int]]:
+    """Flights as ``[a, b)`` sample ranges: powered stretches merged across short throttle cuts,
+    long enough, and (with an accelerometer) seen to leave the ground."""
     merged: list[list[int]] = []
-    for a, b in on:
-        if merged and a - merged[-1][1] < sec(c.max_unpowered_s):
+    for a, b in runs(powered):
+        if merged and a - merged[-1][1] < _samples(rate_hz, c.max_unpowered_s):
             merged[-1][1] = b
         else:
             merged.append([a, b])
@@ -231,7 +255,8 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     if acc_norm is not None and flights:
         alp = _lowpass(acc_norm, rate_hz, 2.0)
         ground = ~powered
-        g0 = float(np.median(acc_norm[ground])) if ground.sum() > sec(0.2) else 1.0
+        g0 = (float(np.median(acc_norm[ground])) if ground.sum() > _samples(rate_hz, 0.2)
+              else 1.0)
         dev = np.abs(alp - g0) > c.airborne_g
         kept = [(a, b) for a, b in flights if dev[a:b].sum() >= c.airborne_evidence_s * rate_hz]
         evidence["accelerometer"] = (f"{len(kept)} of {len(flights)} powered stretch(es) show "
@@ -244,6 +269,14 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
         raise LogError(f"{source}: no flight: the throttle is above idle for {longest:.1f} s at "
                        f"most (a flight needs {c.min_flight_s:g} s airborne): no airborne "
                        "excitation to identify")
+    return flights
+
+
+def _flight_labels(rate_hz: float, K: int, flights: list[tuple[int, int]], angacc: np.ndarray,
+                   c: PhaseConfig, evidence: dict) -> np.ndarray:
+    """Labels ground, take-off, landing, impact and quiet flight, shape (K,) int8."""
+    sec = partial(_samples, rate_hz)
+    label = np.full(K, GROUND, dtype=np.int8)
     inside = np.zeros(K, bool)
     for a, b in flights:
         inside[a:b] = True
@@ -256,20 +289,23 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     hit = binary_dilation(spikes, iterations=sec(c.impact_margin_s)) & inside
     label[hit & (label == QUIET)] = IMPACT
     evidence["impacts"] = len(runs(spikes))
-    if held is not None:
-        label[held & (label == QUIET)] = HELD
-    label[gap] = GAP
-    usable = label == QUIET
+    return label
+
+
+def _excited(rate_hz: float, excitation: np.ndarray, usable: np.ndarray, c: PhaseConfig,
+             source: str) -> tuple[np.ndarray, float]:
+    """Excited samples among the ``usable`` ones, and the RMS threshold that selects them."""
     if usable.sum() < c.min_samples:
         raise LogError(f"{source}: too little airborne data: {int(usable.sum())} usable airborne "
                        f"samples (need {c.min_samples})")
     # selecting on the regressor, not on the measured q' (that would bias the fit)
     dev = excitation - np.median(excitation[usable])
     # the running mean of squares can round below 0 by a few ulps
-    rms = np.sqrt(np.maximum(uniform_filter1d(dev ** 2, sec(c.excitation_window_s)), 0.0))
+    window = _samples(rate_hz, c.excitation_window_s)
+    rms = np.sqrt(np.maximum(uniform_filter1d(dev ** 2, window), 0.0))
     thr = float(np.percentile(rms[usable], c.excitation_percentile))
     excited = usable & (rms > thr)
-    min_n = sec(c.min_segment_s)
+    min_n = _samples(rate_hz, c.min_segment_s)
     for a, b in runs(excited):
         if b - a < min_n:
             excited[a:b] = False
@@ -277,10 +313,7 @@ def detect_phases(rate_hz: float, angacc: np.ndarray, excitation: np.ndarray,
     if n_exc < c.min_samples:
         raise LogError(f"{source}: too little airborne excitation: {n_exc} excited samples "
                        f"(need {c.min_samples})")
-    label[excited] = TRAIN
-    if c.validation_fraction > 0:
-        label[excited & validation_blocks(K, rate_hz, flights, c)] = VALID
-    return Phases(label, flights, thr, evidence)
+    return excited, thr
 
 
 def fold_count(c: PhaseConfig) -> int:
