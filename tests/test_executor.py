@@ -16,8 +16,11 @@ import sys
 import cloudpickle
 import pytest
 
+import reach.dask_cluster as dask_cluster
+import reach.dask_map as dask_map
 import reach.executor as executor_mod
 import reach.frs_tuning as frs_tuning
+import reach.task_keys as task_keys
 from reach.executor import Executor, ResultStore, TaskError, task_seed
 from reach.frs_tuning import tune
 from sysid import InputError, load_model
@@ -229,14 +232,14 @@ def test_ctrl_c_keeps_what_finished_in_a_complete_results_file(tmp_path):
     (["--scheduler", "tcp://127.0.0.1:1"], "no Dask scheduler answered at tcp://127.0.0.1:1"),
 ])
 def test_bad_executor_options(capsys, monkeypatch, extra, needle):
-    monkeypatch.setattr(executor_mod, "CONNECT_TIMEOUT_S", 1.0)   # a closed port: no hang
+    monkeypatch.setattr(dask_cluster, "CONNECT_TIMEOUT_S", 1.0)   # a closed port: no hang
     code = main(TUNE + extra)
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
 
 
 def test_the_environment_names_the_scheduler(capsys, monkeypatch):
-    monkeypatch.setattr(executor_mod, "CONNECT_TIMEOUT_S", 1.0)
+    monkeypatch.setattr(dask_cluster, "CONNECT_TIMEOUT_S", 1.0)
     monkeypatch.setenv(executor_mod.SCHEDULER_ENV, "tcp://127.0.0.1:1")
     code = main(TUNE)
     err = capsys.readouterr().err
@@ -245,8 +248,10 @@ def test_the_environment_names_the_scheduler(capsys, monkeypatch):
 
 def test_workers_of_another_version_are_refused(scheduler, monkeypatch):
     # this process pretends to be another release; the workers answer with their own
-    real = executor_mod._workbench_version
-    monkeypatch.setattr(executor_mod, "_workbench_version", functools.wraps(real)(lambda: "0"))
+    real = dask_cluster.workbench_version
+    fake = functools.wraps(real)(lambda: "0")    # sent by reference: a worker runs the real one
+    monkeypatch.setattr(dask_cluster, "workbench_version", fake)
+    monkeypatch.setattr(task_keys, "workbench_version", fake)
     with pytest.raises(InputError, match=r"runs sfe-workbench .*, this machine 0$"):
         Executor(scheduler=scheduler).__enter__()
 
@@ -264,12 +269,11 @@ def test_chunks_keep_the_overhead_below_its_budget():
     # the chunk's work is at least overhead / fraction, unless the load balance caps it
     from collections import deque
 
-    ex = Executor()
-    f, o = executor_mod.OVERHEAD_FRACTION, executor_mod.TASK_OVERHEAD_S
+    f, o = dask_map.OVERHEAD_FRACTION, dask_map.TASK_OVERHEAD_S
     for t in (1e-6, 1e-4, 1e-3, 0.02, 1.0):
         for remaining, threads in ((10, 2), (10_000, 2), (1_000_000, 16)):
-            n = ex._chunk_size(deque([t] * 5), remaining, threads)
-            cap = -(-remaining // (threads * executor_mod.IN_FLIGHT_PER_THREAD))
+            n = dask_map.chunk_size(None, deque([t] * 5), remaining, threads)
+            cap = -(-remaining // (threads * dask_map.IN_FLIGHT_PER_THREAD))
             assert n >= 1 and (o <= f * n * t * (1 + 1e-12) or n == cap)
 
 
