@@ -10,7 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from reach.synthetic_log import ManoeuvreConfig, _disturbance, fly_manoeuvres
+from reach.synth_manoeuvres import _disturbance
+from reach.synthetic_log import ManoeuvreConfig, fly_manoeuvres
 from sysid.authority import authority_check
 from sysid.closed_loop import tsls
 from sysid.errors import InputError
