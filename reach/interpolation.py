@@ -38,9 +38,9 @@ __all__ = ["interpolation_study", "summarize_interpolation"]
 
 def _direct(model, T: float, settings: DbSettings, seed_params: tuple) -> np.ndarray:
     """Support function of the set computed directly, as a database cell computes it."""
-    from reach.database import _window_sample
+    from reach.database import window_sample
 
-    smp = _window_sample(model, T, settings, *seed_params)
+    smp = window_sample(model, T, settings, *seed_params)
     return support_function(smp.theta, smp.q, settings.K)
 
 

@@ -194,10 +194,10 @@ def test_too_few_support_directions_are_refused_before_any_work(tmp_path, capsys
     # hull's own extreme coordinates along the eight directions
     import shapely
 
-    from reach.database import Q_REF, THETA_REF, _window_sample, support_excess
+    from reach.database import Q_REF, THETA_REF, support_excess, window_sample
     from reach.frs import estimate
 
-    smp = _window_sample(model_at(-0.2, 1.0), 0.05, coarse, -0.2, 1.0, 0.05)
+    smp = window_sample(model_at(-0.2, 1.0), 0.05, coarse, -0.2, 1.0, 0.05)
     region, _ = estimate(smp)
     hull = np.asarray(region.exterior.coords) / [THETA_REF, Q_REF]
     half_planes = []
