@@ -67,7 +67,7 @@ from ocp.target import DEFAULT_WRAPS, SAFE_BOX, SAFE_Q, SAFE_THETA
 
 #: names whose modules import CasADi, loaded by :func:`__getattr__` on first use
 _LAZY = {
-    "OcpSolution": "ocp.shooting",
+    "OcpSolution": "ocp.ocp_solution",
     "ShootingProblem": "ocp.shooting",
     "shooting_problem": "ocp.shooting",
     "solve_recovery": "ocp.shooting",

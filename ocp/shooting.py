@@ -29,10 +29,9 @@ Examples
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import replace
 from functools import lru_cache
 
 import casadi as ca
@@ -41,24 +40,13 @@ import numpy as np
 from ocp.formulations import formulation_of
 from ocp.lumped import min_time
 from ocp.nlp import build_nlp, interval_function
+from ocp.ocp_solution import COLLOCATION_REPLAY_STEPS, OcpSolution
 from ocp.per_motor import KINK_WIDTH_ERPM
-from ocp.settings import (
-    COLLOCATION_SCHEMES,
-    CONVERGED,
-    GRIDS,
-    INTEGRATORS,
-    QP_SOLVERS,
-    SOLVERS,
-    TERMINALS,
-    TRANSCRIPTIONS,
-    WARM_STARTS,
-    IpoptSettings,
-    SqpSettings,
-)
-from ocp.solution import check_times, solution_summary, switch_times_of
-from ocp.starts import analytic_guess, feasibility_phase, naive_guess
-from ocp.switches import bang_arcs
+from ocp.settings import IpoptSettings, SqpSettings
+from ocp.shooting_checks import check_method, check_problem, check_solve
+from ocp.starts import analytic_guess, naive_guess
 from ocp.target import DEFAULT_WRAPS, SAFE_BOX
+from ocp.target_solve import solve_target
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
@@ -69,127 +57,6 @@ __all__ = ["IpoptSettings", "OcpSolution", "ShootingProblem", "SqpSettings", "sh
 #: status recorded when the solver returns no statistics (CasADi's SQP method after some QP
 #: failures)
 NO_STATUS = "No_Status_Returned"
-#: RK4 steps per interval of the trajectory sampler of a collocation solution
-COLLOCATION_REPLAY_STEPS = 4
-
-
-@dataclass(frozen=True)
-class OcpSolution:
-    """One solve of a :class:`ShootingProblem` (a :class:`ocp.RecoverySolution`).
-
-    Attributes
-    ----------
-    time : float
-        Minimum time ``t_f`` [s] if the solve succeeded, else NaN.
-    t_f : float
-        ``t_f`` of IPOPT's last iterate [s] (a result only when ``success``).
-    success : bool
-        The solver converged (:data:`ocp.settings.CONVERGED`) *and* the scaled constraint
-        residual is below the settings' ``constr_check``.
-    status : str
-        The solver's return status (IPOPT: e.g. ``"Solve_Succeeded"``,
-        ``"Maximum_Iterations_Exceeded"``, ``"Infeasible_Problem_Detected"``; SQP method:
-        e.g. ``"Solve_Succeeded"``, ``"Search_Direction_Becomes_Too_Small"``).
-    iterations : int
-        Solver iterations, summed over the phases and the targets solved.
-    solve_s : float
-        Wall time of the solver calls [s] (excluding the build and the initial guesses).
-    arcs : tuple of (float, float)
-        Bang-equivalent arcs ``(command, duration [s])`` of the scalar bang signal (``u``
-        [rad/s^2]; per-motor: ``Uq`` [eRPM]); empty when the solve failed.
-    t : ndarray, shape (N + 1,)
-        Grid times [s] of the last iterate (uniform, or the free grid's nodes).
-    x : ndarray, shape (N + 1, nx)
-        States at the grid nodes (physical units) of the last iterate, theta towards
-        :attr:`target_theta`.
-    u : ndarray, shape (N, nu)
-        Piecewise-constant controls of the last iterate (rad/s^2 or eRPM).
-    at_bound_fraction : float
-        Fraction of intervals whose (scalar bang) control is within 0.1% of a bound.
-    constraint_violation : float
-        Largest scaled constraint residual of the last iterate.
-    warm : str
-        The initial guess used: ``"analytic"``, ``"naive"``, ``"naive-direct"``,
-        ``"previous"`` or ``"given"``.
-    formulation, terminal : str
-    target_theta : float
-        Attitude ``2 pi k`` [rad] of the kept target.
-    method : str
-        The problem's method (:attr:`ShootingProblem.method`), e.g. ``"ms-rk4"``.
-    state_names : tuple of str
-    """
-
-    time: float
-    t_f: float
-    success: bool
-    status: str
-    iterations: int
-    solve_s: float
-    arcs: tuple[tuple[float, float], ...]
-    t: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    at_bound_fraction: float
-    constraint_violation: float
-    warm: str
-    formulation: str
-    terminal: str
-    target_theta: float = 0.0
-    method: str = "ms-rk4"
-    state_names: tuple[str, ...] = field(default=(), repr=False)
-    interval_flow: Callable | None = field(default=None, repr=False, compare=False)
-
-    @property
-    def N(self) -> int:
-        """Number of shooting intervals."""
-        return int(self.u.shape[0])
-
-    @property
-    def switch_times(self) -> tuple[float, ...]:
-        """Times [s] where the control changes bound (bang-equivalent, see :attr:`arcs`)."""
-        return switch_times_of(self.arcs)
-
-    def trajectory(self, t=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The OCP trajectory: its piecewise-constant controls through the interval dynamics.
-
-        The interval dynamics are the problem's shooting integrator; for a collocation
-        solution, :data:`COLLOCATION_REPLAY_STEPS` RK4 steps per interval.
-
-        Parameters
-        ----------
-        t : array (m,), optional
-            Times [s] within ``[0, time]``; default the ``N + 1`` grid nodes.
-
-        Returns
-        -------
-        times : (m,) [s]
-        states : (m, nx) in the order of :attr:`state_names` (SI; rotor speeds eRPM)
-        inputs : (m, nu) control held from each time on (last interval's at the end)
-        """
-        if not self.success:
-            raise InputError(f"no trajectory: the OCP solve failed ({self.status})")
-        k_last = self.N - 1
-        if t is None:
-            return self.t.copy(), self.x.copy(), np.vstack([self.u, self.u[-1:]])
-        t = check_times(t, self.time)
-        k = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, k_last)
-        dt = t - self.t[k]
-        x = np.asarray(self.interval_flow(self.x[k].T, self.u[k].T, dt[None, :])).T
-        return t, x.reshape(t.size, -1), self.u[k]
-
-    def summary(self) -> dict:
-        """JSON-ready summary (no arrays; NaN becomes None); shared keys with
-        :meth:`ocp.lumped.ExactRecovery.summary`."""
-        def num(v):
-            return None if not math.isfinite(v) else float(v)
-        out = solution_summary(self, "eRPM (Uq)" if self.formulation.startswith("per-motor")
-                               else "rad/s^2")
-        out.update({"t_f_last_s": num(self.t_f), "iterations": self.iterations,
-                    "solve_s": self.solve_s, "at_bound_fraction": self.at_bound_fraction,
-                    "constraint_violation": self.constraint_violation, "warm": self.warm,
-                    "formulation": self.formulation, "terminal": self.terminal, "N": self.N,
-                    "method": self.method})
-        return out
 
 
 class ShootingProblem:
@@ -268,16 +135,8 @@ class ShootingProblem:
                  rotor_terminal: str = "trim", kink_width: float = KINK_WIDTH_ERPM,
                  settings: IpoptSettings | SqpSettings | None = None,
                  t_max: float | None = None, naive_tf: float | None = None) -> None:
-        if isinstance(N, bool) or int(N) != N or N < 2:
-            raise InputError(f"N = {N!r} is invalid: need an integer >= 2 intervals")
-        _check_method(transcription, integrator, steps, collocation, degree, solver, settings)
-        if grid not in GRIDS:
-            raise InputError(f"grid = {grid!r} is invalid: choose one of {', '.join(GRIDS)}")
-        if terminal not in TERMINALS:
-            raise InputError(f"terminal = {terminal!r} is invalid: choose one of "
-                             f"{', '.join(TERMINALS)}")
-        if rotor_terminal not in ("trim", "moment"):
-            raise InputError(f"rotor_terminal = {rotor_terminal!r} is invalid: trim or moment")
+        check_problem(N, grid, terminal, rotor_terminal)
+        check_method(transcription, integrator, steps, collocation, degree, solver, settings)
         form = formulation_of(model, kink_width)
         self.model, self.form, self.N = model, form, int(N)
         self.transcription = transcription
@@ -298,6 +157,8 @@ class ShootingProblem:
         # collocation has no interval map of its own: RK4 serves its guesses and trajectory()
         self._F = (interval_function(form, "rk4", COLLOCATION_REPLAY_STEPS) if col
                    else interval_function(form, self.integrator, self.steps))
+        #: the interval map ``(x, u, h) -> x`` of the trajectories (:class:`OcpSolution`)
+        self.interval_flow = self._F
         self._roll = self._F.mapaccum("roll", self.N)
         self.nlp = build_nlp(form, self.N, self._F, transcription, self.degree or 0,
                              self.collocation or "legendre", grid)
@@ -306,7 +167,6 @@ class ShootingProblem:
             self._solver(warm_opts)
         #: wall time of building the NLP and the solver instances [s]
         self.build_s = _time.perf_counter() - t0
-        self._method = self.method
 
     @property
     def method(self) -> str:
@@ -436,28 +296,11 @@ class ShootingProblem:
             ``iterations`` and ``solve_s`` are summed over the candidates solved.
         """
         x0 = self._check_x0(x0)
-        if warm not in WARM_STARTS:
-            raise InputError(f"warm = {warm!r} is invalid: choose one of "
-                             f"{', '.join(WARM_STARTS)}")
         terminal = terminal or self.terminal
-        if terminal not in TERMINALS:
-            raise InputError(f"terminal = {terminal!r} is invalid: choose one of "
-                             f"{', '.join(TERMINALS)}")
-        if isinstance(wraps, bool) or int(wraps) != wraps or wraps < 0:
-            raise InputError(f"wraps = {wraps!r} is invalid: need an integer >= 0")
-        if guess is not None and wraps != 0:
-            raise InputError("an explicit guess fixes the target theta = 0: pass wraps=0")
+        check_solve(warm, terminal, wraps, guess)
+        used_guess = "given"
         if warm == "previous" and guess is None and previous is not None and previous.success:
-            if previous.N != self.N or previous.x.shape[1] != self.form.nx:
-                raise InputError(f"previous solution has N = {previous.N} and "
-                                 f"{previous.x.shape[1]} states; this problem N = {self.N} "
-                                 f"and {self.form.nx}")
-            X = previous.x.copy()
-            X[:, 0] -= previous.target_theta           # relative to its target, as a guess is
-            frac = np.diff(previous.t) / previous.t[-1] if previous.t[-1] > 0 else None
-            guess, used_guess = (previous.time, X, previous.u.copy(), frac), "previous"
-        else:
-            used_guess = "given"
+            guess, used_guess = self._previous_guess(previous), "previous"
         best: OcpSolution | None = None
         iters, spent = 0, 0.0
         for k, bound in self._candidates(x0, int(wraps)):
@@ -466,59 +309,23 @@ class ShootingProblem:
                 continue                     # its OCP time cannot beat the best one
             shift = np.zeros(self.form.nx)
             shift[0] = 2 * np.pi * k
-            sol = self._solve_target(x0 - shift, warm, guess, terminal, box, direct, k,
-                                     used_guess)
+            sol = solve_target(self, x0 - shift, warm, guess, terminal, box, direct, k,
+                               used_guess)
             iters, spent = iters + sol.iterations, spent + sol.solve_s
             if best is None or (sol.success and not (best.success and best.time <= sol.time)):
                 best = sol
-        return _replace(best, iterations=iters, solve_s=spent)
+        return replace(best, iterations=iters, solve_s=spent)
 
-    def _solve_target(self, x0, warm, guess, terminal, box, direct, k,
-                      used: str = "given") -> OcpSolution:
-        """Solve from ``x0`` (already shifted) to ``theta = 0``; report towards ``2 pi k``."""
-        f = self.form
-        phase_iters, phase_s = 0, 0.0
-        bounds = self.nlp.bounds(terminal, box, self.t_max, self.rotor_terminal)
-        if guess is None:
-            guess = analytic_guess(self, x0) if warm == "analytic" else None
-            used = "analytic" if guess is not None else "naive"
-            if guess is None:
-                guess = naive_guess(self, x0)
-                used = "naive-direct"
-                if not direct:
-                    found, phase_iters, phase_s = feasibility_phase(self, x0, guess, bounds)
-                    if found is not None:
-                        guess, used = found, "naive"
-        lbz, ubz, lbg, ubg = bounds
-        tf0, X0, U0 = guess[:3]
-        frac0 = guess[3] if len(guess) > 3 else None
-        z0 = np.clip(self.nlp.pack(float(tf0), np.asarray(X0, float), np.asarray(U0, float),
-                                   frac0), lbz, ubz)
-        z, g, stats, solve_s = self.run(used not in ("naive", "naive-direct"), z0, x0, bounds)
-        viol = float(max(np.max(np.maximum(lbg - g, 0.0), initial=0.0),
-                         np.max(np.maximum(g - ubg, 0.0), initial=0.0),
-                         np.max(np.maximum(lbz - z, 0.0), initial=0.0),
-                         np.max(np.maximum(z - ubz, 0.0), initial=0.0)))
-        status = str(stats.get("return_status", "unknown"))
-        ok = bool(stats.get("success", False)) and status in CONVERGED and \
-            viol <= self.settings.constr_check and math.isfinite(float(z[0]))
-        tf, X, U = self.nlp.unpack(z, x0)
-        h = tf * self.nlp.fractions(z)
-        U = np.clip(U, f.u_lo, f.u_hi)      # IPOPT relaxes bounds by ~1e-8 (scaled)
-        X[:, 0] += 2 * np.pi * k
-        sig = f.bang_signal(U)
-        rng = f.bang_hi - f.bang_lo
-        at_bound = float(np.mean((sig - f.bang_lo <= 1e-3 * rng) | (f.bang_hi - sig <= 1e-3 * rng)))
-        # no arcs to report for a failed solve or a state already at the target (t_f ~ 0)
-        arcs = bang_arcs(sig, h, f.bang_lo, f.bang_hi) if ok and tf > 1e-9 else ()
-        return OcpSolution(
-            time=tf if ok else math.nan, t_f=tf, success=ok, status=status,
-            iterations=int(stats.get("iter_count", -1)) + phase_iters,
-            solve_s=solve_s + phase_s, arcs=arcs,
-            t=np.concatenate([[0.0], np.cumsum(h)]), x=X, u=U, at_bound_fraction=at_bound,
-            constraint_violation=viol, warm=used, formulation=f.name, terminal=terminal,
-            target_theta=2 * np.pi * k, method=self._method, state_names=f.state_names,
-            interval_flow=self._F)
+    def _previous_guess(self, previous: OcpSolution) -> tuple:
+        """The guess of a continuation start from another state's solution (towards 0)."""
+        if previous.N != self.N or previous.x.shape[1] != self.form.nx:
+            raise InputError(f"previous solution has N = {previous.N} and "
+                             f"{previous.x.shape[1]} states; this problem N = {self.N} "
+                             f"and {self.form.nx}")
+        X = previous.x.copy()
+        X[:, 0] -= previous.target_theta           # relative to its target, as a guess is
+        frac = np.diff(previous.t) / previous.t[-1] if previous.t[-1] > 0 else None
+        return previous.time, X, previous.u.copy(), frac
 
     def solve_many(self, states: np.ndarray, *, warm: str = "analytic",
                    terminal: str | None = None, wraps: int = DEFAULT_WRAPS,
@@ -542,12 +349,6 @@ class ShootingProblem:
             last = sol if sol.success else last
             out.append(sol)
         return out
-
-
-def _replace(sol: OcpSolution, **changes) -> OcpSolution:
-    from dataclasses import replace
-
-    return replace(sol, **changes)
 
 
 @lru_cache(maxsize=16)
@@ -595,48 +396,3 @@ def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta: fl
     prob = shooting_problem(model, int(N))
     x0 = [theta, q] if isinstance(model, DoubleIntegrator) else [theta, q, a]
     return prob.solve(x0, warm=warm, wraps=wraps)
-
-
-def _check_method(transcription: str, integrator: str | None, steps: int | None,
-                  collocation: str | None, degree: int | None, solver: str,
-                  settings) -> None:
-    """Refuse unknown method settings and invalid combinations (one line naming the allowed)."""
-    from ocp.methods import MAX_DEGREE
-
-    if transcription not in TRANSCRIPTIONS:
-        raise InputError(f"transcription = {transcription!r} is invalid: choose one of "
-                         f"{', '.join(TRANSCRIPTIONS)}")
-    if transcription == "collocation":
-        if integrator is not None or steps is not None:
-            raise InputError("collocation takes collocation= (legendre, radau) and degree=, "
-                             "not integrator= or steps= (those are for shooting)")
-        if collocation is not None and collocation not in COLLOCATION_SCHEMES:
-            raise InputError(f"collocation = {collocation!r} is invalid: choose one of "
-                             f"{', '.join(COLLOCATION_SCHEMES)}")
-        if degree is not None and (isinstance(degree, bool) or int(degree) != degree
-                                   or not 1 <= degree <= MAX_DEGREE):
-            raise InputError(f"degree = {degree!r} is invalid: need an integer 1..{MAX_DEGREE}")
-    else:
-        if collocation is not None or degree is not None:
-            raise InputError(f"{transcription} takes integrator= and steps=, not collocation= "
-                             "or degree= (those are for transcription='collocation')")
-        if integrator is not None and integrator not in INTEGRATORS:
-            raise InputError(f"integrator = {integrator!r} is invalid: choose one of "
-                             f"{', '.join(INTEGRATORS)}")
-        if steps is not None and (isinstance(steps, bool) or int(steps) != steps or steps < 1):
-            raise InputError(f"steps = {steps!r} is invalid: need an integer >= 1")
-        if steps not in (None, 1) and integrator not in (None, "rk4"):
-            raise InputError(f"steps = {steps!r} applies to integrator='rk4' only")
-    if solver not in SOLVERS:
-        raise InputError(f"solver = {solver!r} is invalid: choose one of {', '.join(SOLVERS)}")
-    want = IpoptSettings if solver == "ipopt" else SqpSettings
-    if settings is not None and not isinstance(settings, want):
-        raise InputError(f"solver {solver!r} takes {want.__name__}, not "
-                         f"{type(settings).__name__}")
-    if isinstance(settings, SqpSettings):
-        if settings.qpsol not in QP_SOLVERS or not ca.has_conic(settings.qpsol):
-            raise InputError(f"qpsol = {settings.qpsol!r} is invalid: choose one of "
-                             f"{', '.join(q for q in QP_SOLVERS if ca.has_conic(q))}")
-        if settings.hessian not in ("exact", "limited-memory"):
-            raise InputError(f"hessian = {settings.hessian!r} is invalid: exact or "
-                             "limited-memory")
