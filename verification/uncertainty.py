@@ -19,6 +19,7 @@ from reach.probabilistic import (
     brs_probability,
     frs_grid,
     frs_hulls,
+    frs_probability,
     region_summary,
     return_time_draws,
     sample_uncertain,
@@ -118,7 +119,7 @@ def run_uncertain(model: PitchModel, n_draws: int, T: float, n_traj: int, *, nod
     x1, x2 = frs_grid(u, nodes)
     hulls = frs_hulls(u)
     member = hulls.contains_grid(x1, x2)
-    frs = ProbabilityMap(x1, x2, member.mean(axis=0), draws.n, f"FRS({u.params['T_s']:g} s)")
+    frs = frs_probability(u, x1, x2, member)
     regions = {p: hulls.level_region(p) for p in LEVELS}
     wall = time.perf_counter() - t0
     return UncertainRun(model, u, hulls, frs, member, regions,
