@@ -5,8 +5,8 @@ call: the padded values per axis, WENO5 ``D- + D+`` and ``D+ - D-``, the Lax-Fri
 Hamiltonian of a control-affine system with a constant input matrix, the tube freeze, the
 stage update and the extremes of the new values' differences (the next WENO epsilon).
 :func:`weno5_sum_difference` and :func:`lax_friedrichs_stage` are the two halves for the
-slabs that are not whole rows (active box, periodic axes). :func:`incident_planes_max` and
-:func:`planes_max` are the implicit function of :class:`reach.levelset.sets.ConvexHullSet`.
+slabs that are not whole rows (active box, periodic axes). (The implicit function of
+:class:`reach.levelset.sets.ConvexHullSet` is :mod:`reach.levelset.hull_kernels`.)
 
 Every kernel performs the numpy path's floating-point operations in the same order (numba
 compiles without fast-math, so nothing is reassociated or contracted to a fused
@@ -30,7 +30,9 @@ import numpy as np
 
 #: scratch lines of :func:`weno5_sum_difference` per flat node
 WENO5_SCRATCH = 8
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+#: numba options of every kernel (cached compilation, no GIL, numpy error semantics)
+JIT_OPTIONS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = JIT_OPTIONS
 
 
 @numba.njit(**_JIT)
@@ -393,67 +395,3 @@ def slab_stage(y: np.ndarray, y0: np.ndarray, out: np.ndarray, rows: slice, firs
           p_sum, p_diff, drift, alpha, b_mat.astype(dtype), mid, rad, t(-sign),
           t(0.5 * sign * -dt), tube, float(a), t(b), t(a / b), hc[0], hc[1], ext)
     return [(float(lo), float(hi)) for lo, hi in ext]
-
-
-@numba.njit(inline="always", **_JIT)
-def _plane(eq, f, pts, i):  # pragma: no cover - compiled
-    """``n_f . x_i + c_f`` of facet ``f`` and point ``i``."""
-    d = pts.shape[1]
-    s = eq[f, d]
-    for k in range(d):
-        s += eq[f, k] * pts[i, k]
-    return s
-
-
-@numba.njit(**_JIT)
-def _incident_planes_max(pts, near, indptr, facets, eq, out):  # pragma: no cover - compiled
-    for i in range(pts.shape[0]):
-        best = -np.inf
-        for j in range(near.shape[1]):
-            v = near[i, j]
-            for m in range(indptr[v], indptr[v + 1]):
-                s = _plane(eq, facets[m], pts, i)
-                if s > best:
-                    best = s
-        out[i] = best
-
-
-def incident_planes_max(pts: np.ndarray, near: np.ndarray, indptr: np.ndarray,
-                        facets: np.ndarray, eq: np.ndarray) -> np.ndarray:
-    """``max (n_f . x + c_f)`` per point over the facets incident to its listed vertices.
-
-    Parameters
-    ----------
-    pts : array (n, d)
-    near : int array (n, k)
-        Hull vertex numbers per point.
-    indptr, facets : int arrays (V + 1,), (nnz,)
-        Incident facets of vertex ``v``: ``facets[indptr[v]:indptr[v + 1]]``.
-    eq : array (F, d + 1)
-        Facet planes ``[n_f, c_f]`` (outward unit normals; ``<= 0`` inside).
-    """
-    out = np.empty(pts.shape[0])
-    _incident_planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(near, np.int64),
-                         indptr.astype(np.int64), facets.astype(np.int64),
-                         np.ascontiguousarray(eq, float), out)
-    return out
-
-
-@numba.njit(**_JIT)
-def _planes_max(pts, eq, out):  # pragma: no cover - compiled
-    for i in range(pts.shape[0]):
-        best = -np.inf
-        for f in range(eq.shape[0]):
-            s = _plane(eq, f, pts, i)
-            if s > best:
-                best = s
-        out[i] = best
-
-
-def planes_max(pts: np.ndarray, eq: np.ndarray) -> np.ndarray:
-    """``max (n_f . x + c_f)`` per point over all facets: the exact signed distance of a convex
-    polytope inside, a lower bound of the distance outside. Shapes as
-    :func:`incident_planes_max`."""
-    out = np.empty(pts.shape[0])
-    _planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(eq, float), out)
-    return out

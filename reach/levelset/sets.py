@@ -280,7 +280,7 @@ class ConvexHullSet(Target):
         return out
 
     def signed_distance(self, x, grid=None):
-        from reach.levelset.kernels import incident_planes_max, planes_max
+        from reach.levelset.hull_kernels import incident_planes_max, planes_max
 
         tree, indptr, facets, eq = self._hull[:4]
         shape = np.broadcast_shapes(*(np.shape(v) for v in x))
