@@ -34,7 +34,9 @@ def build_parser() -> Parser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     for info in sorted(pkgutil.iter_modules(commands_pkg.__path__), key=lambda i: i.name):
-        importlib.import_module(f"verification.commands.{info.name}").register(sub)
+        module = importlib.import_module(f"verification.commands.{info.name}")
+        if hasattr(module, "register"):    # a command; other modules are its pieces
+            module.register(sub)
     _add_limits(sub)
     return parser
 

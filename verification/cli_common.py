@@ -51,6 +51,14 @@ def nonneg_float(text: str) -> float:
     return v
 
 
+def unit_fraction(text: str) -> float:
+    """argparse type: a number in [0, 1)."""
+    v = nonneg_float(text)
+    if not v < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be < 1")
+    return v
+
+
 def int_at_least(lo: int):
     def parse(text: str) -> int:
         try:
