@@ -105,10 +105,9 @@ def part_validation(cfg: StudyConfig) -> PartResult:
     from verification import io
     from verification.validation import (
         error_table,
-        frs_windows_figure,
-        trace_figure,
         validate_log,
     )
+    from verification.validation_report import frs_windows_figure, trace_figure
 
     vcfg = validation_config(cfg)
     rep = Report("")

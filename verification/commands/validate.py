@@ -142,12 +142,10 @@ def run(args) -> None:
         THESIS_WINDOWS,
         ValidationConfig,
         error_table,
-        format_table,
-        frs_windows_figure,
         rotor_state_log,
-        trace_figure,
         validate,
     )
+    from verification.validation_report import format_table, frs_windows_figure, trace_figure
 
     if args.fit and args.actuator is not None:
         raise InputError("--actuator applies to --model; with --fit the lag comes from the log")

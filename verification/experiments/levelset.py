@@ -36,6 +36,7 @@ from verification.cli_common import (
     check_work,
     executor_from_args,
 )
+from verification.levelset_claims import claim, falls_as_n_grows, smaller_everywhere
 from verification.report import check_lines
 
 NAME = "levelset"
@@ -174,9 +175,9 @@ def run(args) -> dict:
     from verification.references import disk_reachable_set
 
     if getattr(args, "system", "double-integrator") == "lumped":
-        from verification import levelset_lumped
+        from verification import levelset_lumped_run
 
-        return levelset_lumped.run(args)
+        return levelset_lumped_run.run(args)
     if getattr(args, "model", None) is not None or getattr(args, "actuator", None):
         raise InputError("--model and --actuator are only used with --system lumped")
     cfg = plan(args)
@@ -225,35 +226,21 @@ def checks(rows: list[dict], cfg: dict) -> list[dict]:
     test the claim (a single grid size).
     """
     grids, ts = sorted(cfg["grids"]), cfg["T"]
-    out = []
-    for method in LEVELSET:
-        if len(grids) < 2:
-            out.append({"claim": f"{method}: the area error falls as N grows", "held": None,
-                        "detail": "one grid size only"})
-            continue
-        bad = [(T, [round(_row(rows, method, n, T)["area_error_pct"], 3) for n in grids])
-               for T in ts]
-        fails = [(T, e) for T, e in bad if any(b >= a for a, b in zip(e, e[1:]))]
-        out.append({"claim": f"{method}: the area error falls as N grows",
-                    "held": not fails,
-                    "detail": "; ".join(f"T = {T:g} s: {' -> '.join(f'{v:.3f}' for v in e)} %"
-                                        for T, e in (fails or bad))})
+    out = [falls_as_n_grows(f"{method}: the area error falls as N grows", grids,
+                            [(T, [_row(rows, method, n, T)["area_error_pct"] for n in grids])
+                             for T in ts]) for method in LEVELSET]
     td = [_row(rows, "time-dependent", n, T) for n in grids for T in ts]
     under = [r for r in td if r["underestimate_pct"] > r["overestimate_pct"]]
     worst_over = max(td, key=lambda r: r["overestimate_pct"])
-    out.append({"claim": "time-dependent: the error is mostly underestimation (the missed area "
-                "exceeds the added area)", "held": len(under) == len(td),
-                "detail": f"{len(under)} of {len(td)} cases; largest overestimate "
-                f"{worst_over['overestimate_pct']:.3f} % (N = {worst_over['N']}, "
-                f"T = {worst_over['T_s']:g} s)"})
-    pairs = [(n, T, _row(rows, "min-time", n, T)["area_error_pct"],
-              _row(rows, "time-dependent", n, T)["area_error_pct"]) for n in grids for T in ts]
-    worse = [p for p in pairs if p[2] >= p[3]]
-    out.append({"claim": "min-time: smaller area error than time-dependent at every N and T",
-                "held": not worse,
-                "detail": f"{len(pairs) - len(worse)} of {len(pairs)} cases" + (
-                    "; not at " + ", ".join(f"N = {n}, T = {T:g} s ({a:.3f} vs {b:.3f} %)"
-                                            for n, T, a, b in worse) if worse else "")})
+    out.append(claim("time-dependent: the error is mostly underestimation (the missed area "
+                     "exceeds the added area)", len(under) == len(td),
+                     f"{len(under)} of {len(td)} cases; largest overestimate "
+                     f"{worst_over['overestimate_pct']:.3f} % (N = {worst_over['N']}, "
+                     f"T = {worst_over['T_s']:g} s)"))
+    out.append(smaller_everywhere(
+        "min-time: smaller area error than time-dependent at every N and T",
+        [(n, T, _row(rows, "min-time", n, T)["area_error_pct"],
+          _row(rows, "time-dependent", n, T)["area_error_pct"]) for n in grids for T in ts]))
     return out
 
 
