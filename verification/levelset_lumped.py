@@ -267,13 +267,13 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
     return rows, shapes
 
 
-def plan(args) -> dict:
+def plan(opts) -> dict:
     """Grid sizes and set times [s] of the run."""
-    grids = args.grids or (QUICK_GRIDS if args.quick else GRIDS)
+    grids = opts.grids or (QUICK_GRIDS if opts.quick else GRIDS)
     return {"grids": tuple(sorted(set(grids))), "T": TIMES}
 
 
-def check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
+def check_size(opts, cfg: dict, probs: dict[str, Problem]) -> None:
     """Refuse grids whose solves exceed the work limits, before any runs."""
     from reach.levelset import (
         MinTimeSettings,
@@ -289,7 +289,7 @@ def check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
             raise InputError(f"--grids {n} is invalid: need N >= 5")
         # a floor (the solvers hold several N^3 arrays) before the estimate, which itself
         # allocates N^2 per axis
-        check_work(args, f"sfe verify levelset --system lumped on a grid of {n}^3 nodes",
+        check_work(opts, f"sfe verify levelset --system lumped on a grid of {n}^3 nodes",
                    memory_bytes=4 * 8.0 * float(n) ** 3)
         for p in probs.values():
             grid, dyn = p.grid(n), p.dynamics()
@@ -299,5 +299,5 @@ def check_size(args, cfg: dict, probs: dict[str, Problem]) -> None:
             m_mt, s_mt = estimate_min_time_work(grid, dyn, horizon,
                                                 MinTimeSettings(margin=MIN_TIME_MARGIN))
             memory, steps = max(memory, m_td, m_mt), steps + s_td + s_mt
-    check_work(args, "sfe verify levelset --system lumped on grids "
+    check_work(opts, "sfe verify levelset --system lumped on grids "
                f"{' '.join(map(str, cfg['grids']))}", memory_bytes=memory, steps=steps)

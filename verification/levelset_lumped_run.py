@@ -37,28 +37,28 @@ def _case(mode: str, n: int, *, problems: dict, refs: dict, threads: int):
     return grid_case(problems[mode], n, refs[mode], threads)
 
 
-def run(args) -> dict:
-    """The 3-D baseline of ``args.model`` / ``args.actuator``; each (set, N) is one task on
-    the executor of ``--workers``/``--scheduler``. Writes the report into ``args.out``."""
+def run(opts) -> dict:
+    """The 3-D baseline of ``opts.model`` / ``opts.actuator``; each (set, N) is one task on
+    the executor of ``--workers``/``--scheduler``. Writes the report into ``opts.out``."""
     from ocp.lumped import extremal_states
     from reach.levelset import ConvexHullSet, SolverSettings
     from sysid.models import load_model
     from verification import io
     from verification.cli_common import executor_from_args
 
-    if args.model is None:
+    if opts.model is None:
         raise InputError("--system lumped needs --model (aft, half-aft, neutral, "
                          "half-forward, forward or a model .toml)")
-    pitch = load_model(args.model, args.actuator)
+    pitch = load_model(opts.model, opts.actuator)
     model = lumped_model(pitch)
-    cfg = plan(args)
+    cfg = plan(opts)
     probs = problems(model, cfg["T"])
-    check_size(args, cfg, probs)
+    check_size(opts, cfg, probs)
     t_all = time.perf_counter()
-    refs = {mode: references(p, seed=args.seed) for mode, p in probs.items()}
+    refs = {mode: references(p, seed=opts.seed) for mode, p in probs.items()}
     cases = [{"mode": mode, "n": n} for n in sorted(cfg["grids"], reverse=True)
              for mode in SETS]                             # largest grid first: balance
-    with executor_from_args(args) as ex:
+    with executor_from_args(opts) as ex:
         threads = 0 if ex.backend == "serial" else 1
         out = ex.map(_case, cases, shared={"problems": probs, "refs": refs,
                                            "threads": threads},
@@ -87,12 +87,12 @@ def run(args) -> dict:
                            "time_dependent": f"{s.scheme.upper()}, TVD-RK{s.time_order}, "
                            f"{s.dissipation} Lax-Friedrichs, CFL {s.cfl:g}, {s.dtype}",
                            "extremal_lattice": N_EXTREMAL, "mc_trajectories": N_MC,
-                           "mc_dt_s": MC_DT, "seed": args.seed, "slice_nodes": SLICE_NODES},
+                           "mc_dt_s": MC_DT, "seed": opts.seed, "slice_nodes": SLICE_NODES},
               "mc_volume_ratio": mc_volume,
               "checks": checks(rows, cfg, mc_volume)}
-    if args.out:
-        with io.staged(args.out) as d:
-            write_report(d, result, shapes, refs, probs, cfg, args)
+    if opts.out:
+        with io.staged(opts.out) as d:
+            write_report(d, result, shapes, refs, probs, cfg, opts)
     return result
 
 
@@ -168,7 +168,7 @@ TABLE = [("set", "set"), ("method", "method"), ("N", "N"), ("T_s", "T [s]"),
     for f in SLICE_FRACTIONS] + [("wall_s", "wall [s]")]
 
 
-def write_report(out, result, shapes, refs, probs, cfg, args) -> None:
+def write_report(out, result, shapes, refs, probs, cfg, opts) -> None:
     """CSV, JSON, figure and Markdown report into ``out`` (a staging directory)."""
     from verification import io
     from verification.report import check_lines
@@ -177,13 +177,13 @@ def write_report(out, result, shapes, refs, probs, cfg, args) -> None:
     io.write_csv(out / "levelset_lumped.csv", rows)
     io.write_json(out / "levelset_lumped.json", result)
     io.write_figure(out / "levelset_lumped.png", figure(shapes, refs, cfg))
-    act = f" --actuator {args.actuator}" if args.actuator else ""
+    act = f" --actuator {opts.actuator}" if opts.actuator else ""
     halves = "; ".join(f"{m.upper()} theta +-{h[0]:.3g} rad, q +-{h[1]:.3g} rad/s, a +-"
                        f"{h[2]:.4g} rad/s^2" for m, h in st["half_widths"].items())
     lines = ["# Level-set baseline of the lumped lag model (3-D)", "",
-             f"Rerun: `sfe verify levelset --system lumped --model {args.model}{act}"
-             + (" --quick" if args.quick else "")
-             + f" --grids {' '.join(map(str, cfg['grids']))} --seed {args.seed} --out DIR`.",
+             f"Rerun: `sfe verify levelset --system lumped --model {opts.model}{act}"
+             + (" --quick" if opts.quick else "")
+             + f" --grids {' '.join(map(str, cfg['grids']))} --seed {opts.seed} --out DIR`.",
              "", levelset_lumped.__doc__.split("\n\n", 1)[1].strip(), "",
              f"This run: {st['model']} (actuators {st['actuator']}), u in "
              f"[{st['u_lo']:.4g}, {st['u_hi']:.4g}] rad/s^2, tau = {st['tau_s']:.4g} s; seed "

@@ -482,24 +482,21 @@ def part_envelope(cfg: StudyConfig) -> PartResult:
                       {"envelope": rows, "envelope_double_integrator": di_rows}, rep)
 
 
-def _verify(name: str, cfg: StudyConfig, extra: list[str] | None = None,
-            executor=None) -> dict:
-    """Run `sfe verify NAME` in-process with the study's sizes (no output files), on the
-    executor's scheduler when it has one."""
-    from verification.cli import build_parser
+def _verify(name: str, cfg: StudyConfig, executor=None, **settings) -> dict:
+    """Run experiment NAME (as `sfe verify NAME`) with the study's sizes and seed and no
+    output files, on the executor's scheduler when it has one and the experiment uses one."""
     from verification.commands.verify import experiments
 
-    argv = ["verify", name, "--seed", str(cfg.seed), "--quiet"] + (extra or [])
-    if executor is not None and executor.backend != "serial":
-        argv += ["--scheduler", executor.address]
-    if cfg.verify_quick:
-        argv.append("--quick")
-    return experiments()[name].run(build_parser().parse_args(argv))
+    mod = experiments()[name]
+    if executor is not None and executor.backend != "serial" and \
+            getattr(mod, "USES_EXECUTOR", False):
+        settings["scheduler"] = executor.address
+    return mod.run(mod.Config(seed=cfg.seed, quick=cfg.verify_quick, **settings))
 
 
 def part_ocp(cfg: StudyConfig) -> PartResult:
     """`sfe verify ocp` at the study's sizes, with its optimality check."""
-    res = _verify("ocp", cfg, ["--n", str(cfg.ocp_n)])
+    res = _verify("ocp", cfg, n=cfg.ocp_n)
     rep = Report("")
     rep.text(f"CasADi direct multiple shooting (N = {res['N_intervals']} intervals) against the "
              f"exact two-switch solution, on {res['n']} states of the T = {res['T_frs_s']:g} s "
@@ -586,8 +583,8 @@ def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
                                                                                      list))],
                       ".3g")
         out["levelset"] = rows
-        lumped = _verify("levelset", cfg, ["--system", "lumped", "--model", LUMPED_MODEL],
-                         executor=executor)
+        lumped = _verify("levelset", cfg, executor=executor, system="lumped",
+                         model=LUMPED_MODEL)
         rep.heading(f"3-D level-set baseline: lumped lag model ({LUMPED_MODEL}, default "
                     "lags)", 3)
         rep.text("BRS against the exact two-switch solver (`t* <= T`) and FRS from hover "

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+from dataclasses import replace
 
 import verification.experiments as experiments_pkg
 from verification import io
 from verification.cli_common import Parser, add_output_args, emit, int_at_least
+from verification.experiment_config import config_from_args
 
 
 def experiments() -> dict:
@@ -20,7 +22,8 @@ def experiments() -> dict:
     mods = {}
     for info in pkgutil.iter_modules(experiments_pkg.__path__):
         mod = importlib.import_module(f"verification.experiments.{info.name}")
-        mods[mod.NAME] = mod
+        if hasattr(mod, "NAME"):            # an experiment; other modules are its pieces
+            mods[mod.NAME] = mod
     return dict(sorted(mods.items()))
 
 
@@ -39,19 +42,20 @@ def register(sub) -> None:
 
 
 def run_staged(mod, args) -> dict:
-    """Run experiment ``mod`` with its outputs staged into ``args.out`` (if any).
+    """Run experiment ``mod`` on the config of the parsed options ``args``, with its outputs
+    staged into ``--out`` (if any).
 
-    The experiment sees the staging directory as ``args.out`` and the final directory as
-    ``args.final_out``; paths in its result are given under the final directory.
+    The experiment sees the staging directory as ``config.out`` and the final directory as
+    ``config.final_out``; paths in its result are given under the final directory.
     """
+    config = config_from_args(mod.Config, args)
     if hasattr(mod, "check"):               # refuse oversized work before touching --out
-        mod.check(args)
-    out = args.out if args.out is not None else getattr(args, "all_default_out", None)
+        mod.check(config)
+    out = config.out if config.out is not None else getattr(args, "all_default_out", None)
     if out is None:
-        return mod.run(args)
+        return mod.run(config)
     with io.staged(out) as stage:
-        args.out, args.final_out = str(stage), str(out)
-        result = mod.run(args)
+        result = mod.run(replace(config, out=str(stage), final_out=str(out)))
     return _moved(result, str(stage), str(out))
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,23 +32,33 @@ from verification.cli_common import (
     executor_from_args,
     positive_float,
 )
+from verification.experiment_config import RunOptions
 
 NAME = "brs-grid"
 HELP = "grid BRS (thesis law, exact law) vs the double-integrator closed form"
+#: its tasks run on the executor of ``--workers``/``--scheduler``
+USES_EXECUTOR = True
 SPACINGS = (0.1, 0.05)
 STEPS = (0.01, 0.001)
 MARGINS = (1, 2, 3, 4)
 SETS = (1.0, 1.5, 2.0, 2.5)
 
 
+@dataclass(frozen=True)
+class Config(RunOptions):
+    """Settings of `sfe verify brs-grid`: the grid covers ``[-domain, domain]^2``."""
+
+    domain: float = 3.0
+
+
 def add_arguments(p) -> None:
-    p.add_argument("--domain", type=positive_float, default=3.0,
+    p.add_argument("--domain", type=positive_float, default=Config.domain,
                    help="grid over [-D, D]^2 (3)")
     add_executor_args(p)
 
 
-def plan(args) -> dict:
-    if args.quick:
+def plan(opts: Config) -> dict:
+    if opts.quick:
         return {"spacing": (0.1,), "dt": (0.01,), "margin": MARGINS}
     return {"spacing": SPACINGS, "dt": STEPS, "margin": MARGINS}
 
@@ -64,9 +75,9 @@ def _row(law, spacing, dt, margin, tmap, tb_masks):
             "n_total": total, "pct_wrong": 100.0 * wrong / total, "n_wrong_by_T": by_t}
 
 
-def _check_size(args, cfg, di, t_max) -> None:
+def _check_size(opts, cfg, di, t_max) -> None:
     """Refuse a run beyond the work limits before any grid is built."""
-    D, mem, steps = args.domain, 0.0, 0.0
+    D, mem, steps = opts.domain, 0.0, 0.0
     for sp in cfg["spacing"]:
         n = 2 * D / sp + 1                       # nodes per axis (a float: no overflow)
         m, st = map_work(n, n, wraps=0)
@@ -76,7 +87,7 @@ def _check_size(args, cfg, di, t_max) -> None:
                                                       for k in cfg["margin"]]:
                 m, st = map_work(n, n, exact=False, law=law, plant=di, dt=dt, t_max=t_max)
                 mem, steps = max(mem, m), steps + st
-    check_work(args, f"grid BRS over [-{D:g}, {D:g}]^2", memory_bytes=mem, steps=steps)
+    check_work(opts, f"grid BRS over [-{D:g}, {D:g}]^2", memory_bytes=mem, steps=steps)
 
 
 @functools.lru_cache(maxsize=4)
@@ -109,21 +120,21 @@ def _case(law: str, spacing: float, dt: float, margin: int | None, *, domain: fl
     return _row(law, spacing, dt, margin, tmap, refs), tmap if law == "thesis" else None
 
 
-def run(args) -> dict:
+def run(opts: Config) -> dict:
     """Run the experiment; every row is one task on the executor of ``--workers``/
     ``--scheduler``."""
-    cfg = plan(args)
+    cfg = plan(opts)
     di = DoubleIntegrator(-1.0, 1.0)
-    D = args.domain
+    D = opts.domain
     t_all = time.perf_counter()
     t_max = max(SETS) + 0.5        # states slower than this are outside every set
-    _check_size(args, cfg, di, t_max)
+    _check_size(opts, cfg, di, t_max)
     cases = []
     for sp in cfg["spacing"]:
         for dt in cfg["dt"]:
             cases += [("optimal", sp, dt, None), ("optimal-sampled", sp, dt, None)]
         cases += [("thesis", sp, dt, n) for dt in cfg["dt"] for n in cfg["margin"]]
-    with executor_from_args(args) as ex:
+    with executor_from_args(opts) as ex:
         out = ex.map(_case, [dict(zip(("law", "spacing", "dt", "margin"), c)) for c in cases],
                      shared={"domain": D, "t_max": t_max}, desc="verify brs-grid")
     rows = [row for row, _ in out]
@@ -134,9 +145,9 @@ def run(args) -> dict:
                            "spacing": list(cfg["spacing"]), "dt_s": list(cfg["dt"]),
                            "margins_dt": list(cfg["margin"]), "target_box": "|x1|,|x2| < dt",
                            "t_max_s": t_max, "bounds": [-1.0, 1.0]}}
-    if args.out is not None:                 # an empty --out is refused by io.staged
-        with io.staged(args.out) as d:
-            write_report(d, result, maps, args)
+    if opts.out is not None:                 # an empty --out is refused by io.staged
+        with io.staged(opts.out) as d:
+            write_report(d, result, maps, opts)
     return result
 
 
@@ -167,7 +178,7 @@ def figure(maps):
     return fig
 
 
-def write_report(out: Path, result: dict, maps, args) -> None:
+def write_report(out: Path, result: dict, maps, opts) -> None:
     rows = result["rows"]
     flat = [{k: v for k, v in r.items() if k != "n_wrong_by_T"}
             | {f"n_wrong_T{T}": w for T, w in r["n_wrong_by_T"].items()} for r in rows]
@@ -175,8 +186,8 @@ def write_report(out: Path, result: dict, maps, args) -> None:
     io.write_json(out / "brs_grid.json", result)
     io.write_figure(out / "brs_grid.png", figure(maps))
     lines = ["# Grid BRS against the double-integrator closed form", "",
-             "Rerun: `sfe verify brs-grid" + (" --quick" if args.quick else "")
-             + f" --domain {args.domain:g} --out DIR`.", "", __doc__.split("\n\n", 1)[1], "",
+             "Rerun: `sfe verify brs-grid" + (" --quick" if opts.quick else "")
+             + f" --domain {opts.domain:g} --out DIR`.", "", __doc__.split("\n\n", 1)[1], "",
              "![wrong states](brs_grid.png)", "",
              "| law | spacing | dt [s] | margin [dt] | wrong | total | % wrong | by T |",
              "|---|---|---|---|---|---|---|---|"]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,10 +27,13 @@ from verification.cli_common import (
     int_at_least,
     store_from_args,
 )
+from verification.experiment_config import RunOptions
 from verification.references import frs_polygon
 
 NAME = "frs-mc"
 HELP = "MC FRS (thesis and switch samplers) vs the double-integrator closed form"
+#: its tasks run on the executor of ``--workers``/``--scheduler``
+USES_EXECUTOR = True
 N_TRAJ = (100, 250, 500, 1000, 2000, 4000)
 WINDOWS = (1.0, 1.5, 2.0, 2.5)
 STEPS = (0.01, 0.001)
@@ -42,32 +46,39 @@ N_REF = 2000
 THESIS_PC, THESIS_NSWITCH = 0.1, 100.0
 
 
+@dataclass(frozen=True)
+class Config(RunOptions):
+    """Settings of `sfe verify frs-mc`: sets per row (>= 2 for a spread)."""
+
+    realizations: int = 10
+
+
 def add_arguments(p) -> None:
     """``--realizations`` and the executor options."""
-    p.add_argument("--realizations", type=int_at_least(2), default=10,
+    p.add_argument("--realizations", type=int_at_least(2), default=Config.realizations,
                    help="sets per row, >= 2 for a spread (10)")
     add_executor_args(p, checkpoint=True)
 
 
-def plan(args) -> dict:
+def plan(opts: Config) -> dict:
     """Sizes of the run: n_traj, T [s], dt [s] and realizations (smaller with ``--quick``)."""
-    if args.quick:
+    if opts.quick:
         return {"n_traj": (100, 500, 1000), "T": (1.0, 2.5), "dt": (0.01,),
-                "realizations": min(args.realizations, 3)}
-    return {"n_traj": N_TRAJ, "T": WINDOWS, "dt": STEPS, "realizations": args.realizations}
+                "realizations": min(opts.realizations, 3)}
+    return {"n_traj": N_TRAJ, "T": WINDOWS, "dt": STEPS, "realizations": opts.realizations}
 
 
 SAMPLERS = (("thesis", "euler"), ("switch", "exact"))
 
 
-def check(args) -> list[tuple]:
+def check(opts: Config) -> list[tuple]:
     """The runs of the plan as (sampler, scheme, n_traj, T, dt), after checking their size
     against the work limits (``sfe verify`` calls it before it stages any output)."""
-    cfg = plan(args)
+    cfg = plan(opts)
     combos = [(s, sch, n, T, dt) for s, sch in SAMPLERS for n in cfg["n_traj"]
               for T in cfg["T"] for dt in cfg["dt"]]
     sizes = [sample_work(n, T, dt, cfg["realizations"]) for _, _, n, T, dt in combos]
-    check_work(args, f"{len(combos)} sample sets x {cfg['realizations']} realizations",
+    check_work(opts, f"{len(combos)} sample sets x {cfg['realizations']} realizations",
                memory_bytes=max(m for m, _ in sizes), steps=sum(st for _, st in sizes))
     return combos
 
@@ -102,29 +113,29 @@ def _row(sampler: str, scheme: str, n_traj: int, T: float, dt: float, *, realiza
             f"--n-traj {n_traj} --T {T:g} --dt {dt:g} --scheme {scheme}"}
 
 
-def run(args) -> dict:
-    """Run the experiment (sizes from :func:`plan`); writes the report into ``args.out``.
+def run(opts: Config) -> dict:
+    """Run the experiment (sizes from :func:`plan`); writes the report into ``opts.out``.
 
     The rows run on the executor of ``--workers``/``--scheduler`` (one task each) and are
     kept in ``--checkpoint`` if given."""
-    cfg = plan(args)
-    combos = check(args)
-    store = store_from_args(args)
+    cfg = plan(opts)
+    combos = check(opts)
+    store = store_from_args(opts)
     t_all = time.perf_counter()
-    with executor_from_args(args) as ex:
+    with executor_from_args(opts) as ex:
         rows = ex.map(_row, [dict(zip(("sampler", "scheme", "n_traj", "T", "dt"), c))
                              for c in combos],
-                      shared={"realizations": cfg["realizations"], "seed": args.seed},
+                      shared={"realizations": cfg["realizations"], "seed": opts.seed},
                       store=store, desc="verify frs-mc")
     result = {"rows": rows, "wall_s": time.perf_counter() - t_all,
               "settings": {**{k: list(v) if isinstance(v, tuple) else v for k, v in cfg.items()},
-                           "seed": args.seed, "boundary": "convex hull",
+                           "seed": opts.seed, "boundary": "convex hull",
                            "thesis_sampler": {"p_c": THESIS_PC, "n_switch_pct": THESIS_NSWITCH},
                            "reference": f"closed-form FRS polygon, {2 * N_REF} vertices"},
               "thesis_worst_area_error_pct": THESIS_WORST_PCT}
     result["findings"] = findings(result)
-    if args.out:
-        write_report(Path(args.out), result, args)
+    if opts.out:
+        write_report(Path(opts.out), result, opts)
     return result
 
 
@@ -200,20 +211,20 @@ def figure(rows):
     return fig
 
 
-def write_report(out: Path, result: dict, args) -> None:
+def write_report(out: Path, result: dict, opts) -> None:
     """Write frs_mc.{csv,json,png,md} into ``out``."""
     rows = result["rows"]
     io.write_csv(out / "frs_mc.csv", rows)
     io.write_json(out / "frs_mc.json", result)
     io.write_figure(out / "frs_mc.png", figure(rows))
     lines = ["# MC FRS against the double-integrator closed form", "",
-             "Rerun: `sfe verify frs-mc" + (" --quick" if args.quick else "")
-             + f" --seed {args.seed} --out DIR`.", "",
+             "Rerun: `sfe verify frs-mc" + (" --quick" if opts.quick else "")
+             + f" --seed {opts.seed} --out DIR`.", "",
              f"Thesis sampler: p_c = {THESIS_PC:g}, N_switch = {THESIS_NSWITCH:g} %, "
              "semi-implicit Euler at dt (as the thesis). Switch sampler: one switch per "
              "trajectory, exact integration. Boundary: convex hull. Reference: the closed-form "
-             f"FRS polygon ({2 * N_REF} vertices). Seeds {args.seed} to "
-             f"{args.seed + result['settings']['realizations'] - 1}. Area error = "
+             f"FRS polygon ({2 * N_REF} vertices). Seeds {opts.seed} to "
+             f"{opts.seed + result['settings']['realizations'] - 1}. Area error = "
              "area(A xor B) / area(B) * 100; Hausdorff distance normalized by area(B).", "",
              *[line for f in result["findings"] for line in (f, "")],
              "![errors](frs_mc.png)", "",

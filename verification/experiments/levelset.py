@@ -16,6 +16,7 @@ settings and checks its conclusions against the run's numbers.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from reach.levelset import (
@@ -36,11 +37,14 @@ from verification.cli_common import (
     check_work,
     executor_from_args,
 )
+from verification.experiment_config import RunOptions
 from verification.levelset_claims import claim, falls_as_n_grows, smaller_everywhere
 from verification.report import check_lines
 
 NAME = "levelset"
 HELP = "level-set solvers (time-dependent, min-time) vs MC and the exact grid BRS"
+#: its tasks run on the executor of ``--workers``/``--scheduler``
+USES_EXECUTOR = True
 SYSTEMS = ("double-integrator", "lumped")
 #: N = 801 takes minutes for the time-dependent solver: ask for it with --grids
 GRIDS = (101, 201, 401)
@@ -52,6 +56,17 @@ DOMAIN = 3.0
 N_MC = 1000
 MC_DT = 0.001
 LEVELSET = ("time-dependent", "min-time")
+
+
+@dataclass(frozen=True)
+class Config(RunOptions):
+    """Settings of `sfe verify levelset`: the system, the pitch model of ``system =
+    "lumped"`` (and its lag set) and the grid sizes (None: the defaults of the system)."""
+
+    system: str = "double-integrator"
+    model: str | None = None
+    actuator: str | None = None
+    grids: tuple[int, ...] | None = None
 
 
 def add_arguments(p) -> None:
@@ -75,14 +90,14 @@ def add_arguments(p) -> None:
     add_executor_args(p)
 
 
-def plan(args) -> dict:
+def plan(opts: Config) -> dict:
     """Grid sizes and horizons [s] of the double-integrator run."""
-    if args.quick:
-        return {"grids": tuple(sorted(set(args.grids or QUICK_GRIDS))), "T": QUICK_WINDOWS}
-    return {"grids": tuple(sorted(set(args.grids or GRIDS))), "T": WINDOWS}
+    if opts.quick:
+        return {"grids": tuple(sorted(set(opts.grids or QUICK_GRIDS))), "T": QUICK_WINDOWS}
+    return {"grids": tuple(sorted(set(opts.grids or GRIDS))), "T": WINDOWS}
 
 
-def _check_size(args, cfg, dyn, settings) -> None:
+def _check_size(opts, cfg, dyn, settings) -> None:
     """Refuse grids whose level-set solves exceed the work limits, before any runs."""
     t_max = max(cfg["T"])
     memory, steps = 0.0, 0.0
@@ -93,7 +108,7 @@ def _check_size(args, cfg, dyn, settings) -> None:
         m_td, s_td = estimate_work(grid, dyn, t_max, settings, save_times=cfg["T"])
         m_mt, s_mt = estimate_min_time_work(grid, dyn, t_max)
         memory, steps = max(memory, m_td, m_mt), steps + s_td + s_mt
-    check_work(args, f"sfe verify levelset on grids {' '.join(map(str, cfg['grids']))}",
+    check_work(opts, f"sfe verify levelset on grids {' '.join(map(str, cfg['grids']))}",
                memory_bytes=memory, steps=steps)
 
 
@@ -169,27 +184,27 @@ def _case(kind: str, value: float, *, windows: tuple[float, ...], seed: int, thr
                                                         threads=threads)
 
 
-def run(args) -> dict:
+def run(opts: Config) -> dict:
     """Run the experiment; each grid size and each Monte Carlo window is one task on the
     executor of ``--workers``/``--scheduler`` (the largest grid dominates the time)."""
     from verification.references import disk_reachable_set
 
-    if getattr(args, "system", "double-integrator") == "lumped":
+    if opts.system == "lumped":
         from verification import levelset_lumped_run
 
-        return levelset_lumped_run.run(args)
-    if getattr(args, "model", None) is not None or getattr(args, "actuator", None):
+        return levelset_lumped_run.run(opts)
+    if opts.model is not None or opts.actuator:
         raise InputError("--model and --actuator are only used with --system lumped")
-    cfg = plan(args)
+    cfg = plan(opts)
     di = DoubleIntegrator(-1.0, 1.0)
-    _check_size(args, cfg, DoubleIntegratorDynamics(di), SolverSettings())
+    _check_size(opts, cfg, DoubleIntegratorDynamics(di), SolverSettings())
     t_all = time.perf_counter()
     cases = [{"kind": "grid", "value": n} for n in sorted(cfg["grids"], reverse=True)]
     cases += [{"kind": "mc", "value": T} for T in cfg["T"]]   # largest grid first: balance
-    with executor_from_args(args) as ex:
+    with executor_from_args(opts) as ex:
         # serially the solver uses every core itself; on workers each task has one
         threads = 0 if ex.backend == "serial" else 1
-        out = ex.map(_case, cases, shared={"windows": tuple(cfg["T"]), "seed": args.seed,
+        out = ex.map(_case, cases, shared={"windows": tuple(cfg["T"]), "seed": opts.seed,
                                            "threads": threads}, desc="verify levelset")
     by = {(c["kind"], c["value"]): o for c, o in zip(cases, out)}
     rows, shapes = [], {}
@@ -201,11 +216,11 @@ def run(args) -> dict:
               "settings": {"grids": list(cfg["grids"]), "T_s": list(cfg["T"]),
                            "target_radius": RADIUS, "domain": [-DOMAIN, DOMAIN],
                            "time_dependent": _numerics(SolverSettings()),
-                           "mc_trajectories": N_MC, "mc_dt_s": MC_DT, "seed": args.seed},
+                           "mc_trajectories": N_MC, "mc_dt_s": MC_DT, "seed": opts.seed},
               "checks": checks(rows, cfg)}
-    if args.out:
-        with io.staged(args.out) as d:
-            write_report(d, result, shapes, refs, cfg, args)
+    if opts.out:
+        with io.staged(opts.out) as d:
+            write_report(d, result, shapes, refs, cfg, opts)
     return result
 
 
@@ -262,15 +277,15 @@ def figure(shapes, refs, cfg):
     return fig
 
 
-def write_report(out: Path, result, shapes, refs, cfg, args) -> None:
+def write_report(out: Path, result, shapes, refs, cfg, opts) -> None:
     """CSV, JSON, figure and Markdown report into ``out`` (a staging directory)."""
     rows, st = result["rows"], result["settings"]
     io.write_csv(out / "levelset.csv", rows)
     io.write_json(out / "levelset.json", result)
     io.write_figure(out / "levelset.png", figure(shapes, refs, cfg))
     lines = ["# Level-set baselines against the closed form", "",
-             "Rerun: `sfe verify levelset" + (" --quick" if args.quick else "")
-             + f" --grids {' '.join(map(str, cfg['grids']))} --seed {args.seed} --out DIR`; "
+             "Rerun: `sfe verify levelset" + (" --quick" if opts.quick else "")
+             + f" --grids {' '.join(map(str, cfg['grids']))} --seed {opts.seed} --out DIR`; "
              "one case: `sfe levelset --system double-integrator --set brs --grid N --T T "
              "--method time-dependent|min-time`.", "", __doc__.split("\n\n", 1)[1].strip(), "",
              f"This run: double integrator with u in [-1, 1], target disk of radius "

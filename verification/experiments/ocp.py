@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +31,7 @@ from reach.simulate import constant_input, simulate
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, DoubleIntegrator, PitchModel, load_model
 from verification import io
 from verification.cli_common import check_work, int_at_least, positive_float, progress
+from verification.experiment_config import RunOptions
 from verification.ocp_vs_exact import ACCEPT_REL, T_FRS, finite_or_none
 
 if TYPE_CHECKING:  # casadi is imported only when the experiment runs (fast `sfe` start-up)
@@ -42,6 +44,26 @@ HELP = "multiple shooting (CasADi/IPOPT) vs the exact minimum-time recovery on F
 NOT_BELOW_TOL = 1e-6
 #: memory of one result row (a dict of numbers) beside the trajectories [bytes]
 ROW_BYTES = 4096
+
+
+@dataclass(frozen=True)
+class Config(RunOptions):
+    """Settings of `sfe verify ocp` (the command's options of the same names).
+
+    n : FRS states, the two corners included (None: 50; 8 with ``quick``)
+    model, actuator : the pitch model and its lag set (None: the model file's own)
+    N_intervals : shooting intervals; dt : step of the FRS sampler [s]; wraps : angle wraps
+    naive : the rows report the naive start; per_motor : run the per-motor corner comparison
+    """
+
+    n: int | None = None
+    model: str = "neutral"
+    actuator: str | None = None
+    N_intervals: int = 80
+    dt: float = 0.001
+    wraps: int = DEFAULT_WRAPS
+    naive: bool = False
+    per_motor: bool = True
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -132,16 +154,16 @@ def _bang_bang(sols: list[OcpSolution], exact: MinTimeSolution) -> dict:
     return {"held_states": held, "n_checked": ok}
 
 
-def _per_motor(args, N: int, wraps: int) -> list[dict]:
+def _per_motor(opts, N: int, wraps: int) -> list[dict]:
     """Per-motor OCP at the two FRS corners of every configuration, beside the lumped time."""
     from ocp.shooting import ShootingProblem
 
     rows = []
-    for name in progress(CONFIG_NAMES, args, desc="per-motor"):
-        m = load_model(name, args.actuator)
+    for name in progress(CONFIG_NAMES, opts, desc="per-motor"):
+        m = load_model(name, opts.actuator)
         prob = ShootingProblem(m, N=N)
         for sign, label in ((+1, "up"), (-1, "down")):
-            r = constant_input(m, sign, T_FRS, args.dt)
+            r = constant_input(m, sign, T_FRS, opts.dt)
             x0 = np.concatenate([[r.theta[0], r.q[0]], r.w[0]]) if m.has_lag else \
                 np.array([r.theta[0], r.q[0]])
             a0 = float(m.moment(r.w[0])) / m.I_yy if m.has_lag else 0.0
@@ -208,34 +230,34 @@ def _replay_check(rows: list[dict]) -> dict:
             "box_q_deg_s": float(box_q)}
 
 
-def _check_size(args, n: int, N: int, nx: int, wraps: int) -> None:
+def _check_size(opts, n: int, N: int, nx: int, wraps: int) -> None:
     """Refuse runs beyond the work limits before sampling or building anything."""
     cands = 2 * wraps + 1
     sol_bytes = 8.0 * ((N + 1) * (1 + nx) + N)
     memory = float(n) * (3 * sol_bytes + ROW_BYTES)
     # analytic: 1 call; naive: feasibility phase (<= 4) + 1; naive-direct: 1; per candidate
     mem_nlp, steps = shooting_work(nx, 1, N, float(n) * cands * 7)
-    mem_frs, steps_frs = sample_work(n, T_FRS, args.dt)
+    mem_frs, steps_frs = sample_work(n, T_FRS, opts.dt)
     memory += mem_nlp + mem_frs
     steps += steps_frs
-    if args.per_motor:
+    if opts.per_motor:
         mem_pm, steps_pm = shooting_work(6, 4, N, 2 * len(CONFIG_NAMES) * cands)
         memory, steps = max(memory, mem_pm), steps + steps_pm
-    check_work(args, f"verify ocp with {n} states x {N} intervals x {cands} targets",
+    check_work(opts, f"verify ocp with {n} states x {N} intervals x {cands} targets",
                memory_bytes=memory, steps=steps)
 
 
-def run(args) -> dict:
-    n = args.n if args.n is not None else (8 if args.quick else 50)
-    N, wraps = args.N_intervals, args.wraps
-    pm: PitchModel = load_model(args.model, args.actuator)
+def run(opts: Config) -> dict:
+    n = opts.n if opts.n is not None else (8 if opts.quick else 50)
+    N, wraps = opts.N_intervals, opts.wraps
+    pm: PitchModel = load_model(opts.model, opts.actuator)
     lm = pm.lumped()
     no_lag = isinstance(lm, DoubleIntegrator)
-    _check_size(args, n, N, 2 if no_lag else 3, wraps)
+    _check_size(opts, n, N, 2 if no_lag else 3, wraps)
     from ocp.shooting import ShootingProblem
 
     t_start = time.perf_counter()
-    frs = sample(pm, T_FRS, n, sampler="switch", dt=args.dt, seed=args.seed)
+    frs = sample(pm, T_FRS, n, sampler="switch", dt=opts.dt, seed=opts.seed)
     th, q, a = np.asarray(frs.theta), np.asarray(frs.q), np.asarray(frs.a)
     exact = min_time(lm, th, q, a, wraps=wraps)
     X = np.column_stack([th, q]) if no_lag else np.column_stack([th, q, a])
@@ -243,10 +265,10 @@ def run(args) -> dict:
     sols = {}
     for warm in ("analytic", "naive"):
         sols[warm] = [prob.solve(x, warm=warm, wraps=wraps)
-                      for x in progress(X, args, desc=f"ocp {warm}")]
+                      for x in progress(X, opts, desc=f"ocp {warm}")]
     direct = [prob.solve(x, warm="naive", direct=True, wraps=wraps)
-              for x in progress(X, args, desc="ocp naive-direct")]
-    primary = "naive" if args.naive else "analytic"
+              for x in progress(X, opts, desc="ocp naive-direct")]
+    primary = "naive" if opts.naive else "analytic"
     other = "analytic" if primary == "naive" else "naive"
     rows = []
     for i, s in enumerate(sols[primary]):
@@ -306,11 +328,11 @@ def run(args) -> dict:
         "naive_tf_s": prob.naive_tf,
         "build_s": prob.build_s,
         "model": pm.name, "actuator": pm.actuator, "formulation": prob.form.name,
-        "N_intervals": N, "T_frs_s": T_FRS, "dt_s": args.dt, "wraps": wraps,
-        "seed": args.seed, "rows": rows,
+        "N_intervals": N, "T_frs_s": T_FRS, "dt_s": opts.dt, "wraps": wraps,
+        "seed": opts.seed, "rows": rows,
     }
-    if args.per_motor:
-        pmr = _per_motor(args, N, wraps)
+    if opts.per_motor:
+        pmr = _per_motor(opts, N, wraps)
         ratios = [r["ratio"] for r in pmr if r["ratio"] is not None]
         taus = [t for r in pmr for t in (r["tau_min_s"], r["tau_max_s"]) if t is not None]
         result["per_motor"] = pmr
@@ -320,8 +342,8 @@ def run(args) -> dict:
         result["per_motor_kink_pattern"] = _kink_pattern(pmr)
         result["per_motor_replay"] = _replay_check(pmr)
     result["wall_s"] = time.perf_counter() - t_start
-    if args.out:
-        with io.staged(args.out) as d:
+    if opts.out:
+        with io.staged(opts.out) as d:
             _report(d, result, prob, X, exact, sols)
     return result
 
