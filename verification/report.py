@@ -16,8 +16,14 @@ from verification import io
 
 __all__ = ["Report", "check_lines", "fmt"]
 
-#: a checked claim's verdict by its ``held`` (None: the run cannot test it)
-VERDICTS = {True: "held", False: "not held", None: "not tested"}
+#: a checked claim's verdict by its ``held`` (None: the run cannot test it); the one wording
+#: of every report
+VERDICTS = {True: "held", False: "did not hold", None: "not tested"}
+
+
+def verdict(held: bool | None) -> str:
+    """The verdict of a checked claim: ``"held"``, ``"did not hold"`` or ``"not tested"``."""
+    return VERDICTS[None if held is None else bool(held)]
 
 
 def fmt(value, spec: str = ".4g") -> str:
@@ -33,9 +39,14 @@ def fmt(value, spec: str = ".4g") -> str:
     return str(value)
 
 
+def number(value, spec: str = ".3g") -> str:
+    """A number of a sentence: formatted with ``spec``, ``"n/a"`` for None."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def check_lines(checks: list[dict]) -> list[str]:
     """Markdown bullets of checked claims ``{"claim", "held", "detail"}``."""
-    return [f"- {c['claim']}: **{VERDICTS[c['held']]}** ({c['detail']})." for c in checks]
+    return [f"- {c['claim']}: **{verdict(c['held'])}** ({c['detail']})." for c in checks]
 
 
 @dataclass

@@ -8,13 +8,8 @@ computed from the run.
 
 from __future__ import annotations
 
-from verification.ocp_compare import (
-    CompareConfig,
-    compare,
-    conclusions,
-    convergence_conclusions,
-    pareto_figure,
-)
+from verification.ocp_compare import CompareConfig, compare
+from verification.ocp_compare_report import conclusions, convergence_conclusions, pareto_figure
 from verification.report import Report
 from verification.study_config import PartResult, StudyConfig, lag_set
 

@@ -24,7 +24,7 @@ from reach.recovery import return_times
 from sysid.models import load_model
 from verification import io
 from verification.plots import frs_figure, return_time_figure, sweep_figure, tuning_figure
-from verification.report import Report
+from verification.report import Report, verdict
 from verification.study_config import PART_NAMES, PartResult, StudyConfig, lag_set
 from verification.study_ocp_compare import part_ocp_compare
 from verification.uncertainty import part_uncertain
@@ -64,10 +64,6 @@ LUMPED_MODEL = "neutral"
 def _names(cfg: StudyConfig) -> dict[str, str]:
     """Model spec (name or file) -> the model's name, as results label it."""
     return {m: load_model(m, "none").name for m in cfg.models}
-
-
-def _held(ok: bool | None) -> str:
-    return "not tested" if ok is None else "held" if ok else "did NOT hold"
 
 
 def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
@@ -512,7 +508,7 @@ def part_ocp(cfg: StudyConfig) -> PartResult:
     if rel:
         below = sum(e < -OCP_REL_TOL for e in rel)
         rep.text(f"'The OCP time is never below the exact time' (by more than {OCP_REL_TOL:g}"
-                 f" relative) {_held(below == 0)}: {below} of {len(rel)} solved states are "
+                 f" relative) {verdict(below == 0)}: {below} of {len(rel)} solved states are "
                  f"below it; (t_ocp - t_exact) / t_exact ranges from {min(rel):+.2e} to "
                  f"{max(rel):+.2e}.")
     pm = res.get("per_motor") or []
@@ -592,7 +588,7 @@ def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
                  "misclassified (% of the reference's) and the a = 0 slice's area error. "
                  f"Rerun with `sfe verify levelset --system lumped --model {LUMPED_MODEL}"
                  + (" --quick" if cfg.verify_quick else "") + " --out DIR`.")
-        rep.text(" ".join(f"{c['claim']}: {_held(c['held'])} ({c['detail']})."
+        rep.text(" ".join(f"{c['claim']}: {verdict(c['held'])} ({c['detail']})."
                           for c in lumped["checks"]))
         rep.table(lumped["rows"], [("set", "set"), ("method", "method"), ("N", "N"),
                                    ("T_s", "T [s]"), ("missed_pct", "missed [%]"),

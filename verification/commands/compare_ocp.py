@@ -83,7 +83,7 @@ def run(args) -> None:
                f"{len(cfg.starts)} starts", memory_bytes=mem, steps=steps)
     res = compare(pm, cfg, progress=lambda it, desc: progress(it, args, desc=desc))
     if args.out is not None:
-        from verification.ocp_compare import convergence_figure, markdown, pareto_figure
+        from verification.ocp_compare_report import convergence_figure, markdown, pareto_figure
 
         with io.staged(args.out) as d:
             io.write_json(d / "ocp_compare.json", res)
