@@ -103,7 +103,7 @@ def run(args) -> None:
 
     model = load_model(args.model, args.actuator)
     if args.uncertain is not None:
-        from verification.uncertainty import run_brs_command
+        from verification.commands.uncertain_runs import run_brs_command
 
         return run_brs_command(args, model)
     _check_size(model, args)

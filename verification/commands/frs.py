@@ -164,7 +164,7 @@ def write_outputs(out, sets, summaries, args) -> None:
 def run(args) -> None:
     models = models_from_args(args)
     if args.uncertain is not None:
-        from verification.uncertainty import run_frs_command
+        from verification.commands.uncertain_runs import run_frs_command
 
         return run_frs_command(args, models)
     mem, steps = sample_work(args.n_traj, args.T, args.dt, args.realizations)
