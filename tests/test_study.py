@@ -226,15 +226,15 @@ def test_report_sentences_follow_what_was_run(monkeypatch):
     from ocp.feedback import ExactLaw, ThesisLaw
     from reach import probabilistic
     from sysid import load_model
-    from verification import study_parts, uncertainty
+    from verification import study_brs, uncertainty
 
     m = load_model("neutral")
     both = [ThesisLaw(m, 0.001), ExactLaw(m, 0.001, wraps=0), ExactLaw(m, 0.001, wraps=1)]
-    assert "separate the two improvements" in study_parts._separation(both)
-    assert study_parts._separation(both[1:]) == ""                 # no thesis law
-    assert study_parts._separation(both[:2]) == ""                 # no flips
-    assert "4.0 percentage points" in study_parts.rotor_state_sentence(0.04)
-    assert "changes no verdict" in study_parts.rotor_state_sentence(0.0)
+    assert "separate the two improvements" in study_brs._separation(both)
+    assert study_brs._separation(both[1:]) == ""                 # no thesis law
+    assert study_brs._separation(both[:2]) == ""                 # no flips
+    assert "4.0 percentage points" in study_brs.rotor_state_sentence(0.04)
+    assert "changes no verdict" in study_brs.rotor_state_sentence(0.0)
     assert uncertainty._levels_text() == "5, 50 and 95 %"
     monkeypatch.setattr(probabilistic, "LEVELS", (0.1, 0.9))
     assert uncertainty._levels_text() == "10 and 90 %"

@@ -16,7 +16,7 @@ from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
 from verification.report import Report
 
 __all__ = ["PART_NAMES", "LOG_PART_NAMES", "STUDY_ACTUATORS", "StudyConfig", "PartResult",
-           "load_study_config", "lag_set"]
+           "load_study_config", "lag_set", "model_names"]
 
 #: the study's parts, in the order they run and report (see :mod:`verification.study_parts`)
 PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "envelope", "uncertain", "ocp",
@@ -246,3 +246,8 @@ def lag_set(cfg: StudyConfig) -> str:
     if "default" in cfg.actuators:
         return "default"
     return next((a for a in cfg.actuators if a != "none"), "none")
+
+
+def model_names(cfg: StudyConfig) -> dict[str, str]:
+    """Model spec (name or file) -> the model's name, as results label it."""
+    return {m: load_model(m, "none").name for m in cfg.models}
