@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.target import DEFAULT_WRAPS
+from reach.plant import DEFAULT_SCHEME
 from sysid import checks
 from sysid.errors import InputError
 
@@ -32,7 +33,7 @@ class DbSettings:
     n_traj: int = 1000
     dt: float = 0.001
     seed: int = 0
-    scheme: str = "euler"
+    scheme: str = DEFAULT_SCHEME
     K: int = 180
     theta_deg: float = 90.0
     q_deg_s: float = 2000.0

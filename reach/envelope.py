@@ -29,6 +29,7 @@ import numpy as np
 from ocp.target import DEFAULT_WRAPS
 from reach.geometry import SetMetrics, metrics
 from reach.grid_brs import ReturnTimeMap
+from reach.plant import DEFAULT_SCHEME
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -65,6 +66,7 @@ class SafeEnvelope:
     frs_metrics: SetMetrics
     states_inside: float
     states_returning: float
+    scheme: str = DEFAULT_SCHEME
 
     def contains(self, theta, q) -> np.ndarray:
         """Whether states ``(theta [rad], q [rad/s])`` (arrays of one shape) lie in the SFE
@@ -93,7 +95,7 @@ class SafeEnvelope:
                 "states_inside": self.states_inside,
                 "states_returning": self.states_returning,
                 "map_nodes": [int(self.brs_map.x1.size), int(self.brs_map.x2.size)],
-                "wraps": self.brs_map.wraps}
+                "wraps": self.brs_map.wraps, "scheme": self.scheme}
 
 
 def brs_region(rmap: ReturnTimeMap, T_back: float):
@@ -141,8 +143,9 @@ def envelope_work(n_traj: int, T_forward: float, dt: float, nodes: int = DEFAULT
 
 
 def safe_envelope(model: PitchModel | DoubleIntegrator, T_forward: float, T_back: float, *,
-                  n_traj: int = 1000, dt: float = 0.001, seed: int = 0, scheme: str = "exact",
-                  nodes: int = DEFAULT_NODES, wraps: int | None = None) -> SafeEnvelope:
+                  n_traj: int = 1000, dt: float = 0.001, seed: int = 0,
+                  scheme: str = DEFAULT_SCHEME, nodes: int = DEFAULT_NODES,
+                  wraps: int | None = None) -> SafeEnvelope:
     """``SFE(T_F, T_B)`` of a model (module docstring).
 
     Parameters
@@ -175,7 +178,7 @@ def safe_envelope(model: PitchModel | DoubleIntegrator, T_forward: float, T_back
 
 def safe_envelopes(model: PitchModel | DoubleIntegrator, T_forward: float,
                    T_backs: Sequence[float], *, n_traj: int = 1000, dt: float = 0.001,
-                   seed: int = 0, scheme: str = "exact", nodes: int = DEFAULT_NODES,
+                   seed: int = 0, scheme: str = DEFAULT_SCHEME, nodes: int = DEFAULT_NODES,
                    wraps: int | None = None) -> list[SafeEnvelope]:
     """``SFE(T_F, T_B)`` for several ``T_B`` from one FRS sample, one return-time map and one
     set of end-state return times (parameters as :func:`safe_envelope`)."""
@@ -207,5 +210,5 @@ def safe_envelopes(model: PitchModel | DoubleIntegrator, T_forward: float,
             np.zeros(s.theta.size, bool)
         out.append(SafeEnvelope(float(T_forward), float(T_back), region, frs, rmap,
                                 None if region.is_empty else metrics(region), frs_m,
-                                float(np.mean(inside)), float(np.mean(t <= T_back))))
+                                float(np.mean(inside)), float(np.mean(t <= T_back)), scheme))
     return out

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from reach.geometry import THESIS_ALPHA, boundary, metrics
+from reach.plant import DEFAULT_SCHEME
 from reach.simulate import (
     BYTES_PER_TRAJECTORY,
     DEFAULT_DT,
@@ -193,7 +194,7 @@ def make_signs(sampler: str, n_traj: int, k: int, rng: np.random.Generator, *,
 
 
 def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: float,
-               scheme: str = "euler", *, theta0: float = 0.0, q0: float = 0.0,
+               scheme: str = DEFAULT_SCHEME, *, theta0: float = 0.0, q0: float = 0.0,
                w0: np.ndarray | None = None, coeffs: np.ndarray | None = None,
                tau: np.ndarray | None = None):
     """End states of bang-bang runs from hover (or from a given initial state).
@@ -205,7 +206,7 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
         Bang signs per step.
     dt : float
         Step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
     theta0, q0 : float
         Initial angle [rad] and rate [rad/s] of every run (default hover: 0, 0; ``x1, x2`` of a
         double integrator).
@@ -237,8 +238,8 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
 
 
 def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT_N_TRAJ, *,
-           sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = "euler", seed: int = 0,
-           p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1,
+           sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME,
+           seed: int = 0, p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1,
            theta0: float = 0.0, q0: float = 0.0, w0: np.ndarray | None = None) -> FrsSample:
     """Monte Carlo end states of the FRS from hover (or from a given initial state).
 
@@ -253,7 +254,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     sampler : {"switch", "thesis"}
     dt : float
         Step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
     seed : int
         Seed (>= 0) of the numpy Generator.
     p_c, n_switch : float

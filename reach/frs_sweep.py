@@ -13,6 +13,7 @@ from pathlib import Path
 from reach.executor import Executor, ResultStore
 from reach.frs import DEFAULT_N_TRAJ, estimate, sample, sample_work
 from reach.geometry import THESIS_ALPHA
+from reach.plant import DEFAULT_SCHEME
 from reach.simulate import DEFAULT_DT
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, PitchModel, load_model
 
@@ -37,20 +38,21 @@ def sweep_work(n_models: int, n_actuators: int, windows: Iterable[float], n_traj
 
 
 def _combo(model: PitchModel, actuator: str, T: float, *, n_traj: int,
-           sampler: str, dt: float, seed: int, boundary_method: str, alpha: float, p_c: float,
-           n_switch: float) -> dict:
+           sampler: str, dt: float, scheme: str, seed: int, boundary_method: str, alpha: float,
+           p_c: float, n_switch: float) -> dict:
     """One row of :func:`sweep` (without the % changes): the FRS of ``model`` over ``T`` [s]."""
-    s = sample(model, T, n_traj, sampler=sampler, dt=dt, seed=seed, p_c=p_c, n_switch=n_switch)
+    s = sample(model, T, n_traj, sampler=sampler, dt=dt, scheme=scheme, seed=seed, p_c=p_c,
+               n_switch=n_switch)
     _, mt = estimate(s, boundary_method, alpha)
     return {"model": model.name, "actuator": actuator, "T_s": T, **mt.to_dict(),
-            "n_traj": n_traj, "sampler": sampler, "dt_s": dt, "seed": seed}
+            "n_traj": n_traj, "sampler": sampler, "dt_s": dt, "scheme": scheme, "seed": seed}
 
 
 def sweep(models: Iterable[str] = CONFIG_NAMES,
           actuators: Iterable[str] = ACTUATOR_SETS,
           windows: Iterable[float] = WINDOWS, *, n_traj: int = DEFAULT_N_TRAJ,
-          sampler: str = "switch", dt: float = DEFAULT_DT, seed: int = 0,
-          boundary_method: str = "hull", alpha: float = THESIS_ALPHA,
+          sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME,
+          seed: int = 0, boundary_method: str = "hull", alpha: float = THESIS_ALPHA,
           p_c: float = 0.1, n_switch: float = 100.0, executor: Executor | None = None,
           store: ResultStore | str | Path | None = None) -> list[dict]:
     """FRS metrics for every combination, with % changes.
@@ -64,7 +66,7 @@ def sweep(models: Iterable[str] = CONFIG_NAMES,
         Tau sets (``default``, ``updated``, ``none``).
     windows : iterable of float
         Windows T [s].
-    n_traj, sampler, dt, seed, boundary_method, alpha, p_c, n_switch
+    n_traj, sampler, dt, scheme, seed, boundary_method, alpha, p_c, n_switch
         As :func:`reach.frs.sample` and :func:`reach.frs.estimate` (``dt`` [s]). Every
         combination samples with ``seed`` itself: the models are compared on common random
         numbers, and a combination's numbers do not depend on the rest of the sweep.
@@ -90,7 +92,7 @@ def sweep(models: Iterable[str] = CONFIG_NAMES,
     loaded = {(m, a): load_model(m, a) for m in models for a in actuators}
     tasks = [{"model": loaded[(m, a)], "actuator": a, "T": T}
              for m in models for a in actuators for T in windows]
-    shared = {"n_traj": n_traj, "sampler": sampler, "dt": dt, "seed": seed,
+    shared = {"n_traj": n_traj, "sampler": sampler, "dt": dt, "scheme": scheme, "seed": seed,
               "boundary_method": boundary_method, "alpha": alpha, "p_c": p_c,
               "n_switch": n_switch}
     rows = (executor or Executor()).map(_combo, tasks, shared=shared, store=store,

@@ -17,6 +17,7 @@ import numpy as np
 from reach.executor import Executor, ResultStore, task_seed
 from reach.frs import DEFAULT_N_TRAJ, check_thesis_settings, end_states, make_signs, sample_work
 from reach.geometry import THESIS_ALPHA, boundary, metrics
+from reach.plant import DEFAULT_SCHEME
 from reach.simulate import DEFAULT_DT, n_steps
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
@@ -37,7 +38,7 @@ def tune_work(n_traj: int, realizations: int, n_settings: int, T: float, dt: flo
     return mem, steps * float(n_settings)
 
 
-def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: str = "euler"
+def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: str = DEFAULT_SCHEME
             ) -> dict[str, float]:
     """True extremes of the bang-bang FRS: the constant-input end states.
 
@@ -46,7 +47,7 @@ def corners(model: PitchModel | DoubleIntegrator, T: float, dt: float, scheme: s
     model : PitchModel or DoubleIntegrator
     T, dt : float
         Window and step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
 
     Returns
     -------
@@ -90,7 +91,7 @@ def _setting(model: PitchModel | DoubleIntegrator, p_c: float, n_switch: float, 
 def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DEFAULT_DT,
          n_traj: int = DEFAULT_N_TRAJ, realizations: int = 10, pc_grid: Iterable[float] = PC_GRID,
          nswitch_grid: Iterable[float] = NSWITCH_GRID, seed: int = 0, tol: float = 0.01,
-         boundary_method: str = "hull", alpha: float = THESIS_ALPHA, scheme: str = "euler",
+         boundary_method: str = "hull", alpha: float = THESIS_ALPHA, scheme: str = DEFAULT_SCHEME,
          executor: Executor | None = None, store: ResultStore | str | Path | None = None
          ) -> dict:
     """Run the tuning grid.

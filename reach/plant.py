@@ -7,6 +7,9 @@ State of ``n`` trajectories: pitch angle ``theta`` (n,) [rad, unwrapped], pitch 
 
 Schemes (:data:`INTEGRATION_SCHEMES`)
 -------------------------------------
+``"exact"`` is the default of every simulation (:data:`DEFAULT_SCHEME`); ``"euler"``
+(:data:`THESIS_SCHEME`) is asked for by name where the thesis' tables are reproduced.
+
 ``"euler"``
     The thesis' semi-implicit Euler: ``w += dt (cmd - w) / tau``, then ``q += dt M(w) / I``,
     then ``theta += dt q`` with the new ``q``. It reproduces the thesis' tables.
@@ -28,12 +31,17 @@ from sysid.errors import InputError
 from sysid.models import FRONT, UQ_SIGNS, PitchModel, require_pitch_model
 from sysid.moment import moment_of
 
-__all__ = ["DEFAULT_DT", "INTEGRATION_SCHEMES", "Plant", "check_scheme", "lag_discretization"]
+__all__ = ["DEFAULT_DT", "DEFAULT_SCHEME", "INTEGRATION_SCHEMES", "THESIS_SCHEME", "Plant",
+           "check_scheme", "lag_discretization"]
 
 #: the thesis' simulation step [s], the default of every simulation
 DEFAULT_DT = 0.001
 #: integration schemes of the trajectory simulator (see the module docstring)
 INTEGRATION_SCHEMES: tuple[str, ...] = ("euler", "exact")
+#: the scheme of every simulation of the library and the CLI unless one is asked for by name
+DEFAULT_SCHEME = "exact"
+#: the thesis' scheme: what reproductions of its tables ask for
+THESIS_SCHEME = "euler"
 
 def lag_discretization(tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact ZOH discretization of ``tau y' + y = u``: ``y[k+1] = A y[k] + B u[k]``.
@@ -74,7 +82,7 @@ class Plant:
         The per-motor model (a lumped model or double integrator has no rotors: TypeError).
     dt : float
         Step [s], > 0.
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
     coeffs : array (n, 3), optional
         Moment coefficients of each of ``n`` trajectories (``(M0, M1, M2)`` [N m, N m/eRPM],
         or ``(M0, kF, kA)`` for the rotor-thrust structure, :mod:`sysid.moment`) instead of
@@ -85,7 +93,7 @@ class Plant:
         Rotor lags [s] (> 0) of each trajectory instead of the model's (which must have lags).
     """
 
-    def __init__(self, model: PitchModel, dt: float, scheme: str = "euler", *,
+    def __init__(self, model: PitchModel, dt: float, scheme: str = DEFAULT_SCHEME, *,
                  coeffs: np.ndarray | None = None, tau: np.ndarray | None = None) -> None:
         require_pitch_model(model, "Plant")
         if not (math.isfinite(dt) and dt > 0):

@@ -20,6 +20,7 @@ import numpy as np
 from ocp.feedback import wrap_angle
 from ocp.lumped import model_flow
 from ocp.target import SAFE_BOX
+from reach.plant import DEFAULT_SCHEME
 from reach.simulate import BYTES_PER_TRAJECTORY, DEFAULT_DT, STEP_OVERHEAD, Plant
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
@@ -172,7 +173,7 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
                  theta0: np.ndarray, q0: np.ndarray, *, a0: np.ndarray | float = 0.0,
                  w0: np.ndarray | None = None, dt: float = DEFAULT_DT,
                  t_max: float = DEFAULT_T_MAX,
-                 scheme: str = "euler", box: tuple[float, float] = SAFE_BOX,
+                 scheme: str = DEFAULT_SCHEME, box: tuple[float, float] = SAFE_BOX,
                  wrap: bool = True, law_name: str | None = None,
                  progress: Callable = lambda it: it) -> Recovery:
     """Simulate the closed loop until each state is in the safe box (or ``t_max``).
@@ -194,7 +195,7 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
         Initial rotor speeds [eRPM] (pitch-model plant; default hover trim).
     dt, t_max : float
         Step and time limit [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
         Integration of the pitch-model plant.
     box : (float, float)
         Target box half-widths (angle [rad], rate [rad/s]); default the safe box

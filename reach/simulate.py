@@ -13,7 +13,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reach.plant import DEFAULT_DT, INTEGRATION_SCHEMES, Plant, check_scheme, lag_discretization
+from reach.plant import (
+    DEFAULT_DT,
+    DEFAULT_SCHEME,
+    INTEGRATION_SCHEMES,
+    Plant,
+    check_scheme,
+    lag_discretization,
+)
 from sysid import checks
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel, require_pitch_model
@@ -109,7 +116,7 @@ def simulation_work(n: int, k: float, history: bool = False) -> tuple[float, flo
     return mem, float(k) * (float(n) + STEP_OVERHEAD)
 
 
-def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = "euler",
+def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = DEFAULT_SCHEME,
              history: bool = False, theta0: np.ndarray | float = 0.0,
              q0: np.ndarray | float = 0.0, w0: np.ndarray | None = None,
              coeffs: np.ndarray | None = None, tau: np.ndarray | None = None) -> SimResult:
@@ -125,7 +132,7 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
         rotor commands [eRPM] per step.
     dt : float
         Step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
     history : bool
         Return the full histories instead of the end states.
     theta0, q0 : float or array (n,)
@@ -189,7 +196,7 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
 
 
 def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_DT,
-                   scheme: str = "euler") -> SimResult:
+                   scheme: str = DEFAULT_SCHEME) -> SimResult:
     """End state of one trajectory from hover under a constant bang input.
 
     Parameters
@@ -199,7 +206,7 @@ def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_D
         +1 pitch up, -1 pitch down.
     T, dt : float
         Window and step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
 
     Returns
     -------
@@ -212,7 +219,7 @@ def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_D
 
 
 def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: float, *,
-                               scheme: str = "euler", x1: np.ndarray | float = 0.0,
+                               scheme: str = DEFAULT_SCHEME, x1: np.ndarray | float = 0.0,
                                x2: np.ndarray | float = 0.0
                                ) -> tuple[np.ndarray, np.ndarray]:
     """End states of ``n`` double-integrator trajectories under bang signs.
@@ -225,7 +232,7 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
         +1 applies ``u_hi``, -1 ``u_lo``, 0 no input.
     dt : float
         Step [s].
-    scheme : {"euler", "exact"}
+    scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
         Semi-implicit Euler as the thesis (``x2 += dt u; x1 += dt x2``), or the exact flow.
     x1, x2 : float or array (n,)
         Initial state (default the origin).

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reach.frs import BYTES_PER_SIGN, FrsSample, end_states, make_signs, sample
+from reach.plant import DEFAULT_SCHEME
 from reach.simulate import BYTES_PER_TRAJECTORY, DEFAULT_DT, STEP_OVERHEAD, n_steps, step_count
 from reach.uncertain import ParameterDraws
 
@@ -82,7 +83,7 @@ def uncertain_work(n_draws: int, n_traj: int, T: float, dt: float, nodes: float 
 
 
 def sample_uncertain(draws: ParameterDraws, T: float, n_traj: int = 1000, *,
-                     sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = "euler",
+                     sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME,
                      seed: int = 0, p_c: float = 0.1, n_switch: float = 100.0,
                      switches: int = 1, progress: Callable = lambda it: it) -> UncertainFrs:
     """Every draw's Monte Carlo FRS end states from hover, with the same inputs.

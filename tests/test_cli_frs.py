@@ -133,7 +133,7 @@ def test_frs_exact_scheme_reaches_the_parabola(capsys):
     assert d["params"]["scheme"] == "exact"
     assert d["theta_max_deg"] == pytest.approx(np.degrees(0.5 * u_hi * 0.1**2), rel=1e-9)
     assert d["q_max_deg_s"] == pytest.approx(np.degrees(u_hi * 0.1), rel=1e-9)
-    main(argv)
+    main(argv + ["--scheme", "euler"])
     euler = json.loads(capsys.readouterr().out)
     assert euler["theta_max_deg"] > 1.05 * d["theta_max_deg"]
 

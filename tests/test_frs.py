@@ -76,7 +76,7 @@ def test_thesis_sampler_euler_error_is_first_order():
     di = DoubleIntegrator()
     errs = []
     for dt in (0.01, 0.001):
-        euler = estimate(sample(di, 1.0, 500, sampler="thesis", dt=dt))[0]
+        euler = estimate(sample(di, 1.0, 500, sampler="thesis", dt=dt, scheme="euler"))[0]
         exact_s = sample(di, 1.0, 500, sampler="thesis", dt=dt, scheme="exact")
         errs.append(area_error_pct(euler, estimate(exact_s)[0]))
         # exact end states of admissible inputs lie in the closed-form FRS (round-off 1e-9)

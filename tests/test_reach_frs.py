@@ -43,7 +43,7 @@ def test_exact_scheme_equals_quadrature_at_any_step(name, actuator):
         r = constant_input(m, 1, 0.1, dt, scheme="exact")
         assert r.theta[0] == pytest.approx(theta, rel=1e-9)
         assert r.q[0] == pytest.approx(q, rel=1e-9)
-    assert abs(constant_input(m, 1, 0.1, 0.01).theta[0] / theta - 1) > 0.01
+    assert abs(constant_input(m, 1, 0.1, 0.01, scheme="euler").theta[0] / theta - 1) > 0.01
 
 
 def test_two_switch_sampler_stays_inside_the_closed_form_frs():

@@ -18,8 +18,9 @@ TABLE_XII = {
 
 @pytest.mark.parametrize("name", CONFIG_NAMES)
 def test_constant_input_extremes_reproduce_thesis(name):
+    # Table XII was computed with the thesis' semi-implicit Euler
     m = load_model(name, "none")
-    up, down = constant_input(m, 1, 0.1), constant_input(m, -1, 0.1)
+    up, down = (constant_input(m, s, 0.1, scheme="euler") for s in (1, -1))
     got = np.degrees([down.theta[0], up.theta[0], down.q[0], up.q[0]])
     np.testing.assert_allclose(got, TABLE_XII[name], rtol=0.015)
 
@@ -29,8 +30,9 @@ def test_actuator_dynamics_shrink_extremes_as_thesis(name):
     # science §1.4: about 60 % (angle) and 47 % (rate) smaller with the default lags
     lag, nolag = load_model(name, "default"), load_model(name, "none")
     for s in (1, -1):
-        r_th = 1 - constant_input(lag, s, 0.1).theta[0] / constant_input(nolag, s, 0.1).theta[0]
-        r_q = 1 - constant_input(lag, s, 0.1).q[0] / constant_input(nolag, s, 0.1).q[0]
+        with_lag, no_lag = (constant_input(x, s, 0.1, scheme="euler") for x in (lag, nolag))
+        r_th = 1 - with_lag.theta[0] / no_lag.theta[0]
+        r_q = 1 - with_lag.q[0] / no_lag.q[0]
         assert r_th == pytest.approx(0.60, abs=0.03)
         assert r_q == pytest.approx(0.47, abs=0.03)
 
@@ -63,7 +65,7 @@ def test_exact_lag_scheme_against_fine_euler():
     exact = simulate(m, coarse, 0.005, scheme="exact")
     errs = []
     for refine in (50, 500):
-        fine = simulate(m, np.repeat(coarse, refine, axis=0), 0.005 / refine)
+        fine = simulate(m, np.repeat(coarse, refine, axis=0), 0.005 / refine, scheme="euler")
         errs.append(np.max(np.abs(fine.theta - exact.theta)))
     # first order: 10x finer -> 10x smaller; a wrong limit would stall the ratio near 1
     assert 8 < errs[0] / errs[1] < 12

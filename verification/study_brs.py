@@ -8,6 +8,7 @@ import numpy as np
 from ocp.feedback import ExactLaw, ThesisLaw, make_law
 from ocp.target import DEFAULT_WRAPS, SAFE_Q, SAFE_THETA
 from reach.frs import sample
+from reach.plant import THESIS_SCHEME
 from reach.recovery import return_times
 from sysid.models import load_model
 from verification import io
@@ -16,6 +17,10 @@ from verification.report import Report
 from verification.study_config import PartResult, StudyConfig, lag_set, model_names
 
 __all__ = ["part_brs", "part_brs_maps", "rotor_state_sentence"]
+
+#: the return-time part reproduces the thesis' BRS: its FRS states and closed loops integrate
+#: with the thesis' scheme, by name
+SCHEME = THESIS_SCHEME
 
 #: time limits of the closed-loop returns [s]
 T_MAX_RETURN = 3.0
@@ -71,7 +76,7 @@ def part_brs(cfg: StudyConfig) -> PartResult:
     laws_used: list = []
     for m, name in model_names(cfg).items():
         model = load_model(m, act)
-        s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, seed=cfg.seed)
+        s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, scheme=SCHEME, seed=cfg.seed)
         laws = []
         if "thesis" in cfg.laws:
             laws.append(make_law("thesis", model, cfg.dt))
@@ -80,11 +85,12 @@ def part_brs(cfg: StudyConfig) -> PartResult:
         laws_used = laws
         panels, times = [], {}
         for law in laws:
-            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=T_MAX_RETURN)
+            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=T_MAX_RETURN,
+                               scheme=SCHEME)
             st = rec.stats()
             label = _law_label(law)
             times[label] = rec.time
-            rows.append({"model": name, "law": law.name,
+            rows.append({"model": name, "law": law.name, "scheme": SCHEME,
                          "wraps": getattr(law, "wraps", None), "min_s": st["min"],
                          "median_s": st["median"], "p95_s": st["p95"], "max_s": st["max"],
                          "n_states": int(s.theta.size), "n_unrecovered": rec.n_unrecovered})
@@ -112,10 +118,11 @@ def part_brs(cfg: StudyConfig) -> PartResult:
     intro = (f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
              f"seed {cfg.seed}) until the safe box |theta| < {np.degrees(SAFE_THETA):g} deg, "
              f"|q| < {np.degrees(SAFE_Q):g} deg/s. Plant: the per-motor pitch model with the "
-             f"{act} actuator set at dt = {cfg.dt:g} s; the laws act on its lumped model. "
+             f"{act} actuator set at dt = {cfg.dt:g} s, {SCHEME} integration (the thesis' scheme); "
+             "the laws act on its lumped model. "
              + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. "
              + _separation(laws_used)
-             + "Rerun with `sfe brs --model M --law L --wraps K`.")
+             + f"Rerun with `sfe brs --model M --law L --wraps K --scheme {SCHEME}`.")
     rep.blocks.insert(0, ("p", intro))
     rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
                                     "max [s]", "states", "not recovered"],

@@ -12,7 +12,6 @@ labelled as the thesis'. Where a statement is conditional, the text says whether
 
 from __future__ import annotations
 
-import inspect
 import math
 
 import numpy as np
@@ -20,6 +19,7 @@ import numpy as np
 from reach.frs import estimate, sample
 from reach.frs_sweep import pct_change, sweep
 from reach.frs_tuning import tune
+from reach.plant import THESIS_SCHEME
 from sysid.models import load_model
 from verification import io
 from verification.plots import frs_figure, sweep_figure, tuning_figure
@@ -49,8 +49,8 @@ THESIS_NEUTRAL_AREA = 18.85
 THESIS_SHRINK = {"area": 85.0, "theta": 60.0, "q": 47.0}
 FRS_KEYS = ("model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min_deg",
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg")
-#: integration scheme of the sampler as the sweep calls it (its default)
-SCHEME = inspect.signature(sample).parameters["scheme"].default
+#: the FRS parts reproduce the thesis' tables: they integrate with its scheme, by name
+SCHEME = THESIS_SCHEME
 
 def _range_shrink(lag: dict, nolag: dict, lo: str, hi: str) -> float:
     """How much smaller [%] the range ``[lo, hi]`` is with actuator dynamics."""
@@ -61,12 +61,13 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
     """FRS per configuration and actuator set at ``cfg.T``, against thesis Table XII."""
     names = model_names(cfg)
     rows = sweep(cfg.models, cfg.actuators, [cfg.T], n_traj=cfg.n_traj, dt=cfg.dt,
-                 seed=cfg.seed, executor=executor)
+                 scheme=SCHEME, seed=cfg.seed, executor=executor)
     rep = Report("")
     rep.text(f"Monte Carlo FRS from hover at T = {cfg.T:g} s, sampler {rows[0]['sampler']}, "
-             f"{cfg.n_traj} trajectories, {SCHEME} integration at dt = {cfg.dt:g} s, convex "
-             f"hull, seed {cfg.seed}. Rerun a row with `sfe frs --model M --actuator A --T "
-             f"{cfg.T:g} --n-traj {cfg.n_traj} --dt {cfg.dt:g} --seed {cfg.seed}`.")
+             f"{cfg.n_traj} trajectories, {SCHEME} integration (the thesis' scheme) at dt = "
+             f"{cfg.dt:g} s, convex hull, seed {cfg.seed}. Rerun a row with `sfe frs --model M "
+             f"--actuator A --T {cfg.T:g} --n-traj {cfg.n_traj} --dt {cfg.dt:g} --scheme {SCHEME} "
+             f"--seed {cfg.seed}`.")
     rep.table(rows, [("model", "model"), ("actuator", "actuator"),
                      ("area_rad2_s", "area [rad^2/s]"), ("area_deg2_s", "area [deg^2/s]"),
                      ("theta_min_deg", "theta min [deg]"), ("theta_max_deg", "theta max [deg]"),
@@ -130,7 +131,8 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
     for act in [a for a in ("none", lagged) if a in cfg.actuators]:
         sets = []
         for m, name in names.items():
-            s = sample(load_model(m, act), cfg.T, cfg.n_traj, dt=cfg.dt, seed=cfg.seed)
+            s = sample(load_model(m, act), cfg.T, cfg.n_traj, dt=cfg.dt, scheme=SCHEME,
+                       seed=cfg.seed)
             sets.append((name, s.points, estimate(s)[0]))
         rep.add_figure(f"frs_{act}.png", frs_figure(sets, f"FRS at T = {cfg.T:g} s, actuator: "
                                                     f"{act}"), f"FRS per configuration ({act})")
@@ -143,8 +145,8 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
 def part_windows(cfg: StudyConfig, executor=None) -> PartResult:
     """FRS areas and extremes against the time window."""
     acts = [a for a in cfg.actuators if a in ("none", lag_set(cfg))] or list(cfg.actuators)
-    rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, seed=cfg.seed,
-                 executor=executor)
+    rows = sweep(cfg.models, acts, cfg.windows, n_traj=cfg.n_traj, dt=cfg.dt, scheme=SCHEME,
+                 seed=cfg.seed, executor=executor)
     rep = Report("")
     rep.text(f"FRS areas and extremes for windows {', '.join(f'{w:g}' for w in cfg.windows)} s "
              f"(actuator sets {', '.join(acts)}); sampler {rows[0]['sampler']}, "
@@ -172,7 +174,7 @@ def part_tuning(cfg: StudyConfig, executor=None) -> PartResult:
     act = lag_set(cfg)
     best, all_rows, spreads, params = [], {}, [], {}
     for m, name in model_names(cfg).items():
-        res = tune(load_model(m, act), cfg.T, dt=cfg.dt, n_traj=cfg.tune_n_traj,
+        res = tune(load_model(m, act), cfg.T, dt=cfg.dt, scheme=SCHEME, n_traj=cfg.tune_n_traj,
                    realizations=cfg.tune_realizations, pc_grid=cfg.tune_pc,
                    nswitch_grid=cfg.tune_nswitch, seed=cfg.seed, executor=executor)
         b, params = res["best"], res["params"]

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from reach.plant import DEFAULT_SCHEME
 from sysid.errors import InputError
 from sysid.flight_log import FlightLog
 from sysid.manoeuvres import DetectConfig, Detection, Manoeuvre, detect_manoeuvres
@@ -76,7 +77,7 @@ class ValidationConfig:
     windows_s: tuple[float, ...] = THESIS_WINDOWS
     n_traj: int = 1000
     dt: float = 0.001
-    scheme: str = "exact"
+    scheme: str = DEFAULT_SCHEME
     seed: int = 0
     tol_deg: float = 0.5
     tol_deg_s: float = 10.0

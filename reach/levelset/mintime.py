@@ -335,11 +335,24 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
     inside = l0 <= 0
     x = tuple(np.broadcast_to(c, grid.shape).ravel() for c in grid.coords)
     direction = 1.0 if mode == "brs" else -1.0
-    h = grid.spacing
     cap = horizon * (1.0 + settings.margin)
 
-    cands = []
-    hits = []
+    cands, hit_best = _candidates(grid, dynamics, target, x, l0, direction, cap, settings)
+    # start from the clip value (an over-estimate below which every value is finite)
+    t = np.minimum(np.where(inside, 0.0, cap), hit_best)
+    t, n_iter, converged = _iterate(t, cands, cap, settings, progress)
+    times = np.where(t >= cap, np.inf, t).reshape(grid.shape)
+    return MinTimeResult(grid=grid, times=times, n_iter=n_iter, converged=converged,
+                         wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(horizon))
+
+
+def _candidates(grid: Grid, dynamics: Dynamics, target: Target, x: tuple, l0: np.ndarray,
+                direction: float, cap: float, settings: MinTimeSettings) -> tuple[list, np.ndarray]:
+    """Per control vertex the semi-Lagrangian step (dt, stencil corners, weights, valid), and
+    the earliest direct hit of the target over the vertices [s] (inf inside it)."""
+    inside = l0 <= 0
+    h = grid.spacing
+    cands, hits = [], []
     for u in dynamics.control_vertices():
         f = dynamics.f(x, u)
         rate = np.zeros(grid.size)
@@ -358,11 +371,13 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
         corners, weights, valid = _stencil(grid, foot)
         valid &= (hit_u > dt) & ~inside
         cands.append((dt, corners, weights, valid))
+    return cands, np.minimum.reduce(hits)
 
-    # start from the clip value (an over-estimate below which every value is finite)
-    t = np.where(inside, 0.0, cap)
-    hit_best = np.minimum.reduce(hits)
-    t = np.minimum(t, hit_best)
+
+def _iterate(t: np.ndarray, cands: list, cap: float, settings: MinTimeSettings,
+             progress) -> tuple[np.ndarray, int, bool]:
+    """Value iteration from ``t`` until the largest change is below the tolerance: the times,
+    the iterations run and whether it converged."""
     iters: Iterable[int] = range(settings.max_iter)
     if progress is not None:
         iters = progress(iters)
@@ -384,6 +399,4 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
     n_iter += 1
     if hasattr(iters, "close"):
         iters.close()
-    times = np.where(t >= cap, np.inf, t).reshape(grid.shape)
-    return MinTimeResult(grid=grid, times=times, n_iter=n_iter, converged=converged,
-                         wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(horizon))
+    return t, n_iter, converged

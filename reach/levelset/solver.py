@@ -298,55 +298,67 @@ def solve(grid: Grid, dynamics: Dynamics, target: Target | np.ndarray, T: float,
     w = _initial_values(grid, target, np.dtype(settings.dtype))
 
     t_start = time.perf_counter()
-    full = tuple(slice(0, n) for n in grid.shape)
     dt_max = cfl_step(settings.cfl, dynamics.partial_max(grid.coords), grid.spacing)
-    stage_coefs = TVD_STAGES[settings.time_order]
+    schedule = _schedule(times, dt_max)
+    n_total = sum(n for _, n, _ in schedule)
+    steps: Iterable[int] = range(n_total)
+    if progress is not None:
+        steps = progress(steps)
+    stages, workers, bufs = _engine(grid, dynamics, settings, tube, mode, w)
+    try:
+        snapshots = _march(grid, settings, stages, workers, bufs, schedule, iter(steps))
+    finally:
+        workers.close()
+    return LevelSetResult(grid=grid, values=snapshots[times[-1]], snapshots=snapshots,
+                          n_steps=n_total, dt=dt_max, wall_s=time.perf_counter() - t_start,
+                          mode=mode, tube=tube, settings=settings)
+
+
+def _engine(grid: Grid, dynamics: Dynamics, settings: SolverSettings, tube: bool, mode: str,
+            w: np.ndarray) -> tuple[Stages, Workers, list[np.ndarray]]:
+    """The stage evaluator, its workers (threads, or forked processes) and the value buffers
+    (the first holds the initial values ``w``)."""
     n_workers = settings.threads or min(os.cpu_count() or 1, 8)
     use_procs = (settings.workers == "process" and n_workers > 1
                  and "fork" in multiprocessing.get_all_start_methods())
     # Step-start and stage values: a stage reads one buffer and writes another, so each slab
     # is updated as soon as its right-hand side is known while its neighbours are still read.
     # Nodes outside the integrated region agree in all buffers.
-    bufs = [w] + [w.copy() for _ in range(max(2, len(stage_coefs)) - 1)]
+    bufs = [w] + [w.copy() for _ in range(max(2, len(TVD_STAGES[settings.time_order])) - 1)]
     if use_procs:                             # visible to the forked workers
         bufs = [shared_copy(b) for b in bufs]
     stages = Stages(grid, dynamics, settings, tube, mode, bufs, n_workers)
-    stages.set_region(full)                   # before forking: the workers inherit it
-    workers = Workers(stages, n_workers, use_procs)
+    stages.set_region(tuple(slice(0, n) for n in grid.shape))   # before forking: inherited
+    return stages, Workers(stages, n_workers, use_procs), bufs
 
+
+def _march(grid: Grid, settings: SolverSettings, stages: Stages, workers: Workers,
+           bufs: list[np.ndarray], schedule: list, it) -> dict[float, np.ndarray]:
+    """Integrate over the ``schedule`` of ``(dt, steps, t_end)``, advancing the progress
+    iterator ``it`` once a step; the values at each ``t_end`` [s], as float64."""
+    stage_coefs = TVD_STAGES[settings.time_order]
     rebuild = max(1, int((settings.box_margin - 3 * stages.ghost) / settings.cfl))
-    schedule = _schedule(times, dt_max)
-    n_total = sum(n for _, n, _ in schedule)
-    steps: Iterable[int] = range(n_total)
-    if progress is not None:
-        steps = progress(steps)
-    it = iter(steps)
-    eps = _region_epsilons(grid, full, bufs[0])
+    eps = _region_epsilons(grid, stages.slabs.region, bufs[0])
     snapshots: dict[float, np.ndarray] = {}
     k, cur = 0, 0                             # cur: buffer with the step-start values
-    try:
-        for dt, n, t_end in schedule:
-            for _ in range(n):
-                next(it, None)
-                if settings.active_box and k % rebuild == 0:
-                    region = _active_region(bufs[cur], grid, settings.box_margin)
-                    if region != stages.slabs.region:
-                        stages.set_region(region)
-                        eps = _region_epsilons(grid, region, bufs[cur])
-                        for i, other in enumerate(bufs):
-                            if i != cur:
-                                other[...] = bufs[cur]
-                plan = _stage_buffers(cur, len(stage_coefs), len(bufs))
-                for (src, dst), (a, b) in zip(plan, stage_coefs):
-                    ext = workers.run(Job(src, dst, cur, a, b, dt, eps))
-                    eps = _epsilons(grid, stages.slabs.region, bufs[dst], ext)
-                cur = plan[-1][1]
-                k += 1
-            snapshots[t_end] = bufs[cur].astype(float)
-        for _ in it:  # drain a progress bar
-            pass
-    finally:
-        workers.close()
-    return LevelSetResult(grid=grid, values=snapshots[times[-1]], snapshots=snapshots,
-                          n_steps=n_total, dt=dt_max, wall_s=time.perf_counter() - t_start,
-                          mode=mode, tube=tube, settings=settings)
+    for dt, n, t_end in schedule:
+        for _ in range(n):
+            next(it, None)
+            if settings.active_box and k % rebuild == 0:
+                region = _active_region(bufs[cur], grid, settings.box_margin)
+                if region != stages.slabs.region:
+                    stages.set_region(region)
+                    eps = _region_epsilons(grid, region, bufs[cur])
+                    for i, other in enumerate(bufs):
+                        if i != cur:
+                            other[...] = bufs[cur]
+            plan = _stage_buffers(cur, len(stage_coefs), len(bufs))
+            for (src, dst), (a, b) in zip(plan, stage_coefs):
+                ext = workers.run(Job(src, dst, cur, a, b, dt, eps))
+                eps = _epsilons(grid, stages.slabs.region, bufs[dst], ext)
+            cur = plan[-1][1]
+            k += 1
+        snapshots[t_end] = bufs[cur].astype(float)
+    for _ in it:  # drain a progress bar
+        pass
+    return snapshots

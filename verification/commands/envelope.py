@@ -22,6 +22,7 @@ from verification.cli_common import (
     progress,
 )
 from verification.commands.brs_map import DI
+from verification.commands.frs import add_scheme_arg
 
 
 def register(sub) -> None:
@@ -32,6 +33,12 @@ def register(sub) -> None:
                        "envelope database over CG position, lag scale and windows.")
     s = p.add_subparsers(dest="action", metavar="ACTION")
     s.required = True
+    _register_sfe(s)
+    _register_database(s)
+
+
+def _register_sfe(s) -> None:
+    """``sfe envelope sfe``: the SFE of one model."""
     ps = s.add_parser("sfe", help="SFE(T_F, T_B) of one model",
                       description="FRS(T_F) from hover (Monte Carlo switch sampler, convex "
                       "hull) intersected with BRS(T_B) = {t* <= T_B}, the exact law's return "
@@ -54,9 +61,13 @@ def register(sub) -> None:
     ps.add_argument("--wraps", type=int_at_least(0), default=None,
                     help=f"exact law: angle targets 2 pi k, |k| <= wraps ({DEFAULT_WRAPS}; 0 "
                     "for the double integrator)")
+    add_scheme_arg(ps)
     add_output_args(ps)
     ps.set_defaults(func=run_sfe)
 
+
+def _register_database(s) -> None:
+    """``sfe envelope build | info | query | study``: the envelope database."""
     pb = s.add_parser("build", help="build or extend the envelope database (zarr)",
                       description="FRS support functions, extremes and areas per (x_c, s, "
                       "T_F), exact return-time maps per (x_c, s) and SFE masks per (x_c, s, "
@@ -77,6 +88,7 @@ def register(sub) -> None:
     pb.add_argument("--K", type=int_at_least(8), default=180,
                     help="support-function directions, divisible by 4 (180)")
     pb.add_argument("--seed", type=int_at_least(0), default=0, help="base seed (0)")
+    add_scheme_arg(pb)
     add_executor_args(pb)
     add_output_args(pb, out=False)
     pb.set_defaults(func=run_build)
@@ -134,7 +146,7 @@ def run_sfe(args) -> None:
     check_work(args, f"an SFE of {args.n_traj} trajectories and a {args.nodes}^2 map",
                memory_bytes=mem, steps=steps)
     env = safe_envelope(model, args.T_forward, args.T_back, n_traj=args.n_traj, dt=args.dt,
-                        seed=args.seed, nodes=args.nodes, wraps=wraps)
+                        seed=args.seed, scheme=args.scheme, nodes=args.nodes, wraps=wraps)
     name = DI if di else model.name
     out = {"model": name, "actuator": "none" if di else model.actuator, **env.to_dict(),
            "n_traj": args.n_traj, "dt_s": args.dt, "seed": args.seed}
@@ -169,7 +181,8 @@ def run_build(args) -> None:
           if v is not None}
     if args.K % 4:
         raise InputError(f"--K {args.K} must be divisible by 4 (the axis directions)")
-    st = DbSettings(n_traj=args.n_traj, nodes=args.nodes, K=args.K, seed=args.seed, **kw)
+    st = DbSettings(n_traj=args.n_traj, nodes=args.nodes, K=args.K, seed=args.seed,
+                    scheme=args.scheme, **kw)
     n_cells = (len(args.x_c) if args.x_c else 5) * len(args.s)
     mem, steps = envelope_work(args.n_traj, max(st.T_forward), st.dt, args.nodes)
     check_work(args, f"{n_cells} cells of {len(st.T_forward)} windows",

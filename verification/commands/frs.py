@@ -9,6 +9,7 @@ import numpy as np
 
 from reach.frs import DEFAULT_N_TRAJ, SAMPLERS, SWITCHES, estimate, sample, sample_work
 from reach.geometry import BOUNDARIES, THESIS_ALPHA
+from reach.plant import DEFAULT_SCHEME, THESIS_SCHEME
 from reach.simulate import DEFAULT_DT, INTEGRATION_SCHEMES, step_count
 from verification import io
 from verification.cli_common import (
@@ -44,6 +45,13 @@ def percent(text: str) -> float:
     return v
 
 
+def add_scheme_arg(p: argparse.ArgumentParser) -> None:
+    """``--scheme``: the integration of every simulation (one default, exact)."""
+    p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default=DEFAULT_SCHEME,
+                   help=f"integration ({DEFAULT_SCHEME}; {THESIS_SCHEME} reproduces the "
+                   "thesis' tables)")
+
+
 def add_sampler_args(p: argparse.ArgumentParser) -> None:
     """Sampler and boundary options shared by the FRS commands."""
     p.add_argument("--sampler", choices=SAMPLERS, default="switch",
@@ -62,8 +70,7 @@ def add_sampler_args(p: argparse.ArgumentParser) -> None:
                    "may split the set or leave end states out (counted and warned in the result)")
     p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
                    help=f"step [s] ({DEFAULT_DT:g})")
-    p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
-                   help="integration (euler)")
+    add_scheme_arg(p)
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
 
 

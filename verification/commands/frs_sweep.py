@@ -54,7 +54,7 @@ def run(args) -> None:
     store = store_from_args(args)
     with executor_from_args(args) as ex:
         rows = sweep(args.models, args.actuators, args.T, n_traj=args.n_traj,
-                     sampler=args.sampler, dt=args.dt, seed=args.seed,
+                     sampler=args.sampler, dt=args.dt, scheme=args.scheme, seed=args.seed,
                      boundary_method=args.boundary, alpha=args.alpha, p_c=args.pc,
                      n_switch=args.n_switch, executor=ex, store=store)
     if args.out is not None:                 # an empty --out is refused by io.staged

@@ -19,7 +19,7 @@ from verification.cli_common import (
     positive_float,
     store_from_args,
 )
-from verification.commands.frs import percent, probability
+from verification.commands.frs import add_scheme_arg, percent, probability
 
 
 def register(sub) -> None:
@@ -40,6 +40,7 @@ def register(sub) -> None:
                    help="N_switch grid [%%] (thesis grid)")
     p.add_argument("--tol", type=positive_float, default=0.01,
                    help="relative tolerance of converged extremes (0.01)")
+    add_scheme_arg(p)
     p.add_argument("--seed", type=int_at_least(0), default=0, help="random seed (0)")
     add_output_args(p)
     add_executor_args(p, checkpoint=True)
@@ -54,7 +55,8 @@ def run(args) -> None:
                f"{args.n_traj} trajectories", memory_bytes=mem, steps=steps)
     store = store_from_args(args)
     with executor_from_args(args) as ex:
-        res = tune(m, args.T, dt=args.dt, n_traj=args.n_traj, realizations=args.realizations,
+        res = tune(m, args.T, dt=args.dt, scheme=args.scheme, n_traj=args.n_traj,
+                   realizations=args.realizations,
                    pc_grid=args.pc, nswitch_grid=args.n_switch, seed=args.seed, tol=args.tol,
                    executor=ex, store=store)
     if args.out is not None:                 # an empty --out is refused by io.staged

@@ -6,7 +6,6 @@ import numpy as np
 
 from reach.simulate import (
     DEFAULT_DT,
-    INTEGRATION_SCHEMES,
     constant_input,
     simulation_work,
     step_count,
@@ -18,6 +17,7 @@ from verification.cli_common import (
     emit,
     positive_float,
 )
+from verification.commands.frs import add_scheme_arg
 
 
 def register(sub) -> None:
@@ -29,8 +29,7 @@ def register(sub) -> None:
     p.add_argument("--T", type=positive_float, required=True, help="window [s]")
     p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
                    help=f"step [s] (default {DEFAULT_DT:g})")
-    p.add_argument("--scheme", choices=INTEGRATION_SCHEMES, default="euler",
-                   help="euler: thesis semi-implicit Euler (default); exact: exact ZOH")
+    add_scheme_arg(p)
     add_output_args(p, out=False)
     p.set_defaults(func=run)
 

@@ -20,6 +20,7 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
+from verification.commands.frs import add_scheme_arg
 
 #: the parts of the fit's summary that `sfe validate --fit` reports
 FIT_KEYS = ("coefficients", "std", "structure", "r2", "nrmse", "metrics_on", "tau_s",
@@ -89,8 +90,7 @@ def register(sub) -> None:
     v.add_argument("--n-traj", type=int_at_least(3), default=1000,
                    help="trajectories per predicted set (1000)")
     v.add_argument("--dt", type=positive_float, default=0.001, help="simulation step [s]")
-    v.add_argument("--scheme", choices=("exact", "euler"), default="exact",
-                   help="integration scheme (exact)")
+    add_scheme_arg(v)
     v.add_argument("--seed", type=int_at_least(0), default=0, help="sampler seed (0)")
     v.add_argument("--tol-deg", type=positive_float, default=0.5,
                    help="containment tolerance in angle [deg] (0.5)")

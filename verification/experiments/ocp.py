@@ -347,7 +347,8 @@ def run(opts: Config) -> dict:
     result = {"n": n, **_summary(sols, direct, primary, rows, frs), "naive_tf_s": prob.naive_tf,
               "build_s": prob.build_s, "model": pm.name, "actuator": pm.actuator,
               "formulation": prob.form.name, "N_intervals": N, "T_frs_s": T_FRS,
-              "dt_s": opts.dt, "wraps": wraps, "seed": opts.seed, "rows": rows}
+              "dt_s": opts.dt, "scheme": frs.sample.params["scheme"], "wraps": wraps,
+              "seed": opts.seed, "rows": rows}
     if opts.per_motor:
         result.update(_per_motor_summary(_per_motor(opts, N, wraps)))
     result["wall_s"] = time.perf_counter() - t_start
