@@ -45,10 +45,11 @@ neutral = load_model("neutral")  # thesis configuration with its default rotor l
 T = 0.1  # window [s]
 fig, ax = plt.subplots(figsize=(6, 4.5))
 for model, colour in ((neutral, "tab:blue"), (mine, "tab:red")):
-    # The switch sampler traces the boundary with one switch per trajectory; seed fixed.
-    s = sample(model, T, n_traj=400, seed=0)
+    # The switch sampler traces the boundary with one switch per trajectory; seed fixed. The
+    # thesis' semi-implicit Euler, asked for by name, to compare with its 18.85 rad^2/s.
+    s = sample(model, T, n_traj=400, seed=0, scheme="euler")
     region, m = estimate(s)  # convex hull and its metrics
-    print(f"{model.name}: area_rad2_s = {m.area_rad2_s:.4f}, "
+    print(f"{model.name} ({s.params['scheme']}): area_rad2_s = {m.area_rad2_s:.4f}, "
           f"theta_min_deg = {np.degrees(m.theta_min):.3f}, "
           f"theta_max_deg = {np.degrees(m.theta_max):.3f}")
     x, y = np.degrees(np.asarray(region.exterior.coords)).T

@@ -9,8 +9,8 @@ the subpackage :mod:`reach.levelset` (``reach.levelset.solve``), not re-exported
 >>> from sysid import load_model
 >>> s = reach.sample(load_model("neutral"), 0.1, 500)       # FRS end states from hover
 >>> region, mt = reach.estimate(s)
->>> round(mt.area_rad2_s, 1), mt.n_outside
-(18.8, 0)
+>>> round(mt.area_rad2_s, 1), mt.n_outside, s.params["scheme"]
+(18.2, 0, 'exact')
 
 ``reach.simulate`` is the simulator function; its module's other names are imported with
 ``from reach.simulate import Plant`` (or from ``reach`` itself).

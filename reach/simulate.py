@@ -153,8 +153,8 @@ def simulate(model: PitchModel, inputs: np.ndarray, dt: float, *, scheme: str = 
     >>> from sysid import load_model
     >>> m = load_model("neutral", "none")
     >>> r = simulate(m, np.ones((100, 1)), 0.001)
-    >>> round(float(np.degrees(r.theta[0])), 1)
-    118.2
+    >>> round(float(np.degrees(r.theta[0])), 1)      # exact: u_hi t^2 / 2 at t = 0.1 s
+    117.0
     """
     require_pitch_model(model, "simulate")
     inputs = np.asarray(inputs)

@@ -11,7 +11,7 @@ import numpy as np
 
 from reach.synth_config import ManoeuvreConfig
 from reach.synth_log import SynthLog
-from sysid.models import UQ_SIGNS, PitchModel
+from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
 
 __all__ = ["fly_manoeuvres"]
 
@@ -120,6 +120,7 @@ def fly_manoeuvres(model: PitchModel, seed: int = 0, config: ManoeuvreConfig | N
     >>> float(log.stick.max()), bool(log.q_true.max() > np.radians(1500))
     (1.0, True)
     """
+    require_pitch_model(model, "fly_manoeuvres")
     cfg = config or ManoeuvreConfig()
     rng = np.random.default_rng(seed)
     hover = model.hover

@@ -55,7 +55,7 @@ def test_limits_can_be_raised(capsys):
 
 
 def test_study_work_counts_every_part_that_runs_and_only_those():
-    from reach.probabilistic import BYTES_PER_END_STATE
+    from reach.uncertain_frs import BYTES_PER_END_STATE
     from verification.study import StudyConfig, study_work
     from verification.uncertainty import STUDY_DRAWS
 

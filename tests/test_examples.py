@@ -58,11 +58,11 @@ def test_own_model_frs(tmp_path):
     out = run_example("own_model_frs.py", tmp_path)
     # thesis: 18.85 rad^2/s for neutral with the default lags at T = 0.1 s; M1 and M2 are
     # printed with 2-3 significant digits, so about 1 % difference is expected (science 1.4)
-    assert value(out, r"neutral: area_rad2_s =") == pytest.approx(18.85, rel=0.01)
+    assert value(out, r"neutral \(euler\): area_rad2_s =") == pytest.approx(18.85, rel=0.01)
     # my-quad is built mirror-symmetric (M0 = 0, M1 = M2, hover midway between the rotor
     # limits), so its extreme angles are opposite; 0.0015 deg = the printed 3 decimals
-    lo = value(out, r"my-quad: .*theta_min_deg =")
-    hi = value(out, r"my-quad: .*theta_max_deg =")
+    lo = value(out, r"my-quad \(euler\): .*theta_min_deg =")
+    hi = value(out, r"my-quad \(euler\): .*theta_max_deg =")
     assert hi > 0 and lo == pytest.approx(-hi, abs=0.0015)
     assert "actuator: file" in out                # the model file's own lags were kept
     assert (tmp_path / "my-quad.toml").is_file()

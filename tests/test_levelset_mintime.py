@@ -5,7 +5,8 @@ from shapely.geometry import box
 
 from reach.geometry import compare_sets
 from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, solve, sublevel_polygon
-from reach.levelset.mintime import MinTimeSettings, _first_hit, _hit_within, solve_min_time
+from reach.levelset.arrivals import first_hit, hit_within
+from reach.levelset.mintime import MinTimeSettings, solve_min_time
 from verification.references import disk_reachable_set
 
 
@@ -38,8 +39,8 @@ def test_first_hit_matches_dense_sampling():
     x = tuple(np.broadcast_to(c, g.shape).ravel() for c in g.coords)
     l0 = tgt.on_grid(g).ravel()
     for u in dyn.control_vertices():
-        fast = _first_hit(g, dyn, tgt, x, u, 1.0, 2.0, l0)
-        dense = _hit_within(g, dyn, tgt, x, u, 1.0, l0, np.full(g.size, 2.0), 20_000)
+        fast = first_hit(g, dyn, tgt, x, u, 1.0, 2.0, l0)
+        dense = hit_within(g, dyn, tgt, x, u, 1.0, l0, np.full(g.size, 2.0), 20_000)
         both = np.isfinite(fast) & np.isfinite(dense)
         assert both.sum() > 50
         # the dense sampler resolves 2 s / 20000 = 1e-4 s; the tracer's linear crossing over

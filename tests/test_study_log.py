@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import pytest
 
+from reach.plant import THESIS_SCHEME
 from reach.synthetic_log import ManoeuvreConfig, synth_truth, write_synth
 from sysid import load_model
 from verification.cli import main
@@ -72,13 +73,13 @@ def test_identified_envelope_matches_the_flying_model(log_study):
     _, _, out = log_study
     s = json.loads((out / "summary.json").read_text())
     ours = next(r for r in s["frs"] if r["actuator"] == "own")
-    ref = estimate(sample(TRUE, 0.1, 300, dt=0.001, seed=0))[1]
+    ref = estimate(sample(TRUE, 0.1, 300, dt=0.001, seed=0, scheme=THESIS_SCHEME))[1]
     # the lags fitted from commands and speeds are within 0.1 %, M1 and M2 within 2 %: the
     # area follows within 3 %
     assert ours["area_rad2_s"] == pytest.approx(ref.area_rad2_s, rel=0.03)
     nolag = next(r for r in s["frs"] if r["actuator"] == "none")
     ref0 = estimate(sample(replace(TRUE).with_actuator("none"), 0.1, 300, dt=0.001,
-                           seed=0))[1]
+                           scheme=THESIS_SCHEME, seed=0))[1]
     assert nolag["area_rad2_s"] == pytest.approx(ref0.area_rad2_s, rel=0.02)
 
 
