@@ -66,12 +66,12 @@ def main() -> None:
     p.add_argument("--build", action="store_true", help="also time the default build")
     args = p.parse_args()
     if args.db is None:
-        from reach.database import DbSettings, build_database
+        from reach.database import DatabaseConfig, build_database
 
         tmp = tempfile.mkdtemp()
         args.db = os.path.join(tmp, "bench.zarr")
         build_database(args.db, s=(0.6, 1.0),
-                       settings=DbSettings(T_forward=(0.05, 0.1, 0.2), n_traj=300, nodes=41))
+                       settings=DatabaseConfig(T_forward=(0.05, 0.1, 0.2), n_traj=300, nodes=41))
     queries(args.db)
     if args.build:
         build_times()

@@ -31,6 +31,7 @@ from ocp.lumped import min_time
 from ocp.solution import wrap_angle
 from ocp.target import DEFAULT_WRAPS
 from sysid import checks
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 
@@ -87,25 +88,27 @@ class ThesisLaw:
     margin : float
         Margin ``n``: a state within ``n dt |u_stop|`` of the surface rate (the rate change of
         ``n`` bang steps; ``n dt`` for the unit double integrator) counts as on the surface.
-    wrap : bool
-        Wrap the angle to [-pi, pi) before classifying (the thesis does).
+    periodic : bool
+        The angle is periodic: wrap it to [-pi, pi) before classifying (the thesis does);
+        False for a double integrator on a plain plane. ``wrap=`` is its deprecated name.
     """
 
     name = "thesis"
 
+    @renamed_keywords(wrap="periodic")
     def __init__(self, model: Model, dt: float, margin: float = 2.0,
-                 wrap: bool = True) -> None:
+                 periodic: bool = True) -> None:
         checks.real("margin", margin, lo=0.0, unit="steps")
         checks.real("dt", dt, lo=0.0, lo_open=True, unit="s")
-        self.model, self.dt, self.margin, self.wrap = as_lumped(model), float(dt), \
-            float(margin), wrap
+        self.model, self.dt, self.margin, self.periodic = as_lumped(model), float(dt), \
+            float(margin), periodic
 
     def classify(self, theta, q, a=0.0) -> np.ndarray:
         """+1 above the surface (pitch down), -1 below (pitch up), 0 within the margin.
 
         ``theta`` [rad], ``q`` [rad/s], ``a`` [rad/s^2], arrays (n,)."""
         m = self.model
-        if self.wrap:
+        if self.periodic:
             theta = wrap_angle(theta)
         qs = thesis_surface_q(m, theta, a)
         p = qs + _tau(m) * np.asarray(a, float)

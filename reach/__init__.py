@@ -65,6 +65,7 @@ _EXPORTS = {
     "safe_envelope": "reach.envelope",
     "safe_envelopes": "reach.envelope",
     "DATABASE_SCHEMA": "reach.database",
+    "DatabaseConfig": "reach.database_settings",
     "DbSettings": "reach.database_settings",
     "Envelope": "reach.database_query",
     "blend_models": "reach.database",

@@ -36,7 +36,7 @@ import numpy as np
 
 from reach.cg_models import blend_models, model_at, node_models
 from reach.database_query import Envelope
-from reach.database_settings import DbSettings
+from reach.database_settings import DatabaseConfig, DbSettings
 from reach.database_store import DATABASE_SCHEMA, build_lock, load_verified, open_store, write_store
 from reach.support import (
     Q_REF,
@@ -50,12 +50,12 @@ from sysid import checks
 from sysid.errors import InputError
 from sysid.models import PitchModel
 
-__all__ = ["DATABASE_SCHEMA", "DbSettings", "Envelope", "blend_models", "build_database",
-           "database_cell", "model_at", "support_excess", "check_support_directions",
-           "SUPPORT_EXCESS_TOL", "node_models", "polygon_of", "support_function", "THETA_REF",
-           "Q_REF"]
+__all__ = ["DATABASE_SCHEMA", "DatabaseConfig", "DbSettings", "Envelope", "blend_models",
+           "build_database", "database_cell", "model_at", "support_excess",
+           "check_support_directions", "SUPPORT_EXCESS_TOL", "node_models", "polygon_of",
+           "support_function", "THETA_REF", "Q_REF"]
 
-def check_support_directions(settings: DbSettings, x_c: float, s: float) -> float:
+def check_support_directions(settings: DatabaseConfig, x_c: float, s: float) -> float:
     """The support excess of the cell ``(x_c, s)`` over the settings' windows, before a build.
 
     Raises
@@ -80,7 +80,7 @@ def check_support_directions(settings: DbSettings, x_c: float, s: float) -> floa
     return worst
 
 
-def window_sample(model: PitchModel, T: float, settings: DbSettings, *seed_params):
+def window_sample(model: PitchModel, T: float, settings: DatabaseConfig, *seed_params):
     """The FRS sampler run of one window with the database's settings, seeded from
     ``(settings.seed, *seed_params)`` (:func:`reach.executor.task_seed`)."""
     from reach.executor import task_seed
@@ -90,7 +90,7 @@ def window_sample(model: PitchModel, T: float, settings: DbSettings, *seed_param
                   seed=task_seed(settings.seed, *seed_params), scheme=settings.scheme)
 
 
-def database_cell(x_c: float, s: float, settings: DbSettings) -> dict:
+def database_cell(x_c: float, s: float, settings: DatabaseConfig) -> dict:
     """Compute one ``(x_c, s)`` cell: per window the FRS's support function, area and
     extremes, the return-time map, the SFE masks and the model's parameters.
 
@@ -132,7 +132,7 @@ PARAM_NAMES = ("I_yy", "M0", "M1", "M2", "hover_1", "hover_2", "hover_3", "hover
 PARAM_UNITS = ("kg m^2", "N m", "N m/eRPM", "N m/eRPM") + ("eRPM",) * 4 + ("s",) * 4
 
 
-def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DbSettings):
+def _dataset(x_c: np.ndarray, s: np.ndarray, cells: dict, settings: DatabaseConfig):
     """The xarray Dataset of the cells ``{(x_c, s): database_cell(...)}`` on the axes given."""
     import xarray as xr
 
@@ -186,7 +186,7 @@ def _snap(values: np.ndarray, nodes: np.ndarray) -> np.ndarray:
     return np.unique(out)
 
 
-def _kept_cells(path: Path, settings: DbSettings, xs: np.ndarray, ss: np.ndarray
+def _kept_cells(path: Path, settings: DatabaseConfig, xs: np.ndarray, ss: np.ndarray
                 ) -> tuple[dict, np.ndarray, np.ndarray]:
     """The verified cells of an existing store (damaged ones are left to recompute) and the
     axes extended by the store's (requested values snapped to its nodes)."""
@@ -211,7 +211,7 @@ def _kept_cells(path: Path, settings: DbSettings, xs: np.ndarray, ss: np.ndarray
 
 def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
           s: tuple[float, ...] = (0.4, 0.6, 0.8, 1.0, 1.2),
-          settings: DbSettings | None = None, executor=None) -> dict:
+          settings: DatabaseConfig | None = None, executor=None) -> dict:
     """Build (or extend) the database at ``path``; returns what was done.
 
     Parameters
@@ -223,7 +223,7 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
         CG positions (default: the five configurations'); within their range.
     s : floats
         Lag scales, > 0.
-    settings : DbSettings, optional
+    settings : DatabaseConfig, optional
     executor : reach.executor.Executor, optional
         Where the cells run (default: serially in this process).
 
@@ -240,7 +240,7 @@ def build_database(path: str | Path, x_c: tuple[float, ...] | None = None,
     from reach.executor import Executor
 
     path = Path(path)
-    settings = settings or DbSettings()
+    settings = settings or DatabaseConfig()
     if x_c is not None and len(x_c) == 0 or len(s) == 0:
         raise InputError("x_c and s must each hold at least one value (x_c=None: the five "
                          "configurations)")

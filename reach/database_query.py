@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from reach.cg_models import bracket
-from reach.database_settings import DbSettings
+from reach.database_settings import DatabaseConfig
 from reach.database_store import load_verified, open_store
 from reach.support import (
     Q_REF,
@@ -82,7 +82,7 @@ class Envelope:
         # (nx, ns, n1, n2); nodes that do not return as NEVER, so they blend as slow
         self._time = np.nan_to_num(arrays["return_time"], nan=NEVER)
         self.settings = ds.attrs["settings"]
-        self.db_settings = DbSettings.from_attrs(self.settings)
+        self.db_settings = DatabaseConfig.from_attrs(self.settings)
         self.K = self.support.shape[-1]
         self._d = directions(self.K)
         ok = arrays["computed"]

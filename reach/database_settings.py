@@ -1,4 +1,4 @@
-"""The settings an envelope database is computed with (:class:`DbSettings`)."""
+"""The settings an envelope database is computed with (:class:`DatabaseConfig`)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ import numpy as np
 from ocp.target import DEFAULT_WRAPS
 from reach.plant import DEFAULT_SCHEME
 from sysid import checks
+from sysid.aliases import deprecated_class
 from sysid.errors import InputError
 
-__all__ = ["DbSettings"]
+__all__ = ["DatabaseConfig", "DbSettings"]
 
 
 @dataclass(frozen=True)
-class DbSettings:
+class DatabaseConfig:
     """What a database is computed with (stored in the store's attributes).
 
     Attributes
@@ -65,7 +66,7 @@ class DbSettings:
                 np.radians(np.linspace(-self.q_deg_s, self.q_deg_s, self.nodes)))
 
     @classmethod
-    def from_attrs(cls, attrs: dict) -> DbSettings:
+    def from_attrs(cls, attrs: dict) -> DatabaseConfig:
         """Inverse of :meth:`to_attrs`; InputError for unknown, missing or invalid fields
         (a store whose settings were edited)."""
         if not isinstance(attrs, dict):
@@ -80,3 +81,7 @@ class DbSettings:
         """JSON-ready form for the store's attributes."""
         return {k: (list(v) if isinstance(v, tuple) else v)
                 for k, v in self.__dict__.items()}
+
+
+#: the old name of :class:`DatabaseConfig` (deprecated: a config, not a solver's settings)
+DbSettings = deprecated_class(DatabaseConfig, "DbSettings")

@@ -34,6 +34,7 @@ from reach.simulate import (
     step_count,
 )
 from sysid import checks
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -237,7 +238,9 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
     return r.theta, r.q, r.moment / model.I_yy, r.w
 
 
-def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT_N_TRAJ, *,
+@renamed_keywords(T="T_forward")
+def sample(model: PitchModel | DoubleIntegrator, T_forward: float,
+           n_traj: int = DEFAULT_N_TRAJ, *,
            sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME,
            seed: int = 0, p_c: float = 0.1, n_switch: float = 100.0, switches: int = 1,
            theta0: float = 0.0, q0: float = 0.0, w0: np.ndarray | None = None) -> FrsSample:
@@ -247,8 +250,8 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     ----------
     model : PitchModel or DoubleIntegrator
         TypeError for anything else (a LumpedModel has no rotors to sample).
-    T : float
-        Window [s].
+    T_forward : float
+        Window [s] (``T=`` is its deprecated name).
     n_traj : int
         Trajectories (>= 3).
     sampler : {"switch", "thesis"}
@@ -276,7 +279,7 @@ def sample(model: PitchModel | DoubleIntegrator, T: float, n_traj: int = DEFAULT
     """
     _check_model(model, "sample")
     checks.integer("seed", seed, lo=0)
-    k = n_steps(T, dt)
+    k = n_steps(T_forward, dt)
     rng = np.random.default_rng(seed)
     signs = make_signs(sampler, n_traj, k, rng, p_c=p_c, n_switch=n_switch, switches=switches)
     theta, q, a, w = end_states(model, signs, dt, scheme, theta0=theta0, q0=q0, w0=w0)

@@ -19,6 +19,7 @@ from reach.frs import DEFAULT_N_TRAJ, check_thesis_settings, end_states, make_si
 from reach.geometry import THESIS_ALPHA, boundary, metrics
 from reach.plant import DEFAULT_SCHEME
 from reach.simulate import DEFAULT_DT, n_steps
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -88,7 +89,9 @@ def _setting(model: PitchModel | DoubleIntegrator, p_c: float, n_switch: float, 
     return row
 
 
-def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DEFAULT_DT,
+@renamed_keywords(T="T_forward")
+def tune(model: PitchModel | DoubleIntegrator, T_forward: float = 0.1, *,
+         dt: float = DEFAULT_DT,
          n_traj: int = DEFAULT_N_TRAJ, realizations: int = 10, pc_grid: Iterable[float] = PC_GRID,
          nswitch_grid: Iterable[float] = NSWITCH_GRID, seed: int = 0, tol: float = 0.01,
          boundary_method: str = "hull", alpha: float = THESIS_ALPHA, scheme: str = DEFAULT_SCHEME,
@@ -100,8 +103,8 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DE
     ----------
     model : PitchModel or DoubleIntegrator
         TypeError for anything else.
-    T, dt : float
-        Window and step [s].
+    T_forward, dt : float
+        Window and step [s] (``T=`` is the window's deprecated name).
     n_traj, realizations : int
         Trajectories per set (>= 3), sets per setting (>= 1).
     pc_grid, nswitch_grid : iterables
@@ -135,12 +138,12 @@ def tune(model: PitchModel | DoubleIntegrator, T: float = 0.1, *, dt: float = DE
         raise InputError(f"realizations = {realizations!r} is invalid: need at least 1")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
-    k = n_steps(T, dt)
+    k = n_steps(T_forward, dt)
     pcs, nss = list(pc_grid), list(nswitch_grid)
     for pc in pcs:                     # fail before the long loop, not in its middle
         for ns in nss:
             check_thesis_settings(pc, ns)
-    ref = corners(model, T, dt, scheme)
+    ref = corners(model, T_forward, dt, scheme)
     shared = {"model": model, "k": k, "dt": dt, "n_traj": n_traj, "realizations": realizations,
               "seed": int(seed), "tol": tol, "boundary_method": boundary_method, "alpha": alpha,
               "scheme": scheme, "ref": ref}

@@ -30,6 +30,7 @@ from reach.recovery import (
     return_times,
 )
 from reach.simulate import DEFAULT_DT
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
@@ -183,8 +184,10 @@ def exact_map(model: PitchModel | LumpedModel | DoubleIntegrator, x1: np.ndarray
                          np.where(ok, sol.wrap, np.nan).reshape(X1.shape), int(wraps))
 
 
+@renamed_keywords(wrap="wraps")
 def law_map(plant, law, x1: np.ndarray, x2: np.ndarray, *, dt: float, t_max: float,
-            box: tuple[float, float], wrap: bool, a: float = 0.0, method: str = "",
+            box: tuple[float, float], wraps: int | None = None, a: float = 0.0,
+            method: str = "",
             progress=lambda it: it) -> ReturnTimeMap:
     """Return times of a sampled feedback law in closed loop from every grid state.
 
@@ -200,8 +203,9 @@ def law_map(plant, law, x1: np.ndarray, x2: np.ndarray, *, dt: float, t_max: flo
         Step and time limit [s].
     box : (float, float)
         Target box half-widths [rad, rad/s].
-    wrap : bool
-        Wrap the angle before the box test.
+    wraps : int or None
+        Box targets ``2 pi k`` (:func:`reach.recovery.return_times`): all (None), or within
+        ``wraps`` of the multiple nearest each start (0 for a double integrator).
     method : str
         Description for the result (default: law, step and plant).
     progress : callable
@@ -215,7 +219,7 @@ def law_map(plant, law, x1: np.ndarray, x2: np.ndarray, *, dt: float, t_max: flo
     x1, x2 = _check_axes(x1, x2)
     X1, X2 = np.meshgrid(x1, x2, indexing="ij")
     rec = return_times(plant, law, X1.ravel(), X2.ravel(), a0=a, dt=dt, t_max=t_max, box=box,
-                       wrap=wrap, progress=progress)
+                       wraps=wraps, progress=progress)
     return ReturnTimeMap(x1, x2, rec.time.reshape(X1.shape), float(a),
                          method or f"{rec.law} law, closed loop, dt={dt:g} s, {rec.plant}",
                          rec.target_k.reshape(X1.shape))

@@ -24,7 +24,7 @@ import numpy as np
 from reach.database import (
     Q_REF,
     THETA_REF,
-    DbSettings,
+    DatabaseConfig,
     Envelope,
     blend_models,
     node_models,
@@ -36,7 +36,7 @@ from sysid.errors import InputError
 __all__ = ["interpolation_study", "summarize_interpolation"]
 
 
-def _direct(model, T: float, settings: DbSettings, seed_params: tuple) -> np.ndarray:
+def _direct(model, T: float, settings: DatabaseConfig, seed_params: tuple) -> np.ndarray:
     """Support function of the set computed directly, as a database cell computes it."""
     from reach.database import window_sample
 

@@ -22,6 +22,7 @@ from ocp.lumped import model_flow
 from ocp.target import SAFE_BOX
 from reach.plant import DEFAULT_SCHEME
 from reach.simulate import BYTES_PER_TRAJECTORY, DEFAULT_DT, STEP_OVERHEAD, Plant
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 from sysid.units import warn_if_not_si
@@ -89,13 +90,18 @@ class Recovery:
 
 
 def in_box(theta: np.ndarray, q: np.ndarray, box: tuple[float, float] = SAFE_BOX,
-           wrap: bool = True) -> np.ndarray:
-    """Inside the box ``|theta| < box[0], |q| < box[1]`` (angle wrapped unless ``wrap=False``).
+           wraps: int | None = None, k0: np.ndarray | float = 0.0) -> np.ndarray:
+    """Inside the box ``|theta - 2 pi k| < box[0], |q| < box[1]`` around a target ``2 pi k``.
 
-    ``theta`` [rad], ``q`` [rad/s], ``box`` half-widths [rad, rad/s]; default the safe box
-    :data:`ocp.target.SAFE_BOX`.
+    ``theta`` [rad], ``q`` [rad/s], ``box`` half-widths [rad, rad/s] (default the safe box
+    :data:`ocp.target.SAFE_BOX`). The targets are every ``2 pi k`` for ``wraps=None``, else
+    those with ``|k - k0| <= wraps`` (``k0`` per state, as the solvers' nearest multiple).
     """
-    th = wrap_angle(theta) if wrap else np.asarray(theta)
+    if wraps is None:
+        th = wrap_angle(theta)
+    else:
+        k = np.clip(np.round(np.asarray(theta) / (2 * np.pi)), k0 - wraps, k0 + wraps)
+        th = np.asarray(theta) - 2 * np.pi * k
     return (np.abs(th) < box[0]) & (np.abs(q) < box[1])
 
 
@@ -169,12 +175,13 @@ def recovery_work(n: int, dt: float, t_max: float, law: Law | None = None,
     return mem, steps
 
 
+@renamed_keywords(wrap="wraps")
 def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
                  theta0: np.ndarray, q0: np.ndarray, *, a0: np.ndarray | float = 0.0,
                  w0: np.ndarray | None = None, dt: float = DEFAULT_DT,
                  t_max: float = DEFAULT_T_MAX,
                  scheme: str = DEFAULT_SCHEME, box: tuple[float, float] = SAFE_BOX,
-                 wrap: bool = True, law_name: str | None = None,
+                 wraps: int | bool | None = None, law_name: str | None = None,
                  progress: Callable = lambda it: it) -> Recovery:
     """Simulate the closed loop until each state is in the safe box (or ``t_max``).
 
@@ -200,8 +207,9 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     box : (float, float)
         Target box half-widths (angle [rad], rate [rad/s]); default the safe box
         :data:`ocp.target.SAFE_BOX`.
-    wrap : bool
-        Wrap the angle before the box test (False for a double integrator on a plain plane).
+    wraps : int or None
+        The box around every ``2 pi k`` ends a recovery (None), or around those within ``wraps``
+        of the one nearest the start (0: a plain plane). ``wrap=`` (True/False) is deprecated.
     progress : callable
         Wraps the step iterator (a progress bar).
 
@@ -215,9 +223,46 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
     if not math.isfinite(steps):
         raise InputError(f"t_max / dt = {t_max!r} / {dt!r} s overflows: too many steps")
     steps = int(steps)
+    if isinstance(wraps, bool):                       # the deprecated wrap= flag
+        wraps = None if wraps else 0
     warn_if_not_si("return_times", theta=theta0, q=q0, a=a0)
+    theta, q, a, w = _initial_states(plant, theta0, q0, a0, w0)
+    k0 = np.round(theta / (2 * np.pi))
+    time = np.full(theta.size, np.nan)
+    target_k = np.full(theta.size, np.nan)
+    stepper = Plant(plant, dt, scheme) if isinstance(plant, PitchModel) else None
+    schedule = _Schedule(law, dt)
+    active = np.arange(theta.size)
+    for k in progress(range(steps + 1)):
+        done = in_box(theta, q, box, wraps, k0)
+        time[active[done]] = k * dt
+        target_k[active[done]] = np.round(theta[done] / (2 * np.pi))
+        keep = ~done
+        active, theta, q, k0 = active[keep], theta[keep], q[keep], k0[keep]
+        schedule.keep(keep)
+        if stepper is not None:
+            w = w[keep]
+            acc = stepper.accel(w)
+        else:
+            a = a[keep]
+            acc = a
+        if active.size == 0 or k == steps:
+            break
+        u = schedule.command(k, theta, q, acc)
+        if stepper is not None:
+            theta, q, w = stepper.step(theta, q, w, stepper.commands(np.sign(u)))
+        else:
+            theta, q, a = model_flow(plant, theta, q, a, u, dt)
+    return Recovery(time, plant_name(plant), law_name or getattr(law, "name", "law"), dt,
+                    t_max, target_k)
+
+
+def _initial_states(plant, theta0, q0, a0, w0) -> tuple[np.ndarray, ...]:
+    """``theta, q, a`` (n,) and the rotor speeds (n, 4) (None without rotors) of ``n``
+    states; InputError for shapes that do not fit or values that are not finite."""
     theta = np.array(theta0, dtype=float, ndmin=1).ravel()
     n = theta.size
+    w = None
     try:
         q = np.broadcast_to(np.asarray(q0, float), theta.shape).copy()
         a = np.broadcast_to(np.asarray(a0, float), (n,)).copy()
@@ -231,42 +276,31 @@ def return_times(plant: PitchModel | LumpedModel | DoubleIntegrator, law: Law,
                          ) from None
     if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(q)) and np.all(np.isfinite(a))):
         raise InputError("initial states must be finite (theta, q, a)")
-    time = np.full(n, np.nan)
-    target_k = np.full(n, np.nan)
-    if isinstance(plant, PitchModel):
-        stepper = Plant(plant, dt, scheme)
-        accel = stepper.accel
-    active = np.arange(n)
-    planner = hasattr(law, "plan")
-    replan = max(1, int(round(getattr(law, "replan", dt) / dt)))
-    plan_u = plan_end = None
-    t_plan = 0.0
-    for k in progress(range(steps + 1)):
-        done = in_box(theta, q, box, wrap)
-        time[active[done]] = k * dt
-        target_k[active[done]] = np.round(theta[done] / (2 * np.pi)) if wrap else 0.0
-        keep = ~done
-        active, theta, q = active[keep], theta[keep], q[keep]
-        if plan_u is not None:
-            plan_u, plan_end = plan_u[keep], plan_end[keep]
-        if isinstance(plant, PitchModel):
-            w = w[keep]
-            acc = accel(w)
-        else:
-            a = a[keep]
-            acc = a
-        if active.size == 0 or k == steps:
-            break
-        if planner:
-            if k % replan == 0:
-                plan_u, plan_end = law.plan(theta, q, acc)
-                t_plan = k * dt
-            u = law.command(plan_u, plan_end, np.full(active.size, (k + 1) * dt - t_plan))
-        else:
-            u = law(theta, q, acc)
-        if isinstance(plant, PitchModel):
-            theta, q, w = stepper.step(theta, q, w, stepper.commands(np.sign(u)))
-        else:
-            theta, q, a = model_flow(plant, theta, q, a, u, dt)
-    return Recovery(time, plant_name(plant), law_name or getattr(law, "name", "law"), dt,
-                    t_max, target_k)
+    return theta, q, a, w
+
+
+class _Schedule:
+    """The commands of a law over the steps: called every step, or (a law with ``plan``) a
+    plan re-made every ``replan`` seconds and followed in between."""
+
+    def __init__(self, law: Law, dt: float):
+        self.law, self.dt = law, dt
+        self.planner = hasattr(law, "plan")
+        self.replan = max(1, int(round(getattr(law, "replan", dt) / dt)))
+        self.plan_u = self.plan_end = None
+        self.t_plan = 0.0
+
+    def keep(self, keep: np.ndarray) -> None:
+        """Drop the states that recovered (``keep`` False) from the current plan."""
+        if self.plan_u is not None:
+            self.plan_u, self.plan_end = self.plan_u[keep], self.plan_end[keep]
+
+    def command(self, k: int, theta, q, acc) -> np.ndarray:
+        """The command of step ``k`` [rad/s^2] for the states still recovering."""
+        if not self.planner:
+            return self.law(theta, q, acc)
+        if k % self.replan == 0:
+            self.plan_u, self.plan_end = self.law.plan(theta, q, acc)
+            self.t_plan = k * self.dt
+        return self.law.command(self.plan_u, self.plan_end,
+                                np.full(theta.size, (k + 1) * self.dt - self.t_plan))

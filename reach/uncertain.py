@@ -144,6 +144,27 @@ def _rejections(model: PitchModel, coeffs: np.ndarray, tau: np.ndarray | None
     return ~bad, {k: int(v.sum()) for k, v in broken.items()}
 
 
+def _checked(model: PitchModel, n, seed, tau_rel_sd, covariance) -> PitchModel:
+    """The model to draw from (with ``covariance`` if given), after the argument checks of
+    :func:`draw_parameters`."""
+    require_pitch_model(model, "draw_parameters")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f"n = {n!r} is invalid: need an integer >= 1 draws")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
+    if not (math.isfinite(tau_rel_sd) and tau_rel_sd >= 0):
+        raise InputError(f"tau_rel_sd = {tau_rel_sd!r} is invalid: need a finite number >= 0")
+    if tau_rel_sd > 0 and model.tau_s is None:
+        raise InputError(f"model {model.name!r} has no rotor lags to draw (tau_rel_sd > 0 "
+                         "needs tau_s)")
+    if covariance is not None:
+        model = replace(model, covariance=covariance)    # validated (ModelError) as a file's
+    if model.covariance is None:
+        raise ModelError(f"model {model.name!r} has no covariance of (M0, M1, M2) to draw from "
+                         "(a [covariance] matrix in the model file, as sfe sysid fit writes)")
+    return model
+
+
 def draw_parameters(model: PitchModel, n: int, *, seed: int = 0, tau_rel_sd: float = 0.0,
                     covariance=None) -> ParameterDraws:
     """Draw ``n`` physical parameter sets of ``model`` (see the module docstring).
@@ -184,21 +205,7 @@ def draw_parameters(model: PitchModel, n: int, *, seed: int = 0, tau_rel_sd: flo
     >>> bool(abs(d.coeffs[:, 1].std() / 2.025016e-13 ** 0.5 - 1) < 0.1)   # sd of M1
     True
     """
-    require_pitch_model(model, "draw_parameters")
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InputError(f"n = {n!r} is invalid: need an integer >= 1 draws")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed = {seed!r} is invalid: need an integer >= 0")
-    if not (math.isfinite(tau_rel_sd) and tau_rel_sd >= 0):
-        raise InputError(f"tau_rel_sd = {tau_rel_sd!r} is invalid: need a finite number >= 0")
-    if tau_rel_sd > 0 and model.tau_s is None:
-        raise InputError(f"model {model.name!r} has no rotor lags to draw (tau_rel_sd > 0 "
-                         "needs tau_s)")
-    if covariance is not None:
-        model = replace(model, covariance=covariance)    # validated (ModelError) as a file's
-    if model.covariance is None:
-        raise ModelError(f"model {model.name!r} has no covariance of (M0, M1, M2) to draw from "
-                         "(a [covariance] matrix in the model file, as sfe sysid fit writes)")
+    model = _checked(model, n, seed, tau_rel_sd, covariance)
     cov = np.asarray(model.covariance, dtype=float)
     # a factor L with L L^T = cov that also exists for a singular (or zero) covariance
     s, u = np.linalg.eigh(0.5 * (cov + cov.T))

@@ -13,6 +13,7 @@ from reach.frs import BYTES_PER_SIGN, FrsSample, end_states, make_signs, sample
 from reach.plant import DEFAULT_SCHEME
 from reach.simulate import BYTES_PER_TRAJECTORY, DEFAULT_DT, STEP_OVERHEAD, n_steps, step_count
 from reach.uncertain import ParameterDraws
+from sysid.aliases import renamed_keywords
 
 __all__ = ["UncertainFrs", "sample_uncertain", "uncertain_work"]
 
@@ -82,7 +83,8 @@ def uncertain_work(n_draws: int, n_traj: int, T: float, dt: float, nodes: float 
     return mem, steps
 
 
-def sample_uncertain(draws: ParameterDraws, T: float, n_traj: int = 1000, *,
+@renamed_keywords(T="T_forward")
+def sample_uncertain(draws: ParameterDraws, T_forward: float, n_traj: int = 1000, *,
                      sampler: str = "switch", dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME,
                      seed: int = 0, p_c: float = 0.1, n_switch: float = 100.0,
                      switches: int = 1, progress: Callable = lambda it: it) -> UncertainFrs:
@@ -91,13 +93,13 @@ def sample_uncertain(draws: ParameterDraws, T: float, n_traj: int = 1000, *,
     Parameters
     ----------
     draws : ParameterDraws
-    T, dt : float
+    T_forward, dt : float
         Window and step [s].
     n_traj : int
         Trajectories per draw (>= 3).
     sampler, scheme, seed, p_c, n_switch, switches
         As :func:`reach.frs.sample` (the inputs are the ones it draws with ``seed``, so the
-        nominal sample is ``sample(model, T, n_traj, seed=seed, ...)``).
+        nominal sample is ``sample(model, T_forward, n_traj, seed=seed, ...)``).
     progress : callable
         Wraps the iterator over chunks of draws (a progress bar; drawn lags only).
 
@@ -116,8 +118,8 @@ def sample_uncertain(draws: ParameterDraws, T: float, n_traj: int = 1000, *,
     model = draws.model
     settings = dict(sampler=sampler, dt=dt, scheme=scheme, seed=seed, p_c=p_c,
                     n_switch=n_switch, switches=switches)
-    nominal = sample(model, T, n_traj, **settings)          # validates every setting
-    signs = make_signs(sampler, n_traj, n_steps(T, dt), np.random.default_rng(seed),
+    nominal = sample(model, T_forward, n_traj, **settings)          # validates every setting
+    signs = make_signs(sampler, n_traj, n_steps(T_forward, dt), np.random.default_rng(seed),
                        p_c=p_c, n_switch=n_switch, switches=switches)
     if draws.tau is None:
         # end states are linear in (M0, M1, M2): simulate the unit coefficient vectors

@@ -15,7 +15,7 @@ from shapely.geometry import Polygon
 from reach.database import (
     Q_REF,
     THETA_REF,
-    DbSettings,
+    DatabaseConfig,
     Envelope,
     build_database,
     model_at,
@@ -29,7 +29,7 @@ from sysid.errors import InputError
 from sysid.models import CONFIG_NAMES, load_tau_set
 from verification.cli import main
 
-ST = DbSettings(T_forward=(0.05, 0.1), T_back=(0.15, 0.3), n_traj=300, nodes=31, K=120)
+ST = DatabaseConfig(T_forward=(0.05, 0.1), T_back=(0.15, 0.3), n_traj=300, nodes=31, K=120)
 
 
 @pytest.fixture(scope="module")
@@ -171,7 +171,7 @@ def test_store_is_chunked_per_cell_and_needs_no_dask_scheduler(tmp_path, db):
     with dask.config.set(scheduler="dask.distributed"):
         path = tmp_path / "small.zarr"
         build_database(path, x_c=(-0.2,), s=(1.0,),
-                       settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
+                       settings=DatabaseConfig(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
                                            nodes=11, K=180))
         env = Envelope(path)
         assert env.contains(0.0, 0.0, x_c=-0.2, s=1.0, T=0.05, T_back=0.1)
@@ -185,7 +185,7 @@ def test_too_few_support_directions_are_refused_before_any_work(tmp_path, capsys
     the same sample."""
     from reach.database import SUPPORT_EXCESS_TOL, check_support_directions
 
-    coarse = DbSettings(T_forward=(0.05, 0.1), T_back=(0.15,), n_traj=300, nodes=11, K=8)
+    coarse = DatabaseConfig(T_forward=(0.05, 0.1), T_back=(0.15,), n_traj=300, nodes=11, K=8)
     with pytest.raises(InputError, match=r"K = 8 support directions overestimate"):
         build_database(tmp_path / "k8.zarr", x_c=(-0.2,), s=(1.0,), settings=coarse)
     assert not (tmp_path / "k8.zarr").exists()

@@ -10,11 +10,11 @@ import sys
 import numpy as np
 import pytest
 
-from reach.database import DbSettings, Envelope, build_database
+from reach.database import DatabaseConfig, Envelope, build_database
 from sysid.errors import InputError
 from verification.cli import main
 
-ST = DbSettings(T_forward=(0.05, 0.1), T_back=(0.15,), n_traj=60, nodes=11, K=120)
+ST = DatabaseConfig(T_forward=(0.05, 0.1), T_back=(0.15,), n_traj=60, nodes=11, K=120)
 
 
 @pytest.fixture(scope="module")

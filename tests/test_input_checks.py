@@ -8,7 +8,7 @@ import pytest
 
 import reach
 from ocp import ExactLaw, ThesisLaw, min_time
-from reach.database import DbSettings, build_database
+from reach.database import DatabaseConfig, build_database
 from sysid import load_model
 from sysid.errors import InputError, ModelError
 from sysid.models import LumpedModel, model_from_dict
@@ -21,10 +21,10 @@ CASES = [
     (lambda: reach.sample(M, 0.1, 100.0), InputError, "n_traj = 100.0", "integer"),
     (lambda: reach.sample(M, 0.1, 100, dt=True), InputError, "dt = True", "boolean"),
     (lambda: reach.sample(M, 0.1, 2), InputError, "n_traj = 2", ">= 3"),
-    (lambda: DbSettings(n_traj="100"), InputError, "n_traj = '100'", "string"),
-    (lambda: DbSettings(nodes=5), InputError, "nodes = 5", ">= 11"),
-    (lambda: DbSettings(K=10), InputError, "K = 10", "divisible by 4"),
-    (lambda: DbSettings(T_forward=("0.1",)), InputError, "T_forward = '0.1'", "string"),
+    (lambda: DatabaseConfig(n_traj="100"), InputError, "n_traj = '100'", "string"),
+    (lambda: DatabaseConfig(nodes=5), InputError, "nodes = 5", ">= 11"),
+    (lambda: DatabaseConfig(K=10), InputError, "K = 10", "divisible by 4"),
+    (lambda: DatabaseConfig(T_forward=("0.1",)), InputError, "T_forward = '0.1'", "string"),
     (lambda: dataclasses.replace(M, I_yy="0.001"), ModelError, "I_yy = '0.001'", "string"),
     (lambda: min_time(M, "0.5", 1.0), InputError, "theta = '0.5'", "strings"),
     (lambda: min_time(M, 0.5, [1.0, np.inf]), InputError, "q = ", "finite"),

@@ -291,10 +291,10 @@ def scratch(tmp_path_factory, snapshot):
                                                'parts = ["frs"]'))
     r = sfe(["sysid", "synth"] + CHEAP["sysid synth"].format(tmp=tmp).split())
     assert r.returncode == 0, r.stderr
-    from reach.database import DbSettings, build_database
+    from reach.database import DatabaseConfig, build_database
 
     build_database(tmp / "db.zarr", x_c=(-0.2,), s=(1.0,),
-                   settings=DbSettings(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
+                   settings=DatabaseConfig(T_forward=(0.03, 0.05), T_back=(0.1,), n_traj=20,
                                        nodes=11, K=180))
     return tmp
 

@@ -44,7 +44,7 @@ def test_di_optimal_law_return_time_within_dt_scale(dt):
     di = DoubleIntegrator(-1.5, 0.8)
     x1, x2 = grid_axes((-2, -2), (2, 2), 0.25)
     law_m = law_map(di, ExactLaw(di, dt, wraps=0), x1, x2, dt=dt, t_max=10, box=(dt, dt),
-                    wrap=False)
+                    wraps=0)
     X1, X2 = np.meshgrid(x1, x2, indexing="ij")        # maps are [x1, x2]
     err = law_m.time - time_to_origin(X1, X2, di.u_lo, di.u_hi)[0]
     assert np.all(np.isfinite(err))

@@ -71,9 +71,11 @@ def small_study(tmp_path_factory):
 def test_study_outputs(small_study):
     _, out = small_study
     s = json.loads((out / "summary.json").read_text())
-    keys = {"model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min_deg",
+    keys = {"model", "actuator", "T_s", "scheme", "area_rad2_s", "area_deg2_s", "theta_min_deg",
             "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg"}
     assert len(s["frs"]) == 4 and all(set(r) == keys for r in s["frs"])
+    # the thesis reproductions name the thesis' scheme; the envelope, the library default
+    assert {r["scheme"] for r in s["frs"]} == {"euler"}
     for part in ("windows", "tuning", "brs", "brs_maps", "envelope", "uncertain", "ocp",
                  "ocp_compare", "verification"):
         assert s[part]

@@ -104,6 +104,21 @@ def part_brs(cfg: StudyConfig) -> PartResult:
                                 **_effect(times[a], times[b])})
         rep.add_figure(f"brs_{io.safe_name(name)}.png", return_time_figure(panels),
                        f"Return times, {name}")
+    rep.blocks.insert(0, ("p", _brs_intro(cfg, act, laws_used)))
+    rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
+                                    "max [s]", "states", "not recovered"],
+                          [[r["model"], r["law"], "-" if r["wraps"] is None else str(r["wraps"])]
+                           + [f"{r[k]:.3f}" if r[k] is not None else "-"
+                              for k in ("min_s", "median_s", "p95_s", "max_s")]
+                           + [str(r["n_states"]), str(r["n_unrecovered"])] for r in rows]))
+    if effects:
+        _effects_text(rep, effects)
+    return PartResult({"brs": rows, "brs_effects": effects},
+                      {"brs_return_times": rows, "brs_effects": effects}, rep)
+
+
+def _brs_intro(cfg: StudyConfig, act: str, laws_used: list) -> str:
+    """The part's first paragraph: the states, the plant and each law."""
     parts = []
     for law in laws_used:
         if isinstance(law, ThesisLaw):
@@ -115,7 +130,7 @@ def part_brs(cfg: StudyConfig) -> PartResult:
                       f"{law.wraps} of the nearest one (flips)")
             parts.append(f"exact, wraps {law.wraps}: the exact time-optimal law re-planned every"
                          f" {1e3 * law.replan:g} ms, {target}")
-    intro = (f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
+    return (f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
              f"seed {cfg.seed}) until the safe box |theta| < {np.degrees(SAFE_THETA):g} deg, "
              f"|q| < {np.degrees(SAFE_Q):g} deg/s. Plant: the per-motor pitch model with the "
              f"{act} actuator set at dt = {cfg.dt:g} s, {SCHEME} integration (the thesis' scheme); "
@@ -123,35 +138,29 @@ def part_brs(cfg: StudyConfig) -> PartResult:
              + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. "
              + _separation(laws_used)
              + f"Rerun with `sfe brs --model M --law L --wraps K --scheme {SCHEME}`.")
-    rep.blocks.insert(0, ("p", intro))
-    rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
-                                    "max [s]", "states", "not recovered"],
-                          [[r["model"], r["law"], "-" if r["wraps"] is None else str(r["wraps"])]
-                           + [f"{r[k]:.3f}" if r[k] is not None else "-"
-                              for k in ("min_s", "median_s", "p95_s", "max_s")]
-                           + [str(r["n_states"]), str(r["n_unrecovered"])] for r in rows]))
-    if effects:
-        sentences = []
-        for e in effects:
-            if e["n_both"] == 0:
-                sentences.append(f"{e['model']}, {e['effect']}: no state recovered by both")
-                continue
-            sentences.append(
-                f"{e['model']}, {e['effect']} ({e['from']} -> {e['to']}): median change "
-                f"{e['median_change_s']:+.4f} s ({e['median_change_pct']:+.1f} %) over "
-                f"{e['n_both']} states recovered by both, {e['n_faster']} faster, "
-                f"{e['n_slower']} slower, largest saving {e['max_saving_s']:.4f} s")
-        rep.blocks.insert(2, ("p", "Effect of each improvement, per state: "
-                              + "; ".join(sentences) + "."))
-        rep.blocks.insert(3, ("table", ["model", "effect", "median change [s]",
-                                        "median change [%]", "faster", "slower"],
-                              [[e["model"], e["effect"]]
-                               + ([f"{e['median_change_s']:+.4f}",
-                                   f"{e['median_change_pct']:+.1f}"] if e["n_both"] else
-                                  ["-", "-"]) + [str(e["n_faster"]), str(e["n_slower"])]
-                               for e in effects]))
-    return PartResult({"brs": rows, "brs_effects": effects},
-                      {"brs_return_times": rows, "brs_effects": effects}, rep)
+
+
+def _effects_text(rep: Report, effects: list[dict]) -> None:
+    """The per-state effect of each improvement, as text and a table after the intro."""
+    sentences = []
+    for e in effects:
+        if e["n_both"] == 0:
+            sentences.append(f"{e['model']}, {e['effect']}: no state recovered by both")
+            continue
+        sentences.append(
+            f"{e['model']}, {e['effect']} ({e['from']} -> {e['to']}): median change "
+            f"{e['median_change_s']:+.4f} s ({e['median_change_pct']:+.1f} %) over "
+            f"{e['n_both']} states recovered by both, {e['n_faster']} faster, "
+            f"{e['n_slower']} slower, largest saving {e['max_saving_s']:.4f} s")
+    rep.blocks.insert(2, ("p", "Effect of each improvement, per state: "
+                          + "; ".join(sentences) + "."))
+    rep.blocks.insert(3, ("table", ["model", "effect", "median change [s]",
+                                    "median change [%]", "faster", "slower"],
+                          [[e["model"], e["effect"]]
+                           + ([f"{e['median_change_s']:+.4f}",
+                               f"{e['median_change_pct']:+.1f}"] if e["n_both"] else
+                              ["-", "-"]) + [str(e["n_faster"]), str(e["n_slower"])]
+                           for e in effects]))
 
 
 def part_brs_maps(cfg: StudyConfig) -> PartResult:
@@ -169,7 +178,7 @@ def part_brs_maps(cfg: StudyConfig) -> PartResult:
         margin = law.margin
         ex = exact_map(lm, th, q, wraps=DEFAULT_WRAPS)
         tl = law_map(lm, law, th, q, dt=cfg.dt, t_max=T_MAX_MAP, box=(SAFE_THETA, SAFE_Q),
-                     wrap=True)
+                     wraps=None)
         maps[name] = (ex, tl)
         for T in MAP_HORIZONS:
             rows.append({"model": name, "T_s": T, "exact_area_rad2_s": ex.brs_area(T),

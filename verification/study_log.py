@@ -107,7 +107,6 @@ def part_validation(cfg: StudyConfig) -> PartResult:
         error_table,
         validate_log,
     )
-    from verification.validation_report import frs_windows_figure, trace_figure
 
     vcfg = validation_config(cfg)
     rep = Report("")
@@ -150,35 +149,49 @@ def part_validation(cfg: StudyConfig) -> PartResult:
                  f"{min(starts):.0f}-{max(starts):.0f} deg/s, peak rates {min(peaks):.0f}-"
                  f"{max(peaks):.0f} deg/s. Containment is highest from the {best[0]} "
                  f"prediction, {100 * best[1]['containment']:.1f} %.")
-        first = min(vcfg.windows_s)
-        sat = [m.t_saturated for m in detection.manoeuvres]
-        rep.text(f"{sum(t >= first for t in sat)} of {len(sat)} manoeuvres kept the extreme "
-                 f"differential command up to the first window ({first:g} s; saturated for "
-                 f"{1e3 * min(sat):.0f}-{1e3 * max(sat):.0f} ms)."
-                 + (" Beyond its saturation time the rate loop, not the motor limits, shapes a "
-                    "manoeuvre, so the envelope (what the motors could do) is expected to lie "
-                    "beyond the flight there; containment, not the size of a positive error, is "
-                    "the check that matters." if min(sat) < max(vcfg.windows_s) else ""))
-        for pred in val.tables:
-            err = tables[f"validation_{io.safe_name(name)}_{pred}"]
-            sat = [r for r in err if r.get("n_saturated")]
-            if sat:
-                worst = min(sat, key=lambda r: r["err_q_pct_mean"]
-                            if math.isfinite(r["err_q_pct_mean"]) else math.inf)
-                rep.text(f"{name}, prediction {pred}: over the windows where a manoeuvre was "
-                         f"still saturated, the most negative mean rate error is "
-                         f"{worst['err_q_pct_mean']:+.1f} % ({worst['direction']}, T = "
-                         f"{worst['T_s']:g} s).")
-            rep.table(err, [(k, k) for k in err[0]] if err else None, ".3g")
-            rep.add_figure(f"validation_traces_{io.safe_name(name)}_{pred}.png",
-                           trace_figure(val.results, pred),
-                           f"{name}: manoeuvres and predicted extremes ({pred})")
-            rep.add_figure(f"validation_frs_{io.safe_name(name)}_{pred}.png",
-                           frs_windows_figure(val.results, pred),
-                           f"{name}: FRS at the windows with the measured states ({pred})")
+        _saturation_text(rep, detection, vcfg)
+        _prediction_blocks(rep, name, val, tables)
     rep.blocks.insert(1, ("table", *_cells(rows)))
     return PartResult({"validation": rows, "validation_details": summaries},
                       {"validation": rows, **tables}, rep)
+
+
+def _saturation_text(rep: Report, detection, vcfg) -> None:
+    """How long the manoeuvres held the extreme command, against the first window."""
+    first = min(vcfg.windows_s)
+    sat = [m.t_saturated for m in detection.manoeuvres]
+    rep.text(f"{sum(t >= first for t in sat)} of {len(sat)} manoeuvres kept the extreme "
+             f"differential command up to the first window ({first:g} s; saturated for "
+             f"{1e3 * min(sat):.0f}-{1e3 * max(sat):.0f} ms)."
+             + (" Beyond its saturation time the rate loop, not the motor limits, shapes a "
+                "manoeuvre, so the envelope (what the motors could do) is expected to lie "
+                "beyond the flight there; containment, not the size of a positive error, is "
+                "the check that matters." if min(sat) < max(vcfg.windows_s) else ""))
+
+
+def _prediction_blocks(rep: Report, name: str, val, tables: dict) -> None:
+    """Per prediction: the saturated windows' worst rate error, the error table, the
+    figures."""
+    from verification import io
+    from verification.validation_report import frs_windows_figure, trace_figure
+
+    for pred in val.tables:
+        err = tables[f"validation_{io.safe_name(name)}_{pred}"]
+        sat = [r for r in err if r.get("n_saturated")]
+        if sat:
+            worst = min(sat, key=lambda r: r["err_q_pct_mean"]
+                        if math.isfinite(r["err_q_pct_mean"]) else math.inf)
+            rep.text(f"{name}, prediction {pred}: over the windows where a manoeuvre was "
+                     f"still saturated, the most negative mean rate error is "
+                     f"{worst['err_q_pct_mean']:+.1f} % ({worst['direction']}, T = "
+                     f"{worst['T_s']:g} s).")
+        rep.table(err, [(k, k) for k in err[0]] if err else None, ".3g")
+        rep.add_figure(f"validation_traces_{io.safe_name(name)}_{pred}.png",
+                       trace_figure(val.results, pred),
+                       f"{name}: manoeuvres and predicted extremes ({pred})")
+        rep.add_figure(f"validation_frs_{io.safe_name(name)}_{pred}.png",
+                       frs_windows_figure(val.results, pred),
+                       f"{name}: FRS at the windows with the measured states ({pred})")
 
 
 def _cells(rows: list[dict]) -> tuple[list[str], list[list[str]]]:

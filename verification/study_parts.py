@@ -47,8 +47,8 @@ THESIS_IX = {"aft": (0.3, 90), "half-aft": (0.4, 90), "neutral": (0.5, 100),
 THESIS_NEUTRAL_AREA = 18.85
 #: the thesis: actuator dynamics shrink area / angle range / rate range by about [%]
 THESIS_SHRINK = {"area": 85.0, "theta": 60.0, "q": 47.0}
-FRS_KEYS = ("model", "actuator", "T_s", "area_rad2_s", "area_deg2_s", "theta_min_deg",
-            "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg")
+FRS_KEYS = ("model", "actuator", "T_s", "scheme", "area_rad2_s", "area_deg2_s",
+            "theta_min_deg", "theta_max_deg", "q_min_deg_s", "q_max_deg_s", "centroid_deg")
 #: the FRS parts reproduce the thesis' tables: they integrate with its scheme, by name
 SCHEME = THESIS_SCHEME
 
@@ -76,6 +76,23 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
                      ("pct_vs_neutral_area_rad2_s", "area vs neutral [%]"),
                      ("pct_vs_no_actuator_area_rad2_s", "area vs no lag [%]")], ".4g")
     by = {(r["model"], r["actuator"]): r for r in rows}
+    thesis_rows = _vs_thesis(rep, cfg, names, by)
+    shrink = _actuator_effect(rep, cfg, names, by)
+    neutral = by.get(("neutral", "default"))
+    if neutral and math.isclose(cfg.T, 0.1):
+        rep.text(f"Neutral with the default actuator dynamics (dt = {cfg.dt:g} s): area "
+                 f"{neutral['area_rad2_s']:.3f} rad^2/s against the thesis' "
+                 f"{THESIS_NEUTRAL_AREA} "
+                 f"({pct_change(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
+    _frs_figures(rep, cfg, names)
+    frs = [{k: r[k] for k in FRS_KEYS} for r in rows]
+    return PartResult({"frs": frs, "frs_vs_thesis": thesis_rows, "actuator_effect": shrink},
+                      {"frs": rows, "frs_vs_thesis": thesis_rows, "actuator_effect": shrink},
+                      rep)
+
+
+def _vs_thesis(rep: Report, cfg: StudyConfig, names: dict, by: dict) -> list[dict]:
+    """Rows and text of the comparison with thesis Table XII (no-lag models at T = 0.1 s)."""
     thesis_rows = []
     comparable = math.isclose(cfg.T, 0.1) and math.isclose(cfg.dt, 0.001)
     for name in names.values():
@@ -100,6 +117,11 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
     elif any(n in THESIS_XII for n in names.values()) and "none" in cfg.actuators:
         rep.text(f"No comparison with thesis Table XII: it holds for T = 0.1 s and dt = "
                  f"0.001 s, this run used T = {cfg.T:g} s and dt = {cfg.dt:g} s.")
+    return thesis_rows
+
+
+def _actuator_effect(rep: Report, cfg: StudyConfig, names: dict, by: dict) -> list[dict]:
+    """How much the lags shrink the area and the ranges, against the thesis' figures."""
     shrink = []
     lagged = lag_set(cfg)
     for name in names.values():
@@ -122,12 +144,12 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
                  f"{THESIS_SHRINK['theta']:g} % / {THESIS_SHRINK['q']:g} % for its default "
                  "set.")
         rep.table(shrink, [(k, k) for k in shrink[0]], ".3g")
-    neutral = by.get(("neutral", "default"))
-    if neutral and math.isclose(cfg.T, 0.1):
-        rep.text(f"Neutral with the default actuator dynamics (dt = {cfg.dt:g} s): area "
-                 f"{neutral['area_rad2_s']:.3f} rad^2/s against the thesis' "
-                 f"{THESIS_NEUTRAL_AREA} "
-                 f"({pct_change(neutral['area_rad2_s'], THESIS_NEUTRAL_AREA):+.2f} %).")
+    return shrink
+
+
+def _frs_figures(rep: Report, cfg: StudyConfig, names: dict) -> None:
+    """One figure of the sets of every configuration per actuator set (none, the lagged)."""
+    lagged = lag_set(cfg)
     for act in [a for a in ("none", lagged) if a in cfg.actuators]:
         sets = []
         for m, name in names.items():
@@ -136,10 +158,6 @@ def part_frs(cfg: StudyConfig, executor=None) -> PartResult:
             sets.append((name, s.points, estimate(s)[0]))
         rep.add_figure(f"frs_{act}.png", frs_figure(sets, f"FRS at T = {cfg.T:g} s, actuator: "
                                                     f"{act}"), f"FRS per configuration ({act})")
-    frs = [{k: r[k] for k in FRS_KEYS} for r in rows]
-    return PartResult({"frs": frs, "frs_vs_thesis": thesis_rows, "actuator_effect": shrink},
-                      {"frs": rows, "frs_vs_thesis": thesis_rows, "actuator_effect": shrink},
-                      rep)
 
 
 def part_windows(cfg: StudyConfig, executor=None) -> PartResult:

@@ -254,45 +254,60 @@ def _weno5(up: np.ndarray, axis: int, n: int, h: float, eps: float | None, buf,
     return outs
 
 
+class _Layout:
+    """Flat buffers along one axis of a padded array of ``shape`` (``n + 6`` nodes on the axis):
+    a shift of ``k`` nodes is a shift of ``k * inner`` in memory."""
+
+    def __init__(self, shape: tuple[int, ...], axis: int, dtype, work: dict | None):
+        self.shape, self.axis, self.dtype, self.work = shape, axis, dtype, work
+        self.big = shape[axis]                           # n + 6
+        self.inner = int(np.prod(shape[axis + 1:], dtype=int))
+        self.outer = int(np.prod(shape, dtype=int)) // (self.big * self.inner)
+        self.total = self.outer * self.big * self.inner
+        self.full: dict[str, np.ndarray] = {}
+
+    def flat(self, length: int) -> int:
+        """Flat size of a line length."""
+        return self.total - (self.big - length) * self.inner
+
+    def s(self, a: int, b: int) -> slice:
+        """Nodes ``a .. b - 1`` along the axis."""
+        return slice(a * self.inner, a * self.inner + self.flat(b - a))
+
+    def whole(self, key: str) -> np.ndarray:
+        """A full-size buffer, shared by the axes (kept in ``work`` across calls)."""
+        if key not in self.full:
+            k = ("weno5", key, self.dtype)
+            a = None if self.work is None else self.work.get(k)
+            if a is None or a.size < self.total:
+                a = np.empty(self.total, self.dtype)
+                if self.work is not None:
+                    self.work[k] = a
+            self.full[key] = a[:self.total]
+        return self.full[key]
+
+    def new(self, key: str, length: int) -> np.ndarray:
+        """Buffer ``key`` used up to ``flat(length)``."""
+        return self.whole(key)[:self.flat(length)]
+
+    def lines(self, key: str, length: int) -> np.ndarray:
+        """The first ``length`` nodes of every line of buffer ``key``, in the array's shape."""
+        sh, ax = self.shape, self.axis
+        return self.whole(key).reshape(self.outer, self.big, self.inner)[:, :length].reshape(
+            sh[:ax] + (length,) + sh[ax + 1:])
+
+
+_OPS = (np.multiply, np.subtract, np.add, np.divide)
+
+
 def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
                 work: dict | None) -> tuple:
     """The buffers, views and operations of :func:`_weno5` for one input shape (built once
     per shape and reused: slicing costs as much as a short operation)."""
-    big = shape[axis]                                # n + 6
-    inner = int(np.prod(shape[axis + 1:], dtype=int))
-    outer = int(np.prod(shape, dtype=int)) // (big * inner)
-    total = outer * big * inner
-    mul, sub, add, div = np.multiply, np.subtract, np.add, np.divide
-
-    def flat(length):                                # flat size of a line length
-        return total - (big - length) * inner
-
-    def s(a, b):                                     # nodes a .. b - 1 along the axis
-        return slice(a * inner, a * inner + flat(b - a))
-
-    full: dict[str, np.ndarray] = {}
-
-    def whole(key):                                  # full-size buffer, shared by the axes
-        if key not in full:
-            k = ("weno5", key, dtype)
-            a = None if work is None else work.get(k)
-            if a is None or a.size < total:
-                a = np.empty(total, dtype)
-                if work is not None:
-                    work[k] = a
-            full[key] = a[:total]
-        return full[key]
-
-    def new(key, length):                            # ... used up to flat(length)
-        return whole(key)[:flat(length)]
-
-    out_shape = shape[:axis] + (n,) + shape[axis + 1:]
-
-    def lines(key, length):                          # the first nodes of every line
-        return whole(key).reshape(outer, big, inner)[:, :length].reshape(
-            shape[:axis] + (length,) + shape[axis + 1:])
-
-    head, tail = [], []
+    L = _Layout(shape, axis, dtype, work)
+    s, new = L.s, L.new
+    mul, sub, add, _ = _OPS
+    head = []
     d1 = new("d1", n + 5)
     # e[k] = D1[k+1] - D1[k], k = 0 .. n + 3; pairs (e[k], e[k+1]), k = 0 .. n + 2
     e = new("e", n + 4)
@@ -306,6 +321,22 @@ def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
     head += [(sub, e0, e1, dl), (add, e0, e1, pp),   # M (delta, kept for f) and P
              (mul, dl, 4.0, m4), (mul, m4, dl, a4), (mul, m4, pp, b4),     # 4M^2, 4MP
              (mul, a4, 25.0 / 12.0, q), (mul, pp, pp, t), (add, q, t, q)]  # base
+    tail, tmp = _weno5_tail(L, n, h, d1, q, a4, b4, dl)
+    # D- + D+ = 2 C + Phi+ - Phi-, D+ - D- = Phi+ + Phi- into contiguous results
+    out_shape = shape[:axis] + (n,) + shape[axis + 1:]
+    p_sum, p_diff = buf("p_sum", out_shape), buf("p_diff", out_shape)
+    tail += [(sub, new("phi_p", n), new("phi_m", n), tmp),
+             (add, L.lines("cen", n), L.lines("tmp", n), p_sum),
+             (add, L.lines("phi_p", n), L.lines("phi_m", n), p_diff)]
+    return (s(1, n + 6), s(0, n + 5), d1, L.lines("d1", n + 5), q, head, tail, (p_sum, p_diff))
+
+
+def _weno5_tail(L: _Layout, n: int, h: float, d1, q, a4, b4, dl) -> tuple[list, np.ndarray]:
+    """The operations after the smoothness indicators' base ``q``: the nonlinear weights, the
+    central part and the two corrections ``Phi-``, ``Phi+``; and the scratch buffer ``tmp``."""
+    s, new = L.s, L.new
+    mul, sub, add, div = _OPS
+    tail = []
     ra, rb, rc = new("ra", n + 3), new("rb", n + 3), new("rc", n + 3)
     tail += [(sub, q, b4, ra), (add, q, b4, rb), (sub, q, a4, rc)]
     for r in (ra, rb, rc):
@@ -335,10 +366,5 @@ def _weno5_plan(shape: tuple[int, ...], axis: int, n: int, h: float, dtype, buf,
         tail += [(add, r0, r1, den), (sub, r23, den, num), (add, den, r23, den),   # S
                  (mul, num, f12[s(1, n + 1)], num), (mul, r0, f0, tmp), (add, num, tmp, num),
                  (div, num, den, num)]                                          # Phi
-    # D- + D+ = 2 C + Phi+ - Phi-, D+ - D- = Phi+ + Phi- into contiguous results
-    p_sum, p_diff = buf("p_sum", out_shape), buf("p_diff", out_shape)
-    tail += [(sub, new("phi_p", n), new("phi_m", n), tmp),
-             (add, lines("cen", n), lines("tmp", n), p_sum),
-             (add, lines("phi_p", n), lines("phi_m", n), p_diff)]
-    return (s(1, n + 6), s(0, n + 5), d1, lines("d1", n + 5), q, head, tail, (p_sum, p_diff))
+    return tail, tmp
 

@@ -46,6 +46,7 @@ from reach.levelset.arrivals import first_hit, hit_within
 from reach.levelset.dynamics import Dynamics
 from reach.levelset.grid import Grid
 from reach.levelset.sets import Target
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 
 
@@ -225,7 +226,8 @@ def _stencil(grid: Grid, foot: tuple[np.ndarray, ...]):
     return corners, weights, valid
 
 
-def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: float,
+@renamed_keywords(horizon="T")
+def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, T: float,
                    mode: str = "brs", settings: MinTimeSettings | None = None,
                    progress: Callable[[Iterable[int]], Iterable[int]] | None = None
                    ) -> MinTimeResult:
@@ -237,8 +239,9 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
     dynamics : Dynamics
         Needs :meth:`~Dynamics.flow`, :meth:`~Dynamics.control_vertices` and ``f``.
     target : Target
-    horizon : float
-        Largest time of interest [s], > 0.
+    T : float
+        Largest time of interest [s], > 0; the solver clips at ``T (1 + margin)``
+        (``horizon=`` is its deprecated name).
     mode : {"brs", "frs"}
     settings : MinTimeSettings, optional
     progress : callable, optional
@@ -264,13 +267,13 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
     True
     """
     settings = settings or MinTimeSettings()
-    _check_problem(grid, dynamics, horizon, mode)
+    _check_problem(grid, dynamics, T, mode)
     t_start = time.perf_counter()
     l0 = target.on_grid(grid).ravel()
     inside = l0 <= 0
     x = tuple(np.broadcast_to(c, grid.shape).ravel() for c in grid.coords)
     direction = 1.0 if mode == "brs" else -1.0
-    cap = horizon * (1.0 + settings.margin)
+    cap = T * (1.0 + settings.margin)
 
     cands, hit_best = _candidates(grid, dynamics, target, x, l0, direction, cap, settings)
     # start from the clip value (an over-estimate below which every value is finite)
@@ -278,7 +281,7 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, horizon: floa
     t, n_iter, converged = _iterate(t, cands, cap, settings, progress)
     times = np.where(t >= cap, np.inf, t).reshape(grid.shape)
     return MinTimeResult(grid=grid, times=times, n_iter=n_iter, converged=converged,
-                         wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(horizon))
+                         wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(T))
 
 
 def _candidates(grid: Grid, dynamics: Dynamics, target: Target, x: tuple, l0: np.ndarray,

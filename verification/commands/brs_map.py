@@ -137,7 +137,7 @@ def run(args) -> None:
         check_work(args, what + f" over {args.t_max:g} s at dt = {args.dt:g} s",
                    memory_bytes=mem, steps=steps)
         tmap = law_map(model, law, x1, x2, dt=args.dt, t_max=args.t_max, box=box,
-                       wrap=not di, a=args.a,
+                       wraps=0 if di else None, a=args.a,
                        progress=lambda it: progress(it, args, desc="brs-map"))
         target = (f"|x1|, |x2| < dt = {args.dt:g}" if di else
                   f"safe box {BOX} (theta wrapped)")

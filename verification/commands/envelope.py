@@ -173,7 +173,7 @@ def run_sfe(args) -> None:
 def run_build(args) -> None:
     import time
 
-    from reach.database import DbSettings, build_database
+    from reach.database import DatabaseConfig, build_database
     from reach.envelope import envelope_work
     from sysid.errors import InputError
 
@@ -181,7 +181,7 @@ def run_build(args) -> None:
           if v is not None}
     if args.K % 4:
         raise InputError(f"--K {args.K} must be divisible by 4 (the axis directions)")
-    st = DbSettings(n_traj=args.n_traj, nodes=args.nodes, K=args.K, seed=args.seed,
+    st = DatabaseConfig(n_traj=args.n_traj, nodes=args.nodes, K=args.K, seed=args.seed,
                     scheme=args.scheme, **kw)
     n_cells = (len(args.x_c) if args.x_c else 5) * len(args.s)
     mem, steps = envelope_work(args.n_traj, max(st.T_forward), st.dt, args.nodes)

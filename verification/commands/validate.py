@@ -134,60 +134,23 @@ def run(args) -> None:
     from reach.frs import BYTES_PER_SIGN
     from reach.simulate import simulation_work, step_count
     from sysid.files import check_output_target
-    from sysid.manoeuvres import DetectConfig
-    from sysid.models import load_model
-    from verification import io
+    from sysid.manoeuvres import detect_manoeuvres
     from verification.commands.sysid import _prep_config, _read
-    from verification.validation import (
-        THESIS_WINDOWS,
-        ValidationConfig,
-        error_table,
-        rotor_state_log,
-        validate,
-    )
-    from verification.validation_report import format_table, frs_windows_figure, trace_figure
+    from verification.validation import rotor_state_log, validate
 
     if args.fit and args.actuator is not None:
         raise InputError("--actuator applies to --model; with --fit the lag comes from the log")
     if args.out is not None:
         check_output_target(args.out)
-    cfg = ValidationConfig(windows_s=args.windows or THESIS_WINDOWS, n_traj=args.n_traj,
-                           dt=args.dt, scheme=args.scheme, seed=args.seed, tol_deg=args.tol_deg,
-                           tol_deg_s=args.tol_deg_s)
+    cfg, det_cfg = _configs(args)
     k = step_count(cfg.horizon_s, cfg.dt)
-    if args.start_stick >= args.full_stick:
-        raise InputError(f"--start-stick {args.start_stick:g} must be below --full-stick "
-                         f"{args.full_stick:g}")
-    det_cfg = DetectConfig(full_frac=args.full_stick, min_hold_s=args.min_hold,
-                           start_frac=args.start_stick, max_rise_s=args.max_rise,
-                           window_s=cfg.horizon_s, steady_frac=args.steady_frac,
-                           max_start_rate_deg_s=args.max_start_rate,
-                           max_start_angle_deg=args.max_start_angle,
-                           bias_window_s=args.bias_window)
     # one set with its histories per manoeuvre and prediction, and its signs
     mem, steps = simulation_work(args.n_traj, k, history=True)
     mem += args.n_traj * k * BYTES_PER_SIGN
     check_work(args, f"one predicted set of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=steps)
     log = _read(args)
-    fit_summary, models = None, None
-    if args.fit:
-        from verification.holdout import held_out_models
-
-        model, models, rep, note = held_out_models(
-            log, det_cfg, args.holdout, I_yy=args.inertia, lag=args.lag,
-            config=_prep_config(args), name=args.name or Path(args.log).stem,
-            method=args.method, structure=args.structure)
-        fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
-        fit_summary["holdout"] = note
-        if models is not None:
-            fit_summary["models"] = [m.to_toml() for m in models]
-    else:
-        if args.holdout != "auto":
-            raise InputError("--holdout applies to --fit")
-        model = load_model(args.model, args.actuator)
-    from sysid.manoeuvres import detect_manoeuvres
-
+    model, models, fit_summary = _model_of(args, log, det_cfg)
     detection = detect_manoeuvres(rotor_state_log(log, model), det_cfg)
     n_sets = 2 * len(detection.manoeuvres)
     check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
@@ -202,22 +165,74 @@ def run(args) -> None:
         out["fit"] = fit_summary
     if args.out is not None:
         out["out"] = str(args.out)
-        with io.staged(args.out) as d:
-            io.write_json(d / "summary.json", out)
-            if fit_summary is not None:
-                io.write_text(d / f"{io.safe_name(model.name)}.toml", model.to_toml())
-            if val.results:
-                io.write_csv(d / "manoeuvres.csv", out["manoeuvres"])
-                text = []
-                for pred in val.tables:
-                    rows = error_table([r for r in val.results if r.prediction == pred],
-                                       cfg.windows_s)
-                    io.write_csv(d / f"errors_{pred}.csv", rows)
-                    io.write_csv(d / f"errors_{pred}_per_manoeuvre.csv",
-                                 out["predictions"][pred]["errors"])
-                    text += [f"prediction {pred}: error = direction x (predicted extreme - "
-                             "measured); negative = underestimation", format_table(rows), ""]
-                    io.write_figure(d / f"traces_{pred}.png", trace_figure(val.results, pred))
-                    io.write_figure(d / f"frs_{pred}.png", frs_windows_figure(val.results, pred))
-                io.write_text(d / "tables.txt", "\n".join(text))
+        _write(args.out, out, val, cfg, model, fit_summary)
     emit(args, out, _text(out))
+
+
+def _configs(args):
+    """The validation and detection configs of the options."""
+    from sysid.manoeuvres import DetectConfig
+    from verification.validation import THESIS_WINDOWS, ValidationConfig
+
+    cfg = ValidationConfig(windows_s=args.windows or THESIS_WINDOWS, n_traj=args.n_traj,
+                           dt=args.dt, scheme=args.scheme, seed=args.seed, tol_deg=args.tol_deg,
+                           tol_deg_s=args.tol_deg_s)
+    if args.start_stick >= args.full_stick:
+        raise InputError(f"--start-stick {args.start_stick:g} must be below --full-stick "
+                         f"{args.full_stick:g}")
+    det_cfg = DetectConfig(full_frac=args.full_stick, min_hold_s=args.min_hold,
+                           start_frac=args.start_stick, max_rise_s=args.max_rise,
+                           window_s=cfg.horizon_s, steady_frac=args.steady_frac,
+                           max_start_rate_deg_s=args.max_start_rate,
+                           max_start_angle_deg=args.max_start_angle,
+                           bias_window_s=args.bias_window)
+    return cfg, det_cfg
+
+
+def _model_of(args, log, det_cfg):
+    """The model to validate (``--model``, or fitted with ``--fit`` with the manoeuvres held
+    out), the held-out models per manoeuvre (or None) and the fit's summary (or None)."""
+    from sysid.models import load_model
+    from verification.commands.sysid import _prep_config
+
+    if not args.fit:
+        if args.holdout != "auto":
+            raise InputError("--holdout applies to --fit")
+        return load_model(args.model, args.actuator), None, None
+    from verification.holdout import held_out_models
+
+    model, models, rep, note = held_out_models(
+        log, det_cfg, args.holdout, I_yy=args.inertia, lag=args.lag,
+        config=_prep_config(args), name=args.name or Path(args.log).stem,
+        method=args.method, structure=args.structure)
+    fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
+    fit_summary["holdout"] = note
+    if models is not None:
+        fit_summary["models"] = [m.to_toml() for m in models]
+    return model, models, fit_summary
+
+
+def _write(out_dir, out: dict, val, cfg, model, fit_summary) -> None:
+    """The summary, the fitted model, the tables and the figures, staged into ``out_dir``."""
+    from verification import io
+    from verification.validation import error_table
+    from verification.validation_report import format_table, frs_windows_figure, trace_figure
+
+    with io.staged(out_dir) as d:
+        io.write_json(d / "summary.json", out)
+        if fit_summary is not None:
+            io.write_text(d / f"{io.safe_name(model.name)}.toml", model.to_toml())
+        if not val.results:
+            return
+        io.write_csv(d / "manoeuvres.csv", out["manoeuvres"])
+        text = []
+        for pred in val.tables:
+            rows = error_table([r for r in val.results if r.prediction == pred], cfg.windows_s)
+            io.write_csv(d / f"errors_{pred}.csv", rows)
+            io.write_csv(d / f"errors_{pred}_per_manoeuvre.csv",
+                         out["predictions"][pred]["errors"])
+            text += [f"prediction {pred}: error = direction x (predicted extreme - "
+                     "measured); negative = underestimation", format_table(rows), ""]
+            io.write_figure(d / f"traces_{pred}.png", trace_figure(val.results, pred))
+            io.write_figure(d / f"frs_{pred}.png", frs_windows_figure(val.results, pred))
+        io.write_text(d / "tables.txt", "\n".join(text))

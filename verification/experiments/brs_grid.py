@@ -115,8 +115,8 @@ def _case(law: str, spacing: float, dt: float, margin: int | None, *, domain: fl
     if law == "optimal":
         return _row(law, spacing, dt, None, _exact(domain, spacing), refs), None
     ctl = ExactLaw(di, dt, wraps=0) if law == "optimal-sampled" else \
-        ThesisLaw(di, dt, margin, wrap=False)
-    tmap = law_map(di, ctl, x1, x2, dt=dt, t_max=t_max, box=(dt, dt), wrap=False)
+        ThesisLaw(di, dt, margin, periodic=False)
+    tmap = law_map(di, ctl, x1, x2, dt=dt, t_max=t_max, box=(dt, dt), wraps=0)
     return _row(law, spacing, dt, margin, tmap, refs), tmap if law == "thesis" else None
 
 
