@@ -25,13 +25,16 @@ def renamed_keywords(**old_to_new: str) -> Callable:
     (2.0, 'DeprecationWarning', 'solve(horizon=...) is deprecated: use T=...')
     """
     def wrap(fn: Callable) -> Callable:
+        # a constructor is named by its class
+        name = fn.__qualname__.removesuffix(".__init__")
+
         @functools.wraps(fn)
         def inner(*args: Any, **kwargs: Any) -> Any:
             for old, new in old_to_new.items():
                 if old in kwargs:
                     if new in kwargs:
-                        raise TypeError(f"{fn.__name__}() got both {old}= and {new}=")
-                    warnings.warn(f"{fn.__name__}({old}=...) is deprecated: use {new}=...",
+                        raise TypeError(f"{name}() got both {old}= and {new}=")
+                    warnings.warn(f"{name}({old}=...) is deprecated: use {new}=...",
                                   DeprecationWarning, stacklevel=2)
                     kwargs[new] = kwargs.pop(old)
             return fn(*args, **kwargs)

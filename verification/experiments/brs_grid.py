@@ -83,7 +83,7 @@ def _check_size(opts, cfg, di, t_max) -> None:
         m, st = map_work(n, n, wraps=0)
         mem, steps = max(mem, m), steps + st * len(cfg["dt"])
         for dt in cfg["dt"]:
-            for law in [ExactLaw(di, dt, wraps=0)] + [ThesisLaw(di, dt, k, wrap=False)
+            for law in [ExactLaw(di, dt, wraps=0)] + [ThesisLaw(di, dt, k, periodic=False)
                                                       for k in cfg["margin"]]:
                 m, st = map_work(n, n, exact=False, law=law, plant=di, dt=dt, t_max=t_max)
                 mem, steps = max(mem, m), steps + st
