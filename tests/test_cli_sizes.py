@@ -57,7 +57,7 @@ def test_limits_can_be_raised(capsys):
 def test_study_work_counts_every_part_that_runs_and_only_those():
     from reach.uncertain_frs import BYTES_PER_END_STATE
     from verification.study import StudyConfig, study_work
-    from verification.uncertainty import STUDY_DRAWS
+    from verification.study_uncertain import STUDY_DRAWS
 
     base = dict(models=("neutral", "forward", "aft"), n_traj=500)
     total = study_work(StudyConfig(**base))

@@ -228,7 +228,8 @@ def test_report_sentences_follow_what_was_run(monkeypatch):
     from ocp.feedback import ExactLaw, ThesisLaw
     from reach import probabilistic
     from sysid import load_model
-    from verification import study_brs, uncertainty
+    from verification import study_brs_report as study_brs
+    from verification import study_uncertain_report as uncertainty
 
     m = load_model("neutral")
     both = [ThesisLaw(m, 0.001), ExactLaw(m, 0.001, wraps=0), ExactLaw(m, 0.001, wraps=1)]
@@ -237,9 +238,9 @@ def test_report_sentences_follow_what_was_run(monkeypatch):
     assert study_brs._separation(both[:2]) == ""                 # no flips
     assert "4.0 percentage points" in study_brs.rotor_state_sentence(0.04)
     assert "changes no verdict" in study_brs.rotor_state_sentence(0.0)
-    assert uncertainty._levels_text() == "5, 50 and 95 %"
+    assert uncertainty.levels_text() == "5, 50 and 95 %"
     monkeypatch.setattr(probabilistic, "LEVELS", (0.1, 0.9))
-    assert uncertainty._levels_text() == "10 and 90 %"
+    assert uncertainty.levels_text() == "10 and 90 %"
 
 
 def test_method_descriptions_come_from_the_parsed_names():

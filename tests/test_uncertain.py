@@ -406,7 +406,7 @@ def test_bad_uncertain_input_is_status_2_one_line(tmp_path, capsys, argv, needle
 
 
 def test_study_part_reports_what_it_computed(monkeypatch):
-    import verification.uncertainty as vu
+    import verification.study_uncertain as vu
     from verification.study import StudyConfig
 
     for name, value in (("STUDY_DRAWS", 40), ("STUDY_NODES", 41), ("STUDY_RETURN_DRAWS", 8),

@@ -72,7 +72,7 @@ def study_work(cfg: StudyConfig) -> tuple[float, float]:
     from reach.frs import sample_work
     from reach.frs_sweep import sweep_work
     from reach.frs_tuning import tune_work
-    from verification.uncertainty import study_uncertain_work
+    from verification.study_uncertain import study_uncertain_work
 
     # a log study: one identified model per log, with its own lags and without
     n_m, n_a = (len(cfg.logs), 2) if cfg.logs else (len(cfg.models), len(cfg.actuators))

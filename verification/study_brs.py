@@ -1,35 +1,83 @@
 """The return-time parts of `sfe study`: the FRS states' returns under each law (the thesis'
-BRS) and the grid BRS maps per configuration."""
+BRS) and the grid BRS maps per configuration. Their report text is
+:mod:`verification.study_brs_report`."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ocp.feedback import ExactLaw, ThesisLaw, make_law
+from ocp.feedback import ThesisLaw, make_law
 from ocp.target import DEFAULT_WRAPS, SAFE_Q, SAFE_THETA
 from reach.frs import sample
-from reach.plant import THESIS_SCHEME
 from reach.recovery import return_times
 from sysid.models import load_model
-from verification import io
-from verification.plots import return_time_figure
-from verification.report import Report
+from verification.study_brs_report import (
+    MAP_HORIZONS,
+    SCHEME,
+    T_MAX_MAP,
+    T_MAX_RETURN,
+    law_label,
+    render_brs,
+    render_brs_maps,
+    rotor_state_sentence,
+)
 from verification.study_config import PartResult, StudyConfig, lag_set, model_names
 
-__all__ = ["part_brs", "part_brs_maps", "rotor_state_sentence"]
+__all__ = ["part_brs", "part_brs_maps", "rotor_state_sentence", "BrsPart", "BrsMapsPart"]
 
-#: the return-time part reproduces the thesis' BRS: its FRS states and closed loops integrate
-#: with the thesis' scheme, by name
-SCHEME = THESIS_SCHEME
+#: grid of the BRS maps: theta [deg], q [deg/s], nodes per axis
+MAP_THETA_DEG, MAP_Q_DEG_S, MAP_NODES = 60.0, 1200.0, 61
 
-#: time limits of the closed-loop returns [s]
-T_MAX_RETURN = 3.0
-T_MAX_MAP = 2.0
-#: grid of the BRS maps: theta [deg], q [deg/s], nodes per axis, horizons [s]
-MAP_THETA_DEG, MAP_Q_DEG_S, MAP_NODES, MAP_HORIZONS = 60.0, 1200.0, 61, (0.1, 0.2, 0.3)
 
-def _law_label(law: ThesisLaw | ExactLaw) -> str:
-    return "thesis" if isinstance(law, ThesisLaw) else f"exact, wraps {law.wraps}"
+@dataclass(frozen=True)
+class BrsPart:
+    """Return times per model and law (``rows``), the effect of each improvement per state
+    (``effects``), the laws, and per model the figure panels (label, theta, q, times)."""
+
+    rows: list[dict]
+    effects: list[dict]
+    laws: list
+    panels: dict[str, list]
+
+
+def part_brs(cfg: StudyConfig) -> PartResult:
+    """Return times of FRS end states: thesis law, exact law without and with flips."""
+    act = lag_set(cfg)
+    wraps_list = sorted({0, DEFAULT_WRAPS})
+    rows, effects, panels = [], [], {}
+    laws: list = []
+    for m, name in model_names(cfg).items():
+        model = load_model(m, act)
+        s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, scheme=SCHEME, seed=cfg.seed)
+        laws = []
+        if "thesis" in cfg.laws:
+            laws.append(make_law("thesis", model, cfg.dt))
+        if "optimal" in cfg.laws:
+            laws += [make_law("optimal", model, cfg.dt, wraps=w) for w in wraps_list]
+        panels[name], times = [], {}
+        for law in laws:
+            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=T_MAX_RETURN,
+                               scheme=SCHEME)
+            st = rec.stats()
+            label = law_label(law)
+            times[label] = rec.time
+            rows.append({"model": name, "law": law.name, "scheme": SCHEME,
+                         "wraps": getattr(law, "wraps", None), "min_s": st["min"],
+                         "median_s": st["median"], "p95_s": st["p95"], "max_s": st["max"],
+                         "n_states": int(s.theta.size), "n_unrecovered": rec.n_unrecovered})
+            mx = f"max {st['max']:.3f} s" if st["max"] is not None else "none recovered"
+            panels[name].append((f"{name}: {label} ({mx})", s.theta, s.q, rec.time))
+        for what, a, b in [("exact law", "thesis", "exact, wraps 0"),
+                           ("angle flips", "exact, wraps 0", f"exact, wraps {DEFAULT_WRAPS}")]:
+            if a in times and b in times and a != b:
+                effects.append({"model": name, "effect": what, "from": a, "to": b,
+                                **_effect(times[a], times[b])})
+    res = BrsPart(rows, effects, laws, panels)
+    return PartResult({"brs": rows, "brs_effects": effects},
+                      {"brs_return_times": rows, "brs_effects": effects},
+                      render_brs(cfg, act, res))
 
 
 def _effect(before: np.ndarray, after: np.ndarray) -> dict:
@@ -44,129 +92,19 @@ def _effect(before: np.ndarray, after: np.ndarray) -> dict:
             "n_faster": int(np.sum(d < -1e-9)), "n_slower": int(np.sum(d > 1e-9))}
 
 
-def rotor_state_sentence(gap: float) -> str:
-    """What the largest gap (a fraction) between the end states inside the plane set and
-    those that return from their own state says about the rotor state."""
-    if gap > 0:
-        return (f"The share of end states inside the plane set and the share that return from "
-                f"their own state differ by up to {100 * gap:.1f} percentage points: the rotor "
-                "state at the end of the window, which the a = 0 slice ignores, changes the "
-                "return time of those states.")
-    return ("The share of end states inside the plane set equals the share that return from "
-            "their own state in every row: here the rotor state at the end of the window, "
-            "which the a = 0 slice ignores, changes no verdict.")
+@dataclass(frozen=True)
+class BrsMapsPart:
+    """BRS(T) areas per model (``rows``), the maps per model (exact, thesis law) and the
+    thesis law's margin [steps]."""
 
-
-def _separation(laws: list) -> str:
-    """The sentence on what the exact-law columns separate, if the run has them."""
-    from ocp.feedback import ExactLaw, ThesisLaw
-
-    wraps = {law.wraps for law in laws if isinstance(law, ExactLaw)}
-    if any(isinstance(law, ThesisLaw) for law in laws) and 0 in wraps and len(wraps) > 1:
-        return ("The exact columns separate the two improvements over the thesis law: the "
-                "exact law alone (no flips), then the angle flips. ")
-    return ""
-
-
-def part_brs(cfg: StudyConfig) -> PartResult:
-    """Return times of FRS end states: thesis law, exact law without and with flips."""
-    act = lag_set(cfg)
-    wraps_list = sorted({0, DEFAULT_WRAPS})
-    rows, effects, rep = [], [], Report("")
-    laws_used: list = []
-    for m, name in model_names(cfg).items():
-        model = load_model(m, act)
-        s = sample(model, cfg.T, cfg.brs_n_traj, dt=cfg.dt, scheme=SCHEME, seed=cfg.seed)
-        laws = []
-        if "thesis" in cfg.laws:
-            laws.append(make_law("thesis", model, cfg.dt))
-        if "optimal" in cfg.laws:
-            laws += [make_law("optimal", model, cfg.dt, wraps=w) for w in wraps_list]
-        laws_used = laws
-        panels, times = [], {}
-        for law in laws:
-            rec = return_times(model, law, s.theta, s.q, w0=s.w, dt=cfg.dt, t_max=T_MAX_RETURN,
-                               scheme=SCHEME)
-            st = rec.stats()
-            label = _law_label(law)
-            times[label] = rec.time
-            rows.append({"model": name, "law": law.name, "scheme": SCHEME,
-                         "wraps": getattr(law, "wraps", None), "min_s": st["min"],
-                         "median_s": st["median"], "p95_s": st["p95"], "max_s": st["max"],
-                         "n_states": int(s.theta.size), "n_unrecovered": rec.n_unrecovered})
-            mx = f"max {st['max']:.3f} s" if st["max"] is not None else "none recovered"
-            panels.append((f"{name}: {label} ({mx})", s.theta, s.q, rec.time))
-        pairs = [("exact law", "thesis", "exact, wraps 0"),
-                 ("angle flips", "exact, wraps 0", f"exact, wraps {DEFAULT_WRAPS}")]
-        for what, a, b in pairs:
-            if a in times and b in times and a != b:
-                effects.append({"model": name, "effect": what, "from": a, "to": b,
-                                **_effect(times[a], times[b])})
-        rep.add_figure(f"brs_{io.safe_name(name)}.png", return_time_figure(panels),
-                       f"Return times, {name}")
-    rep.blocks.insert(0, ("p", _brs_intro(cfg, act, laws_used)))
-    rep.blocks.insert(1, ("table", ["model", "law", "wraps", "min [s]", "median [s]", "p95 [s]",
-                                    "max [s]", "states", "not recovered"],
-                          [[r["model"], r["law"], "-" if r["wraps"] is None else str(r["wraps"])]
-                           + [f"{r[k]:.3f}" if r[k] is not None else "-"
-                              for k in ("min_s", "median_s", "p95_s", "max_s")]
-                           + [str(r["n_states"]), str(r["n_unrecovered"])] for r in rows]))
-    if effects:
-        _effects_text(rep, effects)
-    return PartResult({"brs": rows, "brs_effects": effects},
-                      {"brs_return_times": rows, "brs_effects": effects}, rep)
-
-
-def _brs_intro(cfg: StudyConfig, act: str, laws_used: list) -> str:
-    """The part's first paragraph: the states, the plant and each law."""
-    parts = []
-    for law in laws_used:
-        if isinstance(law, ThesisLaw):
-            parts.append(f"thesis: bang toward the thesis surface, trim on it (margin "
-                         f"{law.margin:g} dt)")
-        else:
-            target = ("to the multiple of 2 pi nearest the start angle (no flips)"
-                      if law.wraps == 0 else f"to the fastest multiple of 2 pi within "
-                      f"{law.wraps} of the nearest one (flips)")
-            parts.append(f"exact, wraps {law.wraps}: the exact time-optimal law re-planned every"
-                         f" {1e3 * law.replan:g} ms, {target}")
-    return (f"Return times of T = {cfg.T:g} s FRS end states ({cfg.brs_n_traj} per model, "
-             f"seed {cfg.seed}) until the safe box |theta| < {np.degrees(SAFE_THETA):g} deg, "
-             f"|q| < {np.degrees(SAFE_Q):g} deg/s. Plant: the per-motor pitch model with the "
-             f"{act} actuator set at dt = {cfg.dt:g} s, {SCHEME} integration (the thesis' scheme); "
-             "the laws act on its lumped model. "
-             + "; ".join(parts) + f". Time limit {T_MAX_RETURN:g} s. "
-             + _separation(laws_used)
-             + f"Rerun with `sfe brs --model M --law L --wraps K --scheme {SCHEME}`.")
-
-
-def _effects_text(rep: Report, effects: list[dict]) -> None:
-    """The per-state effect of each improvement, as text and a table after the intro."""
-    sentences = []
-    for e in effects:
-        if e["n_both"] == 0:
-            sentences.append(f"{e['model']}, {e['effect']}: no state recovered by both")
-            continue
-        sentences.append(
-            f"{e['model']}, {e['effect']} ({e['from']} -> {e['to']}): median change "
-            f"{e['median_change_s']:+.4f} s ({e['median_change_pct']:+.1f} %) over "
-            f"{e['n_both']} states recovered by both, {e['n_faster']} faster, "
-            f"{e['n_slower']} slower, largest saving {e['max_saving_s']:.4f} s")
-    rep.blocks.insert(2, ("p", "Effect of each improvement, per state: "
-                          + "; ".join(sentences) + "."))
-    rep.blocks.insert(3, ("table", ["model", "effect", "median change [s]",
-                                    "median change [%]", "faster", "slower"],
-                          [[e["model"], e["effect"]]
-                           + ([f"{e['median_change_s']:+.4f}",
-                               f"{e['median_change_pct']:+.1f}"] if e["n_both"] else
-                              ["-", "-"]) + [str(e["n_faster"]), str(e["n_slower"])]
-                           for e in effects]))
+    rows: list[dict]
+    maps: dict
+    margin: float
 
 
 def part_brs_maps(cfg: StudyConfig) -> PartResult:
     """Grid return-time maps and BRS(T) areas: exact solver and thesis law."""
     from reach.grid_brs import exact_map, law_map
-    from verification.plots import return_time_map_figure
 
     act = lag_set(cfg)
     th = np.radians(np.linspace(-MAP_THETA_DEG, MAP_THETA_DEG, MAP_NODES))
@@ -186,31 +124,7 @@ def part_brs_maps(cfg: StudyConfig) -> PartResult:
                          "thesis_area_rad2_s": tl.brs_area(T),
                          "thesis_reaches_edge": tl.reaches_edge(T),
                          "thesis_unrecovered": int(np.sum(~np.isfinite(tl.time)))})
-    rep = Report("")
-    rep.text(f"Grid BRS of the lumped model ({act} actuator set) over theta in "
-             f"[-{MAP_THETA_DEG:g}, {MAP_THETA_DEG:g}] deg, q in [-{MAP_Q_DEG_S:g}, "
-             f"{MAP_Q_DEG_S:g}] deg/s at a = 0 ({MAP_NODES} x {MAP_NODES} nodes): the exact "
-             f"solver's time to hover (wraps {DEFAULT_WRAPS}), and the thesis law in closed loop"
-             f" (lumped plant, dt = {cfg.dt:g} s, margin {margin:g} dt, limit {T_MAX_MAP:g} s) "
-             "until the safe box. BRS(T) areas in rad^2/s; rerun with "
-             "`sfe brs-map --model M --law optimal|thesis`.")
-    edge = [(r["model"], r["T_s"]) for r in rows
-            if r["exact_reaches_edge"] or r["thesis_reaches_edge"]]
-    rep.text("No BRS(T) reaches the edge of the map, so every area is the full set's."
-             if not edge else
-             f"{len(edge)} of {len(rows)} rows have a BRS(T) that reaches the map's edge ("
-             + ", ".join(f"{m} T = {T:g} s" for m, T in edge) + "): their areas are lower "
-             "bounds of the set's area.")
-    smaller = [r for r in rows if r["thesis_area_rad2_s"] <= r["exact_area_rad2_s"]]
-    rep.text(f"The thesis law's BRS(T) is no larger than the exact one in {len(smaller)} of "
-             f"{len(rows)} rows.")
-    rep.table(rows, [(k, k) for k in rows[0]], ".4g")
-    show = "neutral" if "neutral" in maps else next(iter(maps))
-    ex, tl = maps[show]
-    rep.add_figure("brs_maps.png", return_time_map_figure(
-        [(f"{show}: exact time to hover", ex), (f"{show}: thesis law to the safe box", tl)],
-        MAP_HORIZONS), f"Return-time maps and BRS(T) contours, {show}")
-    return PartResult({"brs_maps": rows}, {"brs_maps": rows}, rep)
-
-
-#: backward windows of the study's safe flight envelopes [s]
+    res = BrsMapsPart(rows, maps, margin)
+    grid = (MAP_THETA_DEG, MAP_Q_DEG_S, MAP_NODES)
+    return PartResult({"brs_maps": rows}, {"brs_maps": rows},
+                      render_brs_maps(cfg, act, res, grid))

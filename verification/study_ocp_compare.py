@@ -2,16 +2,15 @@
 
 :func:`part_ocp_compare` runs :func:`verification.ocp_compare.compare` at small sizes (quick:
 3 states, N = 40, convergence over N = 10, 40; full: N = 80 over 10 .. 160) on one model, the lumped
-model only, and reports the table, the conclusions and the Pareto figure, every sentence
-computed from the run.
+model only; :func:`verification.study_verify_report.render_ocp_compare` reports the table,
+the conclusions and the Pareto figure, every sentence computed from the run.
 """
 
 from __future__ import annotations
 
 from verification.ocp_compare import CompareConfig, compare
-from verification.ocp_compare_report import conclusions, convergence_conclusions, pareto_figure
-from verification.report import Report
 from verification.study_config import PartResult, StudyConfig, lag_set
+from verification.study_verify_report import render_ocp_compare
 
 __all__ = ["STUDY_METHODS", "part_ocp_compare"]
 
@@ -38,30 +37,9 @@ def part_ocp_compare(cfg: StudyConfig) -> PartResult:
                        n_convergence=5 if full else 2, per_motor_n=0, seed=cfg.seed,
                        dt=cfg.dt)
     res = compare(load_model(name, act), cc)
-    rep = Report("")
-    starts = {"analytic": "the warm (exact)", "naive": "naive", "previous": "previous-state"}
-    rep.text(f"Each of {len(cc.parsed())} OCP methods ("
-             + "; ".join(f"{m.name}: {m.describe()}" for m in cc.parsed())
-             + f") solves {cc.n} end states of the T = {res['T_frs_s']:g} s FRS of "
-             f"{res['model']} ({res['actuator']}, lumped model) on N = {cc.N} intervals from "
-             + ", ".join(starts[s] for s in cc.starts) + " starts, against the exact two-switch "
-             f"time. Rerun larger with `sfe compare-ocp --model {name} --n 50 --out DIR`.")
-    rows = [r for r in res["summary"] if r["applicable"]]
-    rep.table(rows, [("method", "method"), ("start", "start"),
-                     ("success_rate", "optimal rate"), ("failed_states", "failed states"),
-                     ("local_min_states", "local minima"), ("max_rel_error", "max rel. error"),
-                     ("median_iterations", "median iterations"),
-                     ("median_solve_s", "median solve [s]"), ("build_s", "build [s]")], ".3g")
-    for text in conclusions(res) + convergence_conclusions(res):
-        rep.text(text.replace("**", ""))
-    conv = [{"method": c["method"], **{f"N = {g['N']}": g.get("median_rel_error")
-                                       for g in c["grid"]},
-             "order (time)": c["order_time"], "order (switch)": c["order_switch"]}
-            for c in res["convergence"]]
-    rep.table(conv, spec=".3g")
-    rep.add_figure("ocp_compare_pareto.png", pareto_figure(res),
-                   "accuracy against solve time per method and N (warm start)")
+    rep = render_ocp_compare(cc, res, name)
     summary = {"ocp_compare": {"model": res["model"], "actuator": res["actuator"],
-                               "N": cc.N, "n": cc.n, "fastest_within": res["fastest_within"],
+                               "N": cc.N, "n": cc.n, "scheme": res["scheme"],
+                               "fastest_within": res["fastest_within"],
                                "summary": res["summary"], "convergence": res["convergence"]}}
     return PartResult(summary, {"ocp_compare": res["summary"]}, rep)
