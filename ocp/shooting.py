@@ -47,6 +47,7 @@ from ocp.shooting_checks import check_method, check_problem, check_solve
 from ocp.starts import analytic_guess, naive_guess
 from ocp.target import DEFAULT_WRAPS, SAFE_BOX
 from ocp.target_solve import solve_target
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped
 from sysid.units import warn_if_not_si
@@ -358,8 +359,9 @@ def shooting_problem(model: DoubleIntegrator | LumpedModel | PitchModel, N: int 
     return ShootingProblem(model, N)
 
 
-def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta: float, q: float,
-                   a: float = 0.0, *, wraps: int = DEFAULT_WRAPS, N: int = 80,
+@renamed_keywords(theta="theta0", q="q0", a="a0")
+def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta0: float,
+                   q0: float, a0: float = 0.0, *, wraps: int = DEFAULT_WRAPS, N: int = 80,
                    warm: str = "analytic") -> OcpSolution:
     """Minimum-time recovery to hover of the lumped (or no-lag) model by multiple shooting.
 
@@ -369,14 +371,11 @@ def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta: fl
         A :class:`~sysid.models.PitchModel` is solved as its lumped model with its lag
         (:func:`sysid.models.as_lumped`); use :class:`ShootingProblem` directly for the
         per-motor formulation.
-    theta : float
-        Pitch angle [rad].
-    q : float
-        Pitch rate [rad/s].
-    a : float
-        Angular acceleration [rad/s^2]; ignored by the no-lag model.
+    theta0, q0, a0 : float
+        Initial pitch angle [rad], rate [rad/s] and angular acceleration [rad/s^2] (``a0`` is
+        ignored by the no-lag model; ``theta=``, ``q=``, ``a=`` are deprecated names).
     wraps : int
-        Candidate attitudes ``2 pi k`` around ``theta`` (default
+        Candidate attitudes ``2 pi k`` around ``theta0`` (default
         :data:`ocp.target.DEFAULT_WRAPS`); the fastest is kept and reported in
         ``target_theta``.
     N : int
@@ -394,5 +393,5 @@ def solve_recovery(model: LumpedModel | DoubleIntegrator | PitchModel, theta: fl
     """
     model = as_lumped(model)
     prob = shooting_problem(model, int(N))
-    x0 = [theta, q] if isinstance(model, DoubleIntegrator) else [theta, q, a]
+    x0 = [theta0, q0] if isinstance(model, DoubleIntegrator) else [theta0, q0, a0]
     return prob.solve(x0, warm=warm, wraps=wraps)

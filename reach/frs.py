@@ -230,7 +230,7 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
         if w0 is not None or coeffs is not None or tau is not None:
             raise InputError("a double integrator has no rotors: w0, coeffs and tau must be "
                              "None")
-        x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme, x1=theta0, x2=q0)
+        x1, x2 = simulate_double_integrator(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0)
         last = signs[-1]
         return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0)), None
     r = simulate(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0, w0=w0, coeffs=coeffs,

@@ -22,6 +22,7 @@ from reach.plant import (
     lag_discretization,
 )
 from sysid import checks
+from sysid.aliases import renamed_keywords
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, PitchModel, require_pitch_model
 from sysid.units import warn_if_not_si
@@ -218,9 +219,10 @@ def constant_input(model: PitchModel, sign: int, T: float, dt: float = DEFAULT_D
     return simulate(model, np.full((n_steps(T, dt), 1), sign, dtype=np.int8), dt, scheme=scheme)
 
 
+@renamed_keywords(x1="theta0", x2="q0")
 def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: float, *,
-                               scheme: str = DEFAULT_SCHEME, x1: np.ndarray | float = 0.0,
-                               x2: np.ndarray | float = 0.0
+                               scheme: str = DEFAULT_SCHEME, theta0: np.ndarray | float = 0.0,
+                               q0: np.ndarray | float = 0.0
                                ) -> tuple[np.ndarray, np.ndarray]:
     """End states of ``n`` double-integrator trajectories under bang signs.
 
@@ -234,8 +236,8 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
         Step [s].
     scheme : {"exact", "euler"}, default "exact" (:data:`reach.plant.DEFAULT_SCHEME`)
         Semi-implicit Euler as the thesis (``x2 += dt u; x1 += dt x2``), or the exact flow.
-    x1, x2 : float or array (n,)
-        Initial state (default the origin).
+    theta0, q0 : float or array (n,)
+        Initial state ``(x1, x2)`` (default the origin; ``x1=``, ``x2=`` are deprecated).
 
     Returns
     -------
@@ -254,6 +256,6 @@ def simulate_double_integrator(model: DoubleIntegrator, signs: np.ndarray, dt: f
     # (no loop over steps); step j's input acts for the remaining (k - j) steps
     remaining = (k - np.arange(k)).astype(float)
     w1 = dt * dt * (remaining if scheme == "euler" else remaining - 0.5)
-    x1 = np.asarray(x1, float) + np.asarray(x2, float) * k * dt + w1 @ u
-    x2 = np.asarray(x2, float) + dt * u.sum(axis=0)
+    x1 = np.asarray(theta0, float) + np.asarray(q0, float) * k * dt + w1 @ u
+    x2 = np.asarray(q0, float) + dt * u.sum(axis=0)
     return np.broadcast_to(x1, (n,)).copy(), np.broadcast_to(x2, (n,)).copy()

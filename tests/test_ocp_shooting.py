@@ -143,7 +143,7 @@ def test_solve_recovery_api_and_cache():
     # a PitchModel goes through .lumped(); the no-lag model ignores a
     assert solve_recovery(load_model("aft", "default"), np.radians(10.0), np.radians(-100.0),
                           50.0).time == pytest.approx(sol.time, rel=1e-6)
-    nl = solve_recovery(load_model("aft", "none").lumped(), 0.2, -3.0, a=123.0, N=60)
+    nl = solve_recovery(load_model("aft", "none").lumped(), 0.2, -3.0, a0=123.0, N=60)
     t_nl = time_to_origin(0.2, -3.0, m.u_lo, m.u_hi)[0]
     assert nl.success and abs(nl.time - t_nl) / t_nl < 5e-3
 

@@ -122,6 +122,6 @@ def test_double_integrator_sums_equal_step_loop():
                 x1 = x1 + dt * x2
             else:
                 x1, x2 = x1 + dt * x2 + 0.5 * dt * dt * u, x2 + dt * u
-        got = simulate_double_integrator(di, signs, dt, scheme=scheme, x1=0.3, x2=-0.2)
+        got = simulate_double_integrator(di, signs, dt, scheme=scheme, theta0=0.3, q0=-0.2)
         np.testing.assert_allclose(got[0], x1, atol=1e-12)
         np.testing.assert_allclose(got[1], x2, atol=1e-12)

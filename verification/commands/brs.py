@@ -32,7 +32,8 @@ def register(sub) -> None:
                        f"box {BOX} under the thesis law or the exact time-optimal law "
                        "(science §3). The law uses the lumped model.")
     add_model_args(p)
-    p.add_argument("--T", type=positive_float, default=0.1, help="FRS window [s] (0.1)")
+    p.add_argument("--T-forward", "--T", dest="T", type=positive_float, default=0.1,
+                   help="window T_F [s] of the FRS whose states return (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
                    help=f"FRS trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--law", choices=LAWS, default="optimal", help="recovery law (optimal)")

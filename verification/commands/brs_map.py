@@ -57,8 +57,8 @@ def register(sub) -> None:
     p.add_argument("--a", type=finite_float, default=0.0,
                    help="slice acceleration [rad/s^2], within the model's bang accelerations "
                    "(0; the double integrator has none)")
-    p.add_argument("--T", type=positive_float, nargs="+", default=None,
-                   help="horizons of the BRS(T) sets [s] (0.1 0.2 0.3; 1 1.5 2 2.5 for the "
+    p.add_argument("--T-back", "--T", dest="T", type=positive_float, nargs="+", default=None,
+                   help="backward windows of the BRS(T) sets [s] (0.1 0.2 0.3; 1 1.5 2 2.5 for the "
                    "double integrator)")
     p.add_argument("--wraps", type=int_at_least(0), default=None,
                    help=f"optimal law: angle targets 2 pi k, |k| <= wraps ({DEFAULT_WRAPS}; 0 "

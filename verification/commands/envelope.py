@@ -106,7 +106,8 @@ def _register_database(s) -> None:
     pq.add_argument("db")
     pq.add_argument("--x-c", type=finite_float, required=True, metavar="CM", help="CG [cm]")
     pq.add_argument("--s", type=positive_float, required=True, help="lag scale")
-    pq.add_argument("--T", type=positive_float, required=True, help="forward window [s]")
+    pq.add_argument("--T-forward", "--T", dest="T", type=positive_float, required=True,
+                    help="forward window T_F [s]")
     pq.add_argument("--T-back", type=positive_float, default=None, help="backward window [s]")
     pq.add_argument("--theta", type=finite_float, nargs="+", required=True, metavar="DEG",
                     help="angles [deg]")

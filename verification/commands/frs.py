@@ -93,7 +93,8 @@ def register(sub) -> None:
     p = sub.add_parser("frs", help="Monte Carlo forward reachable set from hover",
                        description="Monte Carlo FRS of bang-bang inputs from hover (science §2).")
     add_model_args(p, multiple=True)
-    p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
+    p.add_argument("--T-forward", "--T", dest="T", type=positive_float, default=0.1,
+                   help="forward window T_F [s] (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
                    help=f"trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--realizations", type=int_at_least(1), default=1,

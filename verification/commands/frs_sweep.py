@@ -27,8 +27,8 @@ def register(sub) -> None:
     p.add_argument("--actuators", nargs="+", choices=ACTUATOR_SETS,
                    default=list(ACTUATOR_SETS),
                    help=f"tau sets ({' '.join(ACTUATOR_SETS)})")
-    p.add_argument("--T", type=positive_float, nargs="+", default=list(WINDOWS),
-                   help="windows [s] (0.05 0.1 0.15 0.2)")
+    p.add_argument("--T-forward", "--T", dest="T", type=positive_float, nargs="+",
+                   default=list(WINDOWS), help="forward windows [s] (0.05 0.1 0.15 0.2)")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
                    help=f"trajectories ({DEFAULT_N_TRAJ})")
     add_sampler_args(p)

@@ -28,7 +28,8 @@ def register(sub) -> None:
                        "realization estimate the FRS; choose the largest mean area among the "
                        "settings whose extremes converged to the constant-input corners.")
     add_model_args(p)
-    p.add_argument("--T", type=positive_float, default=0.1, help="window [s] (0.1)")
+    p.add_argument("--T-forward", "--T", dest="T", type=positive_float, default=0.1,
+                   help="forward window T_F [s] (0.1)")
     p.add_argument("--dt", type=positive_float, default=DEFAULT_DT,
                    help=f"step [s] ({DEFAULT_DT:g})")
     p.add_argument("--n-traj", type=int_at_least(3), default=DEFAULT_N_TRAJ,
