@@ -197,6 +197,7 @@ def _nominal_sfe(run: UncertainRun) -> ProbabilityMap:
 
 
 def regions_of(run: UncertainRun) -> dict:
+    """Level -> the FRS region held by at least that fraction of the draws' hulls."""
     return {p: reg for p, (reg, _) in run.regions.items()}
 
 
