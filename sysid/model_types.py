@@ -313,7 +313,7 @@ class PitchModel:
         return replace(self, tau_s=load_tau_set(actuator), actuator=actuator)
 
     def to_toml(self) -> str:
-        """The model in the model-file schema (loads back with :func:`load_model`)."""
+        """The model in the model-file schema (loads back with :func:`sysid.models.load_model`)."""
         def arr(v):
             return "[" + ", ".join(repr(float(x)) for x in v) + "]"
         lines = [
