@@ -48,9 +48,11 @@ from sysid.flight_log import FlightLog
 from sysid.manoeuvres import DetectConfig, Detection, Manoeuvre, detect_manoeuvres
 from sysid.models import PitchModel, require_pitch_model
 from verification.rotor_state import rotor_ranges, rotor_state_log
+from verification.validation_report import format_table, frs_windows_figure, trace_figure
 
 __all__ = ["PREDICTIONS", "THESIS_WINDOWS", "ManoeuvreResult", "Validation", "ValidationConfig",
-           "error_table", "rotor_ranges", "rotor_state_log", "validate", "validate_log"]
+           "error_table", "format_table", "frs_windows_figure", "rotor_ranges",
+           "rotor_state_log", "trace_figure", "validate", "validate_log"]
 
 #: the thesis' validation windows [s]
 THESIS_WINDOWS: tuple[float, ...] = (0.04, 0.08, 0.1, 0.14, 0.18, 0.2)

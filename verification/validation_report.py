@@ -1,11 +1,10 @@
-"""Rendering of a validation (:mod:`verification.validation`): the error table as text, the
-measured traces against the predicted extremes, and the FRS windows with the flown states."""
+"""Rendering of a validation (:mod:`verification.validation`, which re-exports these): the error
+table as text, the measured traces against the predicted extremes, and the FRS windows with the
+flown states. ``results`` are the validation's ``ManoeuvreResult`` list."""
 
 from __future__ import annotations
 
 import numpy as np
-
-from verification.validation import ManoeuvreResult
 
 __all__ = ["format_table", "trace_figure", "frs_windows_figure"]
 
@@ -26,7 +25,7 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def trace_figure(results: list[ManoeuvreResult], prediction: str):
+def trace_figure(results: list, prediction: str):
     """Manoeuvre traces (theta and q against time) with the predicted extremes over time, one
     column per direction (thesis Figs. 40-41)."""
     import matplotlib.pyplot as plt
@@ -50,7 +49,7 @@ def trace_figure(results: list[ManoeuvreResult], prediction: str):
     return fig
 
 
-def frs_windows_figure(results: list[ManoeuvreResult], prediction: str,
+def frs_windows_figure(results: list, prediction: str,
                        windows: tuple[float, ...] = (0.04, 0.1, 0.2)):
     """Predicted FRS at several windows with the measured states at those times, for the first
     manoeuvre of each direction (thesis Fig. 42)."""
