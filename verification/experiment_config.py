@@ -9,12 +9,12 @@ derived from :class:`RunOptions` with the experiment's own fields, and ``run(con
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import TypeVar
 
 from verification.cli_common import MAX_MEMORY_GB, MAX_STEPS
 
-__all__ = ["RunOptions", "config_from_args", "cli_flags"]
+__all__ = ["RunOptions", "ExperimentResult", "config_from_args", "cli_flags"]
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,38 @@ class RunOptions:
     checkpoint: str | None = None
     max_memory_gb: float = MAX_MEMORY_GB
     max_steps: float = MAX_STEPS
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """What an experiment's ``run`` returns to its callers (the CLI, the study, `verify all`).
+
+    Attributes
+    ----------
+    rows : list of dict
+        One row per case (the rows of its CSV and report table).
+    checks : list of dict
+        Its checked claims ``{"claim", "held", "detail"}`` (:func:`verification.report.verdict`).
+    fields : dict
+        Everything else, JSON-ready: settings, headline numbers, file paths.
+    """
+
+    rows: list[dict] = field(default_factory=list)
+    checks: list[dict] = field(default_factory=list)
+    fields: dict = field(default_factory=dict)
+
+    @classmethod
+    def of(cls, result: dict) -> ExperimentResult:
+        """The result of an experiment's JSON dict (its ``rows`` and ``checks`` split off)."""
+        rest = {k: v for k, v in result.items() if k not in ("rows", "checks")}
+        return cls(list(result.get("rows", [])), list(result.get("checks", [])), rest)
+
+    def to_json(self) -> dict:
+        """The JSON `sfe verify NAME --json` prints: the fields, ``rows`` and ``checks``."""
+        out = {"rows": self.rows, **self.fields}
+        if self.checks:
+            out["checks"] = self.checks
+        return out
 
 
 C = TypeVar("C", bound=RunOptions)

@@ -10,6 +10,7 @@ import numpy as np
 
 from sysid.errors import InputError
 from verification import levelset_lumped
+from verification.experiment_config import ExperimentResult
 from verification.levelset_claims import falls_as_n_grows, smaller_everywhere
 from verification.levelset_lumped import (
     EPS,
@@ -37,7 +38,7 @@ def _case(mode: str, n: int, *, problems: dict, refs: dict, threads: int):
     return grid_case(problems[mode], n, refs[mode], threads)
 
 
-def run(opts) -> dict:
+def run(opts) -> ExperimentResult:
     """The 3-D baseline of ``opts.model`` / ``opts.actuator``; each (set, N) is one task on
     the executor of ``--workers``/``--scheduler``. Writes the report into ``opts.out``."""
     from ocp.lumped import extremal_states
@@ -93,7 +94,7 @@ def run(opts) -> dict:
     if opts.out:
         with io.staged(opts.out) as d:
             write_report(d, result, shapes, refs, probs, cfg, opts)
-    return result
+    return ExperimentResult.of(result)
 
 
 def _row(rows, mode, method, n, T) -> dict:

@@ -3,6 +3,7 @@ closed-form experiments (MC FRS, grid BRS, level sets), run at the study's sizes
 
 from __future__ import annotations
 
+from verification.experiment_config import ExperimentResult
 from verification.study_config import PartResult, StudyConfig
 from verification.study_verify_report import render_ocp, render_verification
 
@@ -15,7 +16,7 @@ OCP_STATS = ("success_rate_warm", "success_rate_naive", "max_rel_error", "median
 #: the model of the verification section's 3-D level-set baseline (with its default lags)
 LUMPED_MODEL = "neutral"
 
-def _verify(name: str, cfg: StudyConfig, executor=None, **settings) -> dict:
+def _verify(name: str, cfg: StudyConfig, executor=None, **settings) -> ExperimentResult:
     """Run experiment NAME (as `sfe verify NAME`) with the study's sizes and seed and no
     output files, on the executor's scheduler when it has one and the experiment uses one."""
     from verification.commands.verify import experiments
@@ -30,11 +31,11 @@ def _verify(name: str, cfg: StudyConfig, executor=None, **settings) -> dict:
 def part_ocp(cfg: StudyConfig) -> PartResult:
     """`sfe verify ocp` at the study's sizes, with its optimality check."""
     res = _verify("ocp", cfg, n=cfg.ocp_n)
-    stats = {k: res.get(k) for k in OCP_STATS}
-    pm = res.get("per_motor") or []
+    stats = {k: res.fields.get(k) for k in OCP_STATS}
+    pm = res.fields.get("per_motor") or []
     summary_rows = [{k: r.get(k) for k in ("theta_deg", "q_deg_s", "a_rad_s2", "t_ocp_s",
                                            "t_analytic_s", "rel_error", "status", "solve_s")}
-                    for r in res["rows"]]
+                    for r in res.rows]
     return PartResult({"ocp": {"stats": stats, "rows": summary_rows, "per_motor": pm}},
                       {"ocp_rows": summary_rows, "ocp_per_motor": pm},
                       render_ocp(cfg, res, stats))
@@ -51,7 +52,7 @@ def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
         res["levelset"] = _verify("levelset", cfg, executor=executor)
         res["levelset_lumped"] = _verify("levelset", cfg, executor=executor, system="lumped",
                                          model=LUMPED_MODEL)
-    out = {k: v.get("rows", []) for k, v in res.items()}
+    out = {k: v.rows for k, v in res.items()}
     return PartResult({"verification": out},
                       {f"verify_{k}": v for k, v in out.items()},
                       render_verification(cfg, res, LUMPED_MODEL))

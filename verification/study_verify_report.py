@@ -13,15 +13,17 @@ __all__ = ["render_ocp", "render_ocp_compare", "render_verification", "OCP_REL_T
 OCP_REL_TOL = 1e-6
 
 
-def render_ocp(cfg: StudyConfig, res: dict, stats: dict) -> Report:
-    """The OCP part's report from the result of `sfe verify ocp` and its headline numbers."""
+def render_ocp(cfg: StudyConfig, res, stats: dict) -> Report:
+    """The OCP part's report from the :class:`~verification.experiment_config.ExperimentResult`
+    of `sfe verify ocp` and its headline numbers."""
     rep = Report("")
-    rep.text(f"CasADi direct multiple shooting (N = {res['N_intervals']} intervals) against the "
-             f"exact two-switch solution, on {res['n']} states of the T = {res['T_frs_s']:g} s "
-             f"FRS of {res['model']} ({res['actuator']}). Rerun with `sfe verify ocp --n "
+    f = res.fields
+    rep.text(f"CasADi direct multiple shooting (N = {f['N_intervals']} intervals) against the "
+             f"exact two-switch solution, on {f['n']} states of the T = {f['T_frs_s']:g} s "
+             f"FRS of {f['model']} ({f['actuator']}). Rerun with `sfe verify ocp --n "
              f"{cfg.ocp_n} --seed {cfg.seed} --out DIR`.")
     rep.table([stats], [(k, k) for k in stats], ".4g")
-    rel = [(r["t_ocp_s"] - r["t_analytic_s"]) / r["t_analytic_s"] for r in res["rows"]
+    rel = [(r["t_ocp_s"] - r["t_analytic_s"]) / r["t_analytic_s"] for r in res.rows
            if r.get("t_ocp_s") is not None and r.get("t_analytic_s")]
     if rel:
         below = sum(e < -OCP_REL_TOL for e in rel)
@@ -29,7 +31,7 @@ def render_ocp(cfg: StudyConfig, res: dict, stats: dict) -> Report:
                  f" relative) {verdict(below == 0)}: {below} of {len(rel)} solved states are "
                  f"below it; (t_ocp - t_exact) / t_exact ranges from {min(rel):+.2e} to "
                  f"{max(rel):+.2e}.")
-    pm = res.get("per_motor") or []
+    pm = f.get("per_motor") or []
     ratios = [r["ratio"] for r in pm if r.get("ratio") is not None]
     if pm:
         text = ("Per-motor 6-state problem (four rotor commands, the four lags, the piecewise "
@@ -48,8 +50,9 @@ def render_ocp(cfg: StudyConfig, res: dict, stats: dict) -> Report:
 
 
 def render_verification(cfg: StudyConfig, res: dict, lumped_model: str) -> Report:
-    """The verification part's report from the experiments' results (by key: frs_mc,
-    brs_grid, and with the level sets levelset, levelset_lumped)."""
+    """The verification part's report from the experiments' results
+    (:class:`~verification.experiment_config.ExperimentResult` by key: frs_mc, brs_grid, and
+    with the level sets levelset, levelset_lumped)."""
     rep = Report("")
     mode = "--quick" if cfg.verify_quick else "default sizes"
     rep.text(f"Double-integrator verification, `sfe verify NAME --seed {cfg.seed}` at {mode}.")
@@ -57,15 +60,15 @@ def render_verification(cfg: StudyConfig, res: dict, lumped_model: str) -> Repor
 
     fm = res["frs_mc"]
     rep.heading("MC FRS against the closed form", 3)
-    rep.text(" ".join(findings(fm)))
-    rep.table(fm["rows"], [("sampler", "sampler"), ("scheme", "scheme"), ("n_traj", "n_traj"),
+    rep.text(" ".join(findings(fm.to_json())))
+    rep.table(fm.rows, [("sampler", "sampler"), ("scheme", "scheme"), ("n_traj", "n_traj"),
                            ("T_s", "T [s]"), ("dt_s", "dt [s]"),
                            ("area_error_pct_mean", "area error [%]"),
                            ("area_error_pct_std", "std [%]"),
                            ("hausdorff_norm_mean", "Hausdorff / area")], ".3g")
     bg = res["brs_grid"]
     rep.heading("Grid BRS against the closed form", 3)
-    rows = bg["rows"]
+    rows = bg.rows
     sets = sorted({T for r in rows for T in r.get("n_wrong_by_T", {})}, key=float)
     opt = [r for r in rows if r["law"] == "optimal"]
     thesis = [r for r in rows if r["law"] == "thesis"]
@@ -83,7 +86,7 @@ def render_verification(cfg: StudyConfig, res: dict, lumped_model: str) -> Repor
     if "levelset" in res:
         ls = res["levelset"]
         rep.heading("Level-set baseline against the closed form", 3)
-        rows = ls.get("rows", [])
+        rows = ls.rows
         if rows:
             rep.table(rows, [(k, k) for k in rows[0] if not isinstance(rows[0][k], (dict,
                                                                                      list))],
@@ -97,8 +100,8 @@ def render_verification(cfg: StudyConfig, res: dict, lumped_model: str) -> Repor
                  f"Rerun with `sfe verify levelset --system lumped --model {lumped_model}"
                  + (" --quick" if cfg.verify_quick else "") + " --out DIR`.")
         rep.text(" ".join(f"{c['claim']}: {verdict(c['held'])} ({c['detail']})."
-                          for c in lumped["checks"]))
-        rep.table(lumped["rows"], [("set", "set"), ("method", "method"), ("N", "N"),
+                          for c in lumped.checks))
+        rep.table(lumped.rows, [("set", "set"), ("method", "method"), ("N", "N"),
                                    ("T_s", "T [s]"), ("missed_pct", "missed [%]"),
                                    ("extra_pct", "extra [%]"),
                                    ("misclassified_pct", "misclassified [%]"),

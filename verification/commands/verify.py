@@ -53,9 +53,9 @@ def run_staged(mod, args) -> dict:
         mod.check(config)
     out = config.out if config.out is not None else getattr(args, "all_default_out", None)
     if out is None:
-        return mod.run(config)
+        return mod.run(config).to_json()
     with io.staged(out) as stage:
-        result = mod.run(replace(config, out=str(stage), final_out=str(out)))
+        result = mod.run(replace(config, out=str(stage), final_out=str(out))).to_json()
     return _moved(result, str(stage), str(out))
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from verification import io
 from verification.cli_common import add_executor_args, executor_from_args
-from verification.experiment_config import RunOptions, cli_flags
+from verification.experiment_config import ExperimentResult, RunOptions, cli_flags
 from verification.report import Report
 
 NAME = "all"
@@ -29,7 +29,7 @@ def add_arguments(p) -> None:
     add_executor_args(p)
 
 
-def run(opts: Config) -> dict:
+def run(opts: Config) -> ExperimentResult:
     """Run every other experiment into ``opts.out/NAME`` (and each of :data:`VARIANTS` into
     its folder) and write ``index.{md,html,json}``."""
     from verification.commands.verify import experiments
@@ -58,7 +58,7 @@ def run(opts: Config) -> dict:
                 argv += ([f"--workers {ex.workers}"] if ex.workers
                          else [f"--scheduler {ex.scheduler}"])
             argv += ["--out", str(shown / folder)]
-            res = mod.run(sub)
+            res = mod.run(sub).to_json()
             wall = time.perf_counter() - t0
             results[folder] = res
             reports = sorted(p.name for p in (out / folder).glob("*.md"))
@@ -68,6 +68,6 @@ def run(opts: Config) -> dict:
                        ("wall_s", "wall [s]"), ("report", "report")], ".3g")
     paths = index.write(out, "index")
     io.write_json(out / "index.json", {"experiments": rows})
-    return {"experiments": rows, "index": str(shown / paths["html"].name),
+    return ExperimentResult.of({"experiments": rows, "index": str(shown / paths["html"].name),
             "results": {k: {kk: vv for kk, vv in v.items() if kk != "rows"}
-                        for k, v in results.items()}}
+                        for k, v in results.items()}})

@@ -32,7 +32,7 @@ from verification.cli_common import (
     executor_from_args,
     positive_float,
 )
-from verification.experiment_config import RunOptions
+from verification.experiment_config import ExperimentResult, RunOptions
 
 NAME = "brs-grid"
 HELP = "grid BRS (thesis law, exact law) vs the double-integrator closed form"
@@ -120,7 +120,7 @@ def _case(law: str, spacing: float, dt: float, margin: int | None, *, domain: fl
     return _row(law, spacing, dt, margin, tmap, refs), tmap if law == "thesis" else None
 
 
-def run(opts: Config) -> dict:
+def run(opts: Config) -> ExperimentResult:
     """Run the experiment; every row is one task on the executor of ``--workers``/
     ``--scheduler``."""
     cfg = plan(opts)
@@ -148,7 +148,7 @@ def run(opts: Config) -> dict:
     if opts.out is not None:                 # an empty --out is refused by io.staged
         with io.staged(opts.out) as d:
             write_report(d, result, maps, opts)
-    return result
+    return ExperimentResult.of(result)
 
 
 def figure(maps):

@@ -27,7 +27,7 @@ from verification.cli_common import (
     int_at_least,
     store_from_args,
 )
-from verification.experiment_config import RunOptions
+from verification.experiment_config import ExperimentResult, RunOptions
 from verification.references import frs_polygon
 
 NAME = "frs-mc"
@@ -113,7 +113,7 @@ def _row(sampler: str, scheme: str, n_traj: int, T: float, dt: float, *, realiza
             f"--n-traj {n_traj} --T {T:g} --dt {dt:g} --scheme {scheme}"}
 
 
-def run(opts: Config) -> dict:
+def run(opts: Config) -> ExperimentResult:
     """Run the experiment (sizes from :func:`plan`); writes the report into ``opts.out``.
 
     The rows run on the executor of ``--workers``/``--scheduler`` (one task each) and are
@@ -136,7 +136,7 @@ def run(opts: Config) -> dict:
     result["findings"] = findings(result)
     if opts.out:
         write_report(Path(opts.out), result, opts)
-    return result
+    return ExperimentResult.of(result)
 
 
 def findings(result: dict) -> list[str]:

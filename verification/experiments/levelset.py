@@ -37,7 +37,7 @@ from verification.cli_common import (
     check_work,
     executor_from_args,
 )
-from verification.experiment_config import RunOptions
+from verification.experiment_config import ExperimentResult, RunOptions
 from verification.levelset_claims import claim, falls_as_n_grows, smaller_everywhere
 from verification.report import check_lines
 
@@ -184,7 +184,7 @@ def _case(kind: str, value: float, *, windows: tuple[float, ...], seed: int, thr
                                                         threads=threads)
 
 
-def run(opts: Config) -> dict:
+def run(opts: Config) -> ExperimentResult:
     """Run the experiment; each grid size and each Monte Carlo window is one task on the
     executor of ``--workers``/``--scheduler`` (the largest grid dominates the time)."""
     from verification.references import disk_reachable_set
@@ -221,7 +221,7 @@ def run(opts: Config) -> dict:
     if opts.out:
         with io.staged(opts.out) as d:
             write_report(d, result, shapes, refs, cfg, opts)
-    return result
+    return ExperimentResult.of(result)
 
 
 def _numerics(s: SolverSettings) -> str:

@@ -30,7 +30,7 @@ from reach.simulate import constant_input, simulate
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, DoubleIntegrator, PitchModel, load_model
 from verification import io
 from verification.cli_common import check_work, int_at_least, positive_float, progress
-from verification.experiment_config import RunOptions
+from verification.experiment_config import ExperimentResult, RunOptions
 from verification.experiments.ocp_report import write_report
 from verification.ocp_vs_exact import (
     ACCEPT_REL,
@@ -325,7 +325,7 @@ def _check_size(opts, n: int, N: int, nx: int, wraps: int) -> None:
                memory_bytes=memory, steps=steps)
 
 
-def run(opts: Config) -> dict:
+def run(opts: Config) -> ExperimentResult:
     """Solve the FRS states of ``opts.model`` from every start against the exact solutions
     (module docstring); writes the report into ``opts.out``."""
     n = opts.n if opts.n is not None else (8 if opts.quick else 50)
@@ -355,4 +355,4 @@ def run(opts: Config) -> dict:
     if opts.out:
         with io.staged(opts.out) as d:
             write_report(d, result, prob, frs.states, frs.exact, sols)
-    return result
+    return ExperimentResult.of(result)
