@@ -30,6 +30,7 @@ from ocp.target import DEFAULT_WRAPS
 from reach.frs import sample, sample_work
 from sysid.errors import InputError
 from sysid.models import PitchModel
+from verification.experiment_config import ExperimentResult
 from verification.ocp_vs_exact import ACCEPT_REL, T_FRS, finite_or_none, frs_states, switch_error_s
 
 __all__ = ["ACCURATE_REL", "CompareConfig", "DEFAULT_METHODS", "compare", "compare_work",
@@ -285,8 +286,8 @@ def _per_motor(pm: PitchModel, methods, cfg, progress) -> dict:
 
 
 def compare(pm: PitchModel, cfg: CompareConfig,
-            progress: Callable[..., Iterable] | None = None) -> dict:
-    """Run the comparison of ``cfg`` on pitch model ``pm``; a JSON-ready result.
+            progress: Callable[..., Iterable] | None = None) -> ExperimentResult:
+    """Run the comparison of ``cfg`` on pitch model ``pm``.
 
     Parameters
     ----------
@@ -299,10 +300,11 @@ def compare(pm: PitchModel, cfg: CompareConfig,
 
     Returns
     -------
-    dict
-        ``config``, ``formulation``, ``summary`` (one row per method and start), ``rows``
-        (one per solve), ``convergence`` (per method: the grid and the observed orders),
-        ``per_motor`` (or None), ``fastest_within`` (see :func:`fastest_within`).
+    ExperimentResult
+        ``rows`` (one per solve) and the fields ``config``, ``formulation``, ``summary`` (one
+        row per method and start), ``convergence`` (per method: the grid and the observed
+        orders), ``per_motor`` (or None), ``fastest_within`` (see :func:`fastest_within`);
+        ``to_json()`` is the JSON of `sfe compare-ocp`.
     """
     if not isinstance(pm, PitchModel):
         raise TypeError(f"compare needs a PitchModel, not {type(pm).__name__}")
@@ -341,7 +343,7 @@ def compare(pm: PitchModel, cfg: CompareConfig,
         else ["theta", "q", "a"],
         "summary": summary, "rows": rows, "convergence": conv, "per_motor": pmr}
     result["fastest_within"] = fastest_within(summary, ACCURATE_REL)
-    return result
+    return ExperimentResult.of(result)
 
 
 def fastest_within(summary: list[dict], rel: float = ACCURATE_REL) -> dict | None:

@@ -37,9 +37,10 @@ def part_ocp_compare(cfg: StudyConfig) -> PartResult:
                        n_convergence=5 if full else 2, per_motor_n=0, seed=cfg.seed,
                        dt=cfg.dt)
     res = compare(load_model(name, act), cc)
-    rep = render_ocp_compare(cc, res, name)
-    summary = {"ocp_compare": {"model": res["model"], "actuator": res["actuator"],
-                               "N": cc.N, "n": cc.n, "scheme": res["scheme"],
-                               "fastest_within": res["fastest_within"],
-                               "summary": res["summary"], "convergence": res["convergence"]}}
-    return PartResult(summary, {"ocp_compare": res["summary"]}, rep)
+    f = res.fields
+    summary = {"ocp_compare": {"model": f["model"], "actuator": f["actuator"],
+                               "N": cc.N, "n": cc.n, "scheme": f["scheme"],
+                               "fastest_within": f["fastest_within"],
+                               "summary": f["summary"], "convergence": f["convergence"]}}
+    return PartResult(summary, {"ocp_compare": f["summary"]},
+                      render_ocp_compare(cc, res.to_json(), name))

@@ -81,7 +81,7 @@ def run(args) -> None:
     mem, steps = compare_work(cfg)
     check_work(args, f"compare-ocp with {len(methods)} methods x {cfg.n} states x "
                f"{len(cfg.starts)} starts", memory_bytes=mem, steps=steps)
-    res = compare(pm, cfg, progress=lambda it, desc: progress(it, args, desc=desc))
+    res = compare(pm, cfg, progress=lambda it, desc: progress(it, args, desc=desc)).to_json()
     if args.out is not None:
         from verification.ocp_compare_report import convergence_figure, markdown, pareto_figure
 
