@@ -3,13 +3,12 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ocp.solution import check_times, solution_summary, switch_times_of
+from ocp.solution import check_times, finite_or_none, solution_summary, switch_times_of
 from sysid.errors import InputError
 
 __all__ = ["OcpSolution", "COLLOCATION_REPLAY_STEPS"]
@@ -125,11 +124,9 @@ class OcpSolution:
     def summary(self) -> dict:
         """JSON-ready summary (no arrays; NaN becomes None); shared keys with
         :meth:`ocp.lumped.ExactRecovery.summary`."""
-        def num(v):
-            return None if not math.isfinite(v) else float(v)
         out = solution_summary(self, "eRPM (Uq)" if self.formulation.startswith("per-motor")
                                else "rad/s^2")
-        out.update({"t_f_last_s": num(self.t_f), "iterations": self.iterations,
+        out.update({"t_f_last_s": finite_or_none(self.t_f), "iterations": self.iterations,
                     "solve_s": self.solve_s, "at_bound_fraction": self.at_bound_fraction,
                     "constraint_violation": self.constraint_violation, "warm": self.warm,
                     "formulation": self.formulation, "terminal": self.terminal, "N": self.N,

@@ -21,7 +21,8 @@ import numpy as np
 from ocp.target import SAFE_BOX
 from sysid.errors import InputError
 
-__all__ = ["RecoverySolution", "box_entry_time", "merge_arcs", "wrap_angle", "solution_summary"]
+__all__ = ["RecoverySolution", "box_entry_time", "finite_or_none", "merge_arcs", "wrap_angle",
+           "solution_summary"]
 
 
 @runtime_checkable
@@ -154,13 +155,17 @@ def box_entry_time(sol: RecoverySolution, box: tuple[float, float] = SAFE_BOX,
     return hi
 
 
+def finite_or_none(v) -> float | None:
+    """``float(v)``, or None where it is not finite (JSON has no NaN)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
 def solution_summary(sol: RecoverySolution, arc_unit: str = "rad/s^2") -> dict:
     """The shared JSON-ready fields of a recovery solution (NaN -> None); ``arc_unit`` names
     the unit of the arc commands."""
-    def num(v: float) -> float | None:
-        return float(v) if math.isfinite(v) else None
-
-    return {"time_s": num(sol.time), "switch_times_s": [float(s) for s in sol.switch_times],
+    return {"time_s": finite_or_none(sol.time),
+            "switch_times_s": [float(s) for s in sol.switch_times],
             "arcs": [{"u": float(u), "duration_s": float(d)} for u, d in sol.arcs],
             "arc_unit": arc_unit,
             "status": sol.status, "success": bool(sol.success),

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 from ocp.methods import parse_methods
 from verification.ocp_compare import SOLVER_FLOOR, pareto
+from verification.report import number
 
 __all__ = ["conclusions", "convergence_conclusions", "convergence_figure", "markdown",
            "pareto_figure", "summary_table"]
@@ -72,10 +73,6 @@ def convergence_figure(res: dict):
     return fig
 
 
-def _f(v, spec: str = ".3g") -> str:
-    return "n/a" if v is None else format(v, spec)
-
-
 def _states(idx: list[int], limit: int = 12) -> str:
     if not idx:
         return "-"
@@ -107,10 +104,12 @@ def summary_table(summary: list[dict]) -> list[str]:
         out.append(
             f"| {r['method']} | {r['start']} | {r['converged_rate']:.0%} | "
             f"{r['success_rate']:.0%} | {_states(r['failed_states'])} | "
-            f"{_states(r['local_min_states'])} | {_f(r['max_rel_error'], '.2e')} | "
-            f"{_f(r['median_rel_error'], '.2e')} | {_f(None if sw is None else 1e3 * sw)} | "
-            f"{_f(r['median_iterations'], '.0f')} | {_f(1e3 * r['median_solve_s'], '.2f')} | "
-            f"{_f(r['build_s'], '.3f')} | {st} |")
+            f"{_states(r['local_min_states'])} | {number(r['max_rel_error'], '.2e')} | "
+            f"{number(r['median_rel_error'], '.2e')} | "
+            f"{number(None if sw is None else 1e3 * sw)} | "
+            f"{number(r['median_iterations'], '.0f')} | "
+            f"{number(1e3 * r['median_solve_s'], '.2f')} | "
+            f"{number(r['build_s'], '.3f')} | {st} |")
     return out
 
 
@@ -252,11 +251,11 @@ def markdown(res: dict) -> str:
             if "reason" in g:
                 cells.append("n/a")
             else:
-                cells.append(f"{_f(g['median_rel_error'], '.2e')}"
+                cells.append(f"{number(g['median_rel_error'], '.2e')}"
                              + (f" ({g['converged']}/{g['n']})" if g["converged"] < g["n"]
                                 else ""))
         L.add(f"| {c['method']} | " + " | ".join(cells)
-              + f" | {_f(c['order_time'], '.2f')} | {_f(c['order_switch'], '.2f')} |")
+              + f" | {number(c['order_time'], '.2f')} | {number(c['order_switch'], '.2f')} |")
     for text in convergence_conclusions(res):
         L.add("", text)
     L.add("", "![convergence](ocp_compare_convergence.png)", "",
@@ -269,9 +268,9 @@ def markdown(res: dict) -> str:
               "model has no closed form: errors are against a reference solve "
               f"({ref['method']} at N = {ref['N']}; statuses "
               f"{', '.join(sorted(set(ref['statuses'])))}), not against an exact time. "
-              "Reference times [s]: " + ", ".join(_f(t, '.4f') for t in ref["time_s"])
+              "Reference times [s]: " + ", ".join(number(t, '.4f') for t in ref["time_s"])
               + "; lumped exact times of the same states [s]: "
-              + ", ".join(_f(t, '.4f') for t in pm["lumped_exact_time_s"]) + ".", "")
+              + ", ".join(number(t, '.4f') for t in pm["lumped_exact_time_s"]) + ".", "")
         L.add(*summary_table(pm["summary"]))
         L.add("")
     return "\n".join(L.lines)

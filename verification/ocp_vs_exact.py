@@ -4,12 +4,12 @@ against the exact one, and the JSON form of a number."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ocp.lumped import MinTimeSolution, min_time
+from ocp.solution import finite_or_none
 from reach.frs import FrsSample, sample
 from sysid.models import DoubleIntegrator, PitchModel
 
@@ -21,12 +21,6 @@ T_FRS = 0.1
 #: a converged solve further above is a local minimum, not the optimum (the grid error at
 #: N >= 20 is below 1e-2 of it, see compare-ocp's convergence table)
 ACCEPT_REL = 5e-3
-
-
-def finite_or_none(v) -> float | None:
-    """``float(v)``, or None where it is not finite (JSON has no NaN)."""
-    v = float(v)
-    return v if math.isfinite(v) else None
 
 
 @dataclass(frozen=True)
