@@ -19,7 +19,7 @@ import numpy as np
 
 from ocp.formulations import Formulation, accel_scale, register
 from sysid.errors import InputError, ModelError
-from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
+from sysid.models import PitchModel, require_pitch_model
 
 __all__ = ["KINK_WIDTH_ERPM", "bang_rotor_commands", "per_motor", "smooth_moment"]
 
@@ -55,15 +55,15 @@ def per_motor(model: PitchModel, kink_width: float = KINK_WIDTH_ERPM) -> Formula
     s, tc = accel_scale(model.u_lo, model.u_hi)
     lo, hi = model.rotor_min_eRPM, model.rotor_max_eRPM
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-    signs = [float(v) for v in UQ_SIGNS]
-    inertia = model.I_yy
+    signs = [float(v) for v in model.signs]
+    inertia = model.inertia
     motors = ("1", "2", "3", "4")
 
     def uq_of(w):
         return sum(signs[i] * w[i] for i in range(4))
 
     def bang(u: np.ndarray) -> np.ndarray:
-        return np.asarray(u) @ UQ_SIGNS
+        return np.asarray(u) @ model.signs
 
     if model.tau_s is None:
         def rhs_nolag(x, u):

@@ -245,7 +245,7 @@ class ShootingProblem:
         th = np.array([x0[0] - 2 * np.pi * k for k in ks])
         if self.form.per_motor:
             m = self.model
-            a0 = float(m.moment(x0[2:])) / m.I_yy if self.form.name == "per-motor" else 0.0
+            a0 = float(m.moment(x0[2:])) / m.inertia if self.form.name == "per-motor" else 0.0
         else:
             a0 = float(x0[2]) if self.form.nx == 3 else 0.0
         est = min_time(as_lumped(self.model), th, x0[1], a0, wraps=0).time

@@ -60,7 +60,7 @@ def analytic_guess(prob: ShootingProblem, x0: np.ndarray) -> Guess | None:
     lm = as_lumped(prob.model)
     if f.per_motor:
         m = prob.model
-        a0 = float(m.moment(x0[2:])) / m.I_yy if f.name == "per-motor" else 0.0
+        a0 = float(m.moment(x0[2:])) / m.inertia if f.name == "per-motor" else 0.0
     else:
         a0 = float(x0[2]) if f.nx == 3 else 0.0
     sol = min_time(lm, x0[0], x0[1], a0, wraps=0)

@@ -235,7 +235,7 @@ def end_states(model: PitchModel | DoubleIntegrator, signs: np.ndarray, dt: floa
         return x1, x2, np.where(last > 0, model.u_hi, np.where(last < 0, model.u_lo, 0.0)), None
     r = simulate(model, signs, dt, scheme=scheme, theta0=theta0, q0=q0, w0=w0, coeffs=coeffs,
                  tau=tau)
-    return r.theta, r.q, r.moment / model.I_yy, r.w
+    return r.theta, r.q, r.moment / model.inertia, r.w
 
 
 @renamed_keywords(T="T_forward")

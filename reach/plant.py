@@ -28,7 +28,7 @@ import math
 import numpy as np
 
 from sysid.errors import InputError
-from sysid.models import FRONT, UQ_SIGNS, PitchModel, require_pitch_model
+from sysid.models import PitchModel, require_pitch_model
 from sysid.moment import moment_of
 
 __all__ = ["DEFAULT_DT", "DEFAULT_SCHEME", "INTEGRATION_SCHEMES", "THESIS_SCHEME", "Plant",
@@ -126,11 +126,11 @@ class Plant:
         coefficients if given."""
         if self._coeffs is None:
             return self.model.moment(w)
-        return moment_of(w, self._coeffs, self.model.structure)
+        return moment_of(w, self._coeffs, self.model.structure, self.model.axis)
 
     def accel(self, w: np.ndarray) -> np.ndarray:
-        """Angular acceleration ``M_y / I_yy`` [rad/s^2] for rotor speeds (n, 4)."""
-        return self.moment(w) / self.model.I_yy
+        """Angular acceleration ``M / inertia`` [rad/s^2] for rotor speeds (n, 4)."""
+        return self.moment(w) / self.model.inertia
 
     # --- one step ---------------------------------------------------------------------
     def step(self, theta: np.ndarray, q: np.ndarray, w: np.ndarray, cmd: np.ndarray
@@ -155,12 +155,13 @@ class Plant:
     def _exact_lag_step(self, theta, q, w, cmd):
         if self.model.structure == "thrust":
             return self._exact_thrust_step(theta, q, w, cmd)
-        dt, tau, i_yy = self.dt, self.tau, self.model.I_yy
+        dt, tau, i_yy = self.dt, self.tau, self.model.inertia
         m0, m1, m2 = ((self.model.M0, self.model.M1, self.model.M2) if self._coeffs is None
                       else self._coeffs.T)
         d = w - cmd                                  # (n, 4), w(s) = cmd + d exp(-s/tau)
-        c_uq = cmd @ UQ_SIGNS                        # (n,)
-        sd = d * UQ_SIGNS                            # signed lag amplitudes
+        signs = self.model.signs
+        c_uq = cmd @ signs                           # (n,)
+        sd = d * signs                               # signed lag amplitudes
 
         def uq_at(s):                                # s: (n,)
             return c_uq + (sd * np.exp(-s[:, None] / tau)).sum(axis=1)
@@ -200,9 +201,9 @@ class Plant:
         """Exact ZOH step of the rotor-thrust structure: with ``w_i(s) = c_i + d_i e^{-s/tau_i}``
         the moment ``M0 + sum_i k_i w_i^2`` (``k_i = kF`` front, ``-kA`` aft) holds the rates
         ``0, 1/tau_i, 2/tau_i``, each integrated once and twice in closed form."""
-        dt, tau, i_yy = self.dt, self.tau, self.model.I_yy
+        dt, tau, i_yy = self.dt, self.tau, self.model.inertia
         c = self.model.coefficients[None, :] if self._coeffs is None else self._coeffs
-        k = np.where(FRONT, c[:, 1:2], -c[:, 2:3])               # (n, 4)
+        k = np.where(self.model.positive, c[:, 1:2], -c[:, 2:3])   # (n, 4)
         d = w - cmd
 
         def ints(rate):          # int_0^dt exp(-r s) ds and int_0^dt (dt - s) exp(-r s) ds

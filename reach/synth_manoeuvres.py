@@ -11,7 +11,7 @@ import numpy as np
 
 from reach.synth_config import ManoeuvreConfig
 from reach.synth_log import SynthLog
-from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
+from sysid.models import PitchModel, require_pitch_model
 
 __all__ = ["fly_manoeuvres"]
 
@@ -77,13 +77,13 @@ def _fly(model: PitchModel, cfg: ManoeuvreConfig, plan: np.ndarray, level: np.nd
             stick = float(plan[i])
         err = stick * sp_full - q_meas
         duq = cfg.kp * err + cfg.ki * integ - cfg.kd * (q_meas - q_prev) / cfg.dt
-        cmd = np.clip(hover + duq * UQ_SIGNS / 4.0, lo, hi)
+        cmd = np.clip(hover + duq * model.signs / 4.0, lo, hi)
         if np.all((cmd > lo) & (cmd < hi)):           # anti-windup: integrate unsaturated
             integ += err * cfg.dt
         q_prev = q_meas
         th_h[i], q_h[i], w_h[i], c_h[i], s_h[i] = theta[0], q[0], w[0], cmd, stick
         theta, q, w = plant.step(theta, q, w, cmd[None, :])
-        q = q + dist[i] * cfg.dt / model.I_yy
+        q = q + dist[i] * cfg.dt / model.inertia
     th_h[-1], q_h[-1], w_h[-1], c_h[-1], s_h[-1] = theta[0], q[0], w[0], c_h[-2], s_h[-2]
     return th_h, q_h, w_h, c_h, s_h
 

@@ -52,7 +52,7 @@ from reach.synth_log import SynthLog
 from reach.synth_manoeuvres import fly_manoeuvres
 from sysid.errors import InputError
 from sysid.files import write_atomic
-from sysid.models import UQ_SIGNS, PitchModel, require_pitch_model
+from sysid.models import PitchModel, require_pitch_model
 from sysid.moment import COEFFICIENT_NAMES
 
 __all__ = ["ManoeuvreConfig", "SynthConfig", "SynthLog", "fly_manoeuvres", "synthesize",
@@ -182,7 +182,7 @@ def _flight(model: PitchModel, cfg: SynthConfig, rngs: list, k_fly: int
     cmd = np.empty((k_fly, n, 4))
     for j, rng in enumerate(rngs):
         duq, dw = excitation(cfg, rng, k_fly)
-        cmd[:, j, :] = hover[None, :] + dw[:, None] + duq[:, None] * UQ_SIGNS[None, :] / 4.0
+        cmd[:, j, :] = hover[None, :] + dw[:, None] + duq[:, None] * model.signs[None, :] / 4.0
     cmd = np.clip(cmd, model.rotor_min_eRPM, model.rotor_max_eRPM)
     sim = simulate(model, cmd, cfg.dt, scheme="exact", history=True)
     # sim histories have k_fly + 1 samples; the command logged with sample i is the one applied
@@ -193,7 +193,7 @@ def _flight(model: PitchModel, cfg: SynthConfig, rngs: list, k_fly: int
     for j, rng in enumerate(rngs):
         if cfg.disturbance_Nm > 0:
             d = rng.normal(0.0, cfg.disturbance_Nm, k_fly)
-            q_fly[1:, j] += np.cumsum(d) * cfg.dt / model.I_yy
+            q_fly[1:, j] += np.cumsum(d) * cfg.dt / model.inertia
             m_fly[:-1, j] += d
         noise_q[:, j] = rng.normal(0.0, cfg.gyro_noise_deg_s, k_fly + 1)
         noise_w[:, j] = rng.normal(0.0, cfg.rotor_noise_eRPM, (k_fly + 1, 4))
@@ -232,7 +232,7 @@ def _landing(model: PitchModel, cfg: SynthConfig, flight: _Part, extra: list, k_
     frac = np.minimum(1.0, tt / cfg.landing_s)[:, None, None]
     # throttle down to idle, while the rate loop answers the ringing: the rotors are excited
     # but the motion is the ground's
-    react = -LANDING_RATE_GAIN * q_post[:, :, None] * UQ_SIGNS[None, None, :] / 4.0
+    react = -LANDING_RATE_GAIN * q_post[:, :, None] * model.signs[None, None, :] / 4.0
     last = flight.c[-1][None]
     c = np.clip(last + frac * (idle - last) + react, model.rotor_min_eRPM, model.rotor_max_eRPM)
     return _Part(c, _lag(c, model, cfg.dt, flight.w[-1]), q_post, np.zeros(k_post, dtype=bool),

@@ -128,7 +128,7 @@ def _rejections(model: PitchModel, coeffs: np.ndarray, tau: np.ndarray | None
     none = np.zeros(len(coeffs), bool)
     # science §1.3: the bang accelerations u_hi > 0 > u_lo (the moment is linear in coeffs)
     u_hi, u_lo = (coeffs @ moment_basis(np.stack([model.bang_commands(s) for s in (1, -1)]),
-                                        model.structure).T / model.I_yy).T
+                                        model.structure, model.axis).T / model.inertia).T
     a_lo, a_hi = PLAUSIBLE["accel"]
     t_lo, t_hi = PLAUSIBLE["tau_s"]
     implausible = ~((a_lo <= np.abs(u_hi)) & (np.abs(u_hi) <= a_hi)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from sysid import checks
+from sysid.axes import AXES, POSITIVE, SIGNS
 from sysid.errors import ModelError, WorkbenchWarning
 from sysid.moment import COEFFICIENT_NAMES, MOMENT_STRUCTURES, moment_of
 from sysid.tau_sets import load_tau_set
@@ -28,8 +29,8 @@ from sysid.tau_sets import load_tau_set
 CONFIG_NAMES: tuple[str, ...] = ("aft", "half-aft", "neutral", "half-forward", "forward")
 
 #: sign of each motor in Uq (front +, aft -), motors 1-4
-UQ_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
-FRONT = np.array([False, True, False, True])
+UQ_SIGNS = SIGNS["pitch"]
+FRONT = POSITIVE["pitch"]
 
 
 #: plausible ranges of model parameters (SI); values outside are refused as typos or unit errors
@@ -141,6 +142,11 @@ class PitchModel:
         kA (w1^2 + w3^2)`` and its covariance is that of ``(M0, kF, kA)``.
     kF, kA : float or None
         Coefficients of the rotor-thrust structure [N m/eRPM^2] (None for the linear one).
+    axis : {"pitch", "roll"}
+        The axis the model describes (:mod:`sysid.axes`). A roll model (from a model file's
+        ``[roll]`` table, :func:`sysid.models.load_model` with ``axis="roll"``) holds its
+        inertia I_xx in ``I_yy`` (read it as :attr:`inertia`), its moment coefficients
+        ``L0, L1, L2`` in ``M0, M1, M2``, and acts through ``Up = w3 + w4 - w1 - w2``.
 
     Sequences are stored as tuples (the model is hashable). A hover whose moment exceeds
     :data:`TRIM_TOLERANCE` of the smaller bang moment warns with :class:`UntrimmedHoverWarning`.
@@ -168,8 +174,10 @@ class PitchModel:
     structure: str = "linear"
     kF: float | None = None
     kA: float | None = None
+    axis: str = "pitch"
 
     def __post_init__(self) -> None:
+        _check(self.axis in AXES, "axis", self.axis, f"choose one of {', '.join(AXES)}")
         _check(self.structure in MOMENT_STRUCTURES, "structure", self.structure,
                f"choose one of {', '.join(MOMENT_STRUCTURES)}")
         own, other = ((("M1", "M2"), ("kF", "kA")) if self.structure == "linear"
@@ -238,6 +246,21 @@ class PitchModel:
         return self.tau_s is not None
 
     @property
+    def inertia(self) -> float:
+        """Inertia about the model's axis [kg m^2]: I_yy (pitch) or I_xx (roll)."""
+        return self.I_yy
+
+    @property
+    def signs(self) -> np.ndarray:
+        """Sign of each motor in the axis's differential (``Uq`` or ``Up``), shape (4,)."""
+        return SIGNS[self.axis]
+
+    @property
+    def positive(self) -> np.ndarray:
+        """The motors on the axis's positive side (front for pitch, left for roll), (4,)."""
+        return POSITIVE[self.axis]
+
+    @property
     def uq_max(self) -> float:
         """Largest |Uq| [eRPM]: front rotors at max, aft at min (``2 (max - min)``)."""
         return 2.0 * (self.rotor_max_eRPM - self.rotor_min_eRPM)
@@ -257,7 +280,7 @@ class PitchModel:
             return self.hover
         front_hi = sign > 0
         hi, lo = self.rotor_max_eRPM, self.rotor_min_eRPM
-        return np.where(FRONT == front_hi, hi, lo).astype(float)
+        return np.where(self.positive == front_hi, hi, lo).astype(float)
 
     @property
     def coefficients(self) -> np.ndarray:
@@ -273,7 +296,7 @@ class PitchModel:
 
     def moment(self, w: np.ndarray) -> np.ndarray:
         """Pitching moment ``M_y`` [N m] of rotor speeds ``w`` [eRPM], shape (..., 4) -> (...)."""
-        return moment_of(w, self.coefficients, self.structure)
+        return moment_of(w, self.coefficients, self.structure, self.axis)
 
     def moment_of_uq(self, uq: np.ndarray) -> np.ndarray:
         """``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` [N m] for ``Uq`` [eRPM] (linear structure)."""
@@ -329,6 +352,8 @@ class PitchModel:
             lines.append(f"tau_s = {arr(self.tau_s)}")
         if self.structure != "linear":
             lines.insert(1, f'structure = "{self.structure}"')
+        if self.axis != "pitch":
+            lines.insert(1, f'axis = "{self.axis}"')
         if self.covariance is not None:
             lines += ["", "[covariance]", "matrix = ["]
             lines += [f"    {arr(row)}," for row in self.covariance]

@@ -8,6 +8,7 @@ from importlib import resources
 from pathlib import Path
 
 from sysid import checks
+from sysid.axes import AXES
 from sysid.errors import ModelError
 from sysid.files import regular_input
 from sysid.model_types import (
@@ -29,13 +30,16 @@ from sysid.tau_sets import ACTUATOR_SETS, LAG_CHOICES, load_tau_set, read_toml
 __all__ = ["ACTUATOR_SETS", "CONFIG_NAMES", "FRONT", "LAG_CHOICES", "MODEL_KEYS", "PLAUSIBLE",
            "TRIM_TOLERANCE", "UQ_SIGNS", "DoubleIntegrator", "LumpedModel", "PitchModel",
            "UntrimmedHoverWarning", "as_lumped", "builtin_models", "load_model", "load_tau_set",
-           "model_from_dict", "require_pitch_model"]
+           "model_from_dict", "require_pitch_model", "roll_dict", "ROLL_KEYS"]
 
 
 #: keys a model file may hold (``x_c_cm`` and ``[variance]`` are informational)
 MODEL_KEYS = ("name", "I_yy", "M0", "M1", "M2", "hover_eRPM", "tau_s", "rotor_min_eRPM",
               "rotor_max_eRPM", "covariance", "variance", "x_c_cm", "inertia_convention",
-              "structure", "kF", "kA")
+              "structure", "kF", "kA", "axis", "roll")
+#: keys of a model file's ``[roll]`` table: the roll inertia [kg m^2], the roll moment
+#: ``L = L0 + L1 max(Up, 0) + L2 min(Up, 0)`` [N m, N m/eRPM], optional own lags and covariance
+ROLL_KEYS = ("I_xx", "L0", "L1", "L2", "tau_s", "covariance")
 
 
 
@@ -64,11 +68,16 @@ def _file_fields(d: dict, origin: str) -> None:
             bad("needs a table [variance] of numbers", "variance")
 
 
-def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
-    """Build a :class:`PitchModel` from a parsed model file (see the shipped TOML files).
+def model_from_dict(d: dict, origin: str = "model", axis: str = "pitch") -> PitchModel:
+    """Build a :class:`PitchModel` from a parsed model file (see the shipped TOML files):
+    its pitch axis, or with ``axis="roll"`` its ``[roll]`` table (:func:`roll_dict`).
 
     Unknown keys raise :class:`ModelError` naming the allowed ones (:data:`MODEL_KEYS`).
     """
+    if axis == "roll":
+        d = roll_dict(d, origin)
+    elif "roll" in d:                       # a roll table is checked with its pitch model
+        model_from_dict(d, origin, "roll")
     unknown = sorted(set(d) - set(MODEL_KEYS))
     if unknown:
         raise ModelError(f"{origin}: unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
@@ -110,12 +119,48 @@ def model_from_dict(d: dict, origin: str = "model") -> PitchModel:
             rotor_max_eRPM=finite_field("rotor_max_eRPM", d.get("rotor_max_eRPM", 2100.0)),
             covariance=cov,
             actuator="file" if tau is not None else "none",
+            axis=str(d.get("axis", "pitch")),
         )
     except ModelError as exc:
         raise ModelError(f"{origin}: {exc}") from None
 
 
-def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
+def roll_dict(d: dict, origin: str = "model") -> dict:
+    """The roll axis of a parsed model file as a model dict of its own: the ``[roll]`` table's
+    inertia and coefficients, its lags (else the file's), the file's hover and rotor limits.
+
+    Raises
+    ------
+    ModelError
+        No ``[roll]`` table, or one with unknown or missing keys.
+    """
+    roll = d.get("roll")
+    if roll is None:
+        raise ModelError(f"{origin}: no [roll] table (I_xx, L0, L1, L2): the model has no roll "
+                         "axis")
+    if not isinstance(roll, dict):
+        raise ModelError(f"{origin}: roll = {roll!r} is invalid: needs a table [roll]")
+    unknown = sorted(set(roll) - set(ROLL_KEYS))
+    if unknown:
+        raise ModelError(f"{origin}: unknown key(s) {', '.join(map(repr, unknown))} in [roll]; "
+                         f"allowed: {', '.join(ROLL_KEYS)}")
+    missing = [k for k in ("I_xx", "L0", "L1", "L2") if k not in roll]
+    if missing:
+        raise ModelError(f"{origin}: [roll] is missing {', '.join(missing)} (required: I_xx, "
+                         "L0, L1, L2)")
+    out = {k: d[k] for k in ("hover_eRPM", "rotor_min_eRPM", "rotor_max_eRPM", "tau_s")
+           if k in d}
+    out.update(name=f"{d.get('name', origin)} (roll)", I_yy=roll["I_xx"], M0=roll["L0"],
+               M1=roll["L1"], M2=roll["L2"], axis="roll")
+    if "tau_s" in roll:
+        out["tau_s"] = roll["tau_s"]
+    if "covariance" in roll:
+        out["covariance"] = roll["covariance"]
+    return out
+
+
+def load_model(spec: str | Path, actuator: str | None = None, axis: str = "pitch"
+               ) -> PitchModel:
     """Load a thesis configuration by name or a model TOML file by path.
 
     Parameters
@@ -126,11 +171,16 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
         Tau set to use. ``None`` (the default, as in the CLI) keeps the file's own ``tau_s``
         (provenance ``"file"``), or uses ``"default"`` when the file has none; ``"own"``
         keeps the file's own ``tau_s`` and refuses a file without one.
+    axis : {"pitch", "roll"}
+        The axis: ``"roll"`` is the file's ``[roll]`` table (:func:`roll_dict`), a model with
+        the same interface whose :attr:`~PitchModel.inertia` is I_xx.
 
     Raises
     ------
     ModelError
-        Unknown name, unreadable or invalid file (the message names the field and the rule).
+        Unknown name, unreadable or invalid file (the message names the field and the rule);
+        a roll axis asked of a file without a ``[roll]`` table or of a thesis configuration
+        (the thesis identified the pitch axis only).
 
     Examples
     --------
@@ -139,7 +189,13 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
     408.4
     """
     spec_s = str(spec)
+    if axis not in AXES:
+        raise ModelError(f"axis = {axis!r} is invalid: choose one of {', '.join(AXES)}")
     if spec_s in CONFIG_NAMES:
+        if axis != "pitch":
+            raise ModelError(f"{spec_s}: the built-in thesis configurations have no {axis} data "
+                             "(the thesis identified the pitch axis only): give a model file "
+                             f"with a [{axis}] table")
         text = resources.files("sysid").joinpath(f"data/configs/{spec_s}.toml").read_text()
         model = model_from_dict(read_toml(text, spec_s), spec_s)
     else:
@@ -157,7 +213,7 @@ def load_model(spec: str | Path, actuator: str | None = None) -> PitchModel:
             raise ModelError(f"cannot read model file {spec_s}: {exc.strerror}") from None
         except UnicodeDecodeError:
             raise ModelError(f"model file {spec_s} is not UTF-8 text (a binary file?)") from None
-        model = model_from_dict(read_toml(text, spec_s), spec_s)
+        model = model_from_dict(read_toml(text, spec_s), spec_s, axis)
     if actuator == "own":
         if model.tau_s is None:
             raise ModelError(f"{spec_s}: the model has no tau_s of its own (actuator 'own')")

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sysid.axes import POSITIVE, SIGNS
+
 __all__ = ["COEFFICIENT_NAMES", "MOMENT_STRUCTURES", "moment_basis", "moment_of"]
 
 #: the moment structures a model may have
@@ -24,13 +26,10 @@ MOMENT_STRUCTURES: tuple[str, ...] = ("linear", "thrust")
 #: coefficient names of each structure, in the order of :func:`moment_basis`
 COEFFICIENT_NAMES: dict[str, tuple[str, str, str]] = {"linear": ("M0", "M1", "M2"),
                                                       "thrust": ("M0", "kF", "kA")}
-#: sign of each motor in Uq (front +, aft -), motors 1-4 (Betaflight quad-X)
-_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
-
-
-def moment_basis(w: np.ndarray, structure: str = "linear") -> np.ndarray:
+def moment_basis(w: np.ndarray, structure: str = "linear", axis: str = "pitch") -> np.ndarray:
     """The basis ``[1, f1(w), f2(w)]`` of a structure, shape (..., 3), for rotor signals
-    ``w`` (..., 4), motors 1-4; the moment is ``basis @ coefficients``.
+    ``w`` (..., 4), motors 1-4; the moment is ``basis @ coefficients``. On the roll axis the
+    differential is ``Up`` and the positive side the left rotors (:mod:`sysid.axes`).
 
     Examples
     --------
@@ -42,16 +41,18 @@ def moment_basis(w: np.ndarray, structure: str = "linear") -> np.ndarray:
     w = np.asarray(w, float)
     one = np.ones(w.shape[:-1])
     if structure == "linear":
-        uq = w @ _SIGNS
+        uq = w @ SIGNS[axis]
         return np.stack([one, np.maximum(uq, 0.0), np.minimum(uq, 0.0)], axis=-1)
     if structure == "thrust":
         sq = w * w
-        return np.stack([one, sq[..., 1] + sq[..., 3], -(sq[..., 0] + sq[..., 2])], axis=-1)
+        (p1, p2), (n1, n2) = np.flatnonzero(POSITIVE[axis]), np.flatnonzero(~POSITIVE[axis])
+        return np.stack([one, sq[..., p1] + sq[..., p2], -(sq[..., n1] + sq[..., n2])], axis=-1)
     raise ValueError(f"structure = {structure!r} is invalid: choose one of "
                      f"{', '.join(MOMENT_STRUCTURES)}")
 
 
-def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear") -> np.ndarray:
+def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear",
+              axis: str = "pitch") -> np.ndarray:
     """The moment [N m] of rotor signals ``w`` (..., 4) with ``coefficients`` (3,) or
     (..., 3), term by term (``M0 + M1 max(Uq, 0) + M2 min(Uq, 0)`` in this order, so that a
     model and per-trajectory copies of its coefficients round alike).
@@ -60,5 +61,5 @@ def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear"
     4.5
     """
     c = np.asarray(coefficients, float)
-    b = moment_basis(w, structure)
+    b = moment_basis(w, structure, axis)
     return c[..., 0] + c[..., 1] * b[..., 1] + c[..., 2] * b[..., 2]

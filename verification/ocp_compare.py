@@ -263,7 +263,7 @@ def _per_motor(pm: PitchModel, methods, cfg, progress) -> dict:
     ref = ShootingProblem(pm, N=REF_FACTOR * cfg.N, **ref_m.problem_options())
     ref_sols = [ref.solve(x, wraps=cfg.wraps) for x in states]
     t_ref = np.array([r.time for r in ref_sols])
-    a0 = np.array([pm.moment(w) / pm.I_yy for w in s.w[:k]])
+    a0 = np.array([pm.moment(w) / pm.inertia for w in s.w[:k]])
     lumped = min_time(pm.lumped(), s.theta[:k], s.q[:k], a0, wraps=cfg.wraps).time
     summary, rows = [], []
     for m in methods:

@@ -44,7 +44,7 @@ def run(args) -> None:
                memory_bytes=mem + k, steps=steps)          # + the int8 input per step
     r = constant_input(m, 1 if args.input == "up" else -1, args.T, args.dt, args.scheme)
     out = {"theta_deg": float(np.degrees(r.theta[0])), "q_deg_s": float(np.degrees(r.q[0])),
-           "a_rad_s2": float(r.moment[0] / m.I_yy), "T_s": float(r.t[0]),
+           "a_rad_s2": float(r.moment[0] / m.inertia), "T_s": float(r.t[0]),
            "model": m.name, "actuator": m.actuator, "scheme": args.scheme, "dt_s": args.dt}
     emit(args, out, f"{m.name} ({m.actuator}) {args.input} for {out['T_s']:g} s: "
          f"theta = {out['theta_deg']:.2f} deg, q = {out['q_deg_s']:.2f} deg/s, "

@@ -244,7 +244,7 @@ def _per_motor(opts, N: int, wraps: int) -> list[dict]:
             r = constant_input(m, sign, T_FRS, opts.dt)
             x0 = np.concatenate([[r.theta[0], r.q[0]], r.w[0]]) if m.has_lag else \
                 np.array([r.theta[0], r.q[0]])
-            a0 = float(m.moment(r.w[0])) / m.I_yy if m.has_lag else 0.0
+            a0 = float(m.moment(r.w[0])) / m.inertia if m.has_lag else 0.0
             lumped = min_time(m.lumped(), r.theta[0], r.q[0], a0, wraps=wraps)[0]
             sol = prob.solve(x0, wraps=wraps)
             replay = {"replay_theta_deg": None, "replay_q_deg_s": None}

@@ -1,0 +1,98 @@
+"""The roll axis of a model file (issue 29, item 1): a ``[roll]`` table read as a model with the
+pitch model's interface, its sign convention checked against a hand computation, and a frame
+that is symmetric in pitch and roll giving the same sets on both axes."""
+
+import numpy as np
+import pytest
+
+from reach.frs import sample
+from sysid import ModelError, load_model
+from sysid.axes import POSITIVE, SIGNS
+
+PITCH = """name = "quad"
+I_yy = 0.0009
+M0 = 0.0
+M1 = 1.0e-4
+M2 = 1.1e-4
+hover_eRPM = [1150.0, 1150.0, 1150.0, 1150.0]
+rotor_min_eRPM = 200.0
+rotor_max_eRPM = 2100.0
+tau_s = [0.03, 0.03, 0.03, 0.03]
+"""
+
+
+def _file(tmp_path, roll: str, name: str = "q.toml"):
+    p = tmp_path / name
+    p.write_text(PITCH + roll)
+    return p
+
+
+def test_the_roll_table_is_a_model_with_the_pitch_interface(tmp_path):
+    p = _file(tmp_path, "\n[roll]\nI_xx = 0.0006\nL0 = 0.001\nL1 = 8.0e-5\nL2 = 9.0e-5\n")
+    roll = load_model(p, axis="roll")
+    assert roll.axis == "roll" and roll.inertia == 0.0006 and roll.name == "quad (roll)"
+    assert roll.tau_s == (0.03,) * 4 and roll.actuator == "file"      # the file's own lags
+    # +1: the left rotors (3, 4) at the maximum, the right ones (1, 2) at the minimum, so
+    # Up = w3 + w4 - w1 - w2 = 2 (2100 - 200) and L = L0 + L1 Up
+    np.testing.assert_array_equal(roll.bang_commands(1.0), [200.0, 200.0, 2100.0, 2100.0])
+    assert roll.u_hi == pytest.approx((0.001 + 8.0e-5 * 3800.0) / 0.0006, rel=1e-12)
+    assert roll.u_lo == pytest.approx((0.001 - 9.0e-5 * 3800.0) / 0.0006, rel=1e-12)
+    pitch = load_model(p)
+    assert pitch.axis == "pitch" and pitch.inertia == 0.0009
+    np.testing.assert_array_equal(pitch.bang_commands(1.0), [200.0, 2100.0, 200.0, 2100.0])
+
+
+def test_the_axes_sign_conventions():
+    # Betaflight motors: 1 rear-right, 2 front-right, 3 rear-left, 4 front-left
+    front, left = np.array([0, 1, 0, 1], bool), np.array([0, 0, 1, 1], bool)
+    np.testing.assert_array_equal(POSITIVE["pitch"], front)
+    np.testing.assert_array_equal(POSITIVE["roll"], left)
+    w = np.array([1.0, 2.0, 3.0, 4.0])
+    assert w @ SIGNS["pitch"] == (2 + 4) - (1 + 3) and w @ SIGNS["roll"] == (3 + 4) - (1 + 2)
+
+
+def test_a_frame_symmetric_in_pitch_and_roll_has_the_same_sets(tmp_path):
+    p = _file(tmp_path, "\n[roll]\nI_xx = 0.0009\nL0 = 0.0\nL1 = 1.0e-4\nL2 = 1.1e-4\n")
+    pitch, roll = load_model(p), load_model(p, axis="roll")
+    a, b = (sample(m, 0.1, 300, seed=4) for m in (pitch, roll))
+    np.testing.assert_allclose(b.theta, a.theta, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(b.q, a.q, rtol=1e-12, atol=1e-12)
+    lr, lp = roll.lumped(), pitch.lumped()
+    assert (lr.u_lo, lr.u_hi, lr.tau) == (lp.u_lo, lp.u_hi, lp.tau)
+
+
+def test_the_roll_table_may_have_its_own_lags_and_round_trips(tmp_path):
+    p = _file(tmp_path, "\n[roll]\nI_xx = 0.0006\nL0 = 0.0\nL1 = 8.0e-5\nL2 = 8.0e-5\n"
+              "tau_s = [0.02, 0.02, 0.025, 0.025]\n")
+    roll = load_model(p, axis="roll")
+    assert roll.tau_s == (0.02, 0.02, 0.025, 0.025)
+    back = tmp_path / "roll.toml"
+    back.write_text(roll.to_toml())
+    again = load_model(back)
+    assert again == roll and again.axis == "roll"
+
+
+@pytest.mark.parametrize("roll,needle", [
+    ("", "no [roll] table"),
+    ("\n[roll]\nI_xx = 0.0006\nL0 = 0.0\nL1 = 8e-5\n", "[roll] is missing L2"),
+    ("\n[roll]\nI_xx = 0.0006\nL0 = 0.0\nL1 = 8e-5\nL2 = 8e-5\nM3 = 1\n", "unknown key(s) 'M3'"),
+    ("\n[roll]\nI_xx = -1.0\nL0 = 0.0\nL1 = 8e-5\nL2 = 8e-5\n", "I_yy"),
+])
+def test_a_bad_roll_axis_is_refused(tmp_path, roll, needle):
+    p = _file(tmp_path, roll)
+    with pytest.raises(ModelError, match=needle.replace("[", r"\[").replace("(", r"\(")
+                       .replace(")", r"\)")):
+        load_model(p, axis="roll")
+
+
+def test_a_malformed_roll_table_is_refused_with_the_pitch_model(tmp_path):
+    p = _file(tmp_path, "\n[roll]\nI_xx = 0.0006\nL0 = 0.0\n")
+    with pytest.raises(ModelError, match="missing L1, L2"):
+        load_model(p)
+
+
+def test_the_thesis_configurations_have_no_roll_axis():
+    with pytest.raises(ModelError, match="built-in thesis configurations have no roll data"):
+        load_model("neutral", axis="roll")
+    with pytest.raises(ModelError, match="axis = 'yaw' is invalid"):
+        load_model("neutral", axis="yaw")
