@@ -2,6 +2,8 @@
 pitch model's interface, its sign convention checked against a hand computation, and a frame
 that is symmetric in pitch and roll giving the same sets on both axes."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -96,3 +98,28 @@ def test_the_thesis_configurations_have_no_roll_axis():
         load_model("neutral", axis="roll")
     with pytest.raises(ModelError, match="axis = 'yaw' is invalid"):
         load_model("neutral", axis="yaw")
+
+
+DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
+
+
+@pytest.mark.skipif(not (DATA / "LOG00016.BFL").exists(),
+                    reason=f"real Betaflight logs not found in {DATA}")
+def test_the_roll_sign_on_the_real_flight():
+    # the roll acceleration of the logged p = gyroADC[0] follows Up = w3 + w4 - w1 - w2 (left
+    # minus right) as the pitch acceleration of q = -gyroADC[1] follows Uq: both correlations
+    # positive and alike (measured 0.105 and 0.104; the raw derivative is noisy). A wrong sign
+    # or motor order would make the roll one negative or near zero.
+    from scipy.signal import savgol_filter
+
+    from sysid.logs import read_log
+
+    log = read_log(DATA / "LOG00016.BFL")
+    dt = float(np.median(np.diff(log.t)))
+
+    def corr(rate, axis):
+        acc = savgol_filter(rate, 21, 2, deriv=1, delta=dt)
+        return float(np.corrcoef(acc, log.w @ SIGNS[axis])[0, 1])
+
+    roll, pitch = corr(log.p, "roll"), corr(log.q, "pitch")
+    assert roll > 0.05 and pitch > 0.05 and 0.5 < roll / pitch < 2.0
