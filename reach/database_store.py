@@ -147,7 +147,7 @@ def write_store(path: Path, ds) -> None:
 
 
 def _holder(lock: Path) -> int | None:
-    with contextlib.suppress(OSError, ValueError):
+    with contextlib.suppress(OSError, ValueError, IndexError):
         return int(lock.read_text().split()[0])
     return None
 
@@ -156,6 +156,9 @@ def _holder(lock: Path) -> int | None:
 def build_lock(path: Path) -> Iterator[None]:
     """Hold ``.NAME.lock`` beside the store while building it.
 
+    The lock appears with its holder's pid already in it (a hard link to a file written
+    first), so a build that finds it never reads it half-written.
+
     Raises
     ------
     InputError
@@ -163,21 +166,24 @@ def build_lock(path: Path) -> Iterator[None]:
     """
     lock = path.with_name(f".{path.name}.lock")
     path.parent.mkdir(parents=True, exist_ok=True)
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            break
-        except FileExistsError:
-            pid = _holder(lock)
-            if pid is not None and pid != os.getpid() and pid_alive(pid):
-                raise InputError(f"{path} is being built by process {pid} (lock {lock}); "
-                                 "wait for it to finish") from None
-            lock.unlink(missing_ok=True)                  # left by a dead build
-    else:  # pragma: no cover - lost a race twice
-        raise InputError(f"{path}: cannot take the build lock {lock}")
+    mine = lock.with_name(f"{lock.name}.{os.getpid()}")
+    mine.write_text(f"{os.getpid()}\n")
     try:
-        os.write(fd, f"{os.getpid()}\n".encode())
-        os.close(fd)
+        for _ in range(2):
+            try:
+                os.link(mine, lock)
+                break
+            except FileExistsError:
+                pid = _holder(lock)
+                if pid is not None and pid != os.getpid() and pid_alive(pid):
+                    raise InputError(f"{path} is being built by process {pid} (lock {lock}); "
+                                     "wait for it to finish") from None
+                lock.unlink(missing_ok=True)                  # left by a dead build
+        else:  # pragma: no cover - lost a race twice
+            raise InputError(f"{path}: cannot take the build lock {lock}")
+    finally:
+        mine.unlink(missing_ok=True)
+    try:
         yield
     finally:
         lock.unlink(missing_ok=True)
