@@ -112,7 +112,7 @@ def test_the_executor_leaves_dasks_global_scheduler_alone(scheduler):
 def test_a_settings_numbers_do_not_depend_on_the_rest_of_the_grid():
     # per-task seeds: one setting alone gives the row it has inside a larger grid
     m = load_model("neutral")
-    kw = {"T": 0.05, "n_traj": 100, "realizations": 2}
+    kw = {"T_forward": 0.05, "n_traj": 100, "realizations": 2}
     full = tune(m, pc_grid=[0.01, 0.5], nswitch_grid=[50.0, 100.0], **kw)["rows"]
     alone = tune(m, pc_grid=[0.5], nswitch_grid=[100.0], **kw)["rows"]
     assert alone == [r for r in full if (r["p_c"], r["n_switch_pct"]) == (0.5, 100.0)]
