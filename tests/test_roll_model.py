@@ -123,3 +123,25 @@ def test_the_roll_sign_on_the_real_flight():
 
     roll, pitch = corr(log.p, "roll"), corr(log.q, "pitch")
     assert roll > 0.05 and pitch > 0.05 and 0.5 < roll / pitch < 2.0
+
+
+def test_the_commands_take_the_roll_axis(tmp_path, capsys):
+    # a constant roll-up input without lags: phi = u_hi T^2 / 2 exactly (exact scheme)
+    import json
+
+    from verification.cli import main
+
+    p = _file(tmp_path, "\n[roll]\nI_xx = 0.0006\nL0 = 0.0\nL1 = 8.0e-5\nL2 = 9.0e-5\n")
+    base = ["simulate", "--model", str(p), "--actuator", "none", "--input", "up", "--T", "0.1",
+            "--json"]
+    assert main(base + ["--axis", "roll"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["theta_deg"] == pytest.approx(np.degrees(0.5 * 8.0e-5 * 3800.0 / 0.0006 * 0.01),
+                                             rel=1e-9)
+    assert main(base) == 0                       # the pitch axis of the same file differs
+    assert json.loads(capsys.readouterr().out)["theta_deg"] != pytest.approx(out["theta_deg"])
+    for argv in (["frs", "--model", "neutral", "--axis", "roll"],
+                 ["frs", "--model", str(_file(tmp_path, "", "p.toml")), "--axis", "roll"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and ("no roll data" in err[0] or "no [roll] table" in err[0])

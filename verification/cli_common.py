@@ -8,6 +8,7 @@ import math
 import sys
 from collections.abc import Iterable
 
+from sysid.axes import AXES
 from sysid.errors import InputError, WorkSizeError
 from sysid.models import ACTUATOR_SETS, PitchModel, load_model
 from verification.io import dumps
@@ -79,6 +80,18 @@ def add_model_args(p: argparse.ArgumentParser, multiple: bool = False) -> None:
     p.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
                    help="rotor lag set; none = no actuator dynamics (default: the model file's "
                    "own tau_s, else default)")
+    add_axis_arg(p)
+
+
+def add_axis_arg(p: argparse.ArgumentParser) -> None:
+    """``--axis pitch|roll``: the model's axis (roll: the model file's ``[roll]`` table)."""
+    p.add_argument("--axis", choices=AXES, default="pitch",
+                   help="the model's axis (pitch; roll reads the model file's [roll] table)")
+
+
+def model_from_args(args) -> PitchModel:
+    """The model of ``--model``, ``--actuator`` and ``--axis``."""
+    return load_model(args.model, args.actuator, getattr(args, "axis", "pitch"))
 
 
 def add_limit_args(p: argparse.ArgumentParser) -> None:
@@ -198,7 +211,7 @@ def store_from_args(args):
 
 def models_from_args(args) -> list[PitchModel]:
     names = args.model if isinstance(args.model, list) else [args.model]
-    return [load_model(n, args.actuator) for n in names]
+    return [load_model(n, args.actuator, getattr(args, "axis", "pitch")) for n in names]
 
 
 def emit(args, result: dict, text: str | None = None) -> None:

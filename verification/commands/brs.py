@@ -15,6 +15,7 @@ from verification.cli_common import (
     check_work,
     emit,
     int_at_least,
+    model_from_args,
     nonneg_float,
     positive_float,
     progress,
@@ -99,10 +100,9 @@ def _summary(rec) -> dict:
 
 def run(args) -> None:
     from reach.frs import sample
-    from sysid.models import load_model
     from verification import io
 
-    model = load_model(args.model, args.actuator)
+    model = model_from_args(args)
     if args.uncertain is not None:
         from verification.commands.uncertain_runs import run_brs_command
 

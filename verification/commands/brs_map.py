@@ -17,6 +17,7 @@ from reach.simulate import DEFAULT_DT
 from sysid.models import ACTUATOR_SETS
 from sysid.units import PLAUSIBLE_STATE
 from verification.cli_common import (
+    add_axis_arg,
     add_output_args,
     check_work,
     emit,
@@ -47,6 +48,7 @@ def register(sub) -> None:
                    help=f"a configuration, a model .toml, or {DI} (u in [-1, 1])")
     p.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
                    help="rotor lag set (default: the model file's own, else default)")
+    add_axis_arg(p)
     p.add_argument("--law", choices=LAWS, default="optimal",
                    help="optimal: exact solver, event-based (default); thesis: closed loop")
     p.add_argument("--theta", type=finite_float, nargs=2, default=None, metavar=("LO", "HI"),
@@ -118,7 +120,7 @@ def run(args) -> None:
         model = DoubleIntegrator(-1.0, 1.0)
         name, actuator = DI, "none"
     else:
-        pm = load_model(args.model, args.actuator)
+        pm = load_model(args.model, args.actuator, args.axis)
         model = pm.lumped()
         name, actuator = pm.name, pm.actuator
     x1, x2, horizons = _ranges(args, di, model)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from ocp.target import DEFAULT_WRAPS
 from sysid.models import ACTUATOR_SETS
 from verification.cli_common import (
+    add_axis_arg,
     add_executor_args,
     add_output_args,
     check_work,
@@ -49,6 +50,7 @@ def _register_sfe(s) -> None:
                     help=f"a configuration, a model .toml, or {DI} (u in [-1, 1])")
     ps.add_argument("--actuator", choices=ACTUATOR_SETS, default=None,
                     help="rotor lag set (default: the model file's own, else default)")
+    add_axis_arg(ps)
     ps.add_argument("--T-forward", type=positive_float, default=0.1,
                     help="forward window T_F [s] (0.1; 1 for the double integrator)")
     ps.add_argument("--T-back", type=positive_float, default=0.3,
@@ -130,7 +132,7 @@ def _model(args):
 
     if args.model == DI:
         return DoubleIntegrator(-1.0, 1.0), True
-    return load_model(args.model, args.actuator), False
+    return load_model(args.model, args.actuator, args.axis), False
 
 
 def run_sfe(args) -> None:

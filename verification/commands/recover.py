@@ -12,7 +12,7 @@ from ocp.settings import shooting_work
 from ocp.solution import box_entry_time
 from ocp.target import DEFAULT_WRAPS
 from reach.recovery import recovery_work, return_times
-from sysid.models import LumpedModel, load_model
+from sysid.models import LumpedModel
 from verification.cli_common import (
     InputError,
     add_model_args,
@@ -21,6 +21,7 @@ from verification.cli_common import (
     emit,
     finite_float,
     int_at_least,
+    model_from_args,
     nonneg_float,
     positive_float,
 )
@@ -55,7 +56,7 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
-    model = load_model(args.model, args.actuator)
+    model = model_from_args(args)
     lumped = model.lumped()
     for name, value, limit in (("--theta", args.theta, 1e6), ("--q", args.q, 1e6),
                                ("--a", args.a, 1e6)):

@@ -15,6 +15,7 @@ from verification.cli_common import (
     add_output_args,
     check_work,
     emit,
+    model_from_args,
     positive_float,
 )
 from verification.commands.frs import add_scheme_arg
@@ -35,9 +36,8 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
-    from sysid.models import load_model
 
-    m = load_model(args.model, args.actuator)
+    m = model_from_args(args)
     k = step_count(args.T, args.dt)
     mem, steps = simulation_work(1, k)
     check_work(args, f"simulating 1 trajectory over {k:.3g} time steps",
