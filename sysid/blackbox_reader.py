@@ -2,7 +2,8 @@
 
 Blackbox: ``time`` [us], ``gyroADC[0..2]`` [deg/s], ``motor[0..3]`` (commands), and when present
 ``eRPM[0..3]``, ``rcCommand[3]`` (throttle, 1000-2000), ``rcCommand[1]`` (pitch stick, -500 to
-500, positive nose *down*: ``stick = -rcCommand[1] / 500``), ``accSmooth[0..2]`` (``acc_1G`` per g)
+500, positive nose *down*: ``stick = -rcCommand[1] / 500``), ``rcCommand[0]`` (roll stick,
+positive as ``p``: ``roll_stick = rcCommand[0] / 500``), ``accSmooth[0..2]`` (``acc_1G`` per g)
 and ``flightModeFlags`` (bit 0 = the arm switch). Betaflight's gyro pitch axis is positive
 nose *down* (its PID output raises the rear motors for a positive pitch rate error), so
 ``q = -gyroADC[1]``; roll ``p = gyroADC[0]`` and yaw ``r = -gyroADC[2]`` follow Betaflight's
@@ -52,6 +53,7 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
     "eRPM": ROTOR_RANGE,
     "rcCommand[3]": (0.0, 2100.0),
     "rcCommand[1]": (-500.0, 500.0),
+    "rcCommand[0]": (-500.0, 500.0),
     "accSmooth": (-70000.0, 70000.0),
     # read only when they carry rotor speeds (int16 in the log): negative is invalid telemetry
     "debug": (0.0, 32767.0),
@@ -208,6 +210,7 @@ class _Fields:
     notes: list[str]
     thr: list[str]
     stick: list[str]
+    roll_stick: list[str]
     acc: list[str] | None
     flags: list[str]
 
@@ -215,7 +218,8 @@ class _Fields:
     def wanted(self) -> list[str]:
         """Columns in decoding order: ``time`` first, the slow ``flightModeFlags`` last."""
         return (["time", *self.gyro] + (self.speeds if self.input == "rpm" else [])
-                + (self.motor or []) + self.thr + self.stick + (self.acc or []) + self.flags)
+                + (self.motor or []) + self.thr + self.stick + self.roll_stick + (self.acc or [])
+                + self.flags)
 
     @classmethod
     def select(cls, names: list[str], headers: dict, input: str | None, what: str) -> _Fields:
@@ -239,12 +243,14 @@ class _Fields:
             raise LogError(f"{what} has no motor fields motor[0..3]")
         if input == "motor":
             rotor_source = "none: the motor commands motor[0..3] proxy the rotor speeds"
-        present = [n for n in ("rcCommand[3]", "rcCommand[1]", "flightModeFlags") if n in names]
+        present = [n for n in ("rcCommand[3]", "rcCommand[1]", "rcCommand[0]", "flightModeFlags")
+               if n in names]
         return cls(input=input, gyro=gyro, motor=motor, speeds=speeds,
                    speed_scale=1.0 if speeds is erpm else (debug_scale or 1.0),
                    rotor_source=rotor_source, notes=notes,
                    thr=[n for n in present if n == "rcCommand[3]"],
                    stick=[n for n in present if n == "rcCommand[1]"],
+                   roll_stick=[n for n in present if n == "rcCommand[0]"],
                    acc=field_block(names, "accSmooth", 3),
                    flags=[n for n in present if n == "flightModeFlags"])
 
@@ -328,9 +334,10 @@ def _assemble(col: dict, fields: _Fields, headers: dict, src: str, meta: dict) -
     throttle = (np.clip((col["rcCommand[3]"] - 1000.0) / 1000.0, 0.0, 1.0) if fields.thr
                 else None)
     stick = -col["rcCommand[1]"] / 500.0 if fields.stick else None
+    roll_stick = col["rcCommand[0]"] / 500.0 if fields.roll_stick else None
     one_g = float(headers.get("acc_1G", 0) or 0)
     acc_g = stack(fields.acc) / one_g if fields.acc and one_g > 0 else None
     armed = _armed(col["flightModeFlags"]) if fields.flags else None
     return FlightLog(t=(t_us - t_us[0]) * 1e-6, q=-g[:, 1], w=w, cmd=cmd, p=g[:, 0],
                      r=-g[:, 2], input=fields.input, source=src, meta=meta, throttle=throttle,
-                     acc=acc_g, armed=armed, stick=stick)
+                     acc=acc_g, armed=armed, stick=stick, roll_stick=roll_stick)

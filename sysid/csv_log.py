@@ -17,6 +17,8 @@ armed       0/1      optional arming state
 stick       1        optional pitch stick, fraction of full deflection in [-1, 1],
                      positive nose up (manoeuvre detection)
 theta       deg      optional pitch attitude, positive nose up (manoeuvre start angle)
+roll_stick  1        optional roll stick, fraction of full deflection in [-1, 1],
+                     positive right side down (the sign of p)
 =========== ======== ==========================================================
 """
 
@@ -35,7 +37,7 @@ __all__ = ["read_csv", "CSV_REQUIRED", "CSV_OPTIONAL"]
 
 CSV_REQUIRED: tuple[str, ...] = ("time", "q", "w1", "w2", "w3", "w4")
 CSV_OPTIONAL: tuple[str, ...] = ("p", "r", "cmd1", "cmd2", "cmd3", "cmd4", "throttle", "ax",
-                                 "ay", "az", "armed", "stick", "theta")
+                                 "ay", "az", "armed", "stick", "theta", "roll_stick")
 
 
 def read_csv(path: str | Path) -> FlightLog:
@@ -115,6 +117,6 @@ def read_csv(path: str | Path) -> FlightLog:
         throttle=c.get("throttle"),
         acc=block(["ax", "ay", "az"]),
         armed=None if armed is None else armed > 0.5,
-        stick=c.get("stick"),
+        stick=c.get("stick"), roll_stick=c.get("roll_stick"),
         theta=c["theta"] * deg if "theta" in c else None,
     )

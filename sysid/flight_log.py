@@ -68,6 +68,9 @@ class FlightLog:
         Arming state, if logged.
     stick : array, shape (N,), or None
         Pitch stick as a fraction of full deflection, in [-1, 1], positive nose up, if logged.
+    roll_stick : array, shape (N,), or None
+        Roll stick as a fraction of full deflection, in [-1, 1], positive right side down (the
+        sign of ``p``), if logged.
     theta : array, shape (N,), or None
         Pitch attitude [rad], positive nose up, if logged.
 
@@ -93,6 +96,7 @@ class FlightLog:
     armed: np.ndarray | None = None
     stick: np.ndarray | None = None
     theta: np.ndarray | None = None
+    roll_stick: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         validate(self)
@@ -174,9 +178,11 @@ def validate(log: FlightLog) -> None:
     n = t.shape[0]
     arrays = {"time": t, "q": log.q, "w": log.w, "cmd": log.cmd, "p": log.p, "r": log.r,
               "throttle": log.throttle, "acc": log.acc, "armed": log.armed, "stick": log.stick,
+              "roll_stick": log.roll_stick,
               "theta": log.theta}
     shapes = {"time": (n,), "q": (n,), "w": (n, 4), "cmd": (n, 4), "p": (n,), "r": (n,),
-              "throttle": (n,), "acc": (n, 3), "armed": (n,), "stick": (n,), "theta": (n,)}
+              "throttle": (n,), "acc": (n, 3), "armed": (n,), "stick": (n,), "theta": (n,),
+              "roll_stick": (n,)}
     for name, a in arrays.items():
         if a is None:
             continue

@@ -75,5 +75,6 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
         return FlightLog(t=log.t, q=log.q, w=log.cmd, cmd=None, p=log.p, r=log.r,
                          input="motor", source=log.source, meta=meta,
                          throttle=log.throttle, acc=log.acc, armed=log.armed,
-                         stick=log.stick, theta=log.theta)
+                         stick=log.stick, theta=log.theta,
+                         roll_stick=log.roll_stick)
     return log

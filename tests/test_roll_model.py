@@ -145,3 +145,29 @@ def test_the_commands_take_the_roll_axis(tmp_path, capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and ("no roll data" in err[0] or "no [roll] table" in err[0])
+
+
+@pytest.mark.skipif(not (DATA / "LOG00016.BFL").exists(),
+                    reason=f"real Betaflight logs not found in {DATA}")
+def test_the_roll_stick_is_read_with_the_sign_of_p():
+    # rcCommand[0] / 500: full deflection is +-1, and the roll rate follows it (measured 0.927,
+    # as the pitch rate follows the pitch stick with 0.925)
+    from sysid.logs import read_log
+
+    log = read_log(DATA / "LOG00016.BFL")
+    assert log.roll_stick.min() >= -1.0 and log.roll_stick.max() <= 1.0
+    assert np.corrcoef(log.p, log.roll_stick)[0, 1] > 0.8
+    assert np.corrcoef(log.q, log.stick)[0, 1] > 0.8
+
+
+def test_a_csv_log_may_hold_the_roll_stick(tmp_path):
+    from sysid.logs import read_log
+
+    t = np.arange(50) * 0.002
+    rows = ["time,q,p,w1,w2,w3,w4,roll_stick"]
+    rows += [f"{x:.3f},0,{10 * np.sin(x):.4f},1000,1000,1000,1000,{np.sin(x):.4f}" for x in t]
+    path = tmp_path / "roll.csv"
+    path.write_text("\n".join(rows) + "\n")
+    log = read_log(path)
+    np.testing.assert_allclose(log.roll_stick, np.round(np.sin(t), 4))
+    assert log.stick is None
