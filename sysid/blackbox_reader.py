@@ -166,7 +166,7 @@ def read_blackbox(path: str | Path, input: str | None = None, log_index: int = 1
         raise LogError(str(exc)) from None
     parser, count = _open(src, log_index)
     fields = _Fields.select(parser.field_names, parser.headers, input, f"{src}: log {log_index}")
-    data, frames = _decode(parser, fields, f"{src}: log {log_index}")
+    data, frames = _decode(parser, fields, src, log_index)
     col = {n: data[:, j] for j, n in enumerate(fields.wanted)}
     meta = _meta(parser.headers, log_index, count, frames, col["time"], fields)
     return _assemble(col, fields, parser.headers, src, meta)
@@ -255,9 +255,10 @@ class _Fields:
                    flags=[n for n in present if n == "flightModeFlags"])
 
 
-def _decode(parser, fields: _Fields, what: str) -> tuple[np.ndarray, dict]:
+def _decode(parser, fields: _Fields, src: str, log_index: int) -> tuple[np.ndarray, dict]:
     """Decode every frame into an array with the columns ``fields.wanted``, cleaned
     (:func:`_clean_frames`); a decoding failure keeps the frames before it, with a warning."""
+    what = f"{src}: log {log_index}"
     wanted, flags = fields.wanted, fields.flags
     index = {n: i for i, n in enumerate(parser.field_names)}
     pick = itemgetter(*[index[n] for n in wanted])
@@ -268,7 +269,6 @@ def _decode(parser, fields: _Fields, what: str) -> tuple[np.ndarray, dict]:
             rows.append(pick(fr.data))
     except _DECODE_ERRORS as exc:  # the decoder's ways to fail on a cut frame or garbage bytes
         error = f"{type(exc).__name__}: {exc}"
-        src = what.split(": log ")[0]
         warnings.warn(f"{src}: decoding stopped after {len(rows)} frames ({error}); the rest "
                       "of the log is not used", TruncatedLogWarning, stacklevel=3)
     if len(rows) < 10:
@@ -282,7 +282,7 @@ def _decode(parser, fields: _Fields, what: str) -> tuple[np.ndarray, dict]:
             slow = np.array([np.nan if r[-1] == "" else r[-1] for r in rows], dtype=float)
             data = np.column_stack([data, slow])
     except (TypeError, ValueError):
-        raise LogError(f"{what.split(': log ')[0]}: non-numeric values in frame data (corrupt "
+        raise LogError(f"{src}: non-numeric values in frame data (corrupt "
                        "file)") from None
     data, frames = _clean_frames(data, wanted)
     if error is not None:

@@ -23,6 +23,7 @@ from verification.cli_common import (
     emit,
     finite_float,
     int_at_least,
+    model_from_args,
     nonneg_float,
     positive_float,
     progress,
@@ -111,7 +112,7 @@ def run(args) -> None:
     from ocp.target import SAFE_BOX
     from reach.geometry import DEG2
     from reach.grid_brs import exact_map, law_map, map_work
-    from sysid.models import DoubleIntegrator, load_model
+    from sysid.models import DoubleIntegrator
     from verification import io
     from verification.commands.brs import BOX
 
@@ -120,7 +121,7 @@ def run(args) -> None:
         model = DoubleIntegrator(-1.0, 1.0)
         name, actuator = DI, "none"
     else:
-        pm = load_model(args.model, args.actuator, args.axis)
+        pm = model_from_args(args)
         model = pm.lumped()
         name, actuator = pm.name, pm.actuator
     x1, x2, horizons = _ranges(args, di, model)

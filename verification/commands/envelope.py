@@ -19,6 +19,7 @@ from verification.cli_common import (
     executor_from_args,
     finite_float,
     int_at_least,
+    model_from_args,
     positive_float,
     progress,
 )
@@ -128,11 +129,11 @@ def _register_database(s) -> None:
 
 
 def _model(args):
-    from sysid.models import DoubleIntegrator, load_model
+    from sysid.models import DoubleIntegrator
 
     if args.model == DI:
         return DoubleIntegrator(-1.0, 1.0), True
-    return load_model(args.model, args.actuator, args.axis), False
+    return model_from_args(args), False
 
 
 def run_sfe(args) -> None:
