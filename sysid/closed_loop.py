@@ -200,7 +200,7 @@ def _iv_on(prep: Prepared, structure: str, segs: list[tuple[int, int]], Z: np.nd
            ) -> tuple[OLSResult, dict[str, float]]:
     (z, Zs) = concat(segs, prep.moment, Z)
     if not np.ptp(Zs[:, 1:], axis=0).any():
-        raise LogError("the pitch stick never moves on the training samples: no instrument")
+        raise LogError("the stick never moves on the training samples: no instrument")
     return tsls(regressors(prep, structure, segs), Zs, z, STRUCTURES[structure],
                 segment_groups(segs))
 
@@ -233,8 +233,9 @@ def fit_moment_iv(prep: Prepared, structure: str = "linear",
         Weak instruments (a first-stage F below :data:`WEAK_F`), too few samples.
     """
     if prep.stick is None:
-        raise InputError("the iv estimator needs the pitch stick (rcCommand[1], or a CSV "
-                         "stick column): this log has none; use --method ols or oe")
+        raise InputError("the iv estimator needs the axis's stick (pitch: rcCommand[1] or a "
+                         "CSV stick column; roll: rcCommand[0] or roll_stick): this log has "
+                         "none; use --method ols or oe")
     usable, folds = iv_samples(prep)
     Z = stick_instruments(prep.stick, prep.config.rate_hz, delays_s)
     res, F = _iv_on(prep, structure, runs(usable), Z)

@@ -148,3 +148,42 @@ def model_toml(model: PitchModel, provenance: dict, inertia_convention: str = "g
         text = ('inertia_convention = "per-unit"   # I_yy = 1: the coefficients are M_y / '
                 f'I_yy\n{text}')
     return "\n".join(head) + "\n" + text
+
+
+def roll_table(model: PitchModel, provenance: dict | None = None) -> str:
+    """The ``[roll]`` table of a roll model: ``I_xx``, ``L0``, ``L1``, ``L2``, its hover trim,
+    lags and covariance (it loads back with ``load_model(path, axis="roll")``), with the
+    provenance as ``#`` lines inside the table."""
+    if model.axis != "roll" or model.structure != "linear":
+        raise ModelError(f"{model.name}: a [roll] table holds a linear roll model (axis "
+                         f"{model.axis!r}, structure {model.structure!r})")
+
+    def arr(v) -> str:
+        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+    lines = ["[roll]", "# Identified by `sfe sysid fit --axis roll` (science §7, §11)."]
+    lines += [f"# {k}: {v}" for k, v in (provenance or {}).items()]
+    lines += [f"I_xx = {model.I_yy!r}", f"L0 = {model.M0!r}", f"L1 = {model.M1!r}",
+             f"L2 = {model.M2!r}", f"hover_eRPM = {arr(model.hover_eRPM)}"]
+    if model.tau_s is not None:
+        lines.append(f"tau_s = {arr(model.tau_s)}")
+    if model.covariance is not None:
+        lines += ["", "[roll.covariance]",
+                  "matrix = [" + ", ".join(arr(r) for r in model.covariance) + "]"]
+    return "\n".join(lines) + "\n"
+
+
+def with_roll_table(text: str, model: PitchModel, provenance: dict | None = None) -> str:
+    """A model file's text with its ``[roll]`` table (if any) replaced by ``model``'s.
+
+    The roll table goes last; every other line of the file is kept as it is.
+    """
+    keep, inside = [], False
+    for line in text.splitlines():
+        if line.startswith("["):
+            head = line.strip()
+            inside = head == "[roll]" or head.startswith("[roll.")
+        if not inside:
+            keep.append(line)
+    return "\n".join(keep).rstrip("\n") + "\n\n" + roll_table(model, provenance)
+

@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 from sysid.actuator_fit import fit_actuators
 from sysid.authority import authority_check
+from sysid.axes import check_axis
+from sysid.axis_view import axis_model, axis_view
 from sysid.errors import InputError, LogError, ModelError
 from sysid.export import identified_model
 from sysid.fit_summary import finite_metrics, fit_summary
@@ -68,16 +70,17 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
             fmt: str | None = None, input: str | None = None, log_index: int = 1,
             lag: str | tuple[float, float, float, float] = "identify",
             config: PrepConfig | None = None, covariance: str = "hac",
-            name: str | None = None, method: str = "auto", structure: str = "auto"
-            ) -> tuple[PitchModel | None, FitReport]:
-    """Identify the pitch model of a flight log.
+            name: str | None = None, method: str = "auto", structure: str = "auto",
+            axis: str = "pitch") -> tuple[PitchModel | None, FitReport]:
+    """Identify the model of one axis of a flight log (pitch by default).
 
     Parameters
     ----------
     path_or_log : str, Path or FlightLog
         A CSV or Betaflight blackbox file (:func:`sysid.logs.read_log`), or a log in memory.
     I_yy : float or None
-        Pitch inertia [kg m^2]; None identifies per unit inertia (``I_yy = 1``, labelled).
+        Inertia about the axis [kg m^2] (I_yy for pitch, I_xx for roll); None identifies per
+        unit inertia (``I_yy = 1``, labelled).
     fmt, input, log_index
         Passed to :func:`sysid.logs.read_log`.
     lag : {"identify", "default", "updated", "none"} or 4 floats
@@ -97,7 +100,11 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
         keeps every estimator's result (``estimators``) and the reason (``method_reason``).
     structure : {"auto", "linear", "thrust"}
         Moment structure (:func:`sysid.selection.choose_structure`): ``auto`` takes thrust for
-        motor commands, linear for measured rotor speeds (reason: ``structure_reason``).
+        motor commands, linear for measured rotor speeds (reason: ``structure_reason``). A roll
+        model is linear: the ``[roll]`` table of a model file holds ``L0``, ``L1``, ``L2``.
+    axis : {"pitch", "roll"}
+        The axis to identify. Roll reads the roll rate, the roll stick and ``Up`` through the
+        same code (:func:`sysid.axis_view.axis_view`); the model has ``axis = "roll"``.
 
     Returns
     -------
@@ -126,7 +133,8 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     (1.0, 'given')
     """
     _check_choices(method, structure, covariance, lag)
-    log = _flight_log(path_or_log, fmt, input, log_index, lag)
+    structure = _axis_structure(axis, structure, config)
+    log = axis_view(_flight_log(path_or_log, fmt, input, log_index, lag), axis)
     cfg = replace(config or PrepConfig(), I_yy=I_yy)
     prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
     tau_lag = tau_model = prep.tau_s
@@ -142,8 +150,25 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
                        cfg.inertia_convention == "per-unit", tau_model, tau_note)
     summary["hover"] = info if model is not None else {"error": error}
     summary["usable"] = model is not None
+    summary["axis"] = axis
     _compare(summary, est, prep, log, tau_lag, covariance)
+    if axis != "pitch":
+        summary["structure_reason"] = "linear: the structure of a model file's [roll] table"
+        model = None if model is None else axis_model(model, axis)
     return model, FitReport(summary, log, prep, est.fit, est.thrust, lag_fit, error)
+
+
+def _axis_structure(axis: str, structure: str, config: PrepConfig | None) -> str:
+    """The structure to fit on ``axis``; InputError for what a roll model cannot hold."""
+    check_axis(axis)
+    if axis == "pitch":
+        return structure
+    if structure == "thrust":
+        raise InputError("structure = 'thrust' is invalid for the roll axis: a model file's "
+                         "[roll] table holds the linear structure (L0, L1, L2)")
+    if config is not None and config.ixx_minus_izz != 0:
+        raise InputError("the gyroscopic term (ixx_minus_izz) is for the pitch axis only")
+    return "linear"
 
 
 def _flight_log(path_or_log, fmt: str | None, input: str | None, log_index: int, lag

@@ -34,6 +34,10 @@ from sysid.flight_log import FlightLog
 from sysid.models import UQ_SIGNS
 from sysid.preprocess import stationary_bias
 
+#: where each axis's stick comes from, for the messages
+STICK_FIELDS: dict[str, str] = {"pitch": "rcCommand[1] or a stick column",
+                                "roll": "rcCommand[0] or a roll_stick column"}
+
 __all__ = ["DetectConfig", "Detection", "Manoeuvre", "detect_manoeuvres"]
 
 
@@ -282,8 +286,9 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
     """
     cfg = config or DetectConfig()
     if log.stick is None:
-        return Detection([], [], f"{log.source or 'log'} has no pitch stick channel "
-                         "(rcCommand[1] or a stick column): no manoeuvres to detect", cfg)
+        axis = log.meta.get("axis", "pitch")
+        return Detection([], [], f"{log.source or 'log'} has no {axis} stick channel "
+                         f"({STICK_FIELDS[axis]}): no manoeuvres to detect", cfg)
     t = log.t
     bias, bias_note = 0.0, "no gyro bias removed (the log is shorter than the bias window)"
     if cfg.bias_window_s is not None and t[-1] - t[0] >= cfg.bias_window_s[1]:
@@ -304,7 +309,7 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
                                 if f != "index")) for i, m in enumerate(found)]
     reason = None
     if not found:
-        reason = (f"the pitch stick never reached {100 * cfg.full_frac:g} % of its range for "
+        reason = (f"the {log.meta.get('axis', 'pitch')} stick never reached {100 * cfg.full_frac:g} % of its range for "
                   f"{cfg.min_hold_s:g} s" if n_full == 0 else
                   f"all {n_full} full-stick stretches were rejected ("
                   + "; ".join(sorted({r['reason'] for r in rejected})) + ")")

@@ -38,8 +38,9 @@ MODEL_KEYS = ("name", "I_yy", "M0", "M1", "M2", "hover_eRPM", "tau_s", "rotor_mi
               "rotor_max_eRPM", "covariance", "variance", "x_c_cm", "inertia_convention",
               "structure", "kF", "kA", "axis", "roll")
 #: keys of a model file's ``[roll]`` table: the roll inertia [kg m^2], the roll moment
-#: ``L = L0 + L1 max(Up, 0) + L2 min(Up, 0)`` [N m, N m/eRPM], optional own lags and covariance
-ROLL_KEYS = ("I_xx", "L0", "L1", "L2", "tau_s", "covariance")
+#: ``L = L0 + L1 max(Up, 0) + L2 min(Up, 0)`` [N m, N m/eRPM], optional own hover trim
+#: (else the file's), lags and covariance
+ROLL_KEYS = ("I_xx", "L0", "L1", "L2", "hover_eRPM", "tau_s", "covariance")
 
 
 
@@ -152,10 +153,7 @@ def roll_dict(d: dict, origin: str = "model") -> dict:
            if k in d}
     out.update(name=f"{d.get('name', origin)} (roll)", I_yy=roll["I_xx"], M0=roll["L0"],
                M1=roll["L1"], M2=roll["L2"], axis="roll")
-    if "tau_s" in roll:
-        out["tau_s"] = roll["tau_s"]
-    if "covariance" in roll:
-        out["covariance"] = roll["covariance"]
+    out.update({k: roll[k] for k in ("hover_eRPM", "tau_s", "covariance") if k in roll})
     return out
 
 

@@ -124,7 +124,7 @@ def choose(fits: dict[str, MomentFit], method: str, notes: dict[str, str]) -> tu
         return method, f"{method}: requested"
     if "iv" in fits:
         F = min(fits["iv"].instruments["first_stage_F"].values())
-        return "iv", (f"iv (default): consistent in closed loop; the pitch stick is a strong "
+        return "iv", (f"iv (default): consistent in closed loop; the stick is a strong "
                       f"instrument (smallest first-stage F = {F:.0f})")
     why = notes.get("iv", "iv not fitted")
     return "ols", (f"ols (fallback): {why}; equation-error OLS is biased towards zero in "

@@ -83,10 +83,11 @@ def add_model_args(p: argparse.ArgumentParser, multiple: bool = False) -> None:
     add_axis_arg(p)
 
 
-def add_axis_arg(p: argparse.ArgumentParser) -> None:
-    """``--axis pitch|roll``: the model's axis (roll: the model file's ``[roll]`` table)."""
-    p.add_argument("--axis", choices=AXES, default="pitch",
-                   help="the model's axis (pitch; roll reads the model file's [roll] table)")
+def add_axis_arg(p: argparse.ArgumentParser,
+                 help: str = "the model's axis (pitch; roll reads the model file's [roll] "
+                             "table)") -> None:
+    """``--axis pitch|roll`` (default pitch)."""
+    p.add_argument("--axis", choices=AXES, default="pitch", help=help)
 
 
 def model_from_args(args) -> PitchModel:

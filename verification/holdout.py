@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from sysid.axis_view import axis_view
 from sysid.errors import InputError, LogError, ModelError
 from sysid.flight_log import FlightLog
 from sysid.manoeuvres import DetectConfig, detect_manoeuvres
@@ -25,7 +26,7 @@ HOLDOUTS: tuple[str, ...] = ("auto", "all", "each")
 def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float | None = None,
                  *, lag="identify", config=None, name: str | None = None,
                  method: str = "auto", structure: str = "auto",
-                 spans: tuple[tuple[float, float], ...] | None = None):
+                 spans: tuple[tuple[float, float], ...] | None = None, axis: str = "pitch"):
     """Identify the model of ``log`` with its manoeuvres held out of the fit.
 
     The manoeuvres' times depend on the stick and the gyro only, so they are found on the log
@@ -41,6 +42,8 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
         As :func:`sysid.identify.fit_log` (``config.holdout_s`` is replaced).
     spans : tuple of (start, end) [s], optional
         The spans to hold out instead of every manoeuvre's window.
+    axis : {"pitch", "roll"}
+        The axis to identify; its manoeuvres are the ones held out.
 
     Returns
     -------
@@ -59,10 +62,10 @@ def fit_held_out(log: FlightLog, detect: DetectConfig | None = None, I_yy: float
     from sysid.preprocess import PrepConfig
 
     if spans is None:
-        spans = detect_manoeuvres(log, detect).spans()
+        spans = detect_manoeuvres(axis_view(log, axis), detect).spans()
     model, rep = fit_log(log, I_yy, lag=lag, config=replace(config or PrepConfig(),
                                                               holdout_s=spans), name=name,
-                         method=method, structure=structure)
+                         method=method, structure=structure, axis=axis)
     if model is None:
         raise ModelError(rep.model_error or "the fit gives no valid model")
     return model, rep
@@ -73,7 +76,7 @@ def fit_each_held_out(log: FlightLog, detect: DetectConfig | None = None, **fit
     """One model per manoeuvre, each fitted with only that manoeuvre's window held out
     (leave one manoeuvre out); ``fit`` as :func:`fit_held_out`. Returns the models and the
     fit reports, in manoeuvre order."""
-    spans = detect_manoeuvres(log, detect).spans()
+    spans = detect_manoeuvres(axis_view(log, fit.get("axis", "pitch")), detect).spans()
     out = [fit_held_out(log, detect, spans=(span,), **fit) for span in spans]
     return [m for m, _ in out], [r for _, r in out]
 

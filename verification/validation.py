@@ -288,9 +288,15 @@ def validate(model: PitchModel, detection: Detection, config: ValidationConfig |
 def validate_log(log: FlightLog, model: PitchModel, detect: DetectConfig | None = None,
                  config: ValidationConfig | None = None, progress=None
                  ) -> tuple[Detection, Validation]:
-    """Detect the manoeuvres of ``log`` (on the rotor state of :func:`rotor_state_log`) and
-    :func:`validate` ``model`` against them."""
-    detection = detect_manoeuvres(rotor_state_log(log, model), detect)
+    """Detect the manoeuvres of ``log`` on ``model``'s axis (on the rotor state of
+    :func:`rotor_state_log`) and :func:`validate` ``model`` against them.
+
+    A roll model is validated in the roll view of the log (:func:`sysid.axis_view.axis_view`):
+    the full-stick rolls, the roll rate and ``Up``."""
+    from sysid.axis_view import axis_view, view_model
+
+    model_axis, model = model.axis, view_model(model)
+    detection = detect_manoeuvres(rotor_state_log(axis_view(log, model_axis), model), detect)
     return detection, validate(model, detection, config, progress)
 
 

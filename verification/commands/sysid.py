@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 
 from verification.cli_common import (
+    add_axis_arg,
     add_output_args,
     check_work,
     emit,
@@ -65,6 +66,8 @@ def _add_log_args(p, processing: bool = True, estimator: bool = True) -> None:
                    help="1-based log index within a multi-log blackbox file (default 1)")
     p.add_argument("--rate", type=positive_float, default=500.0,
                    help="resampling rate [Hz] (default 500)")
+    add_axis_arg(p, "the axis to identify (roll: the roll rate gyroADC[0], the roll stick "
+                 "and Up = w3 + w4 - w1 - w2)")
     if not processing:
         return
     p.add_argument("--lag", choices=LAG_CHOICES, default="identify",
@@ -163,12 +166,16 @@ def register(sub) -> None:
 
 
 # --- helpers --------------------------------------------------------------------------------
-def _read(args):
-    """Read the log and refuse a resampling that would not fit, before any of it is done."""
+def _read(args, view: bool = True):
+    """Read the log and refuse a resampling that would not fit, before any of it is done;
+    ``view``: the log as seen along ``--axis`` (:func:`sysid.axis_view.axis_view`)."""
+    from sysid.axis_view import axis_view
     from sysid.logs import read_log
     from sysid.preprocess import resample_size
 
     log = read_log(args.log, args.format, args.input, args.log_index)
+    view_log = axis_view(log, args.axis)
+    log = view_log if view else log
     size = resample_size(log.t[0], log.t[-1], args.rate)
     check_work(args, f"resampling {log.duration_s:.4g} s at {args.rate:g} Hz ({size:.3g} "
                "samples)", memory_bytes=size * BYTES_PER_SAMPLE, steps=size)
@@ -189,18 +196,20 @@ def _prep_config(args):
 # --- fit ------------------------------------------------------------------------------------
 def run_fit(args) -> None:
     from sysid.errors import ModelError
-    from sysid.export import model_toml
+    from sysid.export import model_toml, with_roll_table
     from sysid.files import check_output_target
     from sysid.identify import fit_log
     from verification import io
 
+    base = None
     if args.model_out is not None:
         check_output_target(args.model_out)
-    log = _read(args)
+        base = _pitch_file(args) if args.axis != "pitch" else None
+    log = _read(args, view=False)
     model, rep = fit_log(log, args.inertia, lag=args.lag, config=_prep_config(args),
                          covariance=args.covariance,
                          name=args.name or Path(args.log).stem, method=args.method,
-                         structure=args.structure)
+                         structure=args.structure, axis=args.axis)
     out = dict(rep.summary)
     if model is None:
         out["warnings"] = [f"no usable model: {rep.model_error}"]
@@ -223,7 +232,11 @@ def run_fit(args) -> None:
                            f"{out['r2_adj']:.4f}, NRMSE = {out['nrmse']:.4f}",
                 "hover": "trim solves M_y(Uq) = 0 at the median collective of the data",
                 "tau_s": out["tau_note"]}
-        model_text = model_toml(model, prov, out["inertia_convention"])
+        if base is not None:
+            _check_convention(base, out, args.model_out)
+            prov["I_xx"] = prov.pop("I_yy").replace("M_y / I_yy", "L / I_xx")
+        model_text = (model_toml(model, prov, out["inertia_convention"]) if base is None
+                      else with_roll_table(base, model, prov))
         out["model_out"] = str(args.model_out)
     if args.report is not None:
         from sysid.report import report_files
@@ -251,6 +264,32 @@ def run_fit(args) -> None:
             + f"; rotor speeds: {out['log'].get('rotor_source') or out['input']}"
             + f"; estimator {out['method_reason']}" + _authority_text(out))
     emit(args, out, text)
+
+
+def _pitch_file(args) -> str:
+    """The text of the pitch model file that ``--model-out`` names, for a roll fit to add its
+    ``[roll]`` table to (a roll axis needs the pitch model's file; ModelError without it)."""
+    from sysid.errors import ModelError
+    from sysid.models import load_model
+
+    path = Path(args.model_out)
+    if not path.is_file():
+        raise ModelError(f"{path}: --axis {args.axis} adds a [{args.axis}] table to a pitch "
+                         "model file; fit the pitch axis into it first")
+    load_model(path)
+    return path.read_text()
+
+
+def _check_convention(base: str, out: dict, path: str) -> None:
+    """Refuse a roll table whose inertia convention differs from the pitch file's."""
+    import tomllib
+
+    from sysid.errors import ModelError
+
+    theirs = tomllib.loads(base).get("inertia_convention", "given")
+    if theirs != out["inertia_convention"]:
+        raise ModelError(f"{path}: the pitch model is {theirs} inertia and this roll fit is "
+                         f"{out['inertia_convention']} (give --inertia to both or to neither)")
 
 
 def _authority_text(out: dict) -> str:

@@ -136,6 +136,7 @@ def run(args) -> None:
     from sysid.files import check_output_target
     from sysid.manoeuvres import detect_manoeuvres
     from verification.commands.sysid import _prep_config, _read
+    from sysid.axis_view import axis_view, view_model
     from verification.validation import rotor_state_log, validate
 
     if args.fit and args.actuator is not None:
@@ -149,18 +150,22 @@ def run(args) -> None:
     mem += args.n_traj * k * BYTES_PER_SIGN
     check_work(args, f"one predicted set of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=steps)
-    log = _read(args)
+    log = _read(args, view=False)
     model, models, fit_summary = _model_of(args, log, det_cfg)
-    detection = detect_manoeuvres(rotor_state_log(log, model), det_cfg)
+    # the axis's view: its rate, stick and differential in the pitch slots
+    view, vmodel = axis_view(log, model.axis), view_model(model)
+    vmodels = None if models is None else [view_model(m) for m in models]
+    detection = detect_manoeuvres(rotor_state_log(view, vmodel), det_cfg)
     n_sets = 2 * len(detection.manoeuvres)
     check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=n_sets * steps)
-    val = validate(model, detection, cfg, progress=lambda it: progress(it, args,
-                                                                       desc="manoeuvres"),
-                   models=models)
+    val = validate(vmodel, detection, cfg, progress=lambda it: progress(it, args,
+                                                                        desc="manoeuvres"),
+                   models=vmodels)
     out = dict(val.summary)
     out["log"] = {"source": log.source, "input": log.input, "duration_s": log.duration_s}
-    out["authority"] = _authority(log, model, detection, _prep_config(args))
+    out["axis"] = model.axis
+    out["authority"] = _authority(view, vmodel, detection, _prep_config(args))
     if fit_summary is not None:
         out["fit"] = fit_summary
     if args.out is not None:
@@ -198,13 +203,13 @@ def _model_of(args, log, det_cfg):
     if not args.fit:
         if args.holdout != "auto":
             raise InputError("--holdout applies to --fit")
-        return load_model(args.model, args.actuator), None, None
+        return load_model(args.model, args.actuator, args.axis), None, None
     from verification.holdout import held_out_models
 
     model, models, rep, note = held_out_models(
         log, det_cfg, args.holdout, I_yy=args.inertia, lag=args.lag,
         config=_prep_config(args), name=args.name or Path(args.log).stem,
-        method=args.method, structure=args.structure)
+        method=args.method, structure=args.structure, axis=args.axis)
     fit_summary = {key: rep.summary[key] for key in FIT_KEYS}
     fit_summary["holdout"] = note
     if models is not None:
