@@ -21,16 +21,26 @@ import numpy as np
 from sysid.errors import ModelError
 from sysid.models import PitchModel
 
-__all__ = ["differential_limit", "authority_left", "roll_differential"]
+__all__ = ["authority_left", "check_linear", "check_pair", "differential_limit",
+           "roll_differential"]
 
 
-def _check_pair(pitch: PitchModel, roll: PitchModel) -> None:
+def check_pair(pitch: PitchModel, roll: PitchModel) -> None:
+    """ModelError unless ``pitch`` and ``roll`` are a pitch and a roll model of one rotor box
+    (per-motor models with the same rotor limits)."""
+    for m in (pitch, roll):
+        if not isinstance(m, PitchModel):
+            raise TypeError(f"need per-motor models, got {type(m).__name__}")
     if pitch.axis != "pitch" or roll.axis != "roll":
         raise ModelError(f"need a pitch and a roll model, got {pitch.axis} and {roll.axis}")
     if (pitch.rotor_min_eRPM, pitch.rotor_max_eRPM) != (roll.rotor_min_eRPM,
                                                         roll.rotor_max_eRPM):
         raise ModelError("the pitch and roll models must share the rotor limits")
-    for m in (pitch, roll):
+
+
+def check_linear(*models: PitchModel) -> None:
+    """ModelError unless every model has the linear moment structure."""
+    for m in models:
         if m.structure != "linear":
             raise ModelError(f"model {m.name!r} has the {m.structure} structure: the authority "
                              "curve is derived for the linear one")
@@ -68,7 +78,8 @@ def authority_left(pitch: PitchModel, roll: PitchModel, a_roll: np.ndarray
     >>> bool(np.isclose(hi[0], p.u_hi) and np.isclose(lo[0], p.u_lo)), float(hi[1])
     (True, 0.0)
     """
-    _check_pair(pitch, roll)
+    check_pair(pitch, roll)
+    check_linear(pitch, roll)
     left = differential_limit(pitch) - np.abs(roll_differential(roll, a_roll))
     return ((pitch.M0 - pitch.M2 * left) / pitch.inertia,
             (pitch.M0 + pitch.M1 * left) / pitch.inertia)
