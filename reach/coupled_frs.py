@@ -28,10 +28,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import root
 
 from reach.coupled import check_pair
-from reach.frs import switch_signs
+from reach.frs import FrsSample, switch_signs
 from reach.plant import DEFAULT_SCHEME
 from reach.simulate import DEFAULT_DT, n_steps, simulate
 from sysid import checks
@@ -90,6 +89,8 @@ def coupled_trim(pitch: PitchModel, roll: PitchModel) -> np.ndarray:
     ModelError
         No such trim inside the rotor box.
     """
+    from scipy.optimize import root
+
     check_pair(pitch, roll)
     c = float(np.mean(pitch.hover))
     sq, sp = SIGNS["pitch"], SIGNS["roll"]
@@ -201,18 +202,36 @@ def sample_coupled(pitch: PitchModel, roll: PitchModel, T_forward: float, n_traj
 
 
 def sample_pitch_under_roll(pitch: PitchModel, roll: PitchModel, T_forward: float,
-                            rho: float, n_traj: int = 1000, *, dt: float = DEFAULT_DT,
-                            scheme: str = DEFAULT_SCHEME, seed: int = 0, switches: int = 1,
-                            roll_sign: int = 1) -> CoupledSample:
-    """The pitch FRS while the roll input is held at ``rho`` of its authority: the pitch
-    signs of :func:`reach.frs.sample` with the same seed (:func:`roll_held_commands`)."""
+                            rhos: tuple[float, ...] = ROLL_DEMANDS, n_traj: int = 1000, *,
+                            dt: float = DEFAULT_DT, scheme: str = DEFAULT_SCHEME, seed: int = 0,
+                            switches: int = 1, roll_sign: int = 1) -> dict[float, FrsSample]:
+    """The pitch FRS while the roll input is held at each ``rho`` of its authority: the pitch
+    signs of :func:`reach.frs.sample` with the same seed (:func:`roll_held_commands`), flown
+    from the common trim; the pitch end states only (the roll axis is not simulated). All
+    demands fly in one batch (each trajectory as it would alone).
+
+    Returns
+    -------
+    dict
+        ``{rho: FrsSample}`` in the order of ``rhos``.
+    """
     check_pair(pitch, roll)
     checks.integer("seed", seed, lo=0)
     k = n_steps(T_forward, dt)
     signs = switch_signs(n_traj, k, np.random.default_rng(seed), switches)
-    cmd = roll_held_commands(signs, rho, pitch.rotor_min_eRPM, pitch.rotor_max_eRPM,
-                             roll_sign)
-    return _fly(pitch, roll, cmd, dt, scheme, {"T_s": k * dt, "n_traj": n_traj,
-                                               "sampler": "switch", "switches": switches,
-                                               "seed": seed, "roll_demand": rho,
-                                               "roll_sign": roll_sign})
+    lo, hi = pitch.rotor_min_eRPM, pitch.rotor_max_eRPM
+    cmd = np.concatenate([roll_held_commands(signs, rho, lo, hi, roll_sign) for rho in rhos],
+                         axis=1)
+    w0 = coupled_trim(pitch, roll)
+    r = simulate(pitch, cmd, dt, scheme=scheme, w0=w0)
+    out = {}
+    for i, rho in enumerate(rhos):
+        part = slice(i * n_traj, (i + 1) * n_traj)
+        out[rho] = FrsSample(r.theta[part], r.q[part], r.moment[part] / pitch.inertia,
+                             r.w[part],
+                             {"model": pitch.name, "roll_model": roll.name, "T_s": k * dt,
+                              "dt_s": dt, "n_traj": n_traj, "sampler": "switch",
+                              "switches": switches, "scheme": scheme, "seed": seed,
+                              "roll_demand": rho, "roll_sign": roll_sign,
+                              "trim_eRPM": w0.tolist()})
+    return out

@@ -156,44 +156,36 @@ class Plant:
         if self.model.structure == "thrust":
             return self._exact_thrust_step(theta, q, w, cmd)
         dt, tau, i_yy = self.dt, self.tau, self.model.inertia
-        m0, m1, m2 = ((self.model.M0, self.model.M1, self.model.M2) if self._coeffs is None
-                      else self._coeffs.T)
+        n = theta.shape[0]
+        m0, m1, m2 = (np.broadcast_to(np.asarray(c, float), (n,)) for c in
+                      ((self.model.M0, self.model.M1, self.model.M2) if self._coeffs is None
+                       else self._coeffs.T))
         d = w - cmd                                  # (n, 4), w(s) = cmd + d exp(-s/tau)
         signs = self.model.signs
         c_uq = cmd @ signs                           # (n,)
         sd = d * signs                               # signed lag amplitudes
-
-        def uq_at(s):                                # s: (n,)
-            return c_uq + (sd * np.exp(-s[:, None] / tau)).sum(axis=1)
-
-        n = theta.shape[0]
-        zero, full = np.zeros(n), np.full(n, dt)
-        u0, u1 = uq_at(zero), uq_at(full)
-        split = full.copy()
-        cross = (u0 > 0) != (u1 > 0)
-        if np.any(cross):
-            lo, hi = zero[cross], full[cross]
-            f_lo = u0[cross] > 0
+        a_full = np.broadcast_to(self._ad, (n, 4))   # exp(-dt / tau)
+        u0, u1 = c_uq + sd.sum(axis=1), c_uq + (sd * a_full).sum(axis=1)
+        split = np.full(n, dt)
+        cross = np.flatnonzero((u0 > 0) != (u1 > 0))
+        tau_c = tau[cross] if tau.ndim == 2 else tau
+        if cross.size:
+            split[cross] = _zero_crossing(c_uq[cross], sd[cross], tau_c, u0[cross] > 0, dt)
+        # [0, split] for every trajectory; [split, dt] only where Uq crosses zero
+        e_split = a_full.copy()
+        e_split[cross] = np.exp(-split[cross][:, None] / tau_c)
+        mid = np.exp(-(0.5 * split)[:, None] / tau)
+        slope = np.where(c_uq + (sd * mid).sum(axis=1) >= 0, m1, m2)
+        j1, j2 = _segment(dt, split, tau, sd, c_uq, m0, slope, e_split)
+        if cross.size:
+            alpha, full = split[cross], np.full(cross.size, dt)
             sd_c, c_c = sd[cross], c_uq[cross]
-            tau_c = tau[cross] if tau.ndim == 2 else tau
-            for _ in range(60):                      # bisection to round-off
-                mid = 0.5 * (lo + hi)
-                f_mid = (c_c + (sd_c * np.exp(-mid[:, None] / tau_c)).sum(axis=1)) > 0
-                same = f_mid == f_lo
-                lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-            split[cross] = 0.5 * (lo + hi)
-
-        j1 = np.zeros(n)
-        j2 = np.zeros(n)
-        for alpha, beta in ((zero, split), (split, full)):
-            slope = np.where(uq_at(0.5 * (alpha + beta)) >= 0, m1, m2)
-            length = beta - alpha
-            lever = dt * length - 0.5 * (beta**2 - alpha**2)   # int (dt - s) ds
-            ea, eb = np.exp(-alpha[:, None] / tau), np.exp(-beta[:, None] / tau)
-            e1 = tau * (ea - eb)                                # int exp(-s/tau) ds
-            s1 = tau * ((alpha[:, None] + tau) * ea - (beta[:, None] + tau) * eb)
-            j1 += m0 * length + slope * (c_uq * length + (sd * e1).sum(axis=1))
-            j2 += m0 * lever + slope * (c_uq * lever + (sd * (dt * e1 - s1)).sum(axis=1))
+            mid = np.exp(-(0.5 * (alpha + full))[:, None] / tau_c)
+            slope = np.where(c_c + (sd_c * mid).sum(axis=1) >= 0, m1[cross], m2[cross])
+            k1, k2 = _segment(dt, full, tau_c, sd_c, c_c, m0[cross], slope, a_full[cross],
+                              alpha, e_split[cross])
+            j1[cross] += k1
+            j2[cross] += k2
         w_new = np.clip(self._ad * w + self._bd * cmd, self.w_lo, self.w_hi)
         return theta + dt * q + j2 / i_yy, q + j1 / i_yy, w_new
 
@@ -217,6 +209,33 @@ class Plant:
               + (k * (cmd * cmd * dt * dt / 2 + 2 * cmd * d * f1 + d * d * f2)).sum(axis=1))
         w_new = np.clip(self._ad * w + self._bd * cmd, self.w_lo, self.w_hi)
         return theta + dt * q + j2 / i_yy, q + j1 / i_yy, w_new
+
+
+def _zero_crossing(c_uq, sd, tau, positive_at_0, dt: float) -> np.ndarray:
+    """Time in (0, dt) where ``c_uq + sum(sd exp(-s / tau))`` changes sign, by bisection to
+    round-off; rows (m,), ``sd`` (m, 4), ``positive_at_0`` the sign at s = 0."""
+    lo, hi = np.zeros(c_uq.size), np.full(c_uq.size, dt)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        same = ((c_uq + (sd * np.exp(-mid[:, None] / tau)).sum(axis=1)) > 0) == positive_at_0
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _segment(dt, beta, tau, sd, c_uq, m0, slope, e_beta, alpha=None, e_alpha=None):
+    """``(int_alpha^beta M ds, int_alpha^beta (dt - s) M ds)`` of the linear moment on one
+    sign of ``Uq`` (``alpha`` 0 when None; ``e_*`` = ``exp(-* / tau)``), rows (m,)."""
+    if alpha is None:
+        alpha, e_alpha = 0.0, 1.0
+        a_col = 0.0
+    else:
+        a_col = alpha[:, None]
+    length = beta - alpha
+    lever = dt * length - 0.5 * (beta**2 - alpha**2)           # int (dt - s) ds
+    e1 = tau * (e_alpha - e_beta)                                # int exp(-s/tau) ds
+    s1 = tau * ((a_col + tau) * e_alpha - (beta[:, None] + tau) * e_beta)
+    return (m0 * length + slope * (c_uq * length + (sd * e1).sum(axis=1)),
+            m0 * lever + slope * (c_uq * lever + (sd * (dt * e1 - s1)).sum(axis=1)))
 
 
 def _per_trajectory(values, width: int, name: str) -> np.ndarray:

@@ -309,7 +309,8 @@ def detect_manoeuvres(log: FlightLog, config: DetectConfig | None = None) -> Det
                                 if f != "index")) for i, m in enumerate(found)]
     reason = None
     if not found:
-        reason = (f"the {log.meta.get('axis', 'pitch')} stick never reached {100 * cfg.full_frac:g} % of its range for "
+        reason = (f"the {log.meta.get('axis', 'pitch')} stick never reached "
+                  f"{100 * cfg.full_frac:g} % of its range for "
                   f"{cfg.min_hold_s:g} s" if n_full == 0 else
                   f"all {n_full} full-stick stretches were rejected ("
                   + "; ".join(sorted({r['reason'] for r in rejected})) + ")")

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from sysid.choices import METHODS, STRUCTURE_CHOICES
 from sysid.closed_loop import fit_moment_iv, fit_moment_oe, iv_samples
 from sysid.errors import InputError, LogError
 from sysid.moment_fit import MomentFit, fit_moment, regressors
@@ -29,8 +30,6 @@ from sysid.preprocess import Prepared
 __all__ = ["METHODS", "SEPARATION_REL_SD", "STRUCTURE_CHOICES", "choose", "choose_structure",
            "condition_number", "fit_estimators", "fit_with"]
 
-#: estimator choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose`)
-METHODS: tuple[str, ...] = ("auto", "ols", "iv", "oe")
 #: relative standard deviation of M1 or M2 above which the two are not separated
 SEPARATION_REL_SD = 0.25
 
@@ -130,9 +129,6 @@ def choose(fits: dict[str, MomentFit], method: str, notes: dict[str, str]) -> tu
     return "ols", (f"ols (fallback): {why}; equation-error OLS is biased towards zero in "
                    "closed loop (rate mode), so the model's authority is likely too small")
 
-
-#: structure choices of :func:`sysid.identify.fit_log` (``auto``: :func:`choose_structure`)
-STRUCTURE_CHOICES: tuple[str, ...] = ("auto", "linear", "thrust")
 
 
 def choose_structure(linear: MomentFit, thrust: MomentFit | None, structure: str = "auto",

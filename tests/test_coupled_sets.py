@@ -35,9 +35,10 @@ def coverage():
 
 def test_roll_input_zero_is_the_single_axis_pitch_set():
     trim = coupled_trim(PITCH, ROLL)
-    s = sample_pitch_under_roll(PITCH, ROLL, 0.08, 0.0, 300, seed=4)
     ref = sample(PITCH, 0.08, 300, seed=4, w0=trim)
-    assert np.array_equal(s.theta, ref.theta) and np.array_equal(s.q, ref.q)
+    for rhos in ((0.0,), (0.5, 0.0, 1.0)):              # alone and in a batch
+        s = sample_pitch_under_roll(PITCH, ROLL, 0.08, rhos, 300, seed=4)[0.0]
+        assert np.array_equal(s.theta, ref.theta) and np.array_equal(s.q, ref.q)
 
 
 def test_trim_holds_both_axes_at_zero_moment():
@@ -73,10 +74,9 @@ def test_box_vertices_map_onto_the_square():
 
 def test_full_roll_demand_leaves_only_the_trim_to_pitch():
     # at rho = 1 the pitch differential is zero: every run makes the same pitch motion
-    s = sample_pitch_under_roll(PITCH, ROLL, 0.05, 1.0, 50)
+    sets = sample_pitch_under_roll(PITCH, ROLL, 0.05, (0.0, 0.5, 1.0), 50)
+    s, half, zero = sets[1.0], sets[0.5], sets[0.0]
     assert np.ptp(s.theta) < 1e-12 and np.ptp(s.q) < 1e-9
-    half = sample_pitch_under_roll(PITCH, ROLL, 0.05, 0.5, 50)
-    zero = sample_pitch_under_roll(PITCH, ROLL, 0.05, 0.0, 50)
     assert np.ptp(half.q) == pytest.approx(0.5 * np.ptp(zero.q), rel=0.02)
 
 

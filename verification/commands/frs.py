@@ -23,6 +23,7 @@ from verification.cli_common import (
     positive_float,
     progress,
 )
+from verification.commands.frs_coupled import axes_list
 
 #: metrics averaged over realizations (the region checks take the worst realization)
 AVERAGED = ("area_rad2_s", "area_deg2_s", "theta_min_deg", "theta_max_deg", "q_min_deg_s",
@@ -99,6 +100,10 @@ def register(sub) -> None:
                    help=f"trajectories ({DEFAULT_N_TRAJ})")
     p.add_argument("--realizations", type=int_at_least(1), default=1,
                    help="independent sets (seeds seed..seed+R-1); metrics are their means")
+    p.add_argument("--axes", type=axes_list, default=None, metavar="pitch,roll",
+                   help="the coupled FRS of pitch and roll sharing the rotors (one model file "
+                   "with a [roll] table): the 4-D set's projections, the pitch set under a roll "
+                   "demand of 0, 50 and 100 %%, and the pitch authority left")
     add_sampler_args(p)
     add_uncertain_args(p, 101)
     add_output_args(p)
@@ -170,6 +175,10 @@ def write_outputs(out, sets, summaries, args) -> None:
 
 
 def run(args) -> None:
+    if args.axes is not None:
+        from verification.commands.frs_coupled import run_coupled
+
+        return run_coupled(args)
     models = models_from_args(args)
     if args.uncertain is not None:
         from verification.commands.uncertain_runs import run_frs_command

@@ -97,7 +97,7 @@ def _add_log_args(p, processing: bool = True, estimator: bool = True) -> None:
 
 
 def _add_estimator_args(p) -> None:
-    from sysid.selection import METHODS, STRUCTURE_CHOICES
+    from sysid.choices import METHODS, STRUCTURE_CHOICES
 
     p.add_argument("--method", choices=METHODS, default="auto",
                    help="estimator of the moment model: auto (iv when the log has a pitch "

@@ -133,10 +133,10 @@ def _authority(log, model, detection, config) -> dict:
 def run(args) -> None:
     from reach.frs import BYTES_PER_SIGN
     from reach.simulate import simulation_work, step_count
+    from sysid.axis_view import axis_view, view_model
     from sysid.files import check_output_target
     from sysid.manoeuvres import detect_manoeuvres
     from verification.commands.sysid import _prep_config, _read
-    from sysid.axis_view import axis_view, view_model
     from verification.validation import rotor_state_log, validate
 
     if args.fit and args.actuator is not None:
