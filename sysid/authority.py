@@ -43,7 +43,7 @@ def _model_accel(prep: Prepared, model) -> np.ndarray:
     return np.asarray(model.moment(p.w), float) / float(model.I_yy)
 
 
-def authority_check(prep: Prepared, model, events: list[tuple[float, int]],
+def authority_check(prep: Prepared, model, events: list[tuple],
                     window_s: float = 0.2, cutoff_hz: float = AUTHORITY_CUTOFF_HZ,
                     horizons_s: tuple[float, ...] = RATE_HORIZONS_S) -> dict:
     """Measured against modelled full-stick acceleration (module docstring).
@@ -55,9 +55,13 @@ def authority_check(prep: Prepared, model, events: list[tuple[float, int]],
         log its rotor signals are lagged with the model's ``tau_s`` here.
     model : PitchModel
         In the units of the log's rotor signals; ``moment`` and ``I_yy`` are used.
-    events : list of (t_start [s, log time], direction +1 up / -1 down)
+    events : list of (t_start [s, log time], direction +1 up / -1 down[, t_full [s]])
+        With ``t_full``, the time the stick reached full deflection, the window runs from the
+        start to ``window_s`` after it (a slow move of the stick would otherwise leave the
+        full-stick response outside the window).
     window_s : float
-        Span after each start searched for the peak and used for the rate changes [s].
+        Span after each start (or each ``t_full``) searched for the peak and used for the rate
+        changes [s].
     cutoff_hz : float
         Zero-phase low-pass of both accelerations [Hz].
     horizons_s : tuple of float
@@ -78,8 +82,9 @@ def authority_check(prep: Prepared, model, events: list[tuple[float, int]],
     mod = lowpass(raw, rate, cutoff_hz)
     cum = np.concatenate([[0.0], np.cumsum(raw) * dt])
     rows, windows = [], []
-    for t0, d in events:
-        idx = np.flatnonzero((prep.t >= t0) & (prep.t <= t0 + window_s))
+    for t0, d, *full in events:
+        t_end = (full[0] if full else t0) + window_s
+        idx = np.flatnonzero((prep.t >= t0) & (prep.t <= t_end))
         if idx.size < 2:
             continue
         k = idx[int(np.argmax(d * acc[idx]))]

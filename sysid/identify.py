@@ -84,41 +84,35 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     fmt, input, log_index
         Passed to :func:`sysid.logs.read_log`.
     lag : {"identify", "default", "updated", "none"} or 4 floats
-        Rotor lag of a motor-command log (no speed telemetry): identified from the gyro
-        (:func:`sysid.lag.fit_lag`), a thesis set, none, or given [s]. Logs with measured
-        rotor speeds use them directly and fit the lags from commands and speeds (anything
-        but ``"identify"`` is then an InputError).
+        Rotor lag of a motor-command log: from the gyro (:func:`sysid.lag.fit_lag`), a thesis
+        set, none, or given [s]. With measured speeds only ``"identify"`` (from them).
     config : PrepConfig, optional
         Processing parameters; its ``I_yy`` is replaced by the ``I_yy`` argument.
     covariance : {"hac", "ols"}
-        Covariance reported and written to the model (Newey-West or the science §7 formula).
-    name : str, optional
-        Model name (default: the log's file stem).
+        Reported and written to the model (Newey-West or the science §7 formula).
+    name : str, optional (default: the log's file stem)
     method : {"auto", "ols", "iv", "oe"}
         Moment estimator (:mod:`sysid.selection`): ``auto`` takes ``iv`` (consistent in closed
-        loop) when the log has a pitch stick and strong instruments, else ``ols``; the summary
-        keeps every estimator's result (``estimators``) and the reason (``method_reason``).
+        loop) with a stick and strong instruments, else ``ols``; every estimator's result is
+        in ``summary["estimators"]``, the reason in ``method_reason``.
     structure : {"auto", "linear", "thrust"}
-        Moment structure (:func:`sysid.selection.choose_structure`): ``auto`` takes thrust for
-        motor commands, linear for measured rotor speeds (reason: ``structure_reason``). A roll
-        model is linear: the ``[roll]`` table of a model file holds ``L0``, ``L1``, ``L2``.
+        :func:`sysid.selection.choose_structure` (``auto``: thrust for motor commands, linear
+        for rotor speeds). A roll model is linear (a ``[roll]`` table holds L0, L1, L2).
     axis : {"pitch", "roll"}
-        The axis to identify. Roll reads the roll rate, the roll stick and ``Up`` through the
-        same code (:func:`sysid.axis_view.axis_view`); the model has ``axis = "roll"``.
+        Roll reads the roll rate, the roll stick and ``Up`` through the same code
+        (:func:`sysid.axis_view.axis_view`); the model has ``axis = "roll"``.
 
     Returns
     -------
     model : PitchModel or None
-        The linear-structure model (None if the fit does not make a valid model; the reason is
-        in ``report.model_error``).
+        None if the fit does not make a valid model (the reason: ``report.model_error``).
     report : FitReport
 
     Raises
     ------
     LogError
-        Unreadable log, no flight, too little airborne excitation, collinear regressors.
-    InputError
-        Invalid arguments.
+        Unreadable log, no flight, too little airborne excitation, collinear regressors; a roll
+        axis of a log without a roll rate. InputError: invalid arguments.
 
     Examples
     --------
@@ -137,25 +131,32 @@ def fit_log(path_or_log: str | Path | FlightLog, I_yy: float | None = None, *,
     log = axis_view(_flight_log(path_or_log, fmt, input, log_index, lag), axis)
     cfg = replace(config or PrepConfig(), I_yy=I_yy)
     prep, lag_fit, tau_note = _with_rotor_lag(prepare(log, cfg), log, lag)
-    tau_lag = tau_model = prep.tau_s
+    tau_lag = prep.tau_s
     est = _estimate(prep, log, method, structure)
-    if est.prep is not prep:                     # the output-error fit has its own lag
-        prep, tau_model = est.prep, est.prep.tau_s
-        tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
-    tau_model, tau_note = _actuator_lags(log, cfg.rate_hz, tau_model, tau_note)
+    prep, tau_model, tau_note = _model_lag(est, prep, log, cfg.rate_hz, tau_note)
     name = name or Path(log.source or "log").stem
     est, model, info, error = _usable_model(est, prep, log, name, tau_model, covariance, method,
                                             structure)
     summary = fit_summary(log, prep, est.fit, est.linear, est.thrust, lag_fit, covariance,
                        cfg.inertia_convention == "per-unit", tau_model, tau_note)
-    summary["hover"] = info if model is not None else {"error": error}
-    summary["usable"] = model is not None
-    summary["axis"] = axis
+    summary.update(hover=info if model is not None else {"error": error},
+                   usable=model is not None, axis=axis)
     _compare(summary, est, prep, log, tau_lag, covariance)
     if axis != "pitch":
         summary["structure_reason"] = "linear: the structure of a model file's [roll] table"
         model = None if model is None else axis_model(model, axis)
     return model, FitReport(summary, log, prep, est.fit, est.thrust, lag_fit, error)
+
+
+def _model_lag(est, prep: Prepared, log: FlightLog, rate_hz: float, tau_note: str):
+    """The data, rotor lags and lag note of the model: the output-error fit's own lag when it
+    was chosen, then the lags fitted from commands and speeds (:func:`_actuator_lags`)."""
+    tau_model = prep.tau_s
+    if est.prep is not prep:                     # the output-error fit has its own lag
+        prep, tau_model = est.prep, est.prep.tau_s
+        tau_note = f"identified by output error with the moment model: {tau_model[0]:.4f} s"
+    tau_model, tau_note = _actuator_lags(log, rate_hz, tau_model, tau_note)
+    return prep, tau_model, tau_note
 
 
 def _axis_structure(axis: str, structure: str, config: PrepConfig | None) -> str:
@@ -308,13 +309,13 @@ def _own_lag(fit: MomentFit, tau_model):
     return tau_model if tau is None else (tau,) * 4
 
 
-def _events(log: FlightLog, prep: Prepared) -> tuple[list[tuple[float, int]], list[bool]]:
+def _events(log: FlightLog, prep: Prepared) -> tuple[list[tuple[float, int, float]], list[bool]]:
     """Full-stick events of the log and whether each was held out of the fit."""
     from sysid.manoeuvres import DetectConfig, detect_manoeuvres
 
     det = detect_manoeuvres(log, DetectConfig(bias_window_s=prep.config.bias_window_s))
     held = [any(a <= m.t_start <= b for a, b in prep.config.holdout_s) for m in det.manoeuvres]
-    return [(m.t_start, m.direction) for m in det.manoeuvres], held
+    return [(m.t_start, m.direction, m.t_full) for m in det.manoeuvres], held
 
 
 def _authority(f: MomentFit, prep: Prepared, log: FlightLog, tau, covariance: str,

@@ -88,7 +88,8 @@ def test_authority_of_the_true_model_is_one(rate_mode_log, truth):
     prep = prepare(rate_mode_log, PrepConfig(I_yy=truth.I_yy))
     from sysid.manoeuvres import detect_manoeuvres
 
-    events = [(m.t_start, m.direction) for m in detect_manoeuvres(rate_mode_log).manoeuvres]
+    events = [(m.t_start, m.direction, m.t_full)
+              for m in detect_manoeuvres(rate_mode_log).manoeuvres]
     right = authority_check(prep, truth, events)
     from dataclasses import replace
 
@@ -106,7 +107,7 @@ def test_authority_of_the_true_model_is_one(rate_mode_log, truth):
 def test_iv_without_a_stick_is_refused(rate_mode_log, truth):
     from dataclasses import replace
 
-    with pytest.raises(InputError, match="pitch stick"):
+    with pytest.raises(InputError, match="needs the axis.s stick"):
         fit_held_out(replace(rate_mode_log, stick=None), I_yy=truth.I_yy, method="iv")
 
 
@@ -128,7 +129,7 @@ def test_cli_iv_without_a_stick_is_one_line_status_2(tmp_path):
     r = subprocess.run([sys.executable, "-m", "verification.entry", "sysid", "fit", str(log),
                         "--method", "iv"], capture_output=True, text=True)
     assert r.returncode == 2
-    assert len(r.stderr.strip().splitlines()) == 1 and "pitch stick" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "needs the axis's stick" in r.stderr
 
 
 def test_bias_from_another_window_when_the_log_starts_with_a_gap():

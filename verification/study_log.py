@@ -10,35 +10,20 @@ fitted to. Their report text is :mod:`verification.study_log_report`.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from sysid.manoeuvres import DetectConfig
 from verification.study_config import PartResult, StudyConfig
 from verification.study_log_report import render_identification, render_validation
+from verification.study_log_setup import (
+    detect_config,
+    model_names_of_logs,
+    validation_config,
+    validation_rows,
+)
+from verification.study_roll import part_roll
 
-__all__ = ["LOG_PARTS", "detect_config", "part_identification", "part_validation",
-           "validation_config"]
-
-
-def validation_config(cfg: StudyConfig):
-    """The validation settings of a log study: the thesis' windows, the study's sampler sizes."""
-    from verification.validation import THESIS_WINDOWS, ValidationConfig
-
-    return ValidationConfig(windows_s=THESIS_WINDOWS, n_traj=cfg.n_traj, dt=cfg.dt,
-                            seed=cfg.seed)
-
-
-def detect_config(cfg: StudyConfig) -> DetectConfig:
-    """Manoeuvre detection with the default thresholds over the validation's horizon."""
-    return DetectConfig(window_s=validation_config(cfg).horizon_s)
-
-
-def _model_names(logs: tuple[str, ...]) -> list[str]:
-    """One model name per log: its file stem, numbered where two stems are equal."""
-    stems = [Path(p).stem for p in logs]
-    return [s if stems.count(s) == 1 else f"{s}-{i + 1}" for i, s in enumerate(stems)]
+__all__ = ["LOG_PARTS", "detect_config", "model_names_of_logs", "part_identification",
+           "part_validation", "validation_config", "validation_rows"]
 
 
 def part_identification(cfg: StudyConfig) -> PartResult:
@@ -47,7 +32,7 @@ def part_identification(cfg: StudyConfig) -> PartResult:
     from verification.holdout import fit_held_out
 
     rows, models, fits = [], [], []
-    for path, name in zip(cfg.logs, _model_names(cfg.logs)):
+    for path, name in zip(cfg.logs, model_names_of_logs(cfg.logs)):
         log = read_log(path)
         model, fit = fit_held_out(log, detect_config(cfg), name=name)
         s = fit.summary
@@ -77,8 +62,7 @@ def part_validation(cfg: StudyConfig) -> PartResult:
     """Each identified model's FRS against its log's manoeuvres (science §8)."""
     from sysid.logs import read_log
     from sysid.models import load_model
-    from verification import io
-    from verification.validation import error_table, validate_log
+    from verification.validation import validate_log
 
     vcfg = validation_config(cfg)
     rows, summaries, tables, runs = [], {}, {}, []
@@ -88,21 +72,9 @@ def part_validation(cfg: StudyConfig) -> PartResult:
         name = model.name
         summaries[name] = val.summary
         runs.append((str(path), name, detection, val))
-        if not detection.manoeuvres:
-            rows.append({"log": str(path), "model": name, "manoeuvres": 0,
-                         "rejected": len(detection.rejected)})
-            continue
-        n_up = sum(m.direction > 0 for m in detection.manoeuvres)
-        for pred, s in val.summary["predictions"].items():
-            rows.append({"log": str(path), "model": name, "prediction": pred,
-                         "manoeuvres": len(detection.manoeuvres), "up": n_up,
-                         "down": len(detection.manoeuvres) - n_up,
-                         "rejected": len(detection.rejected),
-                         "containment_pct": 100 * s["containment"],
-                         "max_violation_deg": s["max_violation_deg"],
-                         "max_violation_deg_s": s["max_violation_deg_s"]})
-            err = error_table([r for r in val.results if r.prediction == pred], vcfg.windows_s)
-            tables[f"validation_{io.safe_name(name)}_{pred}"] = err
+        r, t = validation_rows(path, name, detection, val, vcfg)
+        rows += r
+        tables |= t
     return PartResult({"validation": rows, "validation_details": summaries},
                       {"validation": rows, **tables},
                       render_validation(vcfg, rows, tables, runs))
@@ -114,4 +86,5 @@ LOG_PARTS = {
                        ("logs", "n_traj", "dt", "seed")),
     "validation": ("Validation against the flight's manoeuvres", part_validation,
                    ("logs", "models", "n_traj", "dt", "seed")),
+    "roll": ("The roll axis", part_roll, ("logs", "T", "n_traj", "dt", "seed")),
 }

@@ -126,7 +126,7 @@ def _authority(log, model, detection, config) -> dict:
         prep = prepare(log, config)
     except LogError as exc:
         return {"error": f"not checked: {exc}"}
-    events = [(m.t_start, m.direction) for m in detection.manoeuvres]
+    events = [(m.t_start, m.direction, m.t_full) for m in detection.manoeuvres]
     return authority_check(prep, model, events, detection.config.window_s)
 
 
