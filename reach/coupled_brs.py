@@ -1,7 +1,8 @@
 """The minimum time to bring pitch and roll back to level together, the two axes sharing the
 rotors (SPEC §11): an interval that holds the exact time, exact where its ends meet.
 
-Each axis is its lumped model (science §1.3) with the linear moment; a differential
+Each axis is its lumped model (science §1.3) with the linear moment and one rotor lag for both
+(:func:`shared_lag`: the rotors are shared); a differential
 ``|Uq| <= f D`` gives the pitch axis the accelerations ``(M0 - M2 f D) / I_yy`` to
 ``(M0 + M1 f D) / I_yy`` (:func:`split_lumped`), and the rotor box allows
 ``|Uq| + |Up| <= D`` (:mod:`reach.coupled`). The target is ``theta = phi = 0`` at rest (no wraps).
@@ -16,7 +17,7 @@ Each axis is its lumped model (science §1.3) with the linear moment; a differen
 
     * each axis alone with its full authority (the uncoupled bound: the coupled recovery is
       never faster than the slower single axis);
-    * for a direction ``c``, the combination ``y = c1 theta + c2 phi`` (for equal lags) is a
+    * for a direction ``c``, the combination ``y = c1 theta + c2 phi`` is a
       lumped model whose input lies between the extremes of ``c . a`` over the four corners of
       the acceleration set (the image of the square, a quadrilateral); ``y`` must reach zero too.
 
@@ -35,12 +36,13 @@ from ocp.lumped import min_time
 from reach.coupled import check_linear, check_pair, differential_limit
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel
 
-__all__ = ["CoupledTime", "DIRECTIONS", "SPLITS", "coupled_min_time", "split_lumped"]
+__all__ = ["CoupledTime", "DIRECTIONS", "SPLITS", "coupled_min_time", "shared_lag",
+           "split_lumped"]
 
 #: fractions of ``D`` given to the pitch axis by the fixed-split upper bound
 SPLITS: int = 21
 #: directions ``c`` of the combined lower bounds, over [0, pi) (0 and pi/2 are the axes)
-DIRECTIONS: int = 8
+DIRECTIONS: int = 32
 
 
 def _accel(model: PitchModel, u: float) -> float:
@@ -54,18 +56,26 @@ def _lumped(lo: float, hi: float, tau: float | None) -> LumpedModel | DoubleInte
     return DoubleIntegrator(lo, hi) if tau is None else LumpedModel(lo, hi, tau)
 
 
-def split_lumped(model: PitchModel, fraction: float) -> LumpedModel | DoubleIntegrator | None:
+def shared_lag(pitch: PitchModel, roll: PitchModel) -> float | None:
+    """The one rotor lag [s] of both axes: the mean of the two models' mean lags (they are
+    estimates of the same rotors' lag), the one that has lags, or None without lags."""
+    taus = [m.tau_mean for m in (pitch, roll) if m.tau_mean is not None]
+    return float(np.mean(taus)) if taus else None
+
+
+def split_lumped(model: PitchModel, fraction: float, tau: float | None
+                 ) -> LumpedModel | DoubleIntegrator | None:
     """The lumped model of ``model`` with its differential limited to ``fraction`` of ``D``
-    (None when that cannot hold the trim: no recovery).
+    and the lag ``tau`` [s] (None: none), or None when that cannot hold the trim.
 
     >>> from sysid import load_model
     >>> m = load_model("neutral")
-    >>> s = split_lumped(m, 1.0)
+    >>> s = split_lumped(m, 1.0, m.tau_mean)
     >>> (s.u_lo, s.u_hi, s.tau) == (m.u_lo, m.u_hi, m.tau_mean)
     True
     """
     d = fraction * differential_limit(model)
-    return _lumped(_accel(model, -d), _accel(model, d), model.tau_mean)
+    return _lumped(_accel(model, -d), _accel(model, d), tau)
 
 
 @dataclass(frozen=True)
@@ -75,7 +85,8 @@ class CoupledTime:
     Attributes
     ----------
     lower, upper : the bounds on the exact coupled minimum time
-    uncoupled : the slower axis alone with its full authority (part of ``lower``)
+    uncoupled : the slower axis alone with its full authority and the shared lag (part of
+        ``lower``)
     split : the pitch share of ``D`` at ``upper``
     """
 
@@ -126,21 +137,20 @@ def coupled_min_time(pitch: PitchModel, roll: PitchModel, theta, q, phi, p, a_q=
     check_linear(pitch, roll)
     theta, q, phi, p, a_q, a_p = (np.atleast_1d(v).astype(float) for v in
                                   np.broadcast_arrays(theta, q, phi, p, a_q, a_p))
+    tau = shared_lag(pitch, roll)
     fractions = np.linspace(0.0, 1.0, splits)
-    t_p = np.stack([_times(split_lumped(pitch, f), theta, q, a_q) for f in fractions])
-    t_r = np.stack([_times(split_lumped(roll, 1.0 - f), phi, p, a_p) for f in fractions])
+    t_p = np.stack([_times(split_lumped(pitch, f, tau), theta, q, a_q) for f in fractions])
+    t_r = np.stack([_times(split_lumped(roll, 1.0 - f, tau), phi, p, a_p) for f in fractions])
     worst = np.maximum(t_p, t_r)
     best = np.argmin(worst, axis=0)
     upper = worst[best, np.arange(theta.size)]
     uncoupled = np.maximum(t_p[-1], t_r[0])
-    lower = uncoupled.copy()
-    if pitch.tau_mean == roll.tau_mean:
-        lower = np.maximum(lower, _combined_bound(pitch, roll, (theta, q, a_q), (phi, p, a_p),
-                                                  directions))
+    lower = np.maximum(uncoupled, _combined_bound(pitch, roll, (theta, q, a_q), (phi, p, a_p),
+                                                  directions, tau))
     return CoupledTime(lower, upper, uncoupled, fractions[best])
 
 
-def _combined_bound(pitch, roll, xq, xp, directions: int) -> np.ndarray:
+def _combined_bound(pitch, roll, xq, xp, directions: int, tau: float | None) -> np.ndarray:
     """The largest direction bound (module docstring) over ``directions`` angles."""
     d = differential_limit(pitch)
     corners = np.array([[_accel(pitch, u), _accel(roll, v)]
@@ -149,7 +159,7 @@ def _combined_bound(pitch, roll, xq, xp, directions: int) -> np.ndarray:
     for ang in np.linspace(0.0, np.pi, directions, endpoint=False):
         c = np.array([np.cos(ang), np.sin(ang)])
         proj = corners @ c
-        model = _lumped(proj.min(), proj.max(), pitch.tau_mean)
+        model = _lumped(proj.min(), proj.max(), tau)
         if model is None:                # the trim on the set's edge: no bound this way
             continue
         y = [c[0] * a + c[1] * b for a, b in zip(xq, xp, strict=True)]
