@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sysid.errors import InputError
+
 __all__ = ["AXES", "SIGNS", "POSITIVE", "check_axis"]
 
 AXES: tuple[str, ...] = ("pitch", "roll")
@@ -24,11 +26,11 @@ POSITIVE: dict[str, np.ndarray] = {axis: s > 0 for axis, s in SIGNS.items()}
 
 
 def check_axis(axis: str) -> str:
-    """``axis`` if it is one of :data:`AXES`, else ValueError naming the choices.
+    """``axis`` if it is one of :data:`AXES`, else InputError (a ValueError) naming them.
 
     >>> check_axis("roll")
     'roll'
     """
     if axis not in AXES:
-        raise ValueError(f"axis = {axis!r} is invalid: choose one of {', '.join(AXES)}")
+        raise InputError(f"axis = {axis!r} is invalid: choose one of {', '.join(AXES)}")
     return axis

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import shutil
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +16,8 @@ from sysid import load_model
 from verification.cli import main
 
 TRUE = load_model("neutral")
+REAL_LOG = (Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "betaflight"
+            / "LOG00016.BFL")
 SMALL = """
 [study]
 windows = [0.05, 0.1]
@@ -61,6 +64,9 @@ def test_log_study_identifies_validates_and_reports(log_study):
                   "Validation against the flight's manoeuvres"):
         assert title in md
     assert "Tuning" not in md and "--log" in md
+    # the synthetic flight has no roll rate: the roll part says so and studies nothing
+    (roll,) = s["roll"]
+    assert "no roll rate" in roll["skipped"] and "the roll axis is not studied" in md
     for name in ("identification", "validation", "frs"):
         assert (out / "tables" / f"{name}.csv").exists()
 
@@ -89,7 +95,7 @@ def test_log_study_cache_follows_the_log_content(log_study, capsys, tmp_path):
                  "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert set(s["reused_parts"]) == {"identification", "frs", "windows", "brs", "brs_maps",
-                                      "envelope", "uncertain", "validation"}
+                                      "envelope", "uncertain", "validation", "roll"}
     # another flight at the same path: everything that depends on it runs again
     copy = tmp_path / "out"
     shutil.copytree(out, copy)
@@ -116,3 +122,30 @@ def test_log_study_refuses_thesis_parts(tmp_path, capsys, log_study):
     code = main(["study", "--log", str(log), "--config", str(cfg), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert code == 2 and "tuning" in err and "log study" in err
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
+def test_log_study_of_a_real_flight_has_the_roll_and_coupled_sections(tmp_path):
+    # the roll part alone on LOG00016: its roll axis identified, validated from the measured
+    # initial states, and the coupled figures, with a model file holding both axes
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(SMALL + 'parts = ["roll"]\n')
+    out = tmp_path / "out"
+    assert main(["study", "--log", str(REAL_LOG), "--config", str(cfg), "--out", str(out),
+                 "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    (roll,) = s["roll"]
+    assert roll["manoeuvres"] >= 5 and 0.5 < roll["containment"]["initial"] <= 1.0
+    assert roll["authority_events"] >= 5 and roll["coupled"]["hull_volume_4d"] > 0
+    for key in ("angles", "rates"):
+        t = roll["coupled_min_time"][key]
+        assert t["upper_over_uncoupled_median"] >= 1.0 and t["interval_width_max"] < 0.2
+    md = (out / "report.md").read_text()
+    assert "Pitch and roll sharing the rotors" in md and "full-stick rolls" in md
+    for fig in ("coupled_frs_LOG00016.png", "roll_frs_LOG00016.png",
+                "coupled_time_angles_LOG00016.png"):
+        assert (out / "figures" / fig).exists()
+    (model,) = [m for m in s["coupled_models"]]
+    path = out / "models" / f"{model['name']}.toml"
+    assert load_model(path, axis="roll").axis == "roll" and load_model(path).axis == "pitch"

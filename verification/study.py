@@ -176,6 +176,8 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         for mname, path in models.items():
             io.write_text(stage / "models" / f"{io.safe_name(mname)}.toml",
                           Path(path).read_text())
+        for m in results["roll"].summary["coupled_models"] if "roll" in results else ():
+            io.write_text(stage / "models" / f"{io.safe_name(m['name'])}.toml", m["toml"])
         report.write(stage)
         io.write_json(stage / "summary.json", summary)
     return summary
