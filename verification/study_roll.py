@@ -11,7 +11,8 @@ For each log with a roll rate:
   (:mod:`verification.coupled_envelope`) and the coupled minimum time on two grids: both
   axes at rest off level, and both at level with rates (:mod:`reach.coupled_brs`).
 
-The report text is :mod:`verification.study_roll_report`.
+Every simulation uses the exact scheme (the study's thesis parts use the thesis' Euler
+scheme). The report text is :mod:`verification.study_roll_report`.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 
 from ocp.target import DEFAULT_WRAPS
 from reach.frs import sample
+from reach.plant import DEFAULT_SCHEME
 from sysid.export import with_roll_table
 from sysid.models import PitchModel
 from verification.study_brs_report import MAP_HORIZONS
@@ -81,20 +83,19 @@ def _one(path: str, name: str, cfg: StudyConfig) -> RollRun:
     from reach.grid_brs import exact_map
     from sysid.logs import read_log
     from verification.coupled_envelope import coupled_envelope
-    from verification.study_brs_report import SCHEME
     from verification.validation import validate_log
 
     log = read_log(path)
     if log.p is None:
         return RollRun(path, name, f"{path} has no roll rate (gyroADC[0] or a p column)")
     roll, fit, pitch = _roll_fits(log, cfg, name)
-    frs = sample(roll, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=SCHEME, seed=cfg.seed)
-    pitch_frs = sample(pitch, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=SCHEME, seed=cfg.seed)
+    frs = sample(roll, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=DEFAULT_SCHEME, seed=cfg.seed)
+    pitch_frs = sample(pitch, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=DEFAULT_SCHEME, seed=cfg.seed)
     phi = np.radians(np.linspace(-MAP_PHI_DEG, MAP_PHI_DEG, MAP_NODES))
     p = np.radians(np.linspace(-MAP_P_DEG_S, MAP_P_DEG_S, MAP_NODES))
     brs_map = exact_map(roll.lumped(), phi, p, wraps=DEFAULT_WRAPS)
     detection, val = validate_log(log, roll, detect_config(cfg), validation_config(cfg))
-    env = coupled_envelope(pitch, roll, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=SCHEME,
+    env = coupled_envelope(pitch, roll, cfg.T, cfg.n_traj, dt=cfg.dt, scheme=DEFAULT_SCHEME,
                            seed=cfg.seed)
     return RollRun(path, name, None, roll, pitch, fit, frs, pitch_frs, brs_map, detection,
                    val, env, _coupled_times(pitch, roll))
@@ -112,13 +113,13 @@ def _rows(r: RollRun) -> dict:
                  for x in (r.frs, r.pitch_frs))
     times = {}
     for key, (_, t) in r.times.items():
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = t.upper / t.uncoupled
-        ok = np.isfinite(ratio)
+        with np.errstate(divide="ignore", invalid="ignore"):      # 0 / 0 at the level node
+            ratio, width = t.upper / t.uncoupled, (t.upper - t.lower) / t.upper
+        ok = np.isfinite(ratio) & np.isfinite(width)
         times[key] = {"nodes": int(t.upper.size), "exact_fraction": float(t.exact(1e-6).mean()),
                       "upper_over_uncoupled_median": float(np.median(ratio[ok])),
                       "upper_over_uncoupled_max": float(np.max(ratio[ok])),
-                      "interval_width_max": float(np.max(((t.upper - t.lower) / t.upper)[ok])),
+                      "interval_width_max": float(np.max(width[ok])),
                       "upper_max_s": float(np.max(t.upper[np.isfinite(t.upper)]))}
     preds = r.validation.summary["predictions"] if r.detection.manoeuvres else {}
     return {

@@ -46,7 +46,7 @@ def _roll_section(rep: Report, cfg, run, row: dict) -> None:
     rep.figure(f"timeline_{io.safe_name(run.roll.name)}.png", timeline_png(run.fit),
                f"Flight timeline of {run.log} for the roll fit")
     f, pf = row["frs"], row["pitch_linear_frs"]
-    rep.text(f"FRS from hover at T = {cfg.T:g} s: roll phi {f['theta_min_deg']:.1f} to "
+    rep.text(f"FRS from hover at T = {cfg.T:g} s (exact scheme): roll phi {f['theta_min_deg']:.1f} to "
              f"{f['theta_max_deg']:.1f} deg, p {f['q_min_deg_s']:.0f} to "
              f"{f['q_max_deg_s']:.0f} deg/s, area {f['area_deg2_s']:.0f} deg^2/s "
              f"({f['area_deg2_s'] / pf['area_deg2_s']:.2f} of the pitch axis's "
