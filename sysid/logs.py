@@ -7,7 +7,11 @@ in SI units. The names of those modules are re-exported here.
 
 from __future__ import annotations
 
+import functools
+import os
 from pathlib import Path
+
+import numpy as np
 
 from sysid.betaflight_debug import debug_mode_name, debug_rpm, firmware_version
 from sysid.blackbox_reader import BLACKBOX_SUFFIXES, TruncatedLogWarning, read_blackbox
@@ -32,6 +36,19 @@ def detect_format(path: str | Path) -> str:
         return "blackbox"
     raise LogError(f"cannot tell the format of {path} from its extension {suffix or '(none)'!r}:"
                    " use --format csv|blackbox")
+
+
+@functools.lru_cache(maxsize=4)
+def _blackbox(path: str, size: int, mtime_ns: int, input: str | None, log_index: int
+              ) -> FlightLog:
+    """A blackbox file decoded once per content stamp (size, modification time): decoding is
+    pure Python and takes seconds, and a study reads one log in several parts. The arrays are
+    read-only, so that no caller changes what the next one gets."""
+    log = read_blackbox(path, input=input, log_index=log_index)
+    for v in vars(log).values():
+        if isinstance(v, np.ndarray):
+            v.flags.writeable = False
+    return log
 
 
 def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
@@ -63,7 +80,8 @@ def read_log(path: str | Path, fmt: str | None = None, input: str | None = None,
     if fmt not in FORMATS:
         raise LogError(f"format = {fmt!r} is invalid: choose one of {', '.join(FORMATS)}")
     if fmt == "blackbox":
-        return read_blackbox(path, input=input, log_index=log_index)
+        st = os.stat(path)
+        return _blackbox(str(path), st.st_size, st.st_mtime_ns, input, log_index)
     if log_index != 1:
         raise LogError("--log-index applies to blackbox files only (a CSV holds one log)")
     log = read_csv(path)

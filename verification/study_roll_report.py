@@ -46,10 +46,11 @@ def _roll_section(rep: Report, cfg, run, row: dict) -> None:
     rep.figure(f"timeline_{io.safe_name(run.roll.name)}.png", timeline_png(run.fit),
                f"Flight timeline of {run.log} for the roll fit")
     f, pf = row["frs"], row["pitch_linear_frs"]
-    rep.text(f"FRS from hover at T = {cfg.T:g} s (exact scheme): roll phi {f['theta_min_deg']:.1f} to "
-             f"{f['theta_max_deg']:.1f} deg, p {f['q_min_deg_s']:.0f} to "
-             f"{f['q_max_deg_s']:.0f} deg/s, area {f['area_deg2_s']:.0f} deg^2/s "
-             f"({f['area_deg2_s'] / pf['area_deg2_s']:.2f} of the pitch axis's "
+    share = f["area_deg2_s"] / pf["area_deg2_s"]
+    rep.text(f"FRS from hover at T = {cfg.T:g} s (exact scheme): roll phi "
+             f"{f['theta_min_deg']:.1f} to {f['theta_max_deg']:.1f} deg, p "
+             f"{f['q_min_deg_s']:.0f} to {f['q_max_deg_s']:.0f} deg/s, area "
+             f"{f['area_deg2_s']:.0f} deg^2/s ({share:.2f} of the pitch axis's "
              f"{pf['area_deg2_s']:.0f}). BRS(T) of the exact law on the roll map: "
              + ", ".join(f"{a:.2f} rad^2/s at {T} s" for T, a in row["brs_area_rad2_s"].items())
              + ".")
