@@ -108,11 +108,21 @@ def test_log_study_cache_follows_the_log_content(log_study, capsys, tmp_path):
 
 @pytest.mark.parametrize("extra,needle", [
     (["--log", "/nonexistent/flight.bfl"], "flight.bfl"),
+    (["--axis", "roll"], "no roll data"),
 ])
 def test_log_study_bad_input(tmp_path, capsys, extra, needle):
     code = main(["study", "--out", str(tmp_path / "o")] + extra)
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_roll_study_of_a_log_without_a_roll_rate_is_one_line(tmp_path, capsys, log_study):
+    log, cfg, _ = log_study
+    code = main(["study", "--log", str(log), "--axis", "roll", "--config", str(cfg), "--out",
+                 str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "no roll rate" in err[0]
+    assert not (tmp_path / "o" / "summary.json").exists()
 
 
 def test_log_study_refuses_thesis_parts(tmp_path, capsys, log_study):
@@ -149,3 +159,19 @@ def test_log_study_of_a_real_flight_has_the_roll_and_coupled_sections(tmp_path):
     (model,) = [m for m in s["coupled_models"]]
     path = out / "models" / f"{model['name']}.toml"
     assert load_model(path, axis="roll").axis == "roll" and load_model(path).axis == "pitch"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
+def test_roll_axis_log_study_runs_the_envelope_parts_on_the_roll_model(tmp_path):
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(SMALL + 'parts = ["frs", "validation"]\n')
+    out = tmp_path / "out"
+    assert main(["study", "--log", str(REAL_LOG), "--axis", "roll", "--config", str(cfg),
+                 "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    model = load_model(out / s["models"]["LOG00016"])
+    assert model.axis == "roll" and s["config"]["axis"] == "roll"
+    rows = {r["prediction"]: r for r in s["validation"]}
+    assert rows["initial"]["manoeuvres"] >= 5
+    assert "quadcopter roll axis" in (out / "report.md").read_text()

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from ocp.feedback import LAWS
+from sysid.axes import AXES
 from sysid.errors import InputError
 from sysid.files import regular_input
 from sysid.models import ACTUATOR_SETS, CONFIG_NAMES, load_model
@@ -40,7 +41,8 @@ class StudyConfig:
     Times in [s]; ``models`` are built-in names or model files; ``parts`` selects which of
     :data:`PART_NAMES` run (empty: all). With ``logs`` (flight log paths) the study is of the
     logs' drones instead: :data:`LOG_PART_NAMES`, on the models identified from the logs with
-    their own lags (``models`` and ``actuators`` are then set from the identification). Every
+    their own lags (``models`` and ``actuators`` are then set from the identification), on
+    ``axis`` (pitch, or roll: the logs' roll axis through the same parts). Every
     field but ``mode`` can be set in a study TOML file (:func:`load_study_config`).
     """
 
@@ -61,6 +63,7 @@ class StudyConfig:
     verify_quick: bool = True
     parts: tuple[str, ...] = ()
     logs: tuple[str, ...] = ()
+    axis: str = "pitch"
     mode: str = "quick"
 
     @classmethod
@@ -83,6 +86,11 @@ class StudyConfig:
         """
         if not self.models:
             raise InputError("models: the list is empty")
+        if self.axis not in AXES:
+            raise InputError(f"axis: {self.axis!r} is invalid: choose one of {', '.join(AXES)}")
+        if self.axis != "pitch" and not self.logs:
+            raise InputError(f"axis: {self.axis!r} needs --log: the built-in thesis "
+                             "configurations have no roll data")
         for log in self.logs:
             regular_input(log, "flight log")           # missing, a FIFO, a directory
         for m in () if self.logs else self.models:
@@ -134,11 +142,11 @@ class StudyConfig:
 
 
 def load_study_config(path: str | Path | None, full: bool = False,
-                      logs: list[str] | None = None) -> StudyConfig:
+                      logs: list[str] | None = None, axis: str | None = None) -> StudyConfig:
     """Study settings from a TOML file (top-level keys or a ``[study]`` table).
 
     Keys are the fields of :class:`StudyConfig`; ``laws`` may also be spelled ``methods``.
-    ``logs``, when given, replaces the file's ``logs``.
+    ``logs`` and ``axis``, when given, replace the file's.
 
     Raises
     ------
@@ -147,8 +155,8 @@ def load_study_config(path: str | Path | None, full: bool = False,
         valid TOML, has an unknown key or a value of the wrong type or range.
     """
     cfg = StudyConfig.full() if full else StudyConfig()
-    if logs:
-        cfg = replace(cfg, logs=tuple(map(str, logs)))
+    given = ({"logs": tuple(map(str, logs))} if logs else {}) | ({"axis": axis} if axis else {})
+    cfg = replace(cfg, **given)
     if path is None:
         return cfg.validate()
     path = regular_input(path, "study file")            # a FIFO would block the read
@@ -177,9 +185,7 @@ def load_study_config(path: str | Path | None, full: bool = False,
         kw[key] = _typed(path, key, value, getattr(cfg, key))
         if key == "parts" and not kw[key]:                # leave the key out to run all
             raise InputError(f"study file {path}: parts: the list is empty")
-    if logs:
-        kw["logs"] = tuple(map(str, logs))
-    return replace(cfg, **kw).validate()
+    return replace(cfg, **(kw | given)).validate()
 
 
 def _typed(path, key: str, value, default):

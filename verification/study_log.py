@@ -34,7 +34,7 @@ def part_identification(cfg: StudyConfig) -> PartResult:
     rows, models, fits = [], [], []
     for path, name in zip(cfg.logs, model_names_of_logs(cfg.logs)):
         log = read_log(path)
-        model, fit = fit_held_out(log, detect_config(cfg), name=name)
+        model, fit = fit_held_out(log, detect_config(cfg), name=name, axis=cfg.axis)
         s = fit.summary
         smp = s["samples"]
         lag = s["lag"]
@@ -55,7 +55,7 @@ def part_identification(cfg: StudyConfig) -> PartResult:
                        "tau_note": s["tau_note"], "units": s["units"]})
         fits.append((name, fit))
     return PartResult({"identification": rows, "identified_models": models},
-                      {"identification": rows}, render_identification(rows, fits))
+                      {"identification": rows}, render_identification(rows, fits, cfg.axis))
 
 
 def part_validation(cfg: StudyConfig) -> PartResult:
@@ -83,7 +83,7 @@ def part_validation(cfg: StudyConfig) -> PartResult:
 #: name -> (title, function, the config fields it depends on), as ``study_parts.PARTS``
 LOG_PARTS = {
     "identification": ("Identification from the flight log(s)", part_identification,
-                       ("logs", "n_traj", "dt", "seed")),
+                       ("logs", "axis", "n_traj", "dt", "seed")),
     "validation": ("Validation against the flight's manoeuvres", part_validation,
                    ("logs", "models", "n_traj", "dt", "seed")),
     "roll": ("The roll axis", part_roll, ("logs", "T", "n_traj", "dt", "seed")),

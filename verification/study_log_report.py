@@ -10,17 +10,18 @@ from verification.report import Report
 __all__ = ["render_identification", "render_validation"]
 
 
-def render_identification(rows: list[dict], fits: list) -> Report:
+def render_identification(rows: list[dict], fits: list, axis: str = "pitch") -> Report:
     """The identification part's report from its rows and the ``(name, FitReport)`` of each
-    log."""
+    log, of the study's ``axis``."""
     from sysid.report import timeline_png
     from verification import io
 
     rep = Report("")
-    rep.text("Each log is read whole; the airborne, excited samples identify the pitch model "
-             "per unit inertia (moments in rad/s^2, I_yy = 1: the reachable sets and return "
-             "times depend only on M / I_yy), with the rotor lag identified from the gyro for "
-             "a motor-command log or fitted from commands and speeds when the log has them. "
+    rep.text(f"Each log is read whole; the airborne, excited samples identify the {axis} model "
+             "per unit inertia (moments in rad/s^2, inertia 1: the reachable sets and return "
+             "times depend only on moment / inertia), with the rotor lag identified from the "
+             "gyro for a motor-command log or fitted from commands and speeds when the log has "
+             "them. "
              "The windows of the full-stick manoeuvres found in the log are held out of both "
              "training and validation of the fit. Rerun one with `sfe sysid fit LOG --report "
              "DIR`.")

@@ -31,6 +31,9 @@ def register(sub) -> None:
                    help="study the drone of this flight log (repeatable): identification with "
                    "its manoeuvres held out, envelope of the identified model, validation "
                    "against the manoeuvres")
+    p.add_argument("--axis", choices=("pitch", "roll"), default=None,
+                   help="with --log: the axis the log study identifies and studies (pitch; "
+                   "roll: the logs' roll axis through the same parts)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
     add_executor_args(p)
@@ -40,7 +43,7 @@ def register(sub) -> None:
 def run(args) -> None:
     from verification.study import load_study_config, run_study, study_work
 
-    cfg = load_study_config(args.config, full=args.full, logs=args.log)
+    cfg = load_study_config(args.config, full=args.full, logs=args.log, axis=args.axis)
     memory, steps = study_work(cfg)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
