@@ -117,7 +117,7 @@ def plant_name(model: PitchModel | LumpedModel | DoubleIntegrator) -> str:
     if isinstance(model, PitchModel):
         lag = "no actuator dynamics" if model.tau_s is None else \
             f"per-motor lags {model.actuator} tau_s={list(model.tau_s)}"
-        return f"pitch model {model.name} ({lag})"
+        return f"{model.axis} model {model.name} ({lag})"
     if isinstance(model, LumpedModel):
         return f"lumped lag model {model.name} (tau={model.tau:.4g} s, exact flow)"
     return f"double integrator [{model.u_lo:g}, {model.u_hi:g}]"
