@@ -9,6 +9,7 @@ manoeuvres are known (before any set is simulated) and writes the outputs atomic
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from verification.cli_common import (
@@ -83,6 +84,13 @@ def register(sub) -> None:
     g.add_argument("--steady-frac", type=_fraction_open, default=0.1,
                    help="the rate stopped growing when the acceleration falls below this "
                    "fraction of its peak (0.1)")
+    p.add_argument("--brs", action="store_true",
+                   help="also validate the backward reachable set: follow each manoeuvre back "
+                   "to the safe box and compare the measured time with the exact minimum time "
+                   "at every sample (docs/validation.md)")
+    p.add_argument("--brs-box", type=_box, default=(20.0, 20.0), metavar="DEG,DEG_S",
+                   help="with --brs: the box around level that ends a recovery (20,20; 5,1 is "
+                   "the study's safe box)")
     v = p.add_argument_group("prediction")
     v.add_argument("--windows", type=_windows, default=None,
                    help="windows T [s], comma separated (default the thesis' "
@@ -113,7 +121,12 @@ def _text(summary: dict) -> str:
         from sysid.authority import authority_text
 
         parts.append(authority_text(a))
-    return "; ".join(parts)
+    text = "; ".join(parts)
+    if "brs" in summary:
+        from verification.brs_validation_report import brs_text
+
+        text += "\n" + brs_text(summary["brs"])
+    return text
 
 
 def _authority(log, model, detection, config) -> dict:
@@ -155,7 +168,13 @@ def run(args) -> None:
     # the axis's view: its rate, stick and differential in the pitch slots
     view, vmodel = axis_view(log, model.axis), view_model(model)
     vmodels = None if models is None else [view_model(m) for m in models]
-    detection = detect_manoeuvres(rotor_state_log(view, vmodel), det_cfg)
+    rotor_log = rotor_state_log(view, vmodel)
+    detection = detect_manoeuvres(rotor_log, det_cfg)
+    if args.brs and not detection.manoeuvres:
+        from sysid.errors import LogError
+
+        raise LogError(f"{log.source}: no manoeuvres to follow back to level for --brs: "
+                       f"{detection.reason}")
     n_sets = 2 * len(detection.manoeuvres)
     check_work(args, f"{n_sets} predicted sets of {args.n_traj} trajectories x {k:.3g} steps",
                memory_bytes=mem, steps=n_sets * steps)
@@ -168,10 +187,34 @@ def run(args) -> None:
     out["authority"] = _authority(view, vmodel, detection, _prep_config(args))
     if fit_summary is not None:
         out["fit"] = fit_summary
+    brs = _brs(vmodel, rotor_log, detection, args.brs_box) if args.brs else None
+    if brs is not None:
+        out["brs"] = brs.summary
     if args.out is not None:
         out["out"] = str(args.out)
-        _write(args.out, out, val, cfg, model, fit_summary)
+        _write(args.out, out, val, cfg, model, fit_summary, brs)
     emit(args, out, _text(out))
+
+
+def _brs(model, rotor_log, detection, box_deg: tuple[float, float]):
+    """The BRS check of the manoeuvres' recoveries (verification.brs_validation)."""
+    from verification.brs_validation import check_recoveries
+    from verification.recoveries import RecoveryConfig, follow_recoveries
+
+    box = (math.radians(box_deg[0]), math.radians(box_deg[1]))
+    return check_recoveries(model, follow_recoveries(rotor_log, detection,
+                                                     RecoveryConfig(box=box)))
+
+
+def _box(text: str) -> tuple[float, float]:
+    """``--brs-box DEG,DEG_S``: two numbers > 0."""
+    try:
+        a, b = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not DEG,DEG_S") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a > 0 and b > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: both half-widths must be > 0")
+    return a, b
 
 
 def _configs(args):
@@ -217,7 +260,7 @@ def _model_of(args, log, det_cfg):
     return model, models, fit_summary
 
 
-def _write(out_dir, out: dict, val, cfg, model, fit_summary) -> None:
+def _write(out_dir, out: dict, val, cfg, model, fit_summary, brs=None) -> None:
     """The summary, the fitted model, the tables and the figures, staged into ``out_dir``."""
     from verification import io
     from verification.validation import error_table
@@ -229,6 +272,11 @@ def _write(out_dir, out: dict, val, cfg, model, fit_summary) -> None:
             io.write_text(d / f"{io.safe_name(model.name)}.toml", model.to_toml())
         if not val.results:
             return
+        if brs is not None and brs.traces:
+            from verification.brs_validation_report import brs_figure
+
+            io.write_csv(d / "recoveries.csv", brs.summary["recoveries"])
+            io.write_figure(d / "brs.png", brs_figure(brs))
         io.write_csv(d / "manoeuvres.csv", out["manoeuvres"])
         text = []
         for pred in val.tables:
