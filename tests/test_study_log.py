@@ -59,6 +59,9 @@ def test_log_study_identifies_validates_and_reports(log_study):
     assert {r["model"] for r in s["brs"]} == {"drone"}
     rows = {r["prediction"]: r for r in s["validation"]}
     assert set(rows) == {"hover", "initial"} and rows["initial"]["manoeuvres"] == 2
+    # the recoveries of the identified model's own flight respect its minimum times
+    brs = s["brs_validation"]["drone"]
+    assert brs["n_followed"] >= 1 and brs["fraction_held"] == 1.0
     md = (out / "report.md").read_text()
     for title in ("Identification from the flight log", "FRS per configuration",
                   "Validation against the flight's manoeuvres"):

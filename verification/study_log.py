@@ -65,19 +65,35 @@ def part_validation(cfg: StudyConfig) -> PartResult:
     from verification.validation import validate_log
 
     vcfg = validation_config(cfg)
-    rows, summaries, tables, runs = [], {}, {}, []
+    rows, summaries, tables, runs, brs = [], {}, {}, [], {}
     for path, spec in zip(cfg.logs, cfg.models):
         model = load_model(spec, "own")
-        detection, val = validate_log(read_log(path), model, detect_config(cfg), vcfg)
+        log = read_log(path)
+        detection, val = validate_log(log, model, detect_config(cfg), vcfg)
         name = model.name
         summaries[name] = val.summary
         runs.append((str(path), name, detection, val))
         r, t = validation_rows(path, name, detection, val, vcfg)
         rows += r
         tables |= t
-    return PartResult({"validation": rows, "validation_details": summaries},
+        brs[name] = _brs_check(log, model, detection)
+    return PartResult({"validation": rows, "validation_details": summaries,
+                       "brs_validation": {k: v.summary for k, v in brs.items()}},
                       {"validation": rows, **tables},
-                      render_validation(vcfg, rows, tables, runs))
+                      render_validation(vcfg, rows, tables, runs, brs))
+
+
+def _brs_check(log, model, detection):
+    """The BRS check of the log's recoveries (:mod:`verification.brs_validation`), in the
+    model's axis view."""
+    from sysid.axis_view import axis_view, view_model
+    from verification.brs_validation import check_recoveries
+    from verification.recoveries import follow_recoveries
+    from verification.validation import rotor_state_log
+
+    vm = view_model(model)
+    rotor = rotor_state_log(axis_view(log, model.axis), vm)
+    return check_recoveries(vm, follow_recoveries(rotor, detection))
 
 
 #: name -> (title, function, the config fields it depends on), as ``study_parts.PARTS``

@@ -46,9 +46,11 @@ def render_identification(rows: list[dict], fits: list, axis: str = "pitch") -> 
     return rep
 
 
-def render_validation(vcfg, rows: list[dict], tables: dict, runs: list) -> Report:
+def render_validation(vcfg, rows: list[dict], tables: dict, runs: list,
+                      brs: dict | None = None) -> Report:
     """The validation part's report from its rows, error tables and the ``(log, model name,
-    Detection, Validation)`` of each log."""
+    Detection, Validation)`` of each log, with each model's BRS check (``brs``: name ->
+    :class:`verification.brs_validation.BrsCheck`) when given."""
     rep = Report("")
     rep.text(f"Full-stick manoeuvres of each log against the FRS of its identified model "
              f"(identified lags), predicted from hover with the measured rotor range (the "
@@ -74,8 +76,22 @@ def render_validation(vcfg, rows: list[dict], tables: dict, runs: list) -> Repor
                  f"prediction, {100 * best[1]['containment']:.1f} %.")
         _saturation_text(rep, detection, vcfg)
         _prediction_blocks(rep, name, val, tables)
+        if brs and name in brs:
+            _brs_blocks(rep, path, name, brs[name])
     rep.blocks.insert(1, ("table", *_cells(rows)))
     return rep
+
+
+def _brs_blocks(rep: Report, path: str, name: str, check) -> None:
+    """The BRS check's paragraph and figure (:mod:`verification.brs_validation_report`)."""
+    from verification import io
+    from verification.brs_validation_report import brs_figure, brs_text
+
+    rep.text(f"{path}: " + brs_text(check.summary) + " Rerun with `sfe validate LOG --model "
+             "MODEL.toml --brs --out DIR`.")
+    if check.traces:
+        rep.add_figure(f"brs_validation_{io.safe_name(name)}.png", brs_figure(check),
+                       f"{name}: measured time to level against the exact minimum time")
 
 
 def _saturation_text(rep: Report, detection, vcfg) -> None:
