@@ -68,6 +68,31 @@ def test_verify_brs_grid_quick(capsys, tmp_path):
     thesis = {r["margin_dt"]: r["n_wrong"] for r in rows if r["law"] == "thesis"}
     assert thesis[2] == min(thesis.values())
     assert (tmp_path / "brs_grid.png").exists() and (tmp_path / "brs_grid.csv").exists()
+    # per node: the sampled exact law is within a few dt of the closed form everywhere, the
+    # thesis law with a margin of 1 dt (switching late) is not
+    sampled = next(r for r in rows if r["law"] == "optimal-sampled")
+    assert sampled["err_max_dt"] <= 3.0 and sampled["n_unrecovered"] == 0
+    late = next(r for r in rows if r["law"] == "thesis" and r["margin_dt"] == 1)
+    assert late["err_max_dt"] > 10.0 and late["pct_err_above_10dt"] > 5.0
+    assert d["checks"][0]["held"] is True
+    assert (tmp_path / "brs_grid_time_errors.png").exists()
+    assert "Return time at every node" in (tmp_path / "brs_grid.md").read_text()
+
+
+def test_box_entry_time_is_the_optimal_paths_first_entry():
+    # checked against a fine simulation of the closed-form optimal path from a few states
+    from ocp.double_integrator import time_to_origin
+    from verification.references import box_entry_time
+
+    for x1, x2 in ((0.0, -0.1), (1.2, 0.3), (-2.0, 1.5), (0.004, 0.002), (0.5, -2.0)):
+        t, t1, u1 = (float(v) for v in time_to_origin(x1, x2))
+        s = np.linspace(0.0, t, 400001)
+        v = x2 + np.where(s < t1, u1 * s, u1 * t1 - u1 * (s - t1))
+        p = x1 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(s))])
+        inside = (np.abs(p) < 0.01) & (np.abs(v) < 0.01)
+        ref = s[np.argmax(inside)] if inside.any() else t
+        assert float(box_entry_time(np.array(x1), np.array(x2), 0.01)) == \
+            pytest.approx(ref, abs=2e-4)
 
 
 @pytest.mark.slow

@@ -19,7 +19,7 @@ from shapely.geometry.base import BaseGeometry
 from ocp.double_integrator import brs_boundary, frs_boundary, time_to_origin
 from sysid.errors import InputError
 
-__all__ = ["Domain", "brs_polygon", "frs_polygon", "brs_mask", "misclassified",
+__all__ = ["Domain", "box_entry_time", "brs_polygon", "frs_polygon", "brs_mask", "misclassified",
            "disk_reachable_set"]
 
 #: a rectangle ``((x1_lo, x1_hi), (x2_lo, x2_hi))`` in state units (SI)
@@ -173,3 +173,38 @@ def disk_reachable_set(set_: str, T: float, r: float, u_lo: float = -1.0, u_hi: 
     if set_ == "frs":
         geom = affinity.scale(geom, 1.0, -1.0, origin=(0.0, 0.0))
     return _clip(geom, domain)
+
+
+def box_entry_time(x1: np.ndarray, x2: np.ndarray, half: float, u_lo: float = -1.0,
+                   u_hi: float = 1.0, n: int = 64) -> np.ndarray:
+    """First time the double integrator's time-optimal trajectory to the origin enters the box
+    ``|x1| < half, |x2| < half`` [s] (0 for a start inside it).
+
+    The reference of a law whose return counts at that box: the optimal path may pass through
+    the box before its end (a start at ``(0, -0.1)`` crosses it after 0.09 s and reaches the
+    origin after 0.24 s). On each arc the rate is linear, so the span with ``|x2| < half`` is
+    an interval, searched at ``n`` points for ``|x1| < half`` (to ``2 half / (n |u|)``).
+
+    >>> round(float(box_entry_time(np.array(0.0), np.array(-0.1), 0.01)), 3)
+    0.09
+    """
+    from ocp.double_integrator import time_to_origin
+
+    x1, x2 = np.broadcast_arrays(np.asarray(x1, float), np.asarray(x2, float))
+    t, t1, u1 = time_to_origin(x1, x2, u_lo, u_hi)
+    u2 = np.where(u1 == u_lo, u_hi, u_lo)
+    p_sw = x1 + x2 * t1 + 0.5 * u1 * t1**2          # the state at the switch
+    v_sw = x2 + u1 * t1
+    out = np.where((np.abs(x1) < half) & (np.abs(x2) < half), 0.0, t)
+    frac = np.linspace(0.0, 1.0, n)
+    for p0, v0, u, t0, length in ((x1, x2, u1, 0.0, t1), (p_sw, v_sw, u2, t1, t - t1)):
+        # |v0 + u s| < half for s in [a, b] (u != 0)
+        a = np.clip(np.minimum((-half - v0) / u, (half - v0) / u), 0.0, length)
+        b = np.clip(np.maximum((-half - v0) / u, (half - v0) / u), 0.0, length)
+        s = a[..., None] + (b - a)[..., None] * frac
+        inside = (np.abs(p0[..., None] + v0[..., None] * s + 0.5 * u[..., None] * s**2) < half)
+        inside &= (b > a)[..., None] & (np.abs(v0[..., None] + u[..., None] * s) < half)
+        first = np.where(inside.any(axis=-1), np.take_along_axis(
+            s, np.argmax(inside, axis=-1)[..., None], axis=-1)[..., 0] + t0, np.inf)
+        out = np.minimum(out, first)
+    return out
