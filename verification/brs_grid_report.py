@@ -29,8 +29,7 @@ def error_lines(result: dict) -> list[str]:
                    f"{r['err_max_dt']:.3g} | {r['pct_err_above_10dt']:.2f} | "
                    f"{r['n_unrecovered']} |")
     out.append("")
-    out += [f"- {c['claim']}: {verdict(c['held'])} (largest {c['value']:.3g})"
-            for c in result["checks"] if c["value"] is not None]
+    out += [f"- {c['claim']}: {verdict(c['held'])} ({c['detail']})" for c in result["checks"]]
     thesis = [r for r in rows if r["law"] == "thesis"]
     if thesis:
         w = max(thesis, key=lambda r: r["err_max_dt"])

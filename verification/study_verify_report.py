@@ -82,7 +82,13 @@ def render_verification(cfg: StudyConfig, res: dict, lumped_model: str) -> Repor
     rep.text(text)
     rep.table(rows, [("law", "law"), ("spacing", "spacing"), ("dt_s", "dt [s]"),
                      ("margin_dt", "margin [dt]"), ("n_wrong", "wrong"),
-                     ("n_total", "total"), ("pct_wrong", "% wrong")], ".3g")
+                     ("n_total", "total"), ("pct_wrong", "% wrong"),
+                     ("err_median_s", "time error median [s]"), ("err_p95_s", "p95 [s]"),
+                     ("err_max_dt", "max [dt]")], ".3g")
+    rep.text("Return time at every node against the closed form (`sfe verify brs-grid` gives "
+             "the error maps): " + "; ".join(
+                 f"{c['claim']}: {verdict(c['held'])} ({c['detail']})" for c in bg.checks)
+             + ".")
     if "levelset" in res:
         ls = res["levelset"]
         rep.heading("Level-set baseline against the closed form", 3)

@@ -222,6 +222,7 @@ def _checks(rows: list[dict]) -> list[dict]:
              "held": None if worst is None else bool(
                  worst <= SAMPLED_EXACT_ERROR_DT
                  and all(r["n_unrecovered"] == 0 for r in sampled)),
+             "detail": "not run" if worst is None else f"largest {worst:.3g} dt",
              "value": worst}]
 
 
