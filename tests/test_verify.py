@@ -122,3 +122,14 @@ def test_verify_levelset_quick(capsys, tmp_path):
         assert err("exact grid BRS", 201, T)["area_error_pct"] < 1.0
         assert err("MC switch sampler", 1000, T)["area_error_pct"] < 0.1
     assert (tmp_path / "levelset.md").exists() and (tmp_path / "levelset.png").exists()
+
+
+def test_the_default_brs_grid_run_fits_its_own_work_limits():
+    # a documented default command must never be refused by its own defaults
+    from sysid.models import DoubleIntegrator
+    from verification.experiments import brs_grid
+
+    opts = brs_grid.Config(quick=False)
+    cfg = brs_grid.plan(opts)
+    assert len(brs_grid.cases(cfg)) == 23
+    brs_grid._check_size(opts, cfg, DoubleIntegrator(-1.0, 1.0), max(brs_grid.SETS) + 0.5)
