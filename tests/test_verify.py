@@ -133,3 +133,13 @@ def test_the_default_brs_grid_run_fits_its_own_work_limits():
     cfg = brs_grid.plan(opts)
     assert len(brs_grid.cases(cfg)) == 23
     brs_grid._check_size(opts, cfg, DoubleIntegrator(-1.0, 1.0), max(brs_grid.SETS) + 0.5)
+
+
+def test_levelset_min_time_per_node_against_the_disk_time():
+    # the min-time level set on a coarse small grid: every node within 1.5 s recovered, its
+    # times within a few grid steps' worth of the closed-form time into its disk
+    from verification.experiments.brs_grid import _levelset_row
+
+    row = _levelset_row(1.5, 0.1, 2.0)
+    assert row["n_unrecovered"] == 0 and row["n_nodes"] > 500
+    assert row["err_median_s"] < 0.02 and row["err_max_s"] < 0.3

@@ -28,7 +28,16 @@ def error_lines(result: dict) -> list[str]:
                    f"{r['err_median_s']:.3g} | {r['err_p95_s']:.3g} | {r['err_max_s']:.3g} | "
                    f"{r['err_max_dt']:.3g} | {r['pct_err_above_10dt']:.2f} | "
                    f"{r['n_unrecovered']} |")
+    for r in result.get("levelset_rows", []):
+        out.append(f"| levelset-min-time (disk r = {r['target_radius']:g}) | {r['spacing']:g} | "
+                   f"- | - | {r['err_median_s']:.3g} | {r['err_p95_s']:.3g} | "
+                   f"{r['err_max_s']:.3g} | - | - | {r['n_unrecovered']} |")
     out.append("")
+    if result.get("levelset_rows"):
+        out.append("The min-time level set targets a disk of radius 2 h (it needs grid nodes "
+                   "inside); its reference is the closed-form time into that disk "
+                   "(`verification.references.disk_min_time`, to 10 ms).")
+        out.append("")
     out += [f"- {c['claim']}: {verdict(c['held'])} ({c['detail']})" for c in result["checks"]]
     thesis = [r for r in rows if r["law"] == "thesis"]
     if thesis:

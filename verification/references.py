@@ -19,8 +19,8 @@ from shapely.geometry.base import BaseGeometry
 from ocp.double_integrator import brs_boundary, frs_boundary, time_to_origin
 from sysid.errors import InputError
 
-__all__ = ["Domain", "box_entry_time", "brs_polygon", "frs_polygon", "brs_mask", "misclassified",
-           "disk_reachable_set"]
+__all__ = ["Domain", "box_entry_time", "disk_min_time", "brs_polygon", "frs_polygon",
+           "brs_mask", "misclassified", "disk_reachable_set"]
 
 #: a rectangle ``((x1_lo, x1_hi), (x2_lo, x2_hi))`` in state units (SI)
 Domain = tuple[tuple[float, float], tuple[float, float]]
@@ -207,4 +207,31 @@ def box_entry_time(x1: np.ndarray, x2: np.ndarray, half: float, u_lo: float = -1
         first = np.where(inside.any(axis=-1), np.take_along_axis(
             s, np.argmax(inside, axis=-1)[..., None], axis=-1)[..., 0] + t0, np.inf)
         out = np.minimum(out, first)
+    return out
+
+
+def disk_min_time(x1: np.ndarray, x2: np.ndarray, r: float, t_max: float, ds: float = 0.01,
+                  u_lo: float = -1.0, u_hi: float = 1.0) -> np.ndarray:
+    """Minimum time from ``(x1, x2)`` into the disk ``|x| <= r`` [s], to ``ds`` (inf beyond
+    ``t_max``): the first ``s`` on a grid of step ``ds`` at which the state lies in the disk's
+    BRS(s) of :func:`disk_reachable_set`, i.e. within ``r`` of the origin's mirrored FRS(s)
+    after undoing the drift's shear (``x1 + s x2``).
+
+    >>> t = disk_min_time(np.array([1.0]), np.array([0.0]), 0.0, 3.0, ds=0.001)
+    >>> abs(float(t[0]) - 2.0) <= 0.001                 # 2 sqrt(x1) for the origin itself
+    True
+    """
+    import shapely
+
+    x1, x2 = np.broadcast_arrays(np.asarray(x1, float), np.asarray(x2, float))
+    out = np.where(np.hypot(x1, x2) <= r, 0.0, np.inf)
+    for s in np.arange(ds, t_max + 0.5 * ds, ds):
+        todo = ~np.isfinite(out)
+        if not todo.any():
+            break
+        poly = Polygon(-frs_boundary(float(s), u_lo, u_hi, 200))
+        pts = shapely.points(x1[todo] + s * x2[todo], x2[todo])
+        hit = shapely.distance(poly, pts) <= r if r > 0 else shapely.covers(poly, pts)
+        idx = np.flatnonzero(todo)[hit]
+        out.flat[idx] = s
     return out

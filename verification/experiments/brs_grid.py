@@ -188,7 +188,9 @@ def run(opts: Config) -> ExperimentResult:
     maps = {(sp, dt, n): (*_grid(D, sp)[2:], tmap)
             for (law, sp, dt, n), (_, tmap) in zip(todo, out) if law == "thesis"}
     errs = _error_panels(todo, out, D)
-    result = {"rows": rows, "checks": _checks(rows), "wall_s": time.perf_counter() - t_all,
+    levelset_rows = [] if opts.quick else [_levelset_row(D, sp, t_max) for sp in cfg["spacing"]]
+    result = {"rows": rows, "checks": _checks(rows), "levelset_rows": levelset_rows,
+              "wall_s": time.perf_counter() - t_all,
               "settings": {"domain": [-D, D], "sets_T_s": list(SETS),
                            "spacing": list(cfg["spacing"]), "dt_s": list(cfg["dt"]),
                            "margins_dt": list(cfg["margin"]), "target_box": "|x1|,|x2| < dt",
@@ -197,6 +199,32 @@ def run(opts: Config) -> ExperimentResult:
         with io.staged(opts.out) as d:
             write_report(d, result, maps, errs, opts)
     return ExperimentResult.of(result)
+
+
+def _levelset_row(D: float, spacing: float, t_max: float) -> dict:
+    """The min-time level set (:func:`reach.levelset.solve_min_time`) on the grid of
+    ``spacing``, to the disk of radius ``2 spacing`` (it needs nodes inside), against the
+    closed-form time into that disk (:func:`verification.references.disk_min_time`, to 10 ms);
+    not in the quick run."""
+    from reach.levelset import Ball, DoubleIntegratorDynamics, Grid, solve_min_time
+    from verification.references import disk_min_time
+
+    n = int(round(2 * D / spacing)) + 1
+    grid = Grid.from_bounds(-D, D, n, ndim=2)
+    r = 2 * spacing
+    t0 = time.perf_counter()
+    res = solve_min_time(grid, DoubleIntegratorDynamics(DoubleIntegrator(-1.0, 1.0)),
+                         Ball((0.0, 0.0), r), t_max, mode="brs")
+    wall = time.perf_counter() - t0
+    X1, X2 = np.meshgrid(*grid.axes, indexing="ij")
+    ref = disk_min_time(X1, X2, r, t_max)
+    sel = ref <= max(SETS)
+    ok = sel & np.isfinite(res.times)
+    err = np.abs(res.times[ok] - ref[ok])
+    return {"law": "levelset-min-time", "spacing": spacing, "target_radius": r,
+            "err_median_s": float(np.median(err)), "err_p95_s": float(np.percentile(err, 95)),
+            "err_max_s": float(err.max()), "n_nodes": int(sel.sum()),
+            "n_unrecovered": int(np.sum(sel & ~np.isfinite(res.times))), "wall_s": wall}
 
 
 def _error_panels(todo: list[tuple], out: list, D: float) -> dict:
