@@ -143,3 +143,17 @@ def test_levelset_min_time_per_node_against_the_disk_time():
     row = _levelset_row(1.5, 0.1, 2.0)
     assert row["n_unrecovered"] == 0 and row["n_nodes"] > 500
     assert row["err_median_s"] < 0.02 and row["err_max_s"] < 0.3
+
+
+def test_disk_min_time_of_a_point_is_the_closed_form():
+    from ocp.double_integrator import time_to_origin
+    from verification.references import disk_min_time
+
+    rng = np.random.default_rng(3)
+    x1, x2 = rng.uniform(-1.5, 1.5, 200), rng.uniform(-1.5, 1.5, 200)
+    ref = time_to_origin(x1, x2)[0]
+    t = disk_min_time(x1, x2, 0.0, 3.0, ds=0.002)
+    ok = ref <= 3.0
+    assert np.max(np.abs(t[ok] - ref[ok])) <= 0.0025
+    # a disk is reached no later than its centre
+    assert np.all(disk_min_time(x1, x2, 0.2, 3.0)[ok] <= ref[ok] + 0.01)
