@@ -135,7 +135,7 @@ def _follow(log: FlightLog, m: Manoeuvre, q_log: np.ndarray, cfg: RecoveryConfig
     end = int(after[0]) + 1 if after.size else n
     drift = None
     if log.theta is not None:                # the logged attitude, modulo a turn
-        d = theta[:end] - np.interp(tg[:end], log.t, log.theta)
+        d = theta[:end] - np.interp(tg[:end], log.t, np.unwrap(log.theta))
         drift = float(np.max(np.abs((d + np.pi) % (2 * np.pi) - np.pi)))
     if after.size == 0:
         why = (f"not back in the box within {cfg.max_s:g} s" if span == cfg.max_s else

@@ -90,8 +90,10 @@ def _time_errors(tmap, reference: np.ndarray, dt: float, X1, X2) -> dict:
     the share of nodes off by more than 10 dt and where the largest error lies."""
     sel = reference <= max(SETS)
     ok = sel & np.isfinite(tmap.time)
-    err = np.abs(tmap.time - reference)[ok]
-    k = int(np.argmax(np.where(ok, np.abs(tmap.time - reference), -1.0)))
+    with np.errstate(invalid="ignore"):                    # inf - inf beyond the sets
+        diff = np.abs(tmap.time - reference)
+    err = diff[ok]
+    k = int(np.argmax(np.where(ok, diff, -1.0)))
     return {"err_median_s": float(np.median(err)), "err_p95_s": float(np.percentile(err, 95)),
             "err_max_s": float(err.max()), "err_max_dt": float(err.max() / dt),
             "pct_err_above_10dt": 100.0 * float(np.mean(err > 10 * dt)),
@@ -265,7 +267,8 @@ def error_figure(panels: dict):
     for ax, key in zip(axes.ravel(), keys):
         X1, X2, tmap, ref = panels[key]
         law, sp, dt, n = key
-        err = np.where(ref <= max(SETS), np.abs(tmap.time - ref) / dt, np.nan)
+        with np.errstate(invalid="ignore"):                # inf - inf beyond the sets
+            err = np.where(ref <= max(SETS), np.abs(tmap.time - ref) / dt, np.nan)
         im = ax.pcolormesh(X1, X2, err, shading="nearest", cmap="magma")
         fig.colorbar(im, ax=ax, label="|error| [dt]")
         label = "exact law (sampled)" if law == "optimal-sampled" else f"thesis law, {n} dt"
