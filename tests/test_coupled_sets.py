@@ -131,3 +131,23 @@ def test_coupled_time_lies_between_the_bounds():
         assert np.median((t.upper - t.lower) / t.upper) < 0.05
     with pytest.raises(ModelError):
         coupled_min_time(PITCH, PITCH, 0.1, 0.0, 0.1, 0.0)
+
+
+def test_cli_recover_both_axes(tmp_path, capsys):
+    import json
+
+    from sysid.export import with_roll_table
+    from verification.cli import main
+
+    p, r = _symmetric_di(200.0)
+    path = tmp_path / "sym.toml"
+    path.write_text(with_roll_table(p.to_toml(), r))
+    argv = ["recover", "--model", str(path), "--actuator", "none", "--axes", "pitch,roll",
+            "--theta", "20", "--q", "0",
+            "--phi", "20", "--p", "0", "--json"]
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    exact = 2 * np.sqrt(2 * np.radians(20.0) / 200.0)
+    assert out["exact"] and out["lower_s"] == pytest.approx(exact, rel=1e-9)
+    assert main(argv[:-1] + ["--method", "ocp"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

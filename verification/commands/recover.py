@@ -25,6 +25,7 @@ from verification.cli_common import (
     nonneg_float,
     positive_float,
 )
+from verification.commands.frs_coupled import axes_list
 
 #: recovery methods of `sfe recover`
 METHODS = ("analytic", "thesis", "ocp")
@@ -51,11 +52,22 @@ def register(sub) -> None:
     p.add_argument("--t-max", type=positive_float, default=3.0, help="thesis law limit [s]")
     p.add_argument("--intervals", type=int_at_least(5), default=80,
                    help="ocp: shooting intervals (80)")
+    p.add_argument("--axes", type=axes_list, default=None, metavar="pitch,roll",
+                   help="both axes to level together, sharing the rotors (a model file with "
+                   "a [roll] table; docs/coupled.md): the interval that holds the exact time")
+    p.add_argument("--phi", type=finite_float, default=0.0, help="with --axes: roll angle [deg]")
+    p.add_argument("--p", type=finite_float, default=0.0, help="with --axes: roll rate [deg/s]")
+    p.add_argument("--a-roll", type=finite_float, default=0.0,
+                   help="with --axes: roll angular acceleration [rad/s^2] (0)")
     add_output_args(p, out=False)
     p.set_defaults(func=run)
 
 
 def run(args) -> None:
+    if args.axes is not None:
+        from verification.commands.recover_coupled import run_coupled
+
+        return run_coupled(args)
     model = model_from_args(args)
     lumped = model.lumped()
     for name, value, limit in (("--theta", args.theta, 1e6), ("--q", args.q, 1e6),
