@@ -93,8 +93,10 @@ def _coupled_section(rep: Report, cfg, run, row: dict) -> None:
              + f". The 4-D hull's volume is {env['hull_volume_4d']:.4g} rad^2 (rad/s)^2.")
     if run.envelope.authority is not None:
         a = run.envelope.authority
-        mid = a[len(a) // 2]
-        rep.text(f"Pitch authority left: at zero roll demand {mid['a_pitch_lo_rad_s2']:.0f} to "
+        trim = run.roll.M0 / run.roll.inertia           # no roll differential
+        mid = min(a, key=lambda r: abs(r["a_roll_rad_s2"] - trim))
+        rep.text(f"Pitch authority left: with no roll differential (roll acceleration "
+                 f"{mid['a_roll_rad_s2']:.0f} rad/s^2) {mid['a_pitch_lo_rad_s2']:.0f} to "
                  f"{mid['a_pitch_hi_rad_s2']:.0f} rad/s^2; at full right roll "
                  f"({a[-1]['a_roll_rad_s2']:.0f} rad/s^2) {a[-1]['a_pitch_lo_rad_s2']:.0f} to "
                  f"{a[-1]['a_pitch_hi_rad_s2']:.0f} rad/s^2 (closed form, reach.coupled).")
