@@ -263,6 +263,7 @@ CHEAP = {
     "frs-tune": "--model neutral --T 0.05 --n-traj 50 --realizations 2 --pc 0.5 --n-switch 100",
     "levelset": "--set brs --grid 21 --T 0.2",
     "models": "",
+    "monitor": LOG + " --model neutral --n-traj 20",
     "recover": "--model neutral --theta 10 --q 100",
     "simulate": "--model neutral --input up --T 0.02",
     "study": "--config {tmp}/one.toml --out {tmp}/study",

@@ -22,7 +22,13 @@ import warnings
 import verification.commands as commands_pkg
 from sysid import __version__
 from sysid.errors import WorkbenchError, WorkbenchWarning
-from verification.cli_common import Parser, add_limit_args
+from verification.cli_common import (
+    Parser,
+    add_limit_args,
+    interrupted,
+    on_sigint,
+    reset_interrupts,
+)
 from verification.plots import use_agg
 
 
@@ -58,9 +64,10 @@ def main(argv: list[str] | None = None) -> int:
     as one line; after a refusal (status 2) only the error line is printed.
     """
     use_agg()  # figures are written to files; never open a window
+    reset_interrupts()
     if (threading.current_thread() is threading.main_thread()
             and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGINT, on_sigint)
     command = ["sfe"]
     if sys.stdout is None or sys.stderr is None:        # closed by the caller (>&-)
         if sys.stderr is not None:
@@ -92,6 +99,8 @@ def _dispatch(argv: list[str] | None, command: list[str]) -> int:
             return exc.code if isinstance(exc.code, int) else 0
         command[0] = f"sfe {args.command}"
         args.func(args)
+        if interrupted():                    # a Ctrl-C that a lazy import swallowed
+            raise KeyboardInterrupt
     except WorkbenchError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         sys.stderr.write(f"{command[0]}: error: {msg}\n")

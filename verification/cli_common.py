@@ -223,10 +223,42 @@ def emit(args, result: dict, text: str | None = None) -> None:
         sys.stdout.write((text if text is not None else dumps(result)) + "\n")
 
 
+#: the SIGINTs received while a command runs (:func:`on_sigint`)
+_SIGINTS: list[int] = []
+
+
+def on_sigint(signum, frame) -> None:
+    """The command's Ctrl-C handler: remember it, then raise KeyboardInterrupt.
+
+    CPython ignores an exception raised inside some callbacks (an import lock's, during a lazy
+    import), so an interrupt can be swallowed; the record lets :func:`progress` and the CLI
+    end the command anyway (:func:`interrupted`)."""
+    _SIGINTS.append(signum)
+    raise KeyboardInterrupt
+
+
+def reset_interrupts() -> None:
+    """Forget the Ctrl-Cs of an earlier command (:func:`verification.cli.main` calls it)."""
+    _SIGINTS.clear()
+
+
+def interrupted() -> bool:
+    """Whether a Ctrl-C reached :func:`on_sigint` during this command."""
+    return bool(_SIGINTS)
+
+
+def _checked(bar):
+    for item in bar:
+        if _SIGINTS:                     # an interrupt that an import swallowed
+            raise KeyboardInterrupt
+        yield item
+
+
 def progress(iterable: Iterable, args=None, **kw):
-    """A tqdm bar on a terminal; silent with --quiet/--json or when stderr is not a TTY."""
+    """A tqdm bar on a terminal; silent with --quiet/--json or when stderr is not a TTY. It
+    stops with KeyboardInterrupt at the next item after a swallowed Ctrl-C."""
     from tqdm import tqdm
 
     quiet = args is not None and (getattr(args, "quiet", False) or getattr(args, "json", False))
-    return tqdm(iterable, disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
-                leave=False, **kw)
+    return _checked(tqdm(iterable, disable=quiet or not sys.stderr.isatty(), file=sys.stderr,
+                         leave=False, **kw))
