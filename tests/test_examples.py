@@ -50,7 +50,7 @@ def figure(text: str) -> Path:
 def test_every_example_has_a_test():
     tested = {"own_model_frs.py", "exact_vs_ocp.py", "vectorized_recoveries.py",
               "grid_brs_double_integrator.py", "levelset_brs.py", "levelset_lumped_3d.py",
-              "fit_synthetic_log.py"}
+              "fit_synthetic_log.py", "protection_filter.py", "monitor_flight.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -149,3 +149,23 @@ def test_fit_synthetic_log(tmp_path):
     assert fitted == pytest.approx(true, rel=0.05)
     assert value(out, r"FRS fitted: area_rad2_s =") > 0
     assert (tmp_path / "fitted.toml").is_file()
+
+
+def test_protection_filter(tmp_path):
+    out = run_example("protection_filter.py", tmp_path)
+    # the example's own Athans-Falb formula: the protected flights never need more than
+    # T_back to return, the same pilots unprotected do
+    assert value(out, r"largest t\* with the filter \(Athans-Falb\) =") <= 0.6 + 1e-9
+    assert value(out, r"largest t\* without it =") > 1.0
+    assert 1.0 < value(out, r"interventions:") < 60.0
+    assert figure(out).parent == tmp_path
+
+
+def test_monitor_flight(tmp_path):
+    out = run_example("monitor_flight.py", tmp_path)
+    # each flip leaves the SFE once; the exact arcs end at hover (scipy, rtol 1e-10)
+    assert re.search(r"in 2 excursions", out)
+    assert value(out, r"worst end-state error =") < 1e-7
+    assert 0.0 < value(out, r"largest t\* =") < 0.3
+    assert figure(out).parent == tmp_path
+
