@@ -67,6 +67,10 @@ def test_log_study_identifies_validates_and_reports(log_study):
                   "Validation against the flight's manoeuvres"):
         assert title in md
     assert "Tuning" not in md and "--log" in md
+    # the monitor: the flight sample by sample against the identified model's SFE
+    (mon,) = s["monitor"]
+    assert mon["n_samples"] > 1000 and mon["max_t_star_s"] < 0.3
+    assert "The flight against its envelope" in md
     # the synthetic flight has no roll rate: the roll part says so and studies nothing
     (roll,) = s["roll"]
     assert "no roll rate" in roll["skipped"] and "the roll axis is not studied" in md
@@ -98,7 +102,8 @@ def test_log_study_cache_follows_the_log_content(log_study, capsys, tmp_path):
                  "--json"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert set(s["reused_parts"]) == {"identification", "frs", "windows", "brs", "brs_maps",
-                                      "envelope", "uncertain", "validation", "roll"}
+                                      "envelope", "uncertain", "validation", "monitor",
+                                      "roll"}
     # another flight at the same path: everything that depends on it runs again
     copy = tmp_path / "out"
     shutil.copytree(out, copy)

@@ -25,7 +25,7 @@ PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "envelope", "uncert
 #: the parts of a study of flight logs (``logs`` set), in order: the envelope parts run on
 #: the models identified from the logs (:mod:`verification.study_log`)
 LOG_PART_NAMES = ("identification", "frs", "windows", "brs", "brs_maps", "envelope",
-                  "uncertain", "validation", "roll")
+                  "uncertain", "validation", "monitor", "roll")
 #: actuator sets of a study: the tau sets, and ``own`` (a model file's own lags)
 STUDY_ACTUATORS = (*ACTUATOR_SETS, "own")
 if sys.version_info >= (3, 11):

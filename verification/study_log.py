@@ -22,8 +22,13 @@ from verification.study_log_setup import (
 )
 from verification.study_roll import part_roll
 
-__all__ = ["LOG_PARTS", "detect_config", "model_names_of_logs", "part_identification",
-           "part_validation", "validation_config", "validation_rows"]
+__all__ = ["LOG_PARTS", "MONITOR_T_BACK", "detect_config", "model_names_of_logs",
+           "part_identification", "part_monitor", "part_validation", "validation_config",
+           "validation_rows"]
+
+
+#: the monitor's backward window [s]
+MONITOR_T_BACK = 0.3
 
 
 def part_identification(cfg: StudyConfig) -> PartResult:
@@ -96,11 +101,32 @@ def _brs_check(log, model, detection):
     return check_recoveries(vm, follow_recoveries(rotor, detection))
 
 
+def part_monitor(cfg: StudyConfig) -> PartResult:
+    """Each log against its identified model's SFE, sample by sample
+    (:mod:`verification.monitor`; windows: the study's ``T`` and the study BRS's 0.3 s)."""
+    from sysid.logs import read_log
+    from sysid.models import load_model
+    from verification.monitor import MonitorConfig, monitor_log
+    from verification.study_log_report import render_monitor
+
+    mcfg = MonitorConfig(T_forward=cfg.T, T_back=MONITOR_T_BACK, n_traj=cfg.n_traj)
+    runs = []
+    for path, spec in zip(cfg.logs, cfg.models):
+        model = load_model(spec, "own")
+        runs.append((str(path), model.name, monitor_log(read_log(path), model, mcfg)))
+    rows = [{"log": p, "model": n, **{k: v for k, v in m.summary.items()
+                                      if not isinstance(v, (dict, list))}}
+            for p, n, m in runs]
+    return PartResult({"monitor": [{"log": p, "model": n, **m.summary} for p, n, m in runs]},
+                      {"monitor": rows}, render_monitor(runs))
+
 #: name -> (title, function, the config fields it depends on), as ``study_parts.PARTS``
 LOG_PARTS = {
     "identification": ("Identification from the flight log(s)", part_identification,
                        ("logs", "axis", "n_traj", "dt", "seed")),
     "validation": ("Validation against the flight's manoeuvres", part_validation,
                    ("logs", "models", "n_traj", "dt", "seed")),
+    "monitor": ("The flight against its envelope", part_monitor,
+                ("logs", "models", "T", "n_traj")),
     "roll": ("The roll axis", part_roll, ("logs", "T", "n_traj", "dt", "seed")),
 }

@@ -7,7 +7,7 @@ import math
 
 from verification.report import Report
 
-__all__ = ["render_identification", "render_validation"]
+__all__ = ["render_identification", "render_monitor", "render_validation"]
 
 
 def render_identification(rows: list[dict], fits: list, axis: str = "pitch") -> Report:
@@ -137,3 +137,18 @@ def _cells(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
 
     keys = list(dict.fromkeys(k for r in rows for k in r))
     return keys, [[fmt(r.get(k), ".4g") for k in keys] for r in rows]
+
+
+def render_monitor(runs: list) -> Report:
+    """The monitor part's report from the ``(log, model name, Monitor)`` of each log."""
+    from verification import io
+    from verification.monitor_report import monitor_text, timeline_figure
+
+    rep = Report("")
+    for path, name, mon in runs:
+        rep.text(f"{path} against {name}: " + monitor_text(mon.summary) + " Rerun with `sfe "
+                 "monitor LOG --model MODEL.toml --out DIR` (docs/protection.md).")
+        rep.add_figure(f"monitor_{io.safe_name(name)}.png", timeline_figure(mon),
+                       f"{name}: minimum return time over the flight against T_back")
+    return rep
+
