@@ -7,6 +7,7 @@ import numpy as np
 
 from sysid.errors import ModelError
 from sysid.flight_log import FlightLog
+from sysid.model_types import toml_array
 from sysid.models import FRONT, PitchModel
 from sysid.moment_fit import MomentFit
 from sysid.preprocess import Prepared, concat
@@ -158,8 +159,7 @@ def roll_table(model: PitchModel, provenance: dict | None = None) -> str:
         raise ModelError(f"{model.name}: a [roll] table holds a linear roll model (axis "
                          f"{model.axis!r}, structure {model.structure!r})")
 
-    def arr(v) -> str:
-        return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+    arr = toml_array
 
     lines = ["[roll]", "# Identified by `sfe sysid fit --axis roll` (science §7, §11)."]
     lines += [f"# {k}: {v}" for k, v in (provenance or {}).items()]

@@ -337,8 +337,7 @@ class PitchModel:
 
     def to_toml(self) -> str:
         """The model in the model-file schema (loads back with :func:`sysid.models.load_model`)."""
-        def arr(v):
-            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+        arr = toml_array
         lines = [
             f'name = "{self.name}"',
             f"I_yy = {self.I_yy!r}",
@@ -359,6 +358,15 @@ class PitchModel:
             lines += [f"    {arr(row)}," for row in self.covariance]
             lines.append("]")
         return "\n".join(lines) + "\n"
+
+
+def toml_array(values) -> str:
+    """A TOML array of floats, each written exactly (``repr``).
+
+    >>> toml_array([1, 0.5])
+    '[1.0, 0.5]'
+    """
+    return "[" + ", ".join(repr(float(x)) for x in values) + "]"
 
 
 def check_covariance(cov, origin: str) -> tuple[tuple[float, ...], ...]:

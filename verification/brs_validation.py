@@ -63,6 +63,8 @@ class BrsCheck:
 def _times(lumped, theta, q, a, delta: float, target: float | None, slower: bool):
     """``t*`` at the angle shifted by ``-delta`` and ``+delta``: the faster (or slower)."""
     kw = {"target": target} if target is not None else {"wraps": DEFAULT_WRAPS}
+    if delta == 0.0:                         # no drift: one angle
+        return min_time(lumped, theta, q, a, **kw).time
     t = [min_time(lumped, theta + s * delta, q, a, **kw).time for s in (-1.0, 1.0)]
     return np.maximum(*t) if slower else np.minimum(*t)
 

@@ -184,6 +184,8 @@ def box_entry_time(x1: np.ndarray, x2: np.ndarray, half: float, u_lo: float = -1
     the box before its end (a start at ``(0, -0.1)`` crosses it after 0.09 s and reaches the
     origin after 0.24 s). On each arc the rate is linear, so the span with ``|x2| < half`` is
     an interval, searched at ``n`` points for ``|x1| < half`` (to ``2 half / (n |u|)``).
+    It is :func:`ocp.solution.box_entry_time` (one solution at a time, by sampling and
+    bisection) in closed form and vectorized over a grid, for the double integrator only.
 
     >>> round(float(box_entry_time(np.array(0.0), np.array(-0.1), 0.01)), 3)
     0.09

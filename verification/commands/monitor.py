@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from verification.cli_common import (
-    add_axis_arg,
+    add_model_args,
     add_output_args,
     emit,
     int_at_least,
@@ -19,11 +19,7 @@ def register(sub) -> None:
                        "the time outside, the excursions and a timeline figure "
                        "(docs/protection.md).")
     p.add_argument("log", metavar="LOG", help="flight log (.csv or Betaflight blackbox)")
-    p.add_argument("--model", required=True, help="model .toml (units of the log's rotor "
-                   "signals) or a built-in name")
-    p.add_argument("--actuator", choices=("default", "updated", "none"), default=None,
-                   help="rotor lag set (default: the file's tau_s, else default)")
-    add_axis_arg(p)
+    add_model_args(p)
     p.add_argument("--T-back", type=positive_float, default=0.3, help="T_B [s] (0.3)")
     p.add_argument("--T-forward", type=positive_float, default=0.1, help="T_F [s] (0.1)")
     p.add_argument("--n-traj", type=int_at_least(3), default=1000,
