@@ -18,6 +18,7 @@ bisection, vectorized over states.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,12 @@ __all__ = ["ExactRecovery", "MinTimeSolution", "arc_flow", "extremal_states", "f
 
 #: tolerance on arc durations [s] when deciding feasibility of a root
 ARC_TOL = 1e-9
+#: iteration cap and relative tolerance [-] of the Illinois root refinement
+ILLINOIS_ITERS, ILLINOIS_XTOL = 40, 1e-13
+#: the solver backends of :func:`min_time`
+BACKENDS = ("auto", "numba", "numpy")
+#: the batch size from which ``backend="auto"`` loads the compiled kernel [states]
+COMPILED_FROM = 2000
 
 
 @dataclass(frozen=True)
@@ -183,6 +190,13 @@ class MinTimeSolution:
         return np.take_along_axis(self.arc_u, idx[..., None], axis=-1)[..., 0]
 
 
+def _grid(n_grid: int) -> np.ndarray:
+    """Relative points (n_grid,) of the ``T`` bracketing grid of one window. The first lies
+    just below the lower bound: where the bound is the root (a first or last arc of length
+    zero, e.g. states on a switching surface) it is then bracketed."""
+    return np.concatenate([[-1e-8], np.geomspace(1e-6, 1.0, n_grid - 1)])
+
+
 def _pattern_terms(T, y0, p0, a0, uA, uB, tau):
     """F(T) and arcs t1, t2, t3 for final time T under pattern (uA, uB, uA); NaN if undefined."""
     delta = uA - uB
@@ -197,9 +211,14 @@ def _pattern_terms(T, y0, p0, a0, uA, uB, tau):
     return f, T - r2, t2, r3
 
 
-def _illinois(fun, lo, hi, flo, fhi, iters: int = 40, xtol: float = 1e-13):
-    """Vectorized Illinois (modified regula falsi) on brackets with ``flo * fhi <= 0``."""
+def _illinois(fun, lo, hi, flo, fhi, iters: int = ILLINOIS_ITERS, xtol: float = ILLINOIS_XTOL):
+    """Vectorized Illinois (modified regula falsi) on brackets with ``flo * fhi <= 0``.
+
+    Each bracket stops on its own once ``|hi - lo| <= xtol max(1, |hi|)``, so a bracket's
+    result does not depend on the others (the compiled kernel iterates one bracket at a time).
+    """
     side = np.zeros(lo.shape, np.int8)
+    done = np.zeros(lo.shape, bool)
     for _ in range(iters):
         with np.errstate(divide="ignore", invalid="ignore"):
             x = hi - fhi * (hi - lo) / (fhi - flo)
@@ -207,14 +226,16 @@ def _illinois(fun, lo, hi, flo, fhi, iters: int = 40, xtol: float = 1e-13):
         x = np.where(bad, 0.5 * (lo + hi), x)
         fx = fun(x)
         fx = np.where(np.isfinite(fx), fx, flo)          # undefined: treat as the low side
-        same_lo = np.sign(fx) == np.sign(flo)
+        same_lo = (np.sign(fx) == np.sign(flo)) & ~done
+        new_hi = ~same_lo & ~done
         # replace the end with the same sign; halve the kept end's value if it is kept twice
         lo, flo = np.where(same_lo, x, lo), np.where(same_lo, fx, flo)
-        hi, fhi = np.where(same_lo, hi, x), np.where(same_lo, fx, fhi)
+        hi, fhi = np.where(new_hi, x, hi), np.where(new_hi, fx, fhi)
         fhi = np.where(same_lo & (side == 1), 0.5 * fhi, fhi)
-        flo = np.where(~same_lo & (side == -1), 0.5 * flo, flo)
-        side = np.where(same_lo, 1, -1).astype(np.int8)
-        if np.all(np.abs(hi - lo) <= xtol * np.maximum(1.0, np.abs(hi))):
+        flo = np.where(new_hi & (side == -1), 0.5 * flo, flo)
+        side = np.where(same_lo, 1, np.where(new_hi, -1, side)).astype(np.int8)
+        done |= np.abs(hi - lo) <= xtol * np.maximum(1.0, np.abs(hi))
+        if done.all():
             break
     return np.where(np.abs(fhi) < np.abs(flo), hi, lo)
 
@@ -222,9 +243,7 @@ def _illinois(fun, lo, hi, flo, fhi, iters: int = 40, xtol: float = 1e-13):
 def _solve_pattern(y0, p0, a0, uA, uB, tau, t_lo, span, n_grid):
     """Smallest feasible root T of one pattern per state (NaN if none within the span)."""
     n = y0.shape[0]
-    # the first point lies just below the lower bound: where the bound is the root (a first
-    # or last arc of length zero, e.g. states on a switching surface) it is then bracketed
-    g = np.concatenate([[-1e-8], np.geomspace(1e-6, 1.0, n_grid - 1)])
+    g = _grid(n_grid)
     T = t_lo[:, None] + span[:, None] * g[None, :]                      # (n, m)
     args = (y0[:, None], p0[:, None], a0[:, None], uA, uB, tau)
     f = _pattern_terms(T, *args)[0]
@@ -293,6 +312,33 @@ def _solve_nolag(theta, q, model: DoubleIntegrator):
     return t, arc_u, arc_t
 
 
+def _solve_wraps(base, q, a, k0, wraps, model, n_grid):
+    """The numpy path of :func:`min_time`: every wrap ``k0 + k``, ``|k| <= wraps``, kept
+    where it is strictly faster."""
+    lag = isinstance(model, LumpedModel)
+    tau = model.tau if lag else 0.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag
+                     else _solve_nolag(base, q, model))
+        kk = k0.copy()
+        for k in [j for i in range(1, wraps + 1) for j in (i, -i)]:
+            th = base - 2 * np.pi * k
+            if not lag:              # the closed form is cheap and exact
+                tk, auk, atk = _solve_nolag(th, q, model)
+                idx = np.arange(th.size)
+            else:
+                # the (y, p) double-integrator time is a lower bound: solve where it can win
+                bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
+                idx = np.nonzero(~(bound >= t))[0]
+                if idx.size == 0:
+                    continue
+                tk, auk, atk = _solve_lag(th[idx], q[idx], a[idx], model, n_grid)
+            better = tk < t[idx]
+            sel = idx[better]
+            t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k0[sel] + k
+    return t, au, at, kk
+
+
 def _min_time_inputs(theta, q, a, wraps, target):
     """Checked flat states, their shape, the wrap count and the base wrap ``k0`` of each
     state: with wraps, the search covers ``2 pi (k0 + k)``, ``|k| <= wraps``, around the
@@ -314,7 +360,8 @@ def _min_time_inputs(theta, q, a, wraps, target):
 
 def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarray,
              q: np.ndarray, a: np.ndarray | float = 0.0, wraps: int | None = None,
-             n_grid: int = 16, target: float | None = None) -> MinTimeSolution:
+             n_grid: int = 16, target: float | None = None,
+             backend: str = "auto") -> MinTimeSolution:
     """Exact minimum time to hover for many states (SI units throughout).
 
     Parameters
@@ -334,6 +381,13 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     target : float, optional
         A chosen target attitude [rad] (e.g. ``2 pi``, the end of a flip) instead of the wrap
         search; not together with ``wraps``. ``wrap`` is then ``target / (2 pi)``.
+    backend : {"auto", "numba", "numpy"}
+        ``"numba"`` solves the lagged model state by state in a compiled kernel
+        (:mod:`ocp.lumped_kernel`); ``"numpy"`` vectorizes over states. They run the same
+        algorithm and agree to rounding (numpy's SIMD ``exp`` and ``log`` may differ from the
+        C library's in the last bit). ``"auto"`` (default) takes numba for
+        :data:`COMPILED_FROM` states or more, or once numba is loaded: loading it costs
+        about 0.7 s, more than numpy needs for a few hundred states.
 
     Returns
     -------
@@ -344,8 +398,8 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     Raises
     ------
     InputError
-        If a state is not a finite number, ``wraps`` is not an integer >= 0, or both
-        ``wraps`` and ``target`` are given.
+        If a state is not a finite number, ``wraps`` is not an integer >= 0, both
+        ``wraps`` and ``target`` are given, or ``backend`` is unknown.
 
     Examples
     --------
@@ -364,25 +418,19 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     warn_if_not_si("min_time", theta=theta, q=q, a=a if lag else None)
     tau = model.tau if lag else 0.0
     base = theta - 2 * np.pi * k0
-    with np.errstate(over="ignore", invalid="ignore"):
-        t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag
-                     else _solve_nolag(base, q, model))
-        kk = k0.copy()
-        for k in [j for i in range(1, wraps + 1) for j in (i, -i)]:
-            th = base - 2 * np.pi * k
-            if not lag:              # the closed form is cheap and exact
-                tk, auk, atk = _solve_nolag(th, q, model)
-                idx = np.arange(th.size)
-            else:
-                # the (y, p) double-integrator time is a lower bound: solve where it can win
-                bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
-                idx = np.nonzero(~(bound >= t))[0]
-                if idx.size == 0:
-                    continue
-                tk, auk, atk = _solve_lag(th[idx], q[idx], a[idx], model, n_grid)
-            better = tk < t[idx]
-            sel = idx[better]
-            t[sel], au[sel], at[sel], kk[sel] = tk[better], auk[better], atk[better], k0[sel] + k
+    if backend not in BACKENDS:
+        raise InputError(f"backend = {backend!r} is invalid: choose auto, numba or numpy")
+    if backend == "auto":
+        backend = ("numba" if theta.size >= COMPILED_FROM or "ocp.lumped_kernel" in sys.modules
+                   else "numpy")
+    if backend == "numba" and lag:
+        from ocp.lumped_kernel import solve_lag_states  # numba loads in 0.5 s: only on use
+
+        tols = np.array([ARC_TOL, ILLINOIS_ITERS, ILLINOIS_XTOL])
+        t, au, at, kk = solve_lag_states(base, q, a, k0, wraps, model.u_lo, model.u_hi, tau,
+                                         _grid(n_grid), tols)
+    else:
+        t, au, at, kk = _solve_wraps(base, q, a, k0, wraps, model, n_grid)
     # a state already at hover has no arcs (the bracketing needs a positive time)
     home = (base == 0) & (q == 0) & ((a == 0) if lag else True)
     t[home], au[home], at[home], kk[home] = 0.0, 0.0, 0.0, k0[home]

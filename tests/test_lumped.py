@@ -148,3 +148,33 @@ def test_wraps_reduce_time():
 def test_nonfinite_rejected():
     with pytest.raises(InputError, match="finite"):
         min_time(load_model("aft").lumped(), [np.nan], [0.0])
+
+
+def command_at(sol, s):
+    """Command (n, m) of each solution at times s (n, m) from its start."""
+    k = np.sum(s[..., None] >= np.cumsum(sol.arc_t, axis=1)[:, None, :], axis=-1)
+    return np.take_along_axis(sol.arc_u, np.minimum(k, 2), axis=1)
+
+
+@pytest.mark.filterwarnings("ignore::sysid.units.ImplausibleInputWarning")
+@pytest.mark.parametrize("name", ["neutral", "aft"])
+def test_compiled_and_numpy_backends_agree(name):
+    """The numba kernel runs the numpy path's algorithm state by state: the same pattern,
+    the same wrap and the same time to rounding (the two use different exp/log code), on the
+    extremal lattice (zero-length arcs, tangencies) and on random states with wraps."""
+    m = load_model(name, "default").lumped()
+    lattice = np.vstack([extremal_states(m, T, 25) for T in (0.02, 0.1, 0.4)]).T
+    th, q, a = (np.concatenate(v) for v in zip(lattice, random_states(m, 20_000, 3)))
+    fast, ref = (min_time(m, th, q, a, backend=b) for b in ("numba", "numpy"))
+    assert np.array_equal(np.isnan(fast.time), np.isnan(ref.time))
+    assert np.nanmax(np.abs(fast.time - ref.time)) <= 1e-12
+    assert np.array_equal(fast.wrap, ref.wrap)
+    # a two-arc control is both patterns (t1 = 0 of one, t3 = 0 of the other): compare the
+    # commands along the recovery, away from the switches
+    s = np.linspace(0.01, 0.99, 99) * np.nan_to_num(ref.time)[:, None]
+    u_fast, u_ref = (command_at(sol, s) for sol in (fast, ref))
+    ends = np.cumsum(ref.arc_t, axis=1)
+    near = np.min(np.abs(s[..., None] - ends[:, None, :]), axis=-1) < 1e-9
+    assert np.array_equal(u_fast[~near], u_ref[~near])
+    with pytest.raises(InputError, match="backend"):
+        min_time(m, th[:2], q[:2], a[:2], backend="fortran")
