@@ -23,20 +23,22 @@ TARGET_US = 50.0
 
 
 def latencies(n: int = 2000, seed: int = 0) -> np.ndarray:
-    """Per-decision wall times [us] along a random protected flight of the neutral lumped
-    model (T_back 0.2 s, dt 1 ms): the pilot's held random commands, one state at a time."""
+    """Per-decision wall times [us] of the compiled decision
+    (:meth:`~reach.protection.ProtectionFilter.decide_state`, the Python call included) along
+    a random protected flight of the neutral lumped model (T_back 0.2 s, dt 1 ms): the pilot's
+    held random commands, one state at a time."""
     m = load_model("neutral").lumped()
     f = ProtectionFilter(m, T_back=0.2, dt=0.001)
     rng = np.random.default_rng(seed)
     pilot = np.repeat(rng.uniform(m.u_lo, m.u_hi, n // 50 + 1), 50)[:n]
-    th, q, a = np.zeros(1), np.zeros(1), np.zeros(1)
-    rec = np.zeros(1, bool)
+    th, q, a, rec = 0.0, 0.0, 0.0, False
+    f.decide_state(th, q, a, 0.0)                           # load the compiled kernel
     out = np.empty(n)
     for i in range(n):
         t0 = time.perf_counter()
-        u, _, rec = f.decide(th, q, a, pilot[i:i + 1], rec)
+        u, _, rec = f.decide_state(th, q, a, pilot[i], rec)
         out[i] = (time.perf_counter() - t0) * 1e6
-        th, q, a = f.step(th, q, a, u)
+        th, q, a = (float(v) for v in f.step(th, q, a, u))
     return out
 
 

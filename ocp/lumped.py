@@ -197,6 +197,12 @@ def _grid(n_grid: int) -> np.ndarray:
     return np.concatenate([[-1e-8], np.geomspace(1e-6, 1.0, n_grid - 1)])
 
 
+def kernel_settings(n_grid: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """The compiled kernel's ``T`` grid (n_grid,) and tolerances (arc [s], Illinois
+    iterations, Illinois relative tolerance), as :func:`min_time` passes them."""
+    return _grid(n_grid), np.array([ARC_TOL, ILLINOIS_ITERS, ILLINOIS_XTOL])
+
+
 def _pattern_terms(T, y0, p0, a0, uA, uB, tau):
     """F(T) and arcs t1, t2, t3 for final time T under pattern (uA, uB, uA); NaN if undefined."""
     delta = uA - uB
@@ -426,9 +432,8 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     if backend == "numba" and lag:
         from ocp.lumped_kernel import solve_lag_states  # numba loads in 0.5 s: only on use
 
-        tols = np.array([ARC_TOL, ILLINOIS_ITERS, ILLINOIS_XTOL])
         t, au, at, kk = solve_lag_states(base, q, a, k0, wraps, model.u_lo, model.u_hi, tau,
-                                         _grid(n_grid), tols)
+                                         *kernel_settings(n_grid))
     else:
         t, au, at, kk = _solve_wraps(base, q, a, k0, wraps, model, n_grid)
     # a state already at hover has no arcs (the bracketing needs a positive time)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["solve_lag_states"]
+__all__ = ["min_time_one", "solve_lag_states", "time_to_origin_one"]
 
 _OPTS = {"cache": True, "error_model": "numpy", "nogil": True}
 
@@ -34,16 +34,19 @@ def _sign(x):
 
 
 @njit(**_OPTS)
-def _time_to_origin(x1, x2, u_lo, u_hi):
-    """The double-integrator minimum time (``ocp.double_integrator.time_to_origin``)."""
+def time_to_origin_one(x1, x2, u_lo, u_hi):
+    """The double integrator's minimum time [s], first arc [s] and first command of one state
+    (``ocp.double_integrator.time_to_origin``)."""
     stop = u_hi if x2 < 0 else -u_lo
     s = x1 - (-x2 * abs(x2) / (2.0 * stop))
     k = u_hi * -u_lo / (u_hi - u_lo)
     if s >= 0:
         xm = -math.sqrt(2 * k * max(x1 - x2**2 / (2 * u_lo), 0.0))
-        return (xm - x2) / u_lo + xm / -u_hi
+        t1 = (xm - x2) / u_lo
+        return t1 + xm / -u_hi, max(t1, 0.0), u_lo
     xm = math.sqrt(2 * k * max(-(x1 - x2**2 / (2 * u_hi)), 0.0))
-    return (xm - x2) / u_hi + xm / -u_lo
+    t1 = (xm - x2) / u_hi
+    return t1 + xm / -u_lo, max(t1, 0.0), u_hi
 
 
 @njit(**_OPTS)
@@ -130,7 +133,7 @@ def _solve_one(theta, q, a, u_lo, u_hi, tau, g, tols, best, work):
     """Exact time of one state to ``theta = 0`` (``ocp.lumped._solve_lag``) into ``best``
     ``(T, t1, t2, t3, uA)``; T is NaN if no root was found."""
     y0, p0 = theta + tau * q, q + tau * a
-    t_lo = _time_to_origin(y0, p0, u_lo, u_hi)
+    t_lo = time_to_origin_one(y0, p0, u_lo, u_hi)[0]
     span = 4.0 * tau + 0.5 * t_lo
     best[0] = math.nan
     for _ in range(6):                        # widen the window where nothing was found
@@ -145,50 +148,59 @@ def _solve_one(theta, q, a, u_lo, u_hi, tau, g, tols, best, work):
 
 
 @njit(**_OPTS)
-def solve_lag_states(base, q, a, k0, wraps, u_lo, u_hi, tau, g, tols):
-    """Exact minimum times of many lumped states with the wrap search of :func:`ocp.min_time`.
+def _keep(best, u_lo, u_hi, res):
+    """Copy a pattern solution ``best = (T, t1, t2, t3, uA)`` into ``res[:7]``."""
+    res[0], res[1], res[2], res[3] = best[0], best[1], best[2], best[3]
+    res[4] = res[6] = best[4]
+    res[5] = u_lo if best[4] == u_hi else u_hi
 
-    Parameters
-    ----------
-    base : (n,) angle minus its base wrap ``2 pi k0`` [rad]; q (n,) [rad/s]; a (n,) [rad/s^2]
-    k0 : (n,) base wraps; wraps : int, wraps searched each side
-    u_lo, u_hi : command bounds [rad/s^2]; tau : lag [s]
-    g : (m,) relative grid of ``T`` per window; tols : (arc tolerance [s], Illinois
-        iterations, Illinois relative tolerance)
 
-    Returns
-    -------
-    time (n,) [s], arc_u (n, 3) [rad/s^2], arc_t (n, 3) [s], wrap (n,) (float ``k``)
+@njit(**_OPTS)
+def min_time_one(base, q, a, k0, wraps, u_lo, u_hi, tau, g, tols, best, work, res):
+    """Exact minimum time of one lumped state with the wrap search of :func:`ocp.min_time`.
+
+    ``base`` is the angle minus its base wrap ``2 pi k0`` [rad], ``q`` [rad/s], ``a``
+    [rad/s^2]; ``best`` (5,) and ``work`` (4,) are scratch. Writes ``res`` (8,) =
+    ``(time [s], t1, t2, t3 [s], u1, u2, u3 [rad/s^2], wrap k)``; the time is NaN if no root
+    was found, and 0 with zero arcs at hover. Returns the time.
     """
+    res[:] = 0.0
+    res[0] = math.nan
+    res[7] = k0
+    if base == 0.0 and q == 0.0 and a == 0.0:
+        res[0] = 0.0
+        return 0.0
+    _solve_one(base, q, a, u_lo, u_hi, tau, g, tols, best, work)
+    if math.isfinite(best[0]):
+        _keep(best, u_lo, u_hi, res)
+    for j in range(1, 2 * wraps + 1):
+        k = (j + 1) // 2 if j % 2 else -(j // 2)
+        th = base - 2 * np.pi * k
+        bound = time_to_origin_one(th + tau * q, q + tau * a, u_lo, u_hi)[0]
+        if bound >= res[0]:                   # the (y, p) time bounds the lagged time below
+            continue
+        _solve_one(th, q, a, u_lo, u_hi, tau, g, tols, best, work)
+        if best[0] < res[0]:
+            _keep(best, u_lo, u_hi, res)
+            res[7] = k0 + k
+    return res[0]
+
+
+@njit(**_OPTS)
+def solve_lag_states(base, q, a, k0, wraps, u_lo, u_hi, tau, g, tols):
+    """:func:`min_time_one` for many states (n,) each; returns time (n,) [s], arc_u (n, 3)
+    [rad/s^2], arc_t (n, 3) [s] and wrap (n,) (float ``k``). ``g`` (m,) is the relative grid
+    of ``T`` per window, ``tols`` the arc tolerance [s], Illinois iterations and tolerance."""
     n = base.size
-    time = np.full(n, np.nan)
-    arc_u = np.zeros((n, 3))
-    arc_t = np.zeros((n, 3))
-    kk = k0.copy()
-    best = np.empty(5)
-    work = np.empty(4)
+    time = np.empty(n)
+    arc_u = np.empty((n, 3))
+    arc_t = np.empty((n, 3))
+    kk = np.empty(n)
+    best, work, res = np.empty(5), np.empty(4), np.empty(8)
     for i in range(n):
-        _solve_one(base[i], q[i], a[i], u_lo, u_hi, tau, g, tols, best, work)
-        t = best[0]
-        if math.isfinite(t):
-            time[i] = t
-            arc_t[i, 0], arc_t[i, 1], arc_t[i, 2] = best[1], best[2], best[3]
-            uA = best[4]
-            uB = u_lo if uA == u_hi else u_hi
-            arc_u[i, 0], arc_u[i, 1], arc_u[i, 2] = uA, uB, uA
-        for j in range(1, 2 * wraps + 1):
-            k = (j + 1) // 2 if j % 2 else -(j // 2)
-            th = base[i] - 2 * np.pi * k
-            bound = _time_to_origin(th + tau * q[i], q[i] + tau * a[i], u_lo, u_hi)
-            if bound >= t:                    # the (y, p) time bounds the lagged time below
-                continue
-            _solve_one(th, q[i], a[i], u_lo, u_hi, tau, g, tols, best, work)
-            if best[0] < t:
-                t = best[0]
-                time[i] = t
-                arc_t[i, 0], arc_t[i, 1], arc_t[i, 2] = best[1], best[2], best[3]
-                uA = best[4]
-                uB = u_lo if uA == u_hi else u_hi
-                arc_u[i, 0], arc_u[i, 1], arc_u[i, 2] = uA, uB, uA
-                kk[i] = k0[i] + k
+        time[i] = min_time_one(base[i], q[i], a[i], k0[i], wraps, u_lo, u_hi, tau, g, tols,
+                               best, work, res)
+        arc_t[i] = res[1:4]
+        arc_u[i] = res[4:7]
+        kk[i] = res[7]
     return time, arc_u, arc_t, kk

@@ -19,6 +19,10 @@ state lies on (or, where an optimal switch falls inside a step, next to) the opt
 ``t*`` falls by ``dt`` per step; ``tests/test_protection.py`` checks it in closed form on the
 double integrator for random pilots. Inside the envelope (``t*(x+) <= T_back``) the filter
 passes the pilot's command through unchanged.
+
+``backend="numba"`` (default) decides in a compiled kernel (:mod:`reach.protection_kernel`),
+the same rule state by state; ``"numpy"`` is the vectorized reference path. They agree to the
+solver's rounding (:func:`ocp.lumped.min_time`).
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.feedback import ExactLaw
-from ocp.lumped import min_time
+from ocp.lumped import kernel_settings, min_time
 from ocp.lumped_flow import model_flow
 from ocp.target import DEFAULT_WRAPS
 from sysid.errors import InputError
@@ -39,6 +43,8 @@ __all__ = ["FilterRun", "HAND_BACK", "ProtectionFilter"]
 
 #: the default hand-back margin, a share of ``T_back``
 HAND_BACK = 0.2
+#: the filter's backends
+BACKENDS = ("numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -90,6 +96,8 @@ class ProtectionFilter:
     hand_back_s : float, optional
         Margin [s] a recovery gains before the pilot gets the command back (default
         :data:`HAND_BACK` of ``T_back``; ``T_back`` recovers all the way to level).
+    backend : {"numba", "numpy"}
+        The compiled kernel (default) or the vectorized reference.
 
     Examples
     --------
@@ -102,8 +110,8 @@ class ProtectionFilter:
     """
 
     def __init__(self, model: LumpedModel | DoubleIntegrator | PitchModel, T_back: float,
-                 dt: float, wraps: int = DEFAULT_WRAPS, hand_back_s: float | None = None
-                 ) -> None:
+                 dt: float, wraps: int = DEFAULT_WRAPS, hand_back_s: float | None = None,
+                 backend: str = "numba") -> None:
         for name, v in (("T_back", T_back), ("dt", dt)):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name} = {v!r} is invalid: must be a finite number > 0 s")
@@ -115,6 +123,31 @@ class ProtectionFilter:
         self.T_back, self.dt, self.wraps = float(T_back), float(dt), int(wraps)
         self.hand_back_s = float(hand_back_s)
         self.law = ExactLaw(self.model, self.dt, wraps=self.wraps)
+        if backend not in BACKENDS:
+            raise InputError(f"backend = {backend!r} is invalid: choose numba or numpy")
+        self.backend = backend
+        self._kernel = None
+
+    def _compiled(self):
+        """The kernel module and its packed parameters (numba loads on first use)."""
+        if self._kernel is None:
+            from reach import protection_kernel as k
+
+            m = self.model
+            tau = m.tau if isinstance(m, LumpedModel) else 0.0
+            grid, tols = kernel_settings()
+            self._kernel = (k, k.pack(m.u_lo, m.u_hi, tau, self.dt, self.T_back,
+                                      self.hand_back_s, self.wraps, tols, grid),
+                            np.empty(9), np.empty(8))
+        return self._kernel
+
+    def decide_state(self, theta: float, q: float, a: float, u_pilot: float,
+                     recovering: bool = False) -> tuple[float, bool, bool]:
+        """One decision for one state, compiled, as a flight controller's loop would call it:
+        ``(u [rad/s^2], intervened, recovering after this step)``."""
+        k, p, scratch, res = self._compiled()
+        return k.decide_one(float(theta), float(q), float(a), float(u_pilot),
+                            bool(recovering), p, scratch, res)
 
     def t_star(self, theta, q, a) -> np.ndarray:
         """The minimum return time [s] of states (n,)."""
@@ -131,6 +164,11 @@ class ProtectionFilter:
         theta, q, a, u_pilot = (np.atleast_1d(np.asarray(v, float))
                                 for v in (theta, q, a, u_pilot))
         keep = np.zeros(theta.shape, bool) if recovering is None else np.asarray(recovering)
+        if self.backend == "numba":
+            k, p = self._compiled()[:2]
+            u_pilot = np.broadcast_to(u_pilot, theta.shape).astype(float)
+            return k.decide_many(theta, q, a, u_pilot, np.broadcast_to(keep, theta.shape)
+                                 .astype(bool), p)
         if keep.any():                       # recovering: until there is margin
             keep = keep & (self.t_star(theta, q, a) > self.T_back - self.hand_back_s)
         ok = ~keep
@@ -153,6 +191,11 @@ class ProtectionFilter:
         k, n = u_pilot.shape
         th, q, a = (np.broadcast_to(np.asarray(v, float), (n,)).copy()
                     for v in (theta0, q0, a0))
+        if self.backend == "numba":
+            kern, p = self._compiled()[:2]
+            th_all, q_all, a_all, ts, u_all, inter = kern.run_filter(th, q, a, u_pilot, p)
+            return FilterRun(self.dt * np.arange(k + 1), th_all, q_all, a_all, u_pilot, u_all,
+                             inter, ts)
         out = {name: np.empty((k + 1, n)) for name in ("theta", "q", "a", "t_star")}
         u_all, inter = np.empty((k, n)), np.empty((k, n), bool)
         recovering = np.zeros(n, bool)

@@ -70,3 +70,25 @@ def test_t_back_must_be_positive():
             ProtectionFilter(DI, T_back=bad, dt=0.01)
     with pytest.raises(InputError, match="hand_back_s"):
         ProtectionFilter(DI, T_back=0.5, dt=0.01, hand_back_s=0.6)
+
+
+@pytest.mark.parametrize("model", [DI, load_model("neutral").lumped()], ids=["di", "lag"])
+def test_compiled_and_numpy_filters_decide_alike(model):
+    """The compiled decision is the numpy path's rule state by state: on random protected
+    flights the two fly the same commands and intervene at the same steps."""
+    rng = np.random.default_rng(4)
+    T, dt = (0.5, 0.01) if model is DI else (0.2, 0.002)
+    pilot = _pilot(rng, 100, 8, model.u_lo, model.u_hi)
+    runs = [ProtectionFilter(model, T_back=T, dt=dt, backend=b).run(0.0, 0.0, 0.0, pilot)
+            for b in ("numba", "numpy")]
+    assert runs[0].intervened.any()
+    assert np.array_equal(runs[0].intervened, runs[1].intervened)
+    assert np.array_equal(runs[0].u, runs[1].u)
+    assert np.max(np.abs(runs[0].t_star - runs[1].t_star)) <= 1e-12
+    f = ProtectionFilter(model, T_back=T, dt=dt)
+    one = [f.decide_state(runs[1].theta[i, 0], runs[1].q[i, 0], runs[1].a[i, 0],
+                          pilot[i, 0], i > 0 and runs[1].intervened[i - 1, 0])[:2]
+           for i in range(100)]
+    assert [u for u, _ in one] == runs[1].u[:, 0].tolist()
+    with pytest.raises(InputError, match="backend"):
+        ProtectionFilter(model, T_back=T, dt=dt, backend="c")
