@@ -33,8 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ocp.feedback import ExactLaw
-from ocp.lumped import kernel_settings, min_time
+from ocp.lumped import min_time
 from ocp.lumped_flow import model_flow
+from ocp.lumped_numpy import kernel_settings
 from ocp.target import DEFAULT_WRAPS
 from sysid.errors import InputError
 from sysid.models import DoubleIntegrator, LumpedModel, PitchModel, as_lumped

@@ -293,6 +293,11 @@ def _decode(parser, fields: _Fields, src: str, log_index: int) -> tuple[np.ndarr
     return data, frames
 
 
+#: the rate-controller settings a replay needs (:mod:`sysid.rate_settings`)
+CONTROLLER_HEADERS = ("rc_rates", "rc_expo", "rates", "rates_type", "rollPID", "pitchPID",
+                      "pidsum_limit", "looptime", "pid_process_denom")
+
+
 def _meta(headers: dict, log_index: int, count: int, frames: dict, t_us: np.ndarray,
           fields: _Fields) -> dict:
     mo = headers.get("motorOutput")
@@ -308,6 +313,7 @@ def _meta(headers: dict, log_index: int, count: int, frames: dict, t_us: np.ndar
         "rotor_source": fields.rotor_source,
         "debug_mode": headers.get("debug_mode"),
         "notes": fields.notes,
+        "controller": {k: headers[k] for k in CONTROLLER_HEADERS if k in headers},
     }
 
 

@@ -30,7 +30,8 @@ from sysid.errors import InputError
 from sysid.flight_log import FlightLog
 from sysid.models import PitchModel
 
-__all__ = ["Monitor", "MonitorConfig", "attitude", "monitor_log"]
+__all__ = ["Monitor", "MonitorConfig", "attitude", "frs_hull", "in_hull",
+           "monitor_log"]
 
 
 @dataclass(frozen=True)
@@ -98,13 +99,27 @@ def _excursions(t: np.ndarray, outside: np.ndarray, t_star: np.ndarray) -> list[
             for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
 
+def frs_hull(model: PitchModel, T_forward: float, T_back: float, n_traj: int):
+    """The FRS(T_forward) hull from hover of ``model``'s SFE (a shapely polygon in rad,
+    rad/s; :func:`reach.envelope.safe_envelope`)."""
+    from reach.envelope import safe_envelope
+
+    return safe_envelope(model, T_forward, T_back, n_traj=n_traj, nodes=41).frs
+
+
+def in_hull(hull, theta: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Whether each state (n,) [rad, rad/s] lies in ``hull``; the angle is taken modulo a
+    turn, as a full flip is level again."""
+    import shapely
+
+    wrapped = (theta + math.pi) % (2 * math.pi) - math.pi
+    return shapely.covers(hull, shapely.points(wrapped, q))
+
+
 def monitor_log(log: FlightLog, model: PitchModel, config: MonitorConfig | None = None
                 ) -> Monitor:
     """Monitor ``log`` against ``model``'s SFE (module docstring); a roll model monitors the
     roll axis (:mod:`sysid.axis_view`)."""
-    import shapely
-
-    from reach.envelope import safe_envelope
     from sysid.axis_view import axis_view, view_model
     from sysid.manoeuvres import detect_manoeuvres
     from verification.validation import rotor_state_log
@@ -119,9 +134,7 @@ def monitor_log(log: FlightLog, model: PitchModel, config: MonitorConfig | None 
     q = rotor.q - bias
     a = np.asarray(vm.moment(rotor.w), float) / vm.inertia
     t_star = min_time(vm.lumped(), theta, q, a, wraps=cfg.wraps).time
-    env = safe_envelope(vm, cfg.T_forward, cfg.T_back, n_traj=cfg.n_traj, nodes=41)
-    wrapped = (theta + math.pi) % (2 * math.pi) - math.pi        # a full flip is level again
-    in_frs = shapely.covers(env.frs, shapely.points(wrapped, q))
+    in_frs = in_hull(frs_hull(vm, cfg.T_forward, cfg.T_back, cfg.n_traj), theta, q)
     in_sfe = in_frs & (t_star <= cfg.T_back)
     exc = _excursions(rotor.t, ~in_sfe, t_star)
     dt = float(np.median(np.diff(rotor.t)))
