@@ -50,7 +50,8 @@ def figure(text: str) -> Path:
 def test_every_example_has_a_test():
     tested = {"own_model_frs.py", "exact_vs_ocp.py", "vectorized_recoveries.py",
               "grid_brs_double_integrator.py", "levelset_brs.py", "levelset_lumped_3d.py",
-              "fit_synthetic_log.py", "protection_filter.py", "monitor_flight.py"}
+              "fit_synthetic_log.py", "protection_filter.py", "monitor_flight.py",
+              "protect_replay.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -169,3 +170,13 @@ def test_monitor_flight(tmp_path):
     assert 0.0 < value(out, r"largest t\* =") < 0.3
     assert figure(out).parent == tmp_path
 
+
+def test_protect_replay(tmp_path):
+    out = run_example("protect_replay.py", tmp_path)
+    # the cut motor makes the unprotected flips unrecoverable within T_back = 0.25 s; the
+    # filter keeps them recoverable, and scipy confirms the worst protected state's recovery
+    assert value(out, r"unprotected: largest t\* =") > 0.25
+    assert value(out, r"\nprotected: largest t\* =") <= 0.25 + 1e-9
+    assert value(out, r"worst state: t\* =") <= 0.25 + 1e-9
+    assert value(out, r"end-state error =") < 1e-7
+    assert figure(out).parent == tmp_path
