@@ -137,6 +137,9 @@ def test_bad_replay_input(flips):
         replay_log(flips, TRUE.with_actuator("none"), ReplayConfig(n_traj=100))
     with pytest.raises(InputError, match="T_back"):
         ReplayConfig(T_back=0.0)
+    for guard, hand_back in ((1.0, 0.0), (-0.1, 0.2), (0.5, 0.6)):
+        with pytest.raises(InputError, match="guard"):
+            ReplayConfig(guard=guard, hand_back=hand_back)
     with pytest.raises(InputError, match="window"):
         replay_log(flips, TRUE, ReplayConfig(start_s=100.0))
 

@@ -57,6 +57,9 @@ def test_log_study_identifies_validates_and_reports(log_study):
     # the envelope parts ran on the identified model with its own lags and without
     assert {r["actuator"] for r in s["frs"]} == {"own", "none"}
     assert {r["model"] for r in s["brs"]} == {"drone"}
+    # a CSV log has no rate settings: the protection part says so instead of replaying it
+    (skip,) = s["protection_skipped"]
+    assert s["protection"] == [] and "no rate settings" in skip["reason"]
     rows = {r["prediction"]: r for r in s["validation"]}
     assert set(rows) == {"hover", "initial"} and rows["initial"]["manoeuvres"] == 2
     # the recoveries of the identified model's own flight respect its minimum times
@@ -183,3 +186,22 @@ def test_roll_axis_log_study_runs_the_envelope_parts_on_the_roll_model(tmp_path)
     rows = {r["prediction"]: r for r in s["validation"]}
     assert rows["initial"]["manoeuvres"] >= 5
     assert "quadcopter roll axis" in (out / "report.md").read_text()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
+def test_log_study_replays_the_real_flight_with_and_without_protection(tmp_path):
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(SMALL + 'parts = ["protection"]\n')
+    out = tmp_path / "out"
+    assert main(["study", "--log", str(REAL_LOG), "--config", str(cfg), "--out", str(out),
+                 "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    (rep,) = s["protection"]
+    deg = rep["scenarios"]["degraded"]
+    assert deg["degrade"] == {**deg["degrade"], "motor": 2, "fraction": 0.6, "t_s": 30.0}
+    assert deg["protected_within_T_back"] and not deg["unprotected_within_T_back"]
+    assert rep["scenarios"]["nominal"]["transparency"]["max_rate_difference_deg_s"] == 0.0
+    for sc in ("nominal", "degraded"):
+        assert (out / "figures" / f"protection_LOG00016_{sc}.png").exists()
+    assert "Protection in closed loop" in (out / "report.md").read_text()

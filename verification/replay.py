@@ -15,7 +15,9 @@ The logged stick drives a simulated drone, sample by sample:
 
 The collective is the logged mean motor command, moved onto the model's rotor range at the
 same place within the range (identity for the model identified from the log). The protected
-run puts :class:`reach.protection.ProtectionFilter` between steps 1 and 2. The filter takes
+run puts :class:`reach.protection.ProtectionFilter` between steps 1 and 2; it keeps its lumped
+model within ``(1 - guard) T_back`` (:class:`ReplayConfig`), to cover that model's mismatch
+with the plant. The filter takes
 the lumped command the pilot's setpoint would give, ``u = M(cmd) / I``, and the state
 ``(theta, q, a = M(w) / I)``. Where it intervenes, the setpoint becomes the rate loop's bang
 (+-1998 deg/s, the PID saturates: full differential), or 0 where the recovery's plan has

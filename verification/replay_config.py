@@ -52,11 +52,16 @@ def _number(part: str, text: str) -> float:
 
 @dataclass(frozen=True)
 class ReplayConfig:
-    """Windows [s], the filter's hand-back share, the replayed span of the log [s from its
-    start] (``None``: all of it) and the degraded rotor."""
+    """Windows [s], the filter's guard and hand-back shares of ``T_back``, the replayed span
+    of the log [s from its start] (``None``: all of it) and the degraded rotor.
+
+    The filter keeps its lumped model within ``(1 - guard) T_back``: the guard covers the
+    lumped model's mismatch with the plant it protects (rotor lags per motor, a moment that
+    grows with the square of the rotor speed, the rate loop's realization of a bang)."""
 
     T_back: float = 0.3
     T_forward: float = 0.1
+    guard: float = 0.1
     hand_back: float = 0.2
     wraps: int = DEFAULT_WRAPS
     n_traj: int = 1000
@@ -69,6 +74,14 @@ class ReplayConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name} = {v!r} is invalid: must be a finite number > 0 s")
+        if not (0 <= self.guard < 1 and 0 <= self.hand_back <= 1 - self.guard):
+            raise InputError(f"guard = {self.guard!r}, hand_back = {self.hand_back!r} are "
+                             "invalid: need 0 <= guard < 1 and 0 <= hand_back <= 1 - guard")
+
+    @property
+    def filter_T_back(self) -> float:
+        """The window [s] the filter keeps its own model in: ``(1 - guard) T_back``."""
+        return (1.0 - self.guard) * self.T_back
 
 
 def rotor_max(model: PitchModel, degrade: Degrade | None) -> np.ndarray:

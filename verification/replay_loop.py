@@ -140,7 +140,8 @@ def fly(s: Setup, cfg, progress=None) -> dict:
 
     m, k_all, n_s = s.model, s.stick.size, len(s.scenarios)
     plant = Plant(m, s.dt, "exact")
-    filters = [[ProtectionFilter(lm, cfg.T_back, s.dt, cfg.wraps, cfg.hand_back * cfg.T_back)
+    filters = [[ProtectionFilter(lm, cfg.filter_T_back, s.dt, cfg.wraps,
+                                 cfg.hand_back * cfg.T_back)
                 for lm in (s.lumped, sc.lumped_fault)] for sc in s.scenarios]
     hi_nom = np.full(4, float(m.rotor_max_eRPM))
     lo, signs, inertia = float(m.rotor_min_eRPM), m.signs, m.inertia

@@ -36,7 +36,10 @@ def replay_text(s: dict) -> str:
     rc = s["rate_curve"]
     head = (f"{s['duration_s']:.1f} s of the pilot's {s['axis']} stick (from {s['start_s']:.1f} s"
             f" of the log) replayed at dt = {1e3 * s['dt_s']:.3f} ms on model {s['model']!r} "
-            f"with T_back = {s['T_back_s']:g} s. Rate curve: rc_rate {rc['rc_rate']:g}, expo "
+            f"with T_back = {s['T_back_s']:g} s; the filter keeps its lumped model within "
+            f"{s['filter_T_back_s']:.3g} s (a guard of {100 * s['guard']:g} % for the model's "
+            f"mismatch with the plant) and hands back {s['hand_back_s']:.3g} s below that. "
+            "Rate curve: rc_rate {rc['rc_rate']:g}, expo "
             f"{rc['expo']:g}, super rate {rc['super_rate']:g} ({rc['full_stick_deg_s']:.0f} "
             f"deg/s at full stick); rate PID: {s['pid']['source']}; collective: "
             f"{s['collective']}.")

@@ -90,6 +90,7 @@ def summarize(setup, runs: dict, cfg) -> dict:
     return {
         "axis": setup.model.axis, "model": setup.model.name,
         "T_back_s": cfg.T_back, "T_forward_s": cfg.T_forward,
+        "filter_T_back_s": cfg.filter_T_back, "guard": cfg.guard,
         "hand_back_s": cfg.hand_back * cfg.T_back, "dt_s": setup.dt,
         "start_s": setup.t0_log, "duration_s": float(setup.t[-1]),
         "rate_curve": {"rc_rate": setup.curve.rc_rate, "expo": setup.curve.expo,

@@ -25,7 +25,7 @@ PART_NAMES = ("frs", "windows", "tuning", "brs", "brs_maps", "envelope", "uncert
 #: the parts of a study of flight logs (``logs`` set), in order: the envelope parts run on
 #: the models identified from the logs (:mod:`verification.study_log`)
 LOG_PART_NAMES = ("identification", "frs", "windows", "brs", "brs_maps", "envelope",
-                  "uncertain", "validation", "monitor", "roll")
+                  "uncertain", "validation", "monitor", "protection", "roll")
 #: actuator sets of a study: the tau sets, and ``own`` (a model file's own lags)
 STUDY_ACTUATORS = (*ACTUATOR_SETS, "own")
 if sys.version_info >= (3, 11):
@@ -42,7 +42,9 @@ class StudyConfig:
     :data:`PART_NAMES` run (empty: all). With ``logs`` (flight log paths) the study is of the
     logs' drones instead: :data:`LOG_PART_NAMES`, on the models identified from the logs with
     their own lags (``models`` and ``actuators`` are then set from the identification), on
-    ``axis`` (pitch, or roll: the logs' roll axis through the same parts). Every
+    ``axis`` (pitch, or roll: the logs' roll axis through the same parts). The protection part
+    replays each log with and without the safety filter at ``protect_T_back`` [s], nominal
+    and with the rotor of ``protect_degrade`` (``MOTOR:FRACTION@T_S``) cut. Every
     field but ``mode`` can be set in a study TOML file (:func:`load_study_config`).
     """
 
@@ -64,6 +66,8 @@ class StudyConfig:
     parts: tuple[str, ...] = ()
     logs: tuple[str, ...] = ()
     axis: str = "pitch"
+    protect_T_back: float = 0.2
+    protect_degrade: str = "2:0.6@30"
     mode: str = "quick"
 
     @classmethod
@@ -119,6 +123,12 @@ class StudyConfig:
         if not 0 < self.dt <= min(self.T, *self.windows):
             raise InputError(f"dt = {self.dt!r} is invalid: must be > 0 s and at most the "
                              "shortest window")
+        if not (isinstance(self.protect_T_back, (int, float)) and 0 < self.protect_T_back < 1e3):
+            raise InputError(f"protect_T_back = {self.protect_T_back!r} is invalid: must be in "
+                             "(0, 1000) s")
+        from verification.replay_config import parse_degrade
+
+        parse_degrade(self.protect_degrade)
         names = self.part_names
         for part in self.parts:
             if part not in names:

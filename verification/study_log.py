@@ -20,6 +20,7 @@ from verification.study_log_setup import (
     validation_config,
     validation_rows,
 )
+from verification.study_protection import part_protection
 from verification.study_roll import part_roll
 
 __all__ = ["LOG_PARTS", "MONITOR_T_BACK", "detect_config", "model_names_of_logs",
@@ -128,5 +129,7 @@ LOG_PARTS = {
                    ("logs", "models", "n_traj", "dt", "seed")),
     "monitor": ("The flight against its envelope", part_monitor,
                 ("logs", "models", "T", "n_traj")),
+    "protection": ("Protection in closed loop: the flight replayed", part_protection,
+                   ("logs", "models", "T", "n_traj", "protect_T_back", "protect_degrade")),
     "roll": ("The roll axis", part_roll, ("logs", "T", "n_traj", "dt", "seed")),
 }

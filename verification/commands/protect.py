@@ -17,6 +17,9 @@ def register(sub) -> None:
     p.add_argument("--T-back", type=positive_float, default=0.3, help="T_B [s] (0.3)")
     p.add_argument("--T-forward", type=positive_float, default=0.1,
                    help="T_F [s] of the SFE's FRS (0.1)")
+    p.add_argument("--guard", type=float, default=0.1,
+                   help="share of T_back the filter keeps in reserve for its model's mismatch "
+                   "with the plant: it keeps the lumped model within (1 - guard) T_back (0.1)")
     p.add_argument("--degrade", metavar="MOTOR:FRACTION@T_S", default=None,
                    help="cut one motor's maximum command to FRACTION from T_S seconds into "
                    "the replay, e.g. 2:0.6@30")
@@ -37,7 +40,8 @@ def run(args) -> None:
 
     if args.out is not None:
         check_output_target(args.out)
-    cfg = ReplayConfig(T_back=args.T_back, T_forward=args.T_forward, start_s=args.start,
+    cfg = ReplayConfig(T_back=args.T_back, T_forward=args.T_forward, guard=args.guard,
+                       start_s=args.start,
                        end_s=args.end,
                        degrade=None if args.degrade is None else parse_degrade(args.degrade))
     rep = replay_log(read_log(args.log), model_from_args(args), cfg,
