@@ -75,7 +75,7 @@ class SynthLog:
         return buf.getvalue()
 
     def blackbox_bytes(self, j: int = 0, speeds: bool = True, corrupt_frac: float = 0.0,
-                       corrupt_seed: int = 0) -> bytes:
+                       corrupt_seed: int = 0, headers: dict | None = None) -> bytes:
         """Log ``j`` as a Betaflight blackbox file (integer fields as Betaflight logs them).
 
         Parameters
@@ -90,6 +90,10 @@ class SynthLog:
             or motor value far outside its range, or a time stamp that goes backwards.
         corrupt_seed : int
             Seed of the choice of corrupt frames.
+        headers : dict, optional
+            Extra header lines ``name -> value`` (lists as comma-separated text), e.g. the
+            rate settings ``rc_rates``, ``rc_expo``, ``rates``, ``rates_type`` and
+            ``pitchPID`` that ``sfe protect`` replays a log with.
         """
         if not 0 <= corrupt_frac <= 0.5:
             raise InputError(f"corrupt_frac = {corrupt_frac!r} is invalid: must lie in [0, 0.5]")
@@ -116,7 +120,8 @@ class SynthLog:
             main["motor[2]"][idx[kind == 1]] = 60000
             main["time"][idx[kind == 2]] -= 5000
         lo, hi = self.model.rotor_min_eRPM, self.model.rotor_max_eRPM
-        headers = {"Firmware revision": "sfe-workbench synthetic",
-                   "motorOutput": f"{lo:.0f},{hi:.0f}",
-                   "acc_1G": str(ACC_1G), "Craft name": self._provenance(j).replace(",", ";")}
-        return encode_blackbox(main, {"flightModeFlags": np.ones(n, dtype=np.int64)}, headers)
+        lines = {"Firmware revision": "sfe-workbench synthetic",
+                 "motorOutput": f"{lo:.0f},{hi:.0f}",
+                 "acc_1G": str(ACC_1G), "Craft name": self._provenance(j).replace(",", ";"),
+                 **(headers or {})}
+        return encode_blackbox(main, {"flightModeFlags": np.ones(n, dtype=np.int64)}, lines)

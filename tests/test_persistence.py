@@ -246,6 +246,9 @@ def _json_commands() -> list[str]:
 
 
 LOG = "{tmp}/log.csv"
+#: the rate settings `sfe protect` needs in a blackbox header
+RATE_HEADERS = {"rc_rates": "100,100,100", "rc_expo": "0,0,0", "rates": "70,70,70",
+                "rates_type": "0", "pitchPID": "50,50,27", "pidsum_limit": "500"}
 #: cheap arguments for every command with --json ({tmp}: a scratch directory)
 CHEAP = {
     "brs": "--model neutral --T 0.05 --n-traj 8 --law optimal",
@@ -264,6 +267,7 @@ CHEAP = {
     "levelset": "--set brs --grid 21 --T 0.2",
     "models": "",
     "monitor": LOG + " --model neutral --n-traj 20",
+    "protect": "{tmp}/rates.bfl --model neutral --start 1 --end 1.3",
     "recover": "--model neutral --theta 10 --q 100",
     "simulate": "--model neutral --input up --T 0.02",
     "study": "--config {tmp}/one.toml --out {tmp}/study",
@@ -292,6 +296,11 @@ def scratch(tmp_path_factory, snapshot):
                                                'parts = ["frs"]'))
     r = sfe(["sysid", "synth"] + CHEAP["sysid synth"].format(tmp=tmp).split())
     assert r.returncode == 0, r.stderr
+    from reach.synthetic_log import ManoeuvreConfig, fly_manoeuvres
+    from sysid.models import load_model
+
+    flips = fly_manoeuvres(load_model("neutral"), 1, ManoeuvreConfig(n=1, settle_s=0.5))
+    (tmp / "rates.bfl").write_bytes(flips.blackbox_bytes(headers=RATE_HEADERS))
     from reach.database import DatabaseConfig, build_database
 
     build_database(tmp / "db.zarr", x_c=(-0.2,), s=(1.0,),

@@ -153,15 +153,25 @@ def test_cli_refuses_a_log_without_rate_settings(tmp_path, capsys):
     assert len(err) == 1 and "no rate settings" in err[0]
 
 
-@needs_real
-def test_cli_protect_on_the_real_log(tmp_path, capsys):
+def test_cli_protect_on_a_blackbox_log(tmp_path, capsys):
     from verification.cli import main
 
+    syn = fly_manoeuvres(TRUE, 3, ManoeuvreConfig(n=2, settle_s=1.0))
+    headers = {"rc_rates": "100,100,100", "rc_expo": "0,0,0", "rates": "70,70,70",
+               "rates_type": "0", "pitchPID": "50,50,27", "pidsum_limit": "500"}
+    log = tmp_path / "flips.bfl"
+    log.write_bytes(syn.blackbox_bytes(headers=headers))
     out = tmp_path / "rep"
-    assert main(["protect", str(REAL / "LOG00016.BFL"), "--model", "neutral", "--start", "40",
-                 "--end", "43", "--degrade", "2:0.6@1", "--json", "--out", str(out)]) == 0
+    assert main(["protect", str(log), "--model", "neutral", "--T-back", "0.25", "--degrade",
+                 "2:0.6@0.5", "--json", "--out", str(out)]) == 0
     s = json.loads(capsys.readouterr().out)
     for run in ("unprotected", "protected"):
         assert {"max_return_time_s", "time_outside_s", "intervention_fraction"} <= set(s[run])
+    assert s["protected"]["max_return_time_s"] <= 0.25 < s["unprotected"]["max_return_time_s"]
     assert s["scenario"] == "degraded" and s["pid"]["source"].startswith("the log's pitchPID")
     assert (out / "replay_degraded.png").exists() and (out / "replay.csv").exists()
+    # without rates_type, a header of unknown firmware does not say which rate curve it is
+    del headers["rates_type"]
+    log.write_bytes(syn.blackbox_bytes(headers=headers))
+    assert main(["protect", str(log), "--model", "neutral"]) == 2
+    assert "rates_type" in capsys.readouterr().err
