@@ -460,3 +460,29 @@ def test_every_export_resolves_with_a_docstring():
         obj = getattr(verification, name)
         if callable(obj) and not isinstance(obj, type(tuple[int])):
             assert (obj.__doc__ or "").strip(), name
+
+
+def test_an_interrupt_cpython_cannot_raise_prints_nothing(capsys, monkeypatch):
+    """A KeyboardInterrupt raised inside a callback (as an import lock's, when Ctrl-C hits a
+    lazy import) goes to sys.unraisablehook: the command's hook prints nothing for it, and
+    the default report for anything else."""
+    import weakref
+
+    from verification.cli_common import quiet_interrupts
+
+    monkeypatch.setattr(sys, "unraisablehook", quiet_interrupts)
+
+    class Thing:
+        pass
+
+    for exc, printed in ((KeyboardInterrupt, False), (ValueError, True)):
+        thing = Thing()
+
+        def callback(ref, exc=exc):
+            raise exc
+
+        ref = weakref.ref(thing, callback)
+        del thing                                   # the callback runs, and cannot raise
+        assert ref() is None
+        err = capsys.readouterr().err
+        assert ("ValueError" in err) is printed and ("KeyboardInterrupt" not in err)

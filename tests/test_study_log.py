@@ -106,7 +106,7 @@ def test_log_study_cache_follows_the_log_content(log_study, capsys, tmp_path):
     s = json.loads(capsys.readouterr().out)
     assert set(s["reused_parts"]) == {"identification", "frs", "windows", "brs", "brs_maps",
                                       "envelope", "uncertain", "validation", "monitor",
-                                      "roll"}
+                                      "protection", "roll"}
     # another flight at the same path: everything that depends on it runs again
     copy = tmp_path / "out"
     shutil.copytree(out, copy)

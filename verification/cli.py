@@ -27,6 +27,7 @@ from verification.cli_common import (
     add_limit_args,
     interrupted,
     on_sigint,
+    quiet_interrupts,
     reset_interrupts,
 )
 from verification.plots import use_agg
@@ -68,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     if (threading.current_thread() is threading.main_thread()
             and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):  # undo entry's handler
         signal.signal(signal.SIGINT, on_sigint)
+        sys.unraisablehook = quiet_interrupts
     command = ["sfe"]
     if sys.stdout is None or sys.stderr is None:        # closed by the caller (>&-)
         if sys.stderr is not None:

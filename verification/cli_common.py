@@ -237,6 +237,15 @@ def on_sigint(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+def quiet_interrupts(unraisable) -> None:
+    """``sys.unraisablehook`` of a command: a KeyboardInterrupt that CPython could not raise
+    (inside an import lock's callback) is already recorded by :func:`on_sigint`, so it prints
+    nothing; anything else goes to the default hook."""
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
 def reset_interrupts() -> None:
     """Forget the Ctrl-Cs of an earlier command (:func:`verification.cli.main` calls it)."""
     _SIGINTS.clear()
