@@ -13,7 +13,8 @@ are loaded by a tiny solve first.
 Install the peer with ``pip install '.[peers]'`` (hj_reachability and ``jax[cpu]``). Run
 sequentially on a quiet machine: ``python -m bench.levelset_peer`` (all four cases; ``--cases
 401:1 801:2.5`` for a subset). It prints the load average before and after, and a Markdown
-table with both area errors, both times and the ratio ours / peer.
+table with both area errors, both times and the ratio ours / peer. ``--lumped`` runs the 3-D
+race of :mod:`bench.levelset_peer_3d` instead.
 """
 
 from __future__ import annotations
@@ -122,9 +123,28 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", nargs="*", default=[f"{n}:{T:g}" for n, T in CASES],
                    help="N:T pairs (default: 401 and 801, T = 1 and 2.5)")
+    p.add_argument("--lumped", action="store_true",
+                   help="the 3-D race instead: the lumped lag model's BRS, N = 41, 61, 81 "
+                   "(bench.levelset_peer_3d)")
+    p.add_argument("--grids", nargs="*", type=int, default=None,
+                   help="with --lumped: grid sizes N (default 41 61 81)")
     p.add_argument("--one", nargs=4, metavar=("WHICH", "N", "T", "NPZ"),
                    help=argparse.SUPPRESS)               # one solve in this process
+    p.add_argument("--one-lumped", nargs=3, metavar=("METHOD", "N", "NPZ"),
+                   help=argparse.SUPPRESS)
     a = p.parse_args()
+    if a.one_lumped or a.lumped:
+        from bench import levelset_peer_3d as race3d
+
+        if a.one_lumped:
+            race3d.one(a.one_lumped[0], int(a.one_lumped[1]), a.one_lumped[2])
+            return
+        print(f"load average (1, 5, 15 min) before: {_load()}", flush=True)
+        rows = race3d.race(tuple(a.grids or race3d.GRIDS), _load)
+        print(f"load average (1, 5, 15 min) after: {_load()}")
+        print(race3d.HEADER)
+        print("\n".join(rows))
+        return
     if a.one:
         which, n, T, path = a.one
         values, wall = (ours if which == "ours" else peer)(int(n), float(T))
