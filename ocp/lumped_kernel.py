@@ -1,6 +1,6 @@
 """Compiled (numba) kernel of the exact lumped minimum-time solver, one state at a time.
 
-It runs the algorithm of :mod:`ocp.lumped` (the ``backend="numpy"`` path) operation for
+It runs the algorithm of :mod:`ocp.lumped_numpy` (the ``backend="numpy"`` path) operation for
 operation: the same ``T`` grid, the same Illinois refinement with its per-bracket stop, the
 same window widening and wrap search, and the smallest feasible root of both patterns. Two
 shortcuts change no result: the grid of a pattern is scanned upwards and stops at the first
@@ -51,7 +51,8 @@ def time_to_origin_one(x1, x2, u_lo, u_hi):
 
 @njit(**_OPTS)
 def _terms(T, y0, p0, a0, uA, uB, tau):
-    """F(T) and the arcs t1, t2, t3 of pattern (uA, uB, uA) (``ocp.lumped._pattern_terms``)."""
+    """F(T) and the arcs t1, t2, t3 of pattern (uA, uB, uA)
+    (``ocp.lumped_numpy._pattern_terms``)."""
     delta = uA - uB
     t2 = (p0 + uA * T) / delta
     num = uA + (a0 - uA) * math.exp(-T / tau)
@@ -65,7 +66,7 @@ def _terms(T, y0, p0, a0, uA, uB, tau):
 
 @njit(**_OPTS)
 def _illinois(lo, hi, flo, fhi, y0, p0, a0, uA, uB, tau, iters, xtol):
-    """One bracket of ``ocp.lumped._illinois``."""
+    """One bracket of ``ocp.lumped_numpy._illinois``."""
     side = 0
     for _ in range(iters):
         x = hi - fhi * (hi - lo) / (fhi - flo)
@@ -130,7 +131,7 @@ def _pattern(y0, p0, a0, uA, uB, tau, t_lo, span, g, cap, tols, out):
 
 @njit(**_OPTS)
 def _solve_one(theta, q, a, u_lo, u_hi, tau, g, tols, best, work):
-    """Exact time of one state to ``theta = 0`` (``ocp.lumped._solve_lag``) into ``best``
+    """Exact time of one state to ``theta = 0`` (``ocp.lumped_numpy._solve_lag``) into ``best``
     ``(T, t1, t2, t3, uA)``; T is NaN if no root was found."""
     y0, p0 = theta + tau * q, q + tau * a
     t_lo = time_to_origin_one(y0, p0, u_lo, u_hi)[0]

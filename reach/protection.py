@@ -144,8 +144,9 @@ class ProtectionFilter:
 
     def decide_state(self, theta: float, q: float, a: float, u_pilot: float,
                      recovering: bool = False) -> tuple[float, bool, bool]:
-        """One decision for one state, compiled, as a flight controller's loop would call it:
-        ``(u [rad/s^2], intervened, recovering after this step)``."""
+        """One decision for one state, as a flight controller's loop would call it: ``(u
+        [rad/s^2], intervened, recovering after this step)``. Always the compiled kernel,
+        whatever ``backend`` is."""
         k, p, scratch, res = self._compiled()
         return k.decide_one(float(theta), float(q), float(a), float(u_pilot),
                             bool(recovering), p, scratch, res)

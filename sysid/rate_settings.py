@@ -105,15 +105,26 @@ def rate_curve(log: FlightLog, axis: str = "pitch") -> RateCurve:
         if version is None or version >= (4, 2):
             raise LogError(f"{log.source}: the header lacks rates_type (firmware "
                            f"{log.meta.get('firmware')!r}): the rate curve is unknown")
-    elif int(h["rates_type"]) != 0:
+    elif _numbers(log, h, "rates_type", 1)[0] != 0:
         raise LogError(f"{log.source}: rates_type {h['rates_type']} is not supported (only "
                        "Betaflight rates, type 0)")
     i = _AXIS_INDEX[axis]
-    return RateCurve(*(float(_per_axis(h[k])[i]) for k in ("rc_rates", "rc_expo", "rates")))
+    return RateCurve(*(_numbers(log, h, k, 3)[i] for k in ("rc_rates", "rc_expo", "rates")))
 
 
-def _per_axis(v) -> list:
-    return list(v) if isinstance(v, (list, tuple)) else [v, v, v]
+def _numbers(log: FlightLog, h: dict, key: str, n: int, broadcast: bool = True
+             ) -> list[float]:
+    """Header ``key`` as ``n`` numbers (with ``broadcast``, a single number counts for every
+    axis); LogError if it is not."""
+    v = h[key]
+    vals = list(v) if isinstance(v, (list, tuple)) else ([v] * n if broadcast else [v])
+    try:
+        out = [float(x) for x in vals[:n]]
+    except (TypeError, ValueError):
+        out = []
+    if len(out) < n or not all(math.isfinite(x) for x in out):
+        raise LogError(f"{log.source}: header {key} = {v!r} is invalid: need {n} numbers")
+    return out
 
 
 def rate_pid(log: FlightLog, motor_range: float, axis: str = "pitch",
@@ -131,8 +142,14 @@ def rate_pid(log: FlightLog, motor_range: float, axis: str = "pitch",
         kp, ki, kd = fallback
         return RatePid(kp, ki, kd, 2.0 * motor_range, "the synthetic loop's gains (the log's "
                        f"header has no {key})")
-    p, i, d = (float(v) for v in h[key][:3])
-    per_deg = 4.0 * motor_range / MIXER_SCALE * 180.0 / math.pi   # dU per (PID unit) per rad
-    limit = 4.0 * motor_range / MIXER_SCALE * float(h.get("pidsum_limit", 500.0))
-    return RatePid(P_SCALE * p * per_deg, I_SCALE * i * per_deg, D_SCALE * d * per_deg, limit,
-                   f"the log's {key} {[p, i, d]} (pidsum_limit {h.get('pidsum_limit', 500)})")
+    p, i, d = _numbers(log, h, key, 3, broadcast=False)
+    pidsum = _numbers(log, h, "pidsum_limit", 1)[0] if "pidsum_limit" in h else 500.0
+    if pidsum < MIXER_SCALE / 2:
+        raise LogError(f"{log.source}: pidsum_limit {pidsum:g} < {MIXER_SCALE / 2:g}: the rate "
+                       "loop cannot reach the rotor box's corners, which the filter's recovery "
+                       "commands")
+    # dU per PID unit, times the P/I/D scale per deg/s (deg, deg/s^2): per rad/s (rad, rad/s^2)
+    per_rad = 4.0 * motor_range / MIXER_SCALE * 180.0 / math.pi
+    limit = 4.0 * motor_range / MIXER_SCALE * pidsum
+    return RatePid(P_SCALE * p * per_rad, I_SCALE * i * per_rad, D_SCALE * d * per_rad, limit,
+                   f"the log's {key} {[p, i, d]} (pidsum_limit {pidsum:g})")

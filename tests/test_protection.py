@@ -20,9 +20,10 @@ def _pilot(rng, k: int, n: int, lo: float, hi: float, hold: int = 20) -> np.ndar
     return np.repeat(rng.uniform(lo, hi, (k // hold + 1, n)), hold, axis=0)[:k]
 
 
-def test_random_pilots_never_leave_the_brs_closed_form():
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_random_pilots_never_leave_the_brs_closed_form(backend):
     rng = np.random.default_rng(0)
-    f = ProtectionFilter(DI, T_back=0.5, dt=0.01)
+    f = ProtectionFilter(DI, T_back=0.5, dt=0.01, backend=backend)
     run = f.run(0.0, 0.0, 0.0, _pilot(rng, 300, 200, -1.0, 1.0))
     # checked with the closed form, not with the solver the filter uses
     assert time_to_origin(run.theta, run.q)[0].max() <= 0.5 + 1e-12

@@ -82,6 +82,18 @@ def test_header_gaps_are_refused(flips):
                 rate_curve(log)
 
 
+def test_malformed_headers_are_one_line_errors(flips):
+    for controller, msg in (({"pitchPID": 50}, "pitchPID"), ({"pitchPID": [50, 50]}, "pitchPID"),
+                            ({"pitchPID": [50, "x", 27]}, "pitchPID"),
+                            ({"pidsum_limit": 400}, "pidsum_limit 400 < 500")):
+        with pytest.raises(LogError, match=msg):
+            rate_pid(replace(flips, meta=_meta(**controller)), 1900.0)
+    for controller, msg in (({"rates_type": "x"}, "rates_type"), ({"rc_rates": [100]}, "rc_rates"),
+                            ({"rc_expo": [0, "a", 0]}, "rc_expo")):
+        with pytest.raises(LogError, match=msg):
+            rate_curve(replace(flips, meta=_meta(**controller)))
+
+
 def test_pid_gains_from_the_header(flips):
     pid = rate_pid(flips, 1900.0)
     # Betaflight: P = 0.032029 Kp e [e in deg/s], a PID sum x moves each motor x / 1000 of
@@ -142,6 +154,8 @@ def test_bad_replay_input(flips):
             ReplayConfig(guard=guard, hand_back=hand_back)
     with pytest.raises(InputError, match="window"):
         replay_log(flips, TRUE, ReplayConfig(start_s=100.0))
+    with pytest.raises(InputError, match="never act"):        # a fault after the replay's end
+        replay_log(flips, TRUE, ReplayConfig(degrade=Degrade(2, 0.6, 100.0), n_traj=100))
 
 
 def test_cli_refuses_a_log_without_rate_settings(tmp_path, capsys):
@@ -170,6 +184,8 @@ def test_cli_protect_on_a_blackbox_log(tmp_path, capsys):
     assert s["protected"]["max_return_time_s"] <= 0.25 < s["unprotected"]["max_return_time_s"]
     assert s["scenario"] == "degraded" and s["pid"]["source"].startswith("the log's pitchPID")
     assert (out / "replay_degraded.png").exists() and (out / "replay.csv").exists()
+    assert main(["protect", str(log), "--model", "neutral", "--nominal-too"]) == 2
+    assert "--nominal-too needs --degrade" in capsys.readouterr().err
     # without rates_type, a header of unknown firmware does not say which rate curve it is
     del headers["rates_type"]
     log.write_bytes(syn.blackbox_bytes(headers=headers))

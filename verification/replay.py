@@ -14,7 +14,8 @@ The logged stick drives a simulated drone, sample by sample:
    the exact step).
 
 The collective is the logged mean motor command, moved onto the model's rotor range at the
-same place within the range (identity for the model identified from the log). The protected
+same place within the range (the identity for a model identified from the log's motor
+commands, whose range is the log's motor output range). The protected
 run puts :class:`reach.protection.ProtectionFilter` between steps 1 and 2; it keeps its lumped
 model within ``(1 - guard) T_back`` (:class:`ReplayConfig`), to cover that model's mismatch
 with the plant. The filter takes

@@ -108,7 +108,10 @@ def _scenario(vm: PitchModel, deg, axis: str, dt: float, n: int) -> Scenario:
     shown = deg
     if deg is not None and axis == "roll":                # the view swaps motors 2 and 3
         deg = type(deg)({2: 3, 3: 2}.get(deg.motor, deg.motor), deg.fraction, deg.t_s)
-    k = n if deg is None else min(n, int(math.ceil(deg.t_s / dt)))
+    k = n if deg is None else int(math.ceil(deg.t_s / dt))
+    if deg is not None and k >= n:
+        raise InputError(f"--degrade at {deg.t_s:g} s lies beyond the replay's {n * dt:.3g} s: "
+                         "the fault would never act")
     return Scenario("nominal" if deg is None else "degraded", shown, degraded_lumped(vm, deg),
                     rotor_max(vm, deg), k)
 
@@ -172,7 +175,8 @@ def fly(s: Setup, cfg, progress=None) -> dict:
                     cmd[j] = _mix(s.collective[i], du, signs, lo, hi, hi_nom[0])
                 hist["intervened"][i, j] = hit
             hist["sp"][i, j] = sp
-            if abs(du) < s.pid.limit:                  # anti-windup: integrate unsaturated
+            # anti-windup: while saturated, integrate only what unwinds the output
+            if abs(du) < s.pid.limit or (sp - qj) * du < 0:
                 integ[j] += (sp - qj) * s.dt
             q_prev[j] = qj
         th, q, w = plant.step(th, q, w, cmd)

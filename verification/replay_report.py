@@ -15,8 +15,11 @@ def _scenario_text(name: str, v: dict) -> str:
            f"{d['t_s']:g} s (authority {d['u_lo']:.0f} to {d['u_hi']:.0f} rad/s^2)")
 
     def verdict(r, within):
-        return (f"largest t* {r['max_return_time_s']:.3f} s ({'within' if within else 'beyond'}"
-                f" T_back), {r['time_outside_brs_s']:.2f} s beyond BRS(T_back) and "
+        worst = ("no state had a recovery" if r["max_return_time_s"] is None else
+                 f"largest t* {r['max_return_time_s']:.3f} s")
+        none = (f", {r['nan_t_star']} states without a recovery" if r["nan_t_star"] else "")
+        return (f"{worst} ({'within' if within else 'beyond'} T_back{none}), "
+                f"{r['time_outside_brs_s']:.2f} s beyond BRS(T_back) and "
                 f"{r['time_outside_s']:.1f} s outside the SFE")
 
     first = ("it never intervened. Over the whole replay" if pr["first_intervention_s"] is None

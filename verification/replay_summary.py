@@ -25,13 +25,18 @@ def t_star_of(setup, scenario, run: dict, wraps: int) -> np.ndarray:
     return out
 
 
-def _run_summary(run: dict, dt: float, in_frs: np.ndarray, T_back: float) -> dict:
-    ts = run["t_star"]
-    outside_brs = ~(ts <= T_back)
+def _run_summary(run: dict, dt: float, T_back: float) -> dict:
+    """One run's numbers; ``run["t_star"]`` (K + 1,) covers every state, the end state
+    included, and the times outside count the K steps."""
+    ts_all = run["t_star"]
+    finite = ts_all[np.isfinite(ts_all)]
+    ts, in_frs = ts_all[:-1], run["in_frs"]
+    outside_brs = ~(ts <= T_back)                  # NaN: no recovery found, so outside
     change = np.degrees(run["sp"] - run["sp_pilot"])
     hit = run["intervened"]
     return {
-        "max_return_time_s": float(np.nanmax(ts)),
+        "max_return_time_s": float(finite.max()) if finite.size else None,
+        "nan_t_star": int(ts_all.size - finite.size),
         "time_outside_s": float(np.sum(~in_frs | outside_brs) * dt),
         "time_outside_brs_s": float(np.sum(outside_brs) * dt),
         "time_outside_frs_s": float(np.sum(~in_frs) * dt),
@@ -42,6 +47,12 @@ def _run_summary(run: dict, dt: float, in_frs: np.ndarray, T_back: float) -> dic
         "rms_tracking_error_deg_s": float(np.degrees(np.sqrt(np.mean(
             (run["sp"] - run["q"][:-1])[~hit] ** 2)))) if not hit.all() else None,
     }
+
+
+def _within(r: dict, T_back: float) -> bool:
+    """Every state of the run has a recovery within ``T_back`` (none without one)."""
+    return (r["nan_t_star"] == 0 and r["max_return_time_s"] is not None
+            and r["max_return_time_s"] <= T_back + 1e-9)
 
 
 def _transparency(runs: dict, dt: float) -> dict:
@@ -63,19 +74,15 @@ def _scenario_summary(setup, sc, runs: dict, cfg, hull) -> dict:
     for name, run in runs.items():
         run["t_star"] = t_star_of(setup, sc, run, cfg.wraps)
         run["in_frs"] = in_hull(hull, run["theta"][:-1], run["q"][:-1])
-        out[name] = _run_summary({**run, "t_star": run["t_star"][:-1]}, setup.dt,
-                                 run["in_frs"], cfg.T_back)
+        out[name] = _run_summary(run, setup.dt, cfg.T_back)
     d, lf = sc.degrade, sc.lumped_fault
     return {
         "degrade": None if d is None else {"motor": d.motor, "fraction": d.fraction,
                                            "t_s": d.t_s, "u_lo": lf.u_lo, "u_hi": lf.u_hi},
         "unprotected": out["unprotected"], "protected": out["protected"],
         "transparency": _transparency(runs, setup.dt),
-        "protected_within_T_back": bool(out["protected"]["max_return_time_s"]
-                                        <= cfg.T_back + 1e-9),
-        "unprotected_within_T_back": bool(out["unprotected"]["max_return_time_s"]
-                                          <= cfg.T_back + 1e-9),
-        "nan_t_star": int(sum(np.isnan(r["t_star"]).sum() for r in runs.values())),
+        "protected_within_T_back": _within(out["protected"], cfg.T_back),
+        "unprotected_within_T_back": _within(out["unprotected"], cfg.T_back),
     }
 
 

@@ -10,9 +10,10 @@ __all__ = ["part_protection"]
 
 
 def part_protection(cfg: StudyConfig) -> PartResult:
-    """Replay every log at ``cfg.protect_T_back`` with ``cfg.protect_degrade``; a log without
-    rate settings is listed as skipped, with the reason."""
-    from sysid.errors import LogError
+    """Replay every log at ``cfg.protect_T_back`` with ``cfg.protect_degrade``; a log that
+    cannot be replayed (no rate settings, a fault after its end) is listed as skipped, with
+    the reason."""
+    from sysid.errors import InputError, LogError
     from sysid.logs import read_log
     from sysid.models import load_model
     from verification.replay import ReplayConfig, parse_degrade, replay_log
@@ -25,7 +26,7 @@ def part_protection(cfg: StudyConfig) -> PartResult:
         model = load_model(spec, "own")
         try:
             rep = replay_log(read_log(path), model, rcfg, nominal_too=True)
-        except LogError as exc:
+        except (LogError, InputError) as exc:
             skipped.append({"log": str(path), "model": model.name, "reason": str(exc)})
             continue
         runs.append((str(path), model.name, rep))

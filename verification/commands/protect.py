@@ -32,12 +32,16 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
+    from sysid.errors import InputError
     from sysid.files import check_output_target
     from sysid.logs import read_log
     from verification.cli_common import model_from_args, progress
     from verification.replay import ReplayConfig, parse_degrade, replay_log
     from verification.replay_report import replay_text
 
+    if args.nominal_too and args.degrade is None:
+        raise InputError("--nominal-too needs --degrade: without a fault the replay is the "
+                         "nominal drone already")
     if args.out is not None:
         check_output_target(args.out)
     cfg = ReplayConfig(T_back=args.T_back, T_forward=args.T_forward, guard=args.guard,
