@@ -145,17 +145,23 @@ def test_log_study_refuses_thesis_parts(tmp_path, capsys, log_study):
     assert code == 2 and "tuning" in err and "log study" in err
 
 
+def _real_study(tmp_path, parts: str, *extra: str):
+    """One log study of LOG00016 with the small settings and ``parts`` (a TOML list): the
+    summary and the output directory."""
+    cfg = tmp_path / "study.toml"
+    cfg.write_text(SMALL + f"parts = {parts}\n")
+    out = tmp_path / "out"
+    assert main(["study", "--log", str(REAL_LOG), *extra, "--config", str(cfg), "--out",
+                 str(out), "--quiet"]) == 0
+    return json.loads((out / "summary.json").read_text()), out
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
 def test_log_study_of_a_real_flight_has_the_roll_and_coupled_sections(tmp_path):
     # the roll part alone on LOG00016: its roll axis identified, validated from the measured
     # initial states, and the coupled figures, with a model file holding both axes
-    cfg = tmp_path / "study.toml"
-    cfg.write_text(SMALL + 'parts = ["roll"]\n')
-    out = tmp_path / "out"
-    assert main(["study", "--log", str(REAL_LOG), "--config", str(cfg), "--out", str(out),
-                 "--quiet"]) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s, out = _real_study(tmp_path, '["roll"]')
     (roll,) = s["roll"]
     assert roll["manoeuvres"] >= 5 and 0.5 < roll["containment"]["initial"] <= 1.0
     assert roll["authority_events"] >= 5 and roll["coupled"]["hull_volume_4d"] > 0
@@ -175,12 +181,7 @@ def test_log_study_of_a_real_flight_has_the_roll_and_coupled_sections(tmp_path):
 @pytest.mark.slow
 @pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
 def test_roll_axis_log_study_runs_the_envelope_parts_on_the_roll_model(tmp_path):
-    cfg = tmp_path / "study.toml"
-    cfg.write_text(SMALL + 'parts = ["frs", "validation"]\n')
-    out = tmp_path / "out"
-    assert main(["study", "--log", str(REAL_LOG), "--axis", "roll", "--config", str(cfg),
-                 "--out", str(out), "--quiet"]) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s, out = _real_study(tmp_path, '["frs", "validation"]', "--axis", "roll")
     model = load_model(out / s["models"]["LOG00016"])
     assert model.axis == "roll" and s["config"]["axis"] == "roll"
     rows = {r["prediction"]: r for r in s["validation"]}
@@ -191,12 +192,7 @@ def test_roll_axis_log_study_runs_the_envelope_parts_on_the_roll_model(tmp_path)
 @pytest.mark.slow
 @pytest.mark.skipif(not REAL_LOG.exists(), reason=f"real Betaflight log not found: {REAL_LOG}")
 def test_log_study_replays_the_real_flight_with_and_without_protection(tmp_path):
-    cfg = tmp_path / "study.toml"
-    cfg.write_text(SMALL + 'parts = ["protection"]\n')
-    out = tmp_path / "out"
-    assert main(["study", "--log", str(REAL_LOG), "--config", str(cfg), "--out", str(out),
-                 "--quiet"]) == 0
-    s = json.loads((out / "summary.json").read_text())
+    s, out = _real_study(tmp_path, '["protection"]')
     (rep,) = s["protection"]
     deg = rep["scenarios"]["degraded"]
     assert deg["degrade"] == {**deg["degrade"], "motor": 2, "fraction": 0.6, "t_s": 30.0}

@@ -94,9 +94,10 @@ def inputs(log: FlightLog, model: PitchModel, cfg, degrades: tuple = (None,)) ->
     n = j - i
     dt = float(np.median(np.diff(view.t[i:j])))
     t = dt * np.arange(n + 1)
-    stick = np.interp(t[:-1], view.t[i:j] - view.t[i], view.stick[i:j])
+    t_log = view.t[i:j] - view.t[i]
+    stick = np.interp(t[:-1], t_log, view.stick[i:j])
     coll, source = _collective(view, vm, slice(i, j))
-    coll = np.interp(t[:-1], view.t[i:j] - view.t[i], coll)
+    coll = np.interp(t[:-1], t_log, coll)
     scen = tuple(_scenario(vm, d, model.axis, dt, n) for d in degrades)
     return Setup(t, dt, stick, coll, curve, pid, vm, degraded_lumped(vm, None), scen,
                  float(view.t[i] - view.t[0]), source)
