@@ -139,6 +139,16 @@ def _solve_lag(theta, q, a, model: LumpedModel, n_grid: int):
     return time, arc_u, arc_t
 
 
+def lower_bound(theta, q, a, model: LumpedModel) -> np.ndarray:
+    """A lower bound (n,) [s] of the lagged minimum time: the double-integrator time of
+    ``(y, p)``, which ``u`` drives, and, where ``a`` is within the command range (so stays
+    there), that of ``(theta, q)``, which ``a`` drives."""
+    bound = time_to_origin(theta + model.tau * q, q + model.tau * a, model.u_lo, model.u_hi)[0]
+    inside = (a >= model.u_lo) & (a <= model.u_hi)
+    return np.where(inside, np.maximum(bound, time_to_origin(theta, q, model.u_lo,
+                                                             model.u_hi)[0]), bound)
+
+
 def _solve_nolag(theta, q, model: DoubleIntegrator):
     t, t1, u1 = time_to_origin(theta, q, model.u_lo, model.u_hi)
     u2 = np.where(u1 == model.u_lo, model.u_hi, model.u_lo)
@@ -152,7 +162,6 @@ def solve_wraps(base, q, a, k0, wraps, model, n_grid):
     ``base = theta - 2 pi k0`` (n,), ``q``, ``a``: every wrap ``k0 + k``, ``|k| <= wraps``,
     kept where it is strictly faster (:func:`ocp.lumped.min_time`)."""
     lag = isinstance(model, LumpedModel)
-    tau = model.tau if lag else 0.0
     with np.errstate(over="ignore", invalid="ignore"):
         t, au, at = (_solve_lag(base, q, a, model, n_grid) if lag
                      else _solve_nolag(base, q, model))
@@ -163,8 +172,8 @@ def solve_wraps(base, q, a, k0, wraps, model, n_grid):
                 tk, auk, atk = _solve_nolag(th, q, model)
                 idx = np.arange(th.size)
             else:
-                # the (y, p) double-integrator time is a lower bound: solve where it can win
-                bound = time_to_origin(th + tau * q, q + tau * a, model.u_lo, model.u_hi)[0]
+                # solve only where the lower bound of the time can win
+                bound = lower_bound(th, q, a, model)
                 idx = np.nonzero(~(bound >= t))[0]
                 if idx.size == 0:
                     continue

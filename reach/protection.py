@@ -137,9 +137,9 @@ class ProtectionFilter:
             m = self.model
             tau = m.tau if isinstance(m, LumpedModel) else 0.0
             grid, tols = kernel_settings()
-            self._kernel = (k, k.pack(m.u_lo, m.u_hi, tau, self.dt, self.T_back,
-                                      self.hand_back_s, self.wraps, tols, grid),
-                            np.empty(9), np.empty(8))
+            p = k.pack(m.u_lo, m.u_hi, tau, self.dt, self.T_back, self.hand_back_s,
+                       self.wraps, tols, grid)
+            self._kernel = (k, p, k.scratch_for(p), np.empty(8))
         return self._kernel
 
     def decide_state(self, theta: float, q: float, a: float, u_pilot: float,

@@ -15,7 +15,7 @@ from numba import njit
 
 from ocp.lumped_kernel import min_time_one, time_to_origin_one
 
-__all__ = ["decide_many", "decide_one", "pack", "run_filter"]
+__all__ = ["decide_many", "decide_one", "pack", "run_filter", "scratch_for"]
 
 _OPTS = {"cache": True, "error_model": "numpy", "nogil": True}
 # p = (u_lo, u_hi, tau (0: no lag), dt, T_back, hand_back_s, wraps, arc_tol, iters, xtol, g...)
@@ -27,6 +27,13 @@ def pack(u_lo: float, u_hi: float, tau: float, dt: float, T_back: float, hand_ba
     """The filter's parameters as one float array for the kernels."""
     head = [u_lo, u_hi, tau, dt, T_back, hand_back_s, float(wraps)]
     return np.concatenate([head, tols, grid]).astype(float)
+
+
+@njit(**_OPTS)
+def scratch_for(p):
+    """The scratch array of :func:`decide_one` for packed parameters ``p``: the solver's
+    best (5,), work (4,) and wrap bounds (2 wraps + 1,)."""
+    return np.empty(10 + 2 * int(p[6]))
 
 
 @njit(**_OPTS)
@@ -50,7 +57,7 @@ def _solve(th, q, a, p, scratch, res):
     u_lo, u_hi, tau = p[0], p[1], p[2]
     if tau > 0.0:
         return min_time_one(base, q, a, k0, wraps, u_lo, u_hi, tau, p[_G:], p[7:_G],
-                            scratch[:5], scratch[5:9], res)
+                            scratch[:5], scratch[5:9], scratch[9:], res)
     for j in range(2 * wraps + 1):            # the closed form, every wrap (first: k = 0)
         k = 0 if j == 0 else ((j + 1) // 2 if j % 2 else -(j // 2))
         t, t1, u1 = time_to_origin_one(base - 2 * np.pi * k, q, u_lo, u_hi)
@@ -78,7 +85,8 @@ def _law(th, q, a, p, scratch, res):
 def decide_one(th, q, a, u_pilot, recovering, p, scratch, res):
     """One decision: ``(u [rad/s^2], intervened, recovering after this step)``.
 
-    ``p`` is :func:`pack`'s array, ``scratch`` (9,) and ``res`` (8,) are work arrays.
+    ``p`` is :func:`pack`'s array, ``scratch`` (:func:`scratch_for`) and ``res`` (8,) are work
+    arrays.
     """
     dt, tau, t_back = p[3], p[2], p[4]
     keep = recovering and _solve(th, q, a, p, scratch, res) > t_back - p[5]
@@ -101,7 +109,7 @@ def decide_many(th, q, a, u_pilot, recovering, p):
     """:func:`decide_one` for states (n,) each: ``(u, intervened, recovering)`` (n,)."""
     n = th.size
     u, hit = np.empty(n), np.empty(n, np.bool_)
-    scratch, res = np.empty(9), np.empty(8)
+    scratch, res = scratch_for(p), np.empty(8)
     for i in range(n):
         u[i], hit[i], _ = decide_one(th[i], q[i], a[i], u_pilot[i], recovering[i], p,
                                      scratch, res)
@@ -115,7 +123,7 @@ def run_filter(th, q, a, u_pilot, p):
     k, n = u_pilot.shape
     xs = np.empty((4, k + 1, n))
     u, hit = np.empty((k, n)), np.empty((k, n), np.bool_)
-    scratch, res = np.empty(9), np.empty(8)
+    scratch, res = scratch_for(p), np.empty(8)
     tau, dt = p[2], p[3]
     for j in range(n):
         x0, x1, x2, rec = th[j], q[j], a[j], False

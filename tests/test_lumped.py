@@ -159,9 +159,9 @@ def command_at(sol, s):
 @pytest.mark.filterwarnings("ignore::sysid.units.ImplausibleInputWarning")
 @pytest.mark.parametrize("name", ["neutral", "aft"])
 def test_compiled_and_numpy_backends_agree(name):
-    """The numba kernel runs the numpy path's algorithm state by state: the same pattern,
-    the same wrap and the same time to rounding (the two use different exp/log code), on the
-    extremal lattice (zero-length arcs, tangencies) and on random states with wraps."""
+    """The numba kernel (window bracket, Newton, wraps by lower bound) and the numpy path
+    (grid scan, Illinois) give the same wrap, the same commands and the same time to 1e-12 s
+    on the extremal lattice (zero-length arcs, tangencies) and on random states with wraps."""
     m = load_model(name, "default").lumped()
     lattice = np.vstack([extremal_states(m, T, 25) for T in (0.02, 0.1, 0.4)]).T
     th, q, a = (np.concatenate(v) for v in zip(lattice, random_states(m, 20_000, 3)))
@@ -178,3 +178,32 @@ def test_compiled_and_numpy_backends_agree(name):
     assert np.array_equal(u_fast[~near], u_ref[~near])
     with pytest.raises(InputError, match="backend"):
         min_time(m, th[:2], q[:2], a[:2], backend="fortran")
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::sysid.units.ImplausibleInputWarning")
+def test_compiled_and_numpy_backends_agree_on_a_million_states():
+    """The issue's claim at full size: 1e6 random states, times within 1e-12 s, same wraps."""
+    m = load_model("neutral", "default").lumped()
+    th, q, a = random_states(m, 1_000_000, 11)
+    fast, ref = (min_time(m, th, q, a, backend=b) for b in ("numba", "numpy"))
+    assert np.array_equal(np.isnan(fast.time), np.isnan(ref.time))
+    assert np.nanmax(np.abs(fast.time - ref.time)) <= 1e-12
+    assert np.array_equal(fast.wrap, ref.wrap)
+
+
+def test_lower_bound_bounds_the_exact_time():
+    """Both backends' wrap-pruning bound never exceeds the exact time (a state whose ``a``
+    is outside the command range gets only the ``(y, p)`` bound)."""
+    from ocp.lumped_kernel import lower_bound as bound_one
+    from ocp.lumped_numpy import lower_bound
+
+    m = load_model("neutral", "default").lumped()
+    th, q, a = random_states(m, 5000, 4)
+    a = a * 1.5                                           # a third outside the range
+    t = min_time(m, th, q, a, wraps=0, backend="numpy").time
+    b = lower_bound(th, q, a, m)
+    assert np.all(b <= t + 1e-12)
+    assert np.mean(b > time_to_origin(th + m.tau * q, q + m.tau * a, m.u_lo, m.u_hi)[0]) > 0.05
+    one = [bound_one(*s, m.u_lo, m.u_hi, m.tau) for s in zip(th[:50], q[:50], a[:50])]
+    assert np.array_equal(one, b[:50])
