@@ -33,7 +33,7 @@ def main() -> None:
     for backend, target in TARGET_STATES_PER_S.items():
         for wraps in sorted({0, DEFAULT_WRAPS, 2}):
             t = median_time(lambda w=wraps, b=backend: min_time(lm, th, q, a, wraps=w,
-                                                                backend=b), repeat=3)
+                                                                backend=b), repeat=7)
             met = "met" if n / t >= target else "NOT met"
             verdict = "" if wraps != DEFAULT_WRAPS else f" (target {target:.0e}: {met})"
             print(f"exact solver ({backend}), {n} states, wraps={wraps}: median {t:.3f} s = "

@@ -212,14 +212,35 @@ class Plant:
 
 
 def _zero_crossing(c_uq, sd, tau, positive_at_0, dt: float) -> np.ndarray:
-    """Time in (0, dt) where ``c_uq + sum(sd exp(-s / tau))`` changes sign, by bisection to
-    round-off; rows (m,), ``sd`` (m, 4), ``positive_at_0`` the sign at s = 0."""
+    """Time in (0, dt) where ``c_uq + sum(sd exp(-s / tau))`` changes sign, to round-off;
+    rows (m,), ``sd`` (m, 4), ``positive_at_0`` the sign at s = 0.
+
+    Newton steps on the sum of exponentials, kept inside a bracket that shrinks around each
+    iterate (a step that would leave it bisects it instead); a row stops once its step is
+    below four ulps of ``dt``."""
+    rate = 1.0 / np.broadcast_to(tau, sd.shape)
     lo, hi = np.zeros(c_uq.size), np.full(c_uq.size, dt)
+    g0, g1 = c_uq + sd.sum(axis=1), c_uq + (sd * np.exp(-dt * rate)).sum(axis=1)
+    x = np.clip(dt * g0 / (g0 - g1), 0.25 * dt, 0.75 * dt)     # the chord, kept inside
+    tol = 4 * np.spacing(dt)
+    todo = np.arange(c_uq.size)
     for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        same = ((c_uq + (sd * np.exp(-mid[:, None] / tau)).sum(axis=1)) > 0) == positive_at_0
-        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
-    return 0.5 * (lo + hi)
+        xt = x[todo]
+        e = sd[todo] * np.exp(-xt[:, None] * rate[todo])
+        g, slope = c_uq[todo] + e.sum(axis=1), -(e * rate[todo]).sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = g / slope
+        done = np.abs(step) <= tol                  # includes g == 0
+        same = (g > 0) == positive_at_0[todo]
+        lo[todo] = np.where(same, xt, lo[todo])
+        hi[todo] = np.where(same, hi[todo], xt)
+        nxt = xt - step
+        inside = np.isfinite(nxt) & (nxt > lo[todo]) & (nxt < hi[todo])
+        x[todo] = np.where(done | inside, nxt, 0.5 * (lo[todo] + hi[todo]))
+        todo = todo[~done]
+        if todo.size == 0:
+            break
+    return x
 
 
 def _segment(dt, beta, tau, sd, c_uq, m0, slope, e_beta, alpha=None, e_alpha=None):
