@@ -143,7 +143,8 @@ class ExactLaw:
     (measured on 12 random states of neutral, arrival within 20 ms of hover: worst lateness
     43, 30, 22 ms at dt = 4, 1, 0.5 ms; ``tests/test_ocp_closed_loop.py``).
     :meth:`plan` returns the full arc schedule, which :func:`reach.recovery.return_times`
-    follows between re-plans.
+    follows between re-plans; it solves with the compiled kernel (``min_time(...,
+    backend="numba")``) whatever the batch size, so a law's commands do not depend on it.
 
     Parameters
     ----------
@@ -174,7 +175,7 @@ class ExactLaw:
 
     def plan(self, theta, q, a=0.0) -> tuple[np.ndarray, np.ndarray]:
         """Arc commands (n, 3) [rad/s^2] and arc end times (n, 3) [s] from now."""
-        sol = min_time(self.model, theta, q, a, wraps=self.wraps)
+        sol = min_time(self.model, theta, q, a, wraps=self.wraps, backend="numba")
         return sol.arc_u, np.cumsum(sol.arc_t, axis=1)
 
     @staticmethod

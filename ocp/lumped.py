@@ -19,7 +19,6 @@ state (:mod:`ocp.lumped_kernel`).
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -232,11 +231,11 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
         search; not together with ``wraps``. ``wrap`` is then ``target / (2 pi)``.
     backend : {"auto", "numba", "numpy"}
         ``"numba"`` solves the lagged model state by state in a compiled kernel
-        (:mod:`ocp.lumped_kernel`); ``"numpy"`` vectorizes over states. They run the same
-        algorithm and agree to rounding (numpy's SIMD ``exp`` and ``log`` may differ from the
-        C library's in the last bit). ``"auto"`` (default) takes numba for
-        :data:`COMPILED_FROM` states or more, or once numba is loaded: loading it costs
-        about 0.7 s, more than numpy needs for a few hundred states.
+        (:mod:`ocp.lumped_kernel`); ``"numpy"`` vectorizes over states (the reference). They
+        solve the same problem and agree to about 1e-13 s, not to the bit. ``"auto"``
+        (default) takes numba for :data:`COMPILED_FROM` states or more: loading it costs
+        about 0.6 s, more than numpy needs for a few hundred states. The choice depends on
+        the batch size only, so the same call gives the same bits in any process.
 
     Returns
     -------
@@ -270,8 +269,7 @@ def min_time(model: LumpedModel | DoubleIntegrator | PitchModel, theta: np.ndarr
     if backend not in BACKENDS:
         raise InputError(f"backend = {backend!r} is invalid: choose auto, numba or numpy")
     if backend == "auto":
-        backend = ("numba" if theta.size >= COMPILED_FROM or "ocp.lumped_kernel" in sys.modules
-                   else "numpy")
+        backend = "numba" if theta.size >= COMPILED_FROM else "numpy"
     if backend == "numba" and lag:
         from ocp.lumped_kernel import solve_lag_states  # numba loads in 0.5 s: only on use
 

@@ -132,13 +132,17 @@ def tiny(tmp_path_factory, snapshot):
     return cfg, ref
 
 
-@pytest.mark.parametrize("env", [
-    {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"},
-    {"PYTHONHASHSEED": "12345"},
-], ids=["one-thread", "hashseed"])
-def test_same_seed_same_study(tiny, tmp_path, env):
+@pytest.mark.parametrize("env, args", [
+    ({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}, []),
+    ({"PYTHONHASHSEED": "12345"}, []),
+    ({}, ["--jobs", "1"]),
+    ({}, ["--jobs", "3"]),
+], ids=["one-thread", "hashseed", "serial", "three-jobs"])
+def test_same_seed_same_study(tiny, tmp_path, env, args):
+    """The same files whatever the threads, the hash seed, or how many parts run at once
+    (the reference runs 2 at a time on a 2-core machine)."""
     cfg, ref = tiny
-    r = sfe(["study", "--config", cfg, "--out", tmp_path / "o", "--quiet"], env=env)
+    r = sfe(["study", "--config", cfg, "--out", tmp_path / "o", "--quiet", *args], env=env)
     assert r.returncode == 0, r.stderr
     mine, theirs = output_set(tmp_path / "o"), output_set(ref)
     assert mine.keys() == theirs.keys() and "summary.json" in mine

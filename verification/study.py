@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
 
+from sysid import checks
 from sysid.errors import InputError
 from sysid.files import check_output_target
 from sysid.models import CONFIG_NAMES
@@ -33,6 +34,7 @@ from verification.study_config import (
     lag_set,
     load_study_config,
 )
+from verification.study_jobs import run_parallel
 from verification.study_log import LOG_PARTS
 from verification.study_parts import PARTS
 
@@ -62,12 +64,13 @@ def code_hash(root: str | Path | None = None) -> str:
     return h.hexdigest()[:16]
 
 
-def study_work(cfg: StudyConfig) -> tuple[float, float]:
+def study_work(cfg: StudyConfig, jobs: int = 1) -> tuple[float, float]:
     """Size of the study's sampling work: ``(peak memory [bytes], trajectory-steps)``.
 
     Counts the Monte Carlo parts that will run (``cfg.selected``): the FRS, windows, tuning,
     return-time samples, safe envelopes and probabilistic envelopes; the maps, the OCP and the
-    verification are of fixed, small size.
+    verification are of fixed, small size. With ``jobs`` parts at once, the peak is that of
+    the ``jobs`` largest together.
     """
     from reach.frs import sample_work
     from reach.frs_sweep import sweep_work
@@ -85,7 +88,7 @@ def study_work(cfg: StudyConfig) -> tuple[float, float]:
              "envelope": sweep_work(n_m, n_a, [cfg.T], cfg.n_traj, cfg.dt),
              "uncertain": study_uncertain_work(cfg, n_m)}
     run = [sizes[p] for p in cfg.selected if p in sizes]
-    return (max((m for m, _ in run), default=0.0), sum(s for _, s in run))
+    return (sum(sorted(m for m, _ in run)[-jobs:]), sum(s for _, s in run))
 
 
 def _check_out(out: str | Path) -> Path:
@@ -104,7 +107,7 @@ def _check_out(out: str | Path) -> Path:
 
 
 def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
-              log=lambda msg: None, executor=None) -> dict:
+              log=lambda msg: None, executor=None, jobs: int = 1) -> dict:
     """Run (or resume) the study into ``out``; returns ``summary.json``'s content.
 
     Parameters
@@ -120,6 +123,9 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     executor : reach.executor.Executor, optional
         Where the sweeps of the parts that take one (``executor`` argument) run; results do
         not depend on it, so it is not part of the cache key. Default: serial.
+    jobs : int
+        Parts run at once, each in a forked worker process (:mod:`verification.study_jobs`;
+        give 1 with a cluster ``executor``). The numbers do not depend on it.
 
     Raises
     ------
@@ -127,6 +133,7 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         If ``out`` is empty, not a directory, or an output name exists as something other than
         a regular file; checked before any part runs.
     """
+    jobs = checks.integer("jobs", jobs, lo=1)
     out = _check_out(out)
     result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"
@@ -138,23 +145,36 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     reused = []
     models: dict[str, str] = {}
     asked = cfg                                           # as given (models set below)
-    for name in progress(list(cfg.selected), desc="study"):
-        title, fn, keys = (PARTS | LOG_PARTS)[name]
+    later: list[tuple[str, Path]] = []                   # parts for the worker processes
+    serial = jobs <= 1
+    for name in progress(list(cfg.selected), desc="study") if serial else cfg.selected:
+        keys = (PARTS | LOG_PARTS)[name][2]
         cache = cache_dir / f"{name}-{_part_key(name, cfg, keys, code, digest)}.json"
         if cache.exists():
             results[name] = PartResult.from_json(json.loads(cache.read_text()))
             reused.append(name)
             log(f"{name}: reused from cache")
-        else:
+        elif serial or name == "identification":         # the later parts need its models
             log(f"{name}: running")
-            takes = "executor" in inspect.signature(fn).parameters
-            res = fn(cfg, executor=executor) if takes else fn(cfg)
-            res.report.blocks.insert(0, ("h", 2, title))
-            io.write_json(cache, res.to_json())
-            results[name] = res
+            results[name] = _run_part(name, cfg, executor)
+            io.write_json(cache, results[name].to_json())
+        else:
+            later.append((name, cache))
         if name == "identification":
             models = _identified(results[name], cache_dir / "models")
             cfg = replace(cfg, models=tuple(models.values()), actuators=("own", "none"))
+    if later:
+        log(f"{', '.join(n for n, _ in later)}: running, {jobs} at a time")
+
+        def finished(i: int, value: dict) -> None:
+            name, cache = later[i]
+            io.write_json(cache, value)
+            results[name] = PartResult.from_json(value)
+            log(f"{name}: done")
+
+        run_parallel(_part_json, [(n, cfg) for n, _ in later], jobs, finished,
+                     lambda it: progress(it, desc="study", total=len(later)))
+    results = {n: results[n] for n in cfg.selected}
     report = Report(f"Safe flight envelope study: quadcopter {cfg.axis} axis")
     command = ("sfe study " + " ".join(f"--log {p}" for p in cfg.logs)
                + (f" --axis {cfg.axis}" if cfg.axis != "pitch" else "") + f" --{cfg.mode}")
@@ -182,6 +202,20 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         report.write(stage)
         io.write_json(stage / "summary.json", summary)
     return summary
+
+
+def _run_part(name: str, cfg: StudyConfig, executor=None) -> PartResult:
+    """Part ``name``'s result, its title heading the report blocks."""
+    title, fn, _ = (PARTS | LOG_PARTS)[name]
+    takes = "executor" in inspect.signature(fn).parameters
+    res = fn(cfg, executor=executor) if takes else fn(cfg)
+    res.report.blocks.insert(0, ("h", 2, title))
+    return res
+
+
+def _part_json(name: str, cfg: StudyConfig) -> dict:
+    """:func:`_run_part` in a worker process, in the cache's JSON form."""
+    return _run_part(name, cfg).to_json()
 
 
 def _part_key(name: str, cfg: StudyConfig, keys: tuple[str, ...], code: str,

@@ -160,6 +160,10 @@ class Intersection(Target):
             *[p.signed_distance(x, grid) for p in self.parts]))
 
 
+#: the batch size [points] from which the hull's k-d tree queries run on every core
+_THREADED_FROM = 20_000
+
+
 class _Hull(NamedTuple):
     tree: Any                   # scipy cKDTree of the hull vertices
     indptr: np.ndarray          # incident facets of vertex v: facets[indptr[v]:indptr[v + 1]]
@@ -287,7 +291,8 @@ class ConvexHullSet(Target):
         pts = np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
                                for v in x])
         k = min(self.neighbours, tree.n)
-        _, near = tree.query(pts, k=k, workers=-1)
+        # threads pay off only on large batches (each query call starts its own)
+        _, near = tree.query(pts, k=k, workers=-1 if pts.shape[0] >= _THREADED_FROM else 1)
         out = incident_planes_max(pts, near.reshape(pts.shape[0], k), indptr, facets, eq)
         check = np.flatnonzero(out <= 0)
         out[check] = planes_max(pts[check], eq)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -36,15 +37,33 @@ def register(sub) -> None:
                    "roll: the logs' roll axis through the same parts)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
+    p.add_argument("--jobs", type=_jobs, default=None,
+                   help="parts run at once, each in its own process (default: 2 on a machine "
+                   "with 2 or more cores, 1 with --workers or --scheduler, whose sweeps use the "
+                   "cores); the numbers do not depend on it")
     add_executor_args(p)
     p.set_defaults(func=run)
 
 
+def _jobs(text: str) -> int:
+    """``--jobs``: an integer >= 1 (argparse turns the ValueError into status 2)."""
+    n = int(text)
+    if n < 1:
+        raise ValueError(text)
+    return n
+
+
 def run(args) -> None:
+    from reach.executor import SCHEDULER_ENV
     from verification.study import load_study_config, run_study, study_work
+    from verification.study_jobs import default_jobs
 
     cfg = load_study_config(args.config, full=args.full, logs=args.log, axis=args.axis)
-    memory, steps = study_work(cfg)
+    jobs = args.jobs
+    if jobs is None:
+        jobs = default_jobs(bool(args.workers or args.scheduler
+                                 or os.environ.get(SCHEDULER_ENV)))
+    memory, steps = study_work(cfg, jobs)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
     quiet = args.quiet or args.json
@@ -55,7 +74,7 @@ def run(args) -> None:
 
     with executor_from_args(args) as ex:
         summary = run_study(args.out, cfg, lambda it, **kw: progress(it, args, **kw), log,
-                            executor=ex)
+                            executor=ex, jobs=jobs)
     summary["wall_s"] = time.perf_counter() - t0
     out = Path(args.out)
     emit(args, summary, f"wrote {out / 'report.html'}, {out / 'report.md'}, "
