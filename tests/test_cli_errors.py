@@ -61,3 +61,10 @@ def test_bad_study_file(tmp_path, capsys, make, needle):
     make(cfg)
     code, err = run(["study", "--config", cfg, "--out", tmp_path / "o"], capsys)
     assert code == 2 and needle in one_line(err)
+
+
+@pytest.mark.parametrize("jobs,needle", [("0", "must be >= 1"), ("two", "not an integer")])
+def test_study_jobs_must_be_a_positive_integer(tmp_path, capsys, jobs, needle):
+    code, err = run(["study", "--jobs", jobs, "--out", tmp_path / "o"], capsys)
+    assert code == 2 and needle in one_line(err)
+    assert not (tmp_path / "o").exists()

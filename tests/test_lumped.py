@@ -84,10 +84,12 @@ def test_no_faster_control_exists():
         assert t_lp <= sol.time[i] * (1 + 0.02)
 
 
-def test_no_faster_control_on_1000_states():
-    """>= 1000 random states: no input on a dense 200-step grid is faster than the solver
-    (LP infeasible at 0.1 % less time) and the grid reaches it within its resolution."""
-    for name, n in (("neutral", 500), ("forward", 500)):
+@pytest.mark.parametrize("n", [100, pytest.param(500, marks=pytest.mark.slow)])
+def test_no_faster_control_on_random_states(n):
+    """Random states of two models (1000 in the slow run): no input on a dense 200-step
+    grid is faster than the solver (LP infeasible at 0.1 % less time) and the grid reaches
+    it within its resolution."""
+    for name in ("neutral", "forward"):
         m = load_model(name, "default").lumped()
         th, q, a = random_states(m, n, 23)
         sol = min_time(m, th, q, a, wraps=0)          # the LP targets theta = 0

@@ -12,6 +12,7 @@ from verification.cli_common import (
     check_work,
     emit,
     executor_from_args,
+    int_at_least,
     progress,
 )
 
@@ -37,20 +38,12 @@ def register(sub) -> None:
                    "roll: the logs' roll axis through the same parts)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
-    p.add_argument("--jobs", type=_jobs, default=None,
+    p.add_argument("--jobs", type=int_at_least(1), default=None,
                    help="parts run at once, each in its own process (default: 2 on a machine "
                    "with 2 or more cores, 1 with --workers or --scheduler, whose sweeps use the "
                    "cores); the numbers do not depend on it")
     add_executor_args(p)
     p.set_defaults(func=run)
-
-
-def _jobs(text: str) -> int:
-    """``--jobs``: an integer >= 1 (argparse turns the ValueError into status 2)."""
-    n = int(text)
-    if n < 1:
-        raise ValueError(text)
-    return n
 
 
 def run(args) -> None:

@@ -1,0 +1,39 @@
+"""Parts in forked workers (verification.study_jobs): every result arrives once, under its
+own index, and a failure stops the run and is raised in the parent."""
+
+import os
+
+import pytest
+
+from sysid.errors import InputError
+from verification.study_jobs import default_jobs, run_parallel, usable_cores
+
+
+def square_and_pid(x):
+    return x * x, os.getpid()
+
+
+def fail_on_three(x):
+    if x == 3:
+        raise InputError("three is refused")
+    return x
+
+
+def test_every_task_comes_back_under_its_index_from_other_processes():
+    got = {}
+    run_parallel(square_and_pid, [(x,) for x in range(7)], 2,
+                 lambda i, v: got.setdefault(i, v))
+    assert {i: v[0] for i, v in got.items()} == {x: x * x for x in range(7)}
+    assert os.getpid() not in {pid for _, pid in got.values()}
+
+
+def test_a_failing_task_is_raised_in_the_parent():
+    done = []
+    with pytest.raises(InputError, match="three is refused"):
+        run_parallel(fail_on_three, [(x,) for x in range(6)], 2, lambda i, v: done.append(v))
+    assert 3 not in done
+
+
+def test_default_jobs():
+    assert default_jobs(sweeps_elsewhere=True) == 1
+    assert 1 <= default_jobs(sweeps_elsewhere=False) <= min(2, usable_cores())
