@@ -134,6 +134,9 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         a regular file; checked before any part runs.
     """
     jobs = checks.integer("jobs", jobs, lo=1)
+    if jobs > 1 and executor is not None and executor.backend != "serial":
+        raise InputError(f"jobs = {jobs} with a Dask executor: the parts' sweeps run on the "
+                         "cluster, so the parts run one at a time (give jobs = 1)")
     out = _check_out(out)
     result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"

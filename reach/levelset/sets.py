@@ -11,6 +11,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -250,6 +251,13 @@ class ConvexHullSet(Target):
         """Facet planes, shape (F, d + 1): ``n_f . x + c_f <= 0`` inside, ``|n_f| = 1``."""
         return self._hull.equations
 
+    @cached_property
+    def _edges(self) -> np.ndarray:
+        """The hull's edges as point index pairs (m, 2), each once."""
+        simp, d = self._hull.qhull.simplices, self.points.shape[1]
+        return np.unique(np.sort(np.concatenate(
+            [simp[:, [i, j]] for i in range(d) for j in range(i + 1, d)]), axis=1), axis=0)
+
     def section(self, axis: int, value: float) -> np.ndarray:
         """Vertices of the hull's section by the plane ``x[axis] = value``, shape (m, d - 1).
 
@@ -257,10 +265,7 @@ class ConvexHullSet(Target):
         (unordered, possibly repeated; their convex hull is the section). Empty (0, d - 1) if
         the plane misses the hull.
         """
-        pts, simp = self.points, self._hull.qhull.simplices
-        d = pts.shape[1]
-        edges = np.unique(np.sort(np.concatenate(
-            [simp[:, [i, j]] for i in range(d) for j in range(i + 1, d)]), axis=1), axis=0)
+        pts, edges = self.points, self._edges
         a, b = pts[edges[:, 0]], pts[edges[:, 1]]
         da, db = a[:, axis] - value, b[:, axis] - value
         cross = (da * db <= 0) & (da != db)

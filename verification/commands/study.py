@@ -40,22 +40,24 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
     p.add_argument("--jobs", type=int_at_least(1), default=None,
                    help="parts run at once, each in its own process (default: 2 on a machine "
-                   "with 2 or more cores, 1 with --workers or --scheduler, whose sweeps use the "
-                   "cores); the numbers do not depend on it")
+                   "with 2 or more cores; only 1 with --workers or --scheduler, whose sweeps "
+                   "use the cores); the numbers do not depend on it")
     add_executor_args(p)
     p.set_defaults(func=run)
 
 
 def run(args) -> None:
     from reach.executor import SCHEDULER_ENV
+    from sysid.errors import InputError
     from verification.study import load_study_config, run_study, study_work
     from verification.study_jobs import default_jobs
 
     cfg = load_study_config(args.config, full=args.full, logs=args.log, axis=args.axis)
-    jobs = args.jobs
-    if jobs is None:
-        jobs = default_jobs(bool(args.workers or args.scheduler
-                                 or os.environ.get(SCHEDULER_ENV)))
+    cluster = bool(args.workers or args.scheduler or os.environ.get(SCHEDULER_ENV))
+    jobs = default_jobs(cluster) if args.jobs is None else args.jobs
+    if jobs > 1 and cluster:
+        raise InputError(f"--jobs {jobs} with a Dask cluster: the parts' sweeps run on the "
+                         "cluster, so the parts run one at a time (drop --jobs)")
     memory, steps = study_work(cfg, jobs)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
