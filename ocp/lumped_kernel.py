@@ -119,6 +119,7 @@ def _newton(lo, hi, flo, fhi, y0, p0, a0, uA, uB, tau, t_lo, tols, out):
     prev = 0.0                                # no Newton step yet
     for _ in range(iters):
         f, d, t1, t2, t3, dt3 = _value_slope(x, y0, p0, a0, uA, uB, tau)
+        xe = x                                # the arcs are those of xe
         if f == 0.0 or not math.isfinite(f):
             break
         if _sign(f) == _sign(flo):
@@ -135,12 +136,13 @@ def _newton(lo, hi, flo, fhi, y0, p0, a0, uA, uB, tau, t_lo, tols, out):
             t2 -= step * uA / (uA - uB)
             t3 -= step * dt3
             t1 = x - t2 - t3
+            xe = x
             break
         prev = abs(step)
         x -= step
         if not math.isfinite(x) or x <= min(lo, hi) or x >= max(lo, hi):
             x, prev = 0.5 * (lo + hi), 0.0
-    if x < t_lo or not math.isfinite(f):
+    if x != xe or x < t_lo or not math.isfinite(f):   # out of iterations, or special
         return _feasible(x, t_lo, y0, p0, a0, uA, uB, tau, arc_tol, out)
     if t1 >= -arc_tol and t2 >= -arc_tol and t3 >= -arc_tol:
         out[0], out[1], out[2], out[3] = x, max(t1, 0.0), max(t2, 0.0), max(t3, 0.0)
