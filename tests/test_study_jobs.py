@@ -37,3 +37,12 @@ def test_a_failing_task_is_raised_in_the_parent():
 def test_default_jobs():
     assert default_jobs(sweeps_elsewhere=True) == 1
     assert 1 <= default_jobs(sweeps_elsewhere=False) <= min(2, usable_cores())
+
+
+def test_the_heavy_parts_are_parts():
+    """The submission order names real parts (a misspelt name would silently go last)."""
+    from verification.study import HEAVY_FIRST
+    from verification.study_config import LOG_PART_NAMES, PART_NAMES
+
+    assert set(HEAVY_FIRST) <= set(PART_NAMES) | set(LOG_PART_NAMES)
+    assert len(set(HEAVY_FIRST)) == len(HEAVY_FIRST)

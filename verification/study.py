@@ -205,6 +205,7 @@ def _compute_parts(cfg: StudyConfig, cache_dir: Path, code: str, progress, log, 
             models = _identified(results[name], cache_dir / "models")
             cfg = replace(cfg, models=tuple(models.values()), actuators=("own", "none"))
     if later:
+        later.sort(key=lambda item: _heavy_rank(item[0]))  # the longest first (LPT)
         log(f"{', '.join(n for n, _ in later)}: running, {jobs} at a time")
 
         def finished(i: int, value: dict) -> None:
@@ -216,6 +217,17 @@ def _compute_parts(cfg: StudyConfig, cache_dir: Path, code: str, progress, log, 
         run_parallel(_part_json, [(n, cfg) for n, _ in later], jobs, finished,
                      lambda it: progress(it, desc="study", total=len(later)))
     return {n: results[n] for n in cfg.selected}, reused, models, cfg
+
+
+#: parts by their share of a study's time, the longest first (measured, docs/executor.md):
+#: the workers take them in this order, so that the longest does not start last
+HEAVY_FIRST = ("verification", "ocp_compare", "protection", "roll", "tuning", "ocp",
+               "uncertain", "validation", "brs", "monitor")
+
+
+def _heavy_rank(name: str) -> int:
+    """A part's place in :data:`HEAVY_FIRST`; the parts not listed come after, in order."""
+    return HEAVY_FIRST.index(name) if name in HEAVY_FIRST else len(HEAVY_FIRST)
 
 
 def _run_part(name: str, cfg: StudyConfig, executor=None) -> PartResult:
