@@ -11,15 +11,18 @@ Both zero levels are compared with the same exact set
 are loaded by a tiny solve first.
 
 Install the peer with ``pip install '.[peers]'`` (hj_reachability and ``jax[cpu]``). Run
-sequentially on a quiet machine: ``python -m bench.levelset_peer`` (all four cases; ``--cases
+sequentially on a quiet machine: ``python -m bench.levelset_peer`` (all six cases; ``--cases
 401:1 801:2.5`` for a subset). It prints the load average before and after, and a Markdown
-table with both area errors, both times and the ratio ours / peer. ``--lumped`` runs the 3-D
-race of :mod:`bench.levelset_peer_3d` instead.
+table with the area errors, the times and the ratios ours / peer: of ``solve`` in a process,
+and of the ``sfe levelset`` command as a user runs it (a fresh interpreter: imports, kernels
+loaded from numba's cache, the comparison with the exact set, the JSON). ``--lumped`` runs the
+3-D race of :mod:`bench.levelset_peer_3d` instead.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -30,7 +33,7 @@ import numpy as np
 
 RADIUS = 0.01
 DOMAIN = (-3.0, 3.0)
-CASES = ((401, 1.0), (401, 2.5), (801, 1.0), (801, 2.5))
+CASES = ((201, 1.0), (201, 2.5), (401, 1.0), (401, 2.5), (801, 1.0), (801, 2.5))
 
 
 def _reference(T: float):
@@ -119,10 +122,23 @@ def _run_isolated(which: str, n: int, T: float) -> tuple[np.ndarray, float]:
             return z["values"], float(z["wall"])
 
 
+def command(n: int, T: float) -> tuple[float, float]:
+    """``sfe levelset`` on the same problem as a user runs it (a fresh interpreter, imports,
+    compiled kernels loaded from the cache, the solve, the comparison with the exact set and
+    the JSON): its area error [%] and the command's wall time [s]."""
+    argv = [sys.executable, "-m", "verification.cli", "levelset", "--system",
+            "double-integrator", "--set", "brs", "--grid", str(n), "--T", f"{T:g}", "--json",
+            "--quiet"]
+    t0 = time.perf_counter()
+    out = subprocess.run(argv, check=True, capture_output=True, text=True).stdout
+    wall = time.perf_counter() - t0
+    return json.loads(out)["area_error_pct"], wall
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--cases", nargs="*", default=[f"{n}:{T:g}" for n, T in CASES],
-                   help="N:T pairs (default: 401 and 801, T = 1 and 2.5)")
+                   help="N:T pairs (default: 201, 401 and 801, T = 1 and 2.5)")
     p.add_argument("--lumped", action="store_true",
                    help="the 3-D race instead: the lumped lag model's BRS, N = 41, 61, 81 "
                    "(bench.levelset_peer_3d)")
@@ -158,12 +174,15 @@ def main() -> None:
         e_peer = _area_error(n, v_peer, T)
         v_ours, t_ours = _run_isolated("ours", n, T)
         e_ours = _area_error(n, v_ours, T)
+        e_cmd, t_cmd = command(n, T)
         rows.append(f"| N = {n}, T = {T:g} | {e_peer:.2f} % in {t_peer:.1f} s | "
-                    f"{e_ours:.2f} % in {t_ours:.1f} s | {t_ours / t_peer:.2f} |")
+                    f"{e_ours:.2f} % in {t_ours:.1f} s | {e_cmd:.2f} % in {t_cmd:.1f} s | "
+                    f"{t_ours / t_peer:.2f} | {t_cmd / t_peer:.2f} |")
         print(rows[-1], f"(load {_load()})", flush=True)
     print(f"load average (1, 5, 15 min) after: {_load()}")
-    print("| case | hj_reachability | sfe | time ratio sfe / hj |")
-    print("|---|---|---|---|")
+    print("| case | hj_reachability | sfe `solve` | `sfe levelset` command | time ratio solve / hj "
+          "| command / hj |")
+    print("|---|---|---|---|---|---|")
     for r in rows:
         print(r)
 

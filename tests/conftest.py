@@ -1,4 +1,5 @@
-"""Test-run configuration: matplotlib's Agg backend for the tests, the doctests and subprocesses.
+"""Test-run configuration: matplotlib's Agg backend for the tests, the doctests and subprocesses;
+studies run in this process take their parts one at a time.
 
 pytest loads this file before it collects anything of the default run (``tests`` is one of the
 ``testpaths``), so the doctests of the packages also see Agg. The variable is set, not
@@ -16,6 +17,18 @@ import matplotlib  # noqa: E402 - after the variable, so the first import alread
 
 matplotlib.use("Agg")
 
+
+@pytest.fixture(scope="session", autouse=True)
+def one_part_at_a_time_in_process():
+    """A study run inside a test worker runs its parts one at a time: pytest-xdist already
+    keeps every core busy, and forking a test worker (its heap grown by every test before)
+    costs more than it saves. The parallel parts are tested in child processes
+    (``test_persistence.py``, ``test_study_jobs.py``)."""
+    from verification import study_jobs
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(study_jobs, "MAX_DEFAULT_JOBS", 1)
+        yield
 
 
 @pytest.fixture(scope="module")

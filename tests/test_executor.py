@@ -26,6 +26,9 @@ from reach.frs_tuning import tune
 from sysid import InputError, load_model
 from verification.cli import main
 
+#: one xdist worker runs this module, so its module fixtures are built once
+pytestmark = pytest.mark.xdist_group("executor")
+
 
 @pytest.fixture(scope="module")
 def scheduler():

@@ -18,6 +18,9 @@ from ocp.shooting import ShootingProblem
 from reach.simulate import constant_input, simulate
 from sysid.models import CONFIG_NAMES, load_model
 
+#: one xdist worker runs this module, so its module fixtures are built once
+pytestmark = pytest.mark.xdist_group("ocp_per_motor")
+
 N = 80
 
 

@@ -12,6 +12,9 @@ import pytest
 
 from sysid.models import CONFIG_NAMES, load_model
 
+#: one xdist worker runs this module, so its module fixtures are built once
+pytestmark = pytest.mark.xdist_group("ocp_verify")
+
 
 def run_cli(*argv: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "verification.cli", "verify", "ocp", *argv],

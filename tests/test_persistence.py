@@ -20,6 +20,9 @@ from pathlib import Path
 
 import pytest
 
+#: one xdist worker runs this module, so its module fixtures are built once
+pytestmark = pytest.mark.xdist_group("persistence")
+
 
 def _console_script() -> list[str]:
     """The ``sfe`` console script's command line (its entry point, run by this Python)."""
@@ -333,7 +336,6 @@ def json_runs(scratch):
     return json.loads((scratch / "batch-out.json").read_text())
 
 
-@pytest.mark.xdist_group("json")           # one worker runs the batch
 @pytest.mark.parametrize("command", sorted(CHEAP))
 def test_json_stdout_is_pure(json_runs, command):
     _check_pure_json(*json_runs[command])

@@ -55,7 +55,8 @@ def check_html(path):
     assert not re.search(r"(src|href)=['\"]https?://", text)       # nothing fetched online
 
 
-pytestmark = pytest.mark.usefixtures("fixed_code_hash")
+pytestmark = [pytest.mark.usefixtures("fixed_code_hash"),
+              pytest.mark.xdist_group("study")]  # one worker builds the module fixtures
 
 
 @pytest.fixture(scope="module")

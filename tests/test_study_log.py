@@ -26,7 +26,8 @@ brs_n_traj = 30
 """
 
 
-pytestmark = pytest.mark.usefixtures("fixed_code_hash")
+pytestmark = [pytest.mark.usefixtures("fixed_code_hash"),
+              pytest.mark.xdist_group("study_log")]  # one worker builds the module fixtures
 
 
 @pytest.fixture(scope="module")

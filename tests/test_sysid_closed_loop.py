@@ -20,6 +20,9 @@ from sysid.models import load_model
 from sysid.preprocess import PrepConfig, prepare, stationary_bias
 from verification.holdout import fit_held_out
 
+#: one xdist worker runs this module, so its module fixtures are built once
+pytestmark = pytest.mark.xdist_group("sysid_closed_loop")
+
 #: a rate-mode flight with propwash-like disturbance: 0.05 N m std, 2 Hz bandwidth
 CLOSED_LOOP = ManoeuvreConfig(n=6, free_s=40.0, disturbance_Nm=0.05, disturbance_hz=2.0)
 
