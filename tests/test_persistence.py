@@ -136,13 +136,14 @@ def tiny(tmp_path_factory, snapshot):
 
 
 @pytest.mark.parametrize("env, args", [
-    ({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}, []),
-    ({"PYTHONHASHSEED": "12345"}, []),
+    ({"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+      "PYTHONHASHSEED": "12345"}, []),
     ({}, ["--jobs", "1"]),
-], ids=["one-thread", "hashseed", "serial"])
+], ids=["one-thread-and-hashseed", "serial"])
 def test_same_seed_same_study(tiny, tmp_path, env, args):
-    """The same files whatever the threads, the hash seed, or whether the parts run one at a
-    time (the reference runs 2 at a time on a 2-core machine)."""
+    """The same files with one BLAS thread and another hash seed (together: a dependence on
+    either shows), or with the parts run one at a time (the reference runs 2 at a time on a 2-core
+    machine)."""
     cfg, ref = tiny
     r = sfe(["study", "--config", cfg, "--out", tmp_path / "o", "--quiet", *args], env=env)
     assert r.returncode == 0, r.stderr
