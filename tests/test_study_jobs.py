@@ -6,7 +6,7 @@ import os
 import pytest
 
 from sysid.errors import InputError
-from verification.study_jobs import default_jobs, run_parallel, usable_cores
+from verification.study_jobs import WorkerLost, default_jobs, run_parallel, usable_cores
 
 
 def square_and_pid(x):
@@ -32,6 +32,17 @@ def test_a_failing_task_is_raised_in_the_parent():
     with pytest.raises(InputError, match="three is refused"):
         run_parallel(fail_on_three, [(x,) for x in range(6)], 2, lambda i, v: done.append(v))
     assert 3 not in done
+
+
+def exit_on_two(x):
+    if x == 2:
+        os._exit(3)                          # as if the kernel had killed the worker
+    return x
+
+
+def test_a_dead_worker_is_a_fault_of_the_machine_not_a_traceback():
+    with pytest.raises(WorkerLost, match="worker process died .* run again to resume"):
+        run_parallel(exit_on_two, [(x,) for x in range(4)], 2, lambda i, v: None)
 
 
 def test_default_jobs():

@@ -215,7 +215,8 @@ def _compute_parts(cfg: StudyConfig, cache_dir: Path, code: str, progress, log, 
             log(f"{name}: done")
 
         run_parallel(_part_json, [(n, cfg) for n, _ in later], jobs, finished,
-                     lambda it: progress(it, desc="study", total=len(later)))
+                     lambda it: progress(it, desc="study", total=len(later)),
+                     lambda i: f"part {later[i][0] if i >= 0 else later[0][0]}")
     return {n: results[n] for n in cfg.selected}, reused, models, cfg
 
 

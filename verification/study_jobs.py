@@ -18,8 +18,16 @@ import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 
-__all__ = ["default_jobs", "run_parallel", "usable_cores"]
+from sysid.errors import WorkbenchError
+
+__all__ = ["WorkerLost", "default_jobs", "run_parallel", "usable_cores"]
+
+
+class WorkerLost(WorkbenchError, RuntimeError):
+    """A worker process died (killed by a signal, or by the kernel for want of memory): a
+    fault of the machine, not of the task (the CLI's status 2, one line)."""
 
 #: the most parts that run at once by default (the quick study has one long part and many short
 #: ones: a third worker gains little)
@@ -56,19 +64,32 @@ def _worker_init() -> None:
 
 def run_parallel(fn: Callable, tasks: Sequence[tuple], jobs: int,
                  done: Callable[[int, object], None],
-                 progress: Callable[[Iterable], Iterable] = lambda it: it) -> None:
+                 progress: Callable[[Iterable], Iterable] = lambda it: it,
+                 label: Callable[[int], str] = lambda i: f"task {i}") -> None:
     """``fn(*task)`` for every task, ``jobs`` at a time in forked workers; ``done(i, value)``
     runs in this process as task ``i`` finishes. ``fn`` must be a module-level function, and
-    the tasks and values picklable. The first failure stops the rest and is raised here."""
+    the tasks and values picklable. The first failure stops the rest and is raised here; a
+    worker that dies is :class:`WorkerLost`, naming (``label``) a task that was running."""
     ctx = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    i = -1
     try:
         futures = {pool.submit(fn, *task): i for i, task in enumerate(tasks)}
         for fut in progress(as_completed(futures)):
-            done(futures[fut], fut.result())
+            i = futures[fut]
+            done(i, fut.result())
+    except BrokenProcessPool:
+        _stop(pool)
+        raise WorkerLost(f"a worker process died (killed, or out of memory) while {label(i)} "
+                         "ran; the finished ones are kept: run again to resume") from None
     except BaseException:
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """End the pool at once: its workers are terminated, queued tasks dropped."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
