@@ -57,3 +57,13 @@ def test_the_heavy_parts_are_parts():
 
     assert set(HEAVY_FIRST) <= set(PART_NAMES) | set(LOG_PART_NAMES)
     assert len(set(HEAVY_FIRST)) == len(HEAVY_FIRST)
+
+
+def test_parts_at_once_need_fork(tmp_path, monkeypatch):
+    """Where processes cannot fork, more than one job is refused before any part runs."""
+    from verification import study
+
+    monkeypatch.setattr(study, "can_fork", lambda: False)
+    with pytest.raises(InputError, match="fork"):
+        study.run_study(tmp_path / "o", study.load_study_config(None), jobs=2)
+    assert not (tmp_path / "o").exists()

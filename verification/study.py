@@ -34,7 +34,7 @@ from verification.study_config import (
     lag_set,
     load_study_config,
 )
-from verification.study_jobs import run_parallel
+from verification.study_jobs import can_fork, run_parallel
 from verification.study_log import LOG_PARTS
 from verification.study_parts import PARTS
 
@@ -137,6 +137,8 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
     if jobs > 1 and executor is not None and executor.backend != "serial":
         raise InputError(f"jobs = {jobs} with a Dask executor: the parts' sweeps run on the "
                          "cluster, so the parts run one at a time (give jobs = 1)")
+    if jobs > 1 and not can_fork():
+        raise InputError(f"jobs = {jobs} needs processes that fork (POSIX): give jobs = 1")
     out = _check_out(out)
     result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"

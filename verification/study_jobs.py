@@ -22,7 +22,7 @@ from concurrent.futures.process import BrokenProcessPool
 
 from sysid.errors import WorkbenchError
 
-__all__ = ["WorkerLost", "default_jobs", "run_parallel", "usable_cores"]
+__all__ = ["WorkerLost", "can_fork", "default_jobs", "run_parallel", "usable_cores"]
 
 
 class WorkerLost(WorkbenchError, RuntimeError):
@@ -42,11 +42,16 @@ def usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def can_fork() -> bool:
+    """Whether this platform starts processes by ``fork`` (POSIX), as the workers need."""
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
 def default_jobs(sweeps_elsewhere: bool) -> int:
     """Parts run at once when the command does not say: 1 where the parts' sweeps already run
     on a Dask cluster (``sweeps_elsewhere``) or where processes cannot fork, else the usable
     cores up to :data:`MAX_DEFAULT_JOBS`."""
-    if sweeps_elsewhere or "fork" not in multiprocessing.get_all_start_methods():
+    if sweeps_elsewhere or not can_fork():
         return 1
     return max(1, min(MAX_DEFAULT_JOBS, usable_cores()))
 
