@@ -91,6 +91,19 @@ def study_work(cfg: StudyConfig, jobs: int = 1) -> tuple[float, float]:
     return (sum(sorted(m for m, _ in run)[-jobs:]), sum(s for _, s in run))
 
 
+def check_jobs(jobs: int, executor=None) -> int:
+    """``jobs`` (parts at once) as an int if :func:`run_study` can run them so with
+    ``executor``: one at a time with a Dask cluster (its sweeps use the cluster) or where
+    processes cannot fork; else InputError."""
+    jobs = checks.integer("jobs", jobs, lo=1)
+    if jobs > 1 and executor is not None and executor.backend != "serial":
+        raise InputError(f"jobs = {jobs} with a Dask cluster: the parts' sweeps run on the "
+                         "cluster, so the parts run one at a time (give jobs = 1)")
+    if jobs > 1 and not can_fork():
+        raise InputError(f"jobs = {jobs} needs processes that fork (POSIX): give jobs = 1")
+    return jobs
+
+
 def _check_out(out: str | Path) -> Path:
     """``out`` as a Path if the study's final set can be written there (checked up front)."""
     if str(out).strip() == "":
@@ -133,12 +146,7 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         If ``out`` is empty, not a directory, or an output name exists as something other than
         a regular file; checked before any part runs.
     """
-    jobs = checks.integer("jobs", jobs, lo=1)
-    if jobs > 1 and executor is not None and executor.backend != "serial":
-        raise InputError(f"jobs = {jobs} with a Dask executor: the parts' sweeps run on the "
-                         "cluster, so the parts run one at a time (give jobs = 1)")
-    if jobs > 1 and not can_fork():
-        raise InputError(f"jobs = {jobs} needs processes that fork (POSIX): give jobs = 1")
+    jobs = check_jobs(jobs, executor)
     out = _check_out(out)
     result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"

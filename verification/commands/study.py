@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from pathlib import Path
@@ -47,17 +46,13 @@ def register(sub) -> None:
 
 
 def run(args) -> None:
-    from reach.executor import SCHEDULER_ENV
-    from sysid.errors import InputError
-    from verification.study import load_study_config, run_study, study_work
+    from verification.study import check_jobs, load_study_config, run_study, study_work
     from verification.study_jobs import default_jobs
 
     cfg = load_study_config(args.config, full=args.full, logs=args.log, axis=args.axis)
-    cluster = bool(args.workers or args.scheduler or os.environ.get(SCHEDULER_ENV))
-    jobs = default_jobs(cluster) if args.jobs is None else args.jobs
-    if jobs > 1 and cluster:
-        raise InputError(f"--jobs {jobs} with a Dask cluster: the parts' sweeps run on the "
-                         "cluster, so the parts run one at a time (drop --jobs)")
+    ex = executor_from_args(args)                   # connects only when entered, below
+    jobs = default_jobs(ex.backend != "serial") if args.jobs is None else args.jobs
+    jobs = check_jobs(jobs, ex)                     # before the cluster starts
     memory, steps = study_work(cfg, jobs)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
@@ -67,7 +62,7 @@ def run(args) -> None:
         if not quiet:
             sys.stderr.write(f"sfe study: {msg}\n")
 
-    with executor_from_args(args) as ex:
+    with ex:
         summary = run_study(args.out, cfg, lambda it, **kw: progress(it, args, **kw), log,
                             executor=ex, jobs=jobs)
     summary["wall_s"] = time.perf_counter() - t0
