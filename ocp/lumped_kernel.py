@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["min_time_one", "solve_lag_states", "time_to_origin_one"]
+__all__ = ["lower_bound", "min_time_one", "solve_lag_states", "time_to_origin_one", "wrap_of"]
 
 _OPTS = {"cache": True, "error_model": "numpy", "nogil": True}
 #: an arc shorter than this [s] makes the two patterns nearly the same control: both are solved
@@ -67,6 +67,12 @@ def lower_bound(theta, q, a, u_lo, u_hi, tau):
     if u_lo <= a <= u_hi:
         bound = max(bound, time_to_origin_one(theta, q, u_lo, u_hi)[0])
     return bound
+
+
+@njit(**_OPTS)
+def _vanishes(f, T, y0, p0, half_u):
+    """``F(T)`` is zero to rounding: within 1e-12 of the size of its terms."""
+    return abs(f) <= 1e-12 * (abs(y0) + abs(p0) * T + half_u * T**2)
 
 
 @njit(**_OPTS)
@@ -194,9 +200,8 @@ def _pattern(y0, p0, a0, uA, uB, tau, t_lo, span, g, cap, tols, out):
     half_u = 0.5 * abs(uA)
     t_prev = t_lo + span * g[0]
     f_prev = _terms(t_prev, y0, p0, a0, uA, uB, tau)[0]
-    scale = abs(y0) + abs(p0) * t_prev + half_u * t_prev**2
-    if abs(f_prev) <= 1e-12 * scale and _feasible(t_prev, t_lo, y0, p0, a0, uA, uB, tau,
-                                                  arc_tol, out):
+    if _vanishes(f_prev, t_prev, y0, p0, half_u) and _feasible(t_prev, t_lo, y0, p0, a0, uA,
+                                                               uB, tau, arc_tol, out):
         return out[0] < cap
     for j in range(1, g.size):
         if max(t_prev, t_lo) >= cap:
@@ -207,9 +212,8 @@ def _pattern(y0, p0, a0, uA, uB, tau, t_lo, span, g, cap, tols, out):
             root = _illinois(t_prev, t, f_prev, f, y0, p0, a0, uA, uB, tau, iters, xtol)
             if _feasible(root, t_lo, y0, p0, a0, uA, uB, tau, arc_tol, out):
                 return out[0] < cap
-        scale = abs(y0) + abs(p0) * t + half_u * t**2
-        if abs(f) <= 1e-12 * scale and _feasible(t, t_lo, y0, p0, a0, uA, uB, tau,
-                                                 arc_tol, out):
+        if _vanishes(f, t, y0, p0, half_u) and _feasible(t, t_lo, y0, p0, a0, uA, uB, tau,
+                                                         arc_tol, out):
             return out[0] < cap
         t_prev, f_prev = t, f
     return False
@@ -233,14 +237,14 @@ def _window_root(y0, p0, a0, uA, uB, tau, t_lo, span, g, cap, tols, out):
     if t_b <= t_lo:
         return 0
     f_a = _terms(t_a, y0, p0, a0, uA, uB, tau)[0]
-    if abs(f_a) <= 1e-12 * (abs(y0) + abs(p0) * t_a + half_u * t_a**2):
+    if _vanishes(f_a, t_a, y0, p0, half_u):
         # a root at the lower bound (a tangency where one arc spans the whole time)
         if _feasible(t_a, t_lo, y0, p0, a0, uA, uB, tau, arc_tol, out):
             return 1 if out[0] < cap else 0
         return -1
     f_b = _terms(t_b, y0, p0, a0, uA, uB, tau)[0]
     if (not (math.isfinite(f_a) and math.isfinite(f_b))
-            or abs(f_b) <= 1e-12 * (abs(y0) + abs(p0) * t_b + half_u * t_b**2)):
+            or _vanishes(f_b, t_b, y0, p0, half_u)):
         return -1
     if _sign(f_a) == _sign(f_b):
         return 0
@@ -303,7 +307,7 @@ def _keep(best, u_lo, u_hi, res):
 
 
 @njit(**_OPTS)
-def _wrap(j):
+def wrap_of(j):
     """The wrap ``k`` of search index ``j``: 0, 1, -1, 2, -2, ..."""
     return (j + 1) // 2 if j % 2 else -(j // 2)
 
@@ -328,7 +332,7 @@ def min_time_one(base, q, a, k0, wraps, u_lo, u_hi, tau, g, tols, best, work, bo
         return 0.0
     n = 2 * wraps + 1
     for j in range(n):
-        bounds[j] = lower_bound(base - 2 * np.pi * _wrap(j), q, a, u_lo, u_hi, tau)
+        bounds[j] = lower_bound(base - 2 * np.pi * wrap_of(j), q, a, u_lo, u_hi, tau)
     for _ in range(n):
         j = -1
         for i in range(n):                    # the smallest bound not yet solved
@@ -337,7 +341,7 @@ def min_time_one(base, q, a, k0, wraps, u_lo, u_hi, tau, g, tols, best, work, bo
         if j < 0 or bounds[j] >= res[0]:
             break
         bounds[j] = math.nan
-        k = _wrap(j)
+        k = wrap_of(j)
         cap = res[0] if math.isfinite(res[0]) else math.inf
         _solve_one(base - 2 * np.pi * k, q, a, u_lo, u_hi, tau, g, tols, cap, best, work)
         if math.isfinite(best[0]) and not best[0] >= res[0]:

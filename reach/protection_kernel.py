@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ocp.lumped_kernel import min_time_one, time_to_origin_one
+from ocp.lumped_kernel import min_time_one, time_to_origin_one, wrap_of
 
 __all__ = ["decide_many", "decide_one", "pack", "run_filter", "scratch_for"]
 
@@ -59,7 +59,7 @@ def _solve(th, q, a, p, scratch, res):
         return min_time_one(base, q, a, k0, wraps, u_lo, u_hi, tau, p[_G:], p[7:_G],
                             scratch[:5], scratch[5:9], scratch[9:], res)
     for j in range(2 * wraps + 1):            # the closed form, every wrap (first: k = 0)
-        k = 0 if j == 0 else ((j + 1) // 2 if j % 2 else -(j // 2))
+        k = wrap_of(j)
         t, t1, u1 = time_to_origin_one(base - 2 * np.pi * k, q, u_lo, u_hi)
         if j == 0 or t < res[0]:
             u2 = u_hi if u1 == u_lo else u_lo
