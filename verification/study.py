@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import json
+import time
 from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -36,7 +37,7 @@ from verification.study_config import (
 )
 from verification.study_jobs import can_fork, run_parallel
 from verification.study_log import LOG_PARTS
-from verification.study_parts import PARTS
+from verification.study_parts import PARTS, SPLIT_PARTS
 
 __all__ = ["PART_NAMES", "LOG_PART_NAMES", "STUDY_ACTUATORS", "StudyConfig", "PartResult",
            "lag_set", "load_study_config", "run_study", "study_work", "code_hash"]
@@ -91,14 +92,10 @@ def study_work(cfg: StudyConfig, jobs: int = 1) -> tuple[float, float]:
     return (sum(sorted(m for m, _ in run)[-jobs:]), sum(s for _, s in run))
 
 
-def check_jobs(jobs: int, executor=None) -> int:
-    """``jobs`` (parts at once) as an int if :func:`run_study` can run them so with
-    ``executor``: one at a time with a Dask cluster (its sweeps use the cluster) or where
-    processes cannot fork; else InputError."""
+def check_jobs(jobs: int) -> int:
+    """``jobs`` (parts at once) as an int if :func:`run_study` can run them so: one, or
+    several where processes fork (POSIX); else InputError."""
     jobs = checks.integer("jobs", jobs, lo=1)
-    if jobs > 1 and executor is not None and executor.backend != "serial":
-        raise InputError(f"jobs = {jobs} with a Dask cluster: the parts' sweeps run on the "
-                         "cluster, so the parts run one at a time (give jobs = 1)")
     if jobs > 1 and not can_fork():
         raise InputError(f"jobs = {jobs} needs processes that fork (POSIX): give jobs = 1")
     return jobs
@@ -146,7 +143,7 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         If ``out`` is empty, not a directory, or an output name exists as something other than
         a regular file; checked before any part runs.
     """
-    jobs = check_jobs(jobs, executor)
+    jobs = check_jobs(jobs)
     out = _check_out(out)
     result_set.recover(out)                               # a swap a killed run left
     cache_dir = out / ".cache"
@@ -215,44 +212,95 @@ def _compute_parts(cfg: StudyConfig, cache_dir: Path, code: str, progress, log, 
             models = _identified(results[name], cache_dir / "models")
             cfg = replace(cfg, models=tuple(models.values()), actuators=("own", "none"))
     if later:
-        later.sort(key=lambda item: _heavy_rank(item[0]))  # the longest first (LPT)
         log(f"{', '.join(n for n, _ in later)}: running, {jobs} at a time")
-
-        def finished(i: int, value: dict) -> None:
-            name, cache = later[i]
-            io.write_json(cache, value)
-            results[name] = PartResult.from_json(value)
-            log(f"{name}: done")
-
-        run_parallel(_part_json, [(n, cfg) for n, _ in later], jobs, finished,
-                     lambda it: progress(it, desc="study", total=len(later)),
-                     lambda i: f"part {later[i][0] if i >= 0 else later[0][0]}")
+        results |= _run_side_by_side(later, cfg, jobs, executor, progress, log)
     return {n: results[n] for n in cfg.selected}, reused, models, cfg
 
 
-#: parts by their share of a study's time, the longest first (measured, docs/executor.md):
-#: the workers take them in this order, so that the longest does not start last
-HEAVY_FIRST = ("verification", "ocp_compare", "protection", "roll", "tuning", "ocp",
-               "uncertain", "validation", "brs", "monitor")
+#: the study's tasks (parts, and pieces ``part.piece`` of :data:`SPLIT_PARTS`) by their share
+#: of a study's time, the longest first (measured, docs/executor.md): the workers take them in
+#: this order, so that the longest does not start last
+HEAVY_FIRST = ("verification.levelset_lumped", "ocp_compare", "protection", "roll", "tuning",
+               "verification.frs_mc", "verification.brs_grid", "ocp", "uncertain",
+               "verification.levelset", "validation", "brs", "monitor")
 
 
-def _heavy_rank(name: str) -> int:
-    """A part's place in :data:`HEAVY_FIRST`; the parts not listed come after, in order."""
-    return HEAVY_FIRST.index(name) if name in HEAVY_FIRST else len(HEAVY_FIRST)
+def _heavy_rank(name: str, piece: str | None) -> int:
+    """A task's place in :data:`HEAVY_FIRST`; the tasks not listed come after, in order."""
+    label = name if piece is None else f"{name}.{piece}"
+    return HEAVY_FIRST.index(label) if label in HEAVY_FIRST else len(HEAVY_FIRST)
+
+
+def _pieces(name: str, cfg: StudyConfig) -> tuple[str | None, ...]:
+    """A part's pieces (:data:`SPLIT_PARTS`); ``(None,)`` for a part that runs whole."""
+    return SPLIT_PARTS[name][0](cfg) if name in SPLIT_PARTS else (None,)
+
+
+def _run_side_by_side(parts: list[tuple[str, Path]], cfg: StudyConfig, jobs: int, executor,
+                      progress, log) -> dict[str, PartResult]:
+    """Run ``parts`` (name, cache file) ``jobs`` tasks at a time in worker processes, caching
+    each part as it completes; a split part is merged here once its pieces are in. With a
+    cluster ``executor`` each worker sends its sweeps there (workers then start from a fresh
+    fork server: a process with a running Dask client must not fork)."""
+    tasks = sorted(((n, p) for n, _ in parts for p in _pieces(n, cfg)),
+                   key=lambda t: _heavy_rank(*t))               # the longest first (LPT)
+    address = executor.address if executor is not None and executor.backend != "serial" \
+        else None
+    cache = dict(parts)
+    pieces: dict[str, dict] = {n: {} for n in cache}
+    done: dict[str, PartResult] = {}
+
+    def finished(i: int, timed: tuple) -> None:
+        (name, piece), (value, seconds) = tasks[i], timed
+        log(f"{name if piece is None else f'{name}.{piece}'}: done in {seconds:.1f} s")
+        if piece is None:
+            res = PartResult.from_json(value)
+        else:
+            pieces[name][piece] = value
+            if len(pieces[name]) < len(_pieces(name, cfg)):
+                return
+            res = _titled(name, SPLIT_PARTS[name][2](cfg, pieces[name]))
+        io.write_json(cache[name], res.to_json())
+        done[name] = res
+
+    run_parallel(_task, [(n, p, cfg, address) for n, p in tasks], jobs, finished,
+                 lambda it: progress(it, desc="study", total=len(tasks)),
+                 lambda i: f"part {tasks[max(i, 0)][0]}",
+                 start="forkserver" if address else "fork", preload=_PRELOAD)
+    return done
+
+
+#: what a fresh worker imports before its first task
+_PRELOAD = ("verification.study",)
+
+
+def _task(name: str, piece: str | None, cfg: StudyConfig, address: str | None
+          ) -> tuple[object, float]:
+    """A part (``piece`` None, in the cache's JSON form) or a piece's result, in a worker
+    process, with its wall time [s]; its sweeps run on the scheduler at ``address`` if
+    given."""
+    from contextlib import nullcontext
+
+    from reach.executor import Executor
+
+    t0 = time.perf_counter()
+    with Executor(scheduler=address) if address else nullcontext() as ex:
+        res = (_run_part(name, cfg, ex).to_json() if piece is None
+               else SPLIT_PARTS[name][1](cfg, piece, executor=ex))
+    return res, time.perf_counter() - t0
 
 
 def _run_part(name: str, cfg: StudyConfig, executor=None) -> PartResult:
     """Part ``name``'s result, its title heading the report blocks."""
-    title, fn, _ = (PARTS | LOG_PARTS)[name]
+    _, fn, _ = (PARTS | LOG_PARTS)[name]
     takes = "executor" in inspect.signature(fn).parameters
-    res = fn(cfg, executor=executor) if takes else fn(cfg)
-    res.report.blocks.insert(0, ("h", 2, title))
+    return _titled(name, fn(cfg, executor=executor) if takes else fn(cfg))
+
+
+def _titled(name: str, res: PartResult) -> PartResult:
+    """``res`` with part ``name``'s title heading its report blocks."""
+    res.report.blocks.insert(0, ("h", 2, (PARTS | LOG_PARTS)[name][0]))
     return res
-
-
-def _part_json(name: str, cfg: StudyConfig) -> dict:
-    """:func:`_run_part` in a worker process, in the cache's JSON form."""
-    return _run_part(name, cfg).to_json()
 
 
 def _part_key(name: str, cfg: StudyConfig, keys: tuple[str, ...], code: str,

@@ -7,7 +7,9 @@ assembles the report in the parts' own order. On an interrupt, or a failed part,
 stops the workers, and the parts finished until then stay cached for the rerun.
 
 Workers are forked (POSIX): they inherit the loaded modules instead of importing them again.
-Where ``fork`` is not available, :func:`default_jobs` is 1 and the study runs serially.
+Where ``fork`` is not available, :func:`default_jobs` is 1 and the study runs serially. Beside a
+running Dask client (a cluster's sweeps) workers come from a fork server instead
+(``start="forkserver"``), which forks them from a fresh process.
 """
 
 from __future__ import annotations
@@ -47,11 +49,10 @@ def can_fork() -> bool:
     return "fork" in multiprocessing.get_all_start_methods()
 
 
-def default_jobs(sweeps_elsewhere: bool) -> int:
-    """Parts run at once when the command does not say: 1 where the parts' sweeps already run
-    on a Dask cluster (``sweeps_elsewhere``) or where processes cannot fork, else the usable
-    cores up to :data:`MAX_DEFAULT_JOBS`."""
-    if sweeps_elsewhere or not can_fork():
+def default_jobs() -> int:
+    """Parts run at once when the command does not say: the usable cores up to
+    :data:`MAX_DEFAULT_JOBS`, or 1 where processes cannot fork."""
+    if not can_fork():
         return 1
     return max(1, min(MAX_DEFAULT_JOBS, usable_cores()))
 
@@ -70,12 +71,19 @@ def _worker_init() -> None:
 def run_parallel(fn: Callable, tasks: Sequence[tuple], jobs: int,
                  done: Callable[[int, object], None],
                  progress: Callable[[Iterable], Iterable] = lambda it: it,
-                 label: Callable[[int], str] = lambda i: f"task {i}") -> None:
+                 label: Callable[[int], str] = lambda i: f"task {i}", *,
+                 start: str = "fork", preload: Sequence[str] = ()) -> None:
     """``fn(*task)`` for every task, ``jobs`` at a time in forked workers; ``done(i, value)``
     runs in this process as task ``i`` finishes. ``fn`` must be a module-level function, and
     the tasks and values picklable. The first failure stops the rest and is raised here; a
-    worker that dies is :class:`WorkerLost`, naming (``label``) a task that was running."""
-    ctx = multiprocessing.get_context("fork")
+    worker that dies is :class:`WorkerLost`, naming (``label``) a task that was running.
+
+    ``start="fork"`` forks the workers from this process, with its modules loaded;
+    ``"forkserver"`` forks them from a fresh server process that imports ``preload`` first,
+    for a process whose threads (a Dask client's) must not be forked."""
+    ctx = multiprocessing.get_context(start)
+    if start == "forkserver":
+        ctx.set_forkserver_preload(list(preload))
     pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
     i = -1
     try:

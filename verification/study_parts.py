@@ -27,7 +27,13 @@ from verification.study_envelope import part_envelope
 from verification.study_ocp_compare import part_ocp_compare
 from verification.study_parts_report import render_frs, render_tuning, render_windows
 from verification.study_uncertain import part_uncertain
-from verification.study_verify import part_ocp, part_verification
+from verification.study_verify import (
+    merge_verification,
+    part_ocp,
+    part_verification,
+    verification_piece,
+    verification_pieces,
+)
 from verification.thesis_values import THESIS_IX, THESIS_SHRINK, THESIS_XII
 
 FRS_KEYS = ("model", "actuator", "T_s", "scheme", "area_rad2_s", "area_deg2_s",
@@ -182,3 +188,8 @@ PARTS = {
                      ("seed", "verify_quick")),
 }
 assert tuple(PARTS) == PART_NAMES, "PART_NAMES must list the parts in order"
+
+#: parts whose pieces can run side by side: name -> (its pieces ``cfg -> names``, one piece
+#: ``(cfg, piece, executor) -> result``, the part from its pieces ``(cfg, {piece: result}) ->
+#: PartResult``); the part's function in :data:`PARTS` runs the pieces in order and merges them
+SPLIT_PARTS = {"verification": (verification_pieces, verification_piece, merge_verification)}

@@ -7,7 +7,8 @@ from verification.experiment_config import ExperimentResult
 from verification.study_config import PartResult, StudyConfig
 from verification.study_verify_report import render_ocp, render_verification
 
-__all__ = ["part_ocp", "part_verification"]
+__all__ = ["VERIFY_PIECES", "merge_verification", "part_ocp", "part_verification",
+           "verification_piece", "verification_pieces"]
 
 #: the headline numbers of the OCP part
 OCP_STATS = ("success_rate_warm", "success_rate_naive", "max_rel_error", "median_rel_error",
@@ -41,18 +42,38 @@ def part_ocp(cfg: StudyConfig) -> PartResult:
                       render_ocp(cfg, res, stats))
 
 
-def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
-    """The double-integrator experiments (`sfe verify frs-mc/brs-grid/levelset`) and the 3-D
-    level set of the lumped model."""
+#: the verification part's experiments, each a piece the study can run on its own:
+#: piece -> (experiment, its settings beside the study's sizes and seed)
+VERIFY_PIECES = {"frs_mc": ("frs-mc", {}), "brs_grid": ("brs-grid", {}),
+                 "levelset": ("levelset", {}),
+                 "levelset_lumped": ("levelset", {"system": "lumped", "model": LUMPED_MODEL})}
+
+
+def verification_pieces(cfg: StudyConfig) -> tuple[str, ...]:
+    """The pieces of the verification part: the experiments of :data:`VERIFY_PIECES` that
+    this installation has (the level sets need their solver)."""
     from verification.commands.verify import experiments
 
-    res = {"frs_mc": _verify("frs-mc", cfg, executor=executor),
-           "brs_grid": _verify("brs-grid", cfg, executor=executor)}
-    if "levelset" in experiments():
-        res["levelset"] = _verify("levelset", cfg, executor=executor)
-        res["levelset_lumped"] = _verify("levelset", cfg, executor=executor, system="lumped",
-                                         model=LUMPED_MODEL)
-    out = {k: v.rows for k, v in res.items()}
+    have = experiments()
+    return tuple(p for p, (name, _) in VERIFY_PIECES.items() if name in have)
+
+
+def verification_piece(cfg: StudyConfig, piece: str, executor=None) -> ExperimentResult:
+    """One piece (:data:`VERIFY_PIECES`) of the verification part."""
+    name, settings = VERIFY_PIECES[piece]
+    return _verify(name, cfg, executor=executor, **settings)
+
+
+def merge_verification(cfg: StudyConfig, res: dict[str, ExperimentResult]) -> PartResult:
+    """The verification part's result from its pieces' results (piece -> result)."""
+    out = {k: res[k].rows for k in VERIFY_PIECES if k in res}
     return PartResult({"verification": out},
                       {f"verify_{k}": v for k, v in out.items()},
                       render_verification(cfg, res, LUMPED_MODEL))
+
+
+def part_verification(cfg: StudyConfig, executor=None) -> PartResult:
+    """The double-integrator experiments (`sfe verify frs-mc/brs-grid/levelset`) and the 3-D
+    level set of the lumped model, one after the other."""
+    return merge_verification(cfg, {p: verification_piece(cfg, p, executor)
+                                    for p in verification_pieces(cfg)})

@@ -39,8 +39,8 @@ def register(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
     p.add_argument("--jobs", type=int_at_least(1), default=None,
                    help="parts run at once, each in its own process (default: 2 on a machine "
-                   "with 2 or more cores; only 1 with --workers or --scheduler, whose sweeps "
-                   "use the cores); the numbers do not depend on it")
+                   "with 2 or more cores); with --workers or --scheduler their sweeps run on "
+                   "the cluster; the numbers do not depend on it")
     add_executor_args(p)
     p.set_defaults(func=run)
 
@@ -51,8 +51,7 @@ def run(args) -> None:
 
     cfg = load_study_config(args.config, full=args.full, logs=args.log, axis=args.axis)
     ex = executor_from_args(args)                   # connects only when entered, below
-    jobs = default_jobs(ex.backend != "serial") if args.jobs is None else args.jobs
-    jobs = check_jobs(jobs, ex)                     # before the cluster starts
+    jobs = check_jobs(default_jobs() if args.jobs is None else args.jobs)
     memory, steps = study_work(cfg, jobs)
     check_work(args, "the study's Monte Carlo sampling", memory_bytes=memory, steps=steps)
     t0 = time.perf_counter()
