@@ -64,10 +64,8 @@ def test_bad_study_file(tmp_path, capsys, make, needle):
 
 
 @pytest.mark.parametrize("args,needle", [(["--jobs", "0"], "must be >= 1"),
-                                         (["--jobs", "two"], "not an integer"),
-                                         (["--jobs", "2", "--workers", "2"], "Dask cluster")])
-def test_study_jobs_must_be_a_positive_integer_without_a_cluster(tmp_path, capsys, args,
-                                                                  needle):
+                                         (["--jobs", "two"], "not an integer")])
+def test_study_jobs_must_be_a_positive_integer(tmp_path, capsys, args, needle):
     code, err = run(["study", *args, "--out", tmp_path / "o"], capsys)
     assert code == 2 and needle in one_line(err)
     assert not (tmp_path / "o").exists()

@@ -281,16 +281,17 @@ def test_chunks_keep_the_overhead_below_its_budget():
 
 
 def test_study_parts_are_the_same_on_a_cluster(scheduler, capsys, tmp_path):
-    # the study's sweep parts (FRS, windows, tuning), serial and on the 2-worker cluster,
-    # into separate directories (no cache shared); the verification part's experiments are
-    # compared on the cluster one by one above
+    # the study's sweep parts (FRS, windows, tuning), serial and on the 2-worker cluster with
+    # two parts at once (workers from a fork server, each with its own client), into separate
+    # directories (no cache shared); the verification part's experiments are compared on the
+    # cluster one by one above
     cfg = tmp_path / "s.toml"
     cfg.write_text('parts = ["frs", "windows", "tuning"]\n'
                    'models = ["neutral", "forward"]\nactuators = ["none", "default"]\n'
                    "windows = [0.05, 0.1]\nn_traj = 200\ntune_pc = [0.1, 0.5]\n"
                    "tune_nswitch = [100.0]\ntune_realizations = 2\ntune_n_traj = 100\n")
     runs = []
-    for i, extra in enumerate(([], ["--scheduler", scheduler])):
+    for i, extra in enumerate((["--jobs", "1"], ["--scheduler", scheduler, "--jobs", "2"])):
         s = run_json(capsys, ["study", "--config", str(cfg), "--out", str(tmp_path / f"o{i}"),
                               "--quiet"] + extra)
         runs.append(without_timings(s))

@@ -45,18 +45,59 @@ def test_a_dead_worker_is_a_fault_of_the_machine_not_a_traceback():
         run_parallel(exit_on_two, [(x,) for x in range(4)], 2, lambda i, v: None)
 
 
-def test_default_jobs():
-    assert default_jobs(sweeps_elsewhere=True) == 1
-    assert 1 <= default_jobs(sweeps_elsewhere=False) <= min(2, usable_cores())
+def test_default_jobs(monkeypatch):
+    from verification import study_jobs
+
+    assert 1 <= default_jobs() <= min(2, usable_cores())
+    monkeypatch.setattr(study_jobs, "can_fork", lambda: False)
+    assert default_jobs() == 1
 
 
-def test_the_heavy_parts_are_parts():
-    """The submission order names real parts (a misspelt name would silently go last)."""
+def test_the_heavy_tasks_are_parts_and_pieces():
+    """The submission order names real parts and pieces (a misspelt name would silently go
+    last)."""
     from verification.study import HEAVY_FIRST
-    from verification.study_config import LOG_PART_NAMES, PART_NAMES
+    from verification.study_config import LOG_PART_NAMES, PART_NAMES, StudyConfig
+    from verification.study_parts import SPLIT_PARTS
 
-    assert set(HEAVY_FIRST) <= set(PART_NAMES) | set(LOG_PART_NAMES)
+    tasks = {*PART_NAMES, *LOG_PART_NAMES}
+    tasks |= {f"{n}.{p}" for n, split in SPLIT_PARTS.items() for p in split[0](StudyConfig())}
+    assert set(HEAVY_FIRST) <= tasks
     assert len(set(HEAVY_FIRST)) == len(HEAVY_FIRST)
+
+
+def test_a_split_part_run_in_pieces_is_the_part_run_whole(tmp_path, monkeypatch):
+    """A part of ``SPLIT_PARTS`` run as pieces side by side is merged (once all are in,
+    whatever order they finish in) into what the part gives run whole, and cached."""
+    from verification import study
+    from verification.study_config import PartResult, StudyConfig
+
+    def pieces(cfg):
+        return ("slow", "fast")
+
+    def piece(cfg, name, executor=None):
+        if name == "slow":                      # finishes last
+            import time
+            time.sleep(0.3)
+        return {"piece": name, "seed": cfg.seed}
+
+    def merge(cfg, res):
+        return PartResult({"frs": [res[p] for p in pieces(cfg)]})
+
+    def whole(cfg, executor=None):
+        return merge(cfg, {p: piece(cfg, p) for p in pieces(cfg)})
+
+    title, _, keys = study.PARTS["frs"]
+    monkeypatch.setitem(study.PARTS, "frs", (title, whole, keys))
+    monkeypatch.setitem(study.SPLIT_PARTS, "frs", (pieces, piece, merge))
+    cfg = StudyConfig(parts=("frs",)).validate()
+    logs: dict[int, list[str]] = {1: [], 2: []}
+    out = {j: study.run_study(tmp_path / f"o{j}", cfg, log=logs[j].append, jobs=j)
+           for j in (1, 2)}
+    assert out[1]["frs"] == out[2]["frs"] == [{"piece": "slow", "seed": cfg.seed},
+                                              {"piece": "fast", "seed": cfg.seed}]
+    assert [m.split(":")[0] for m in logs[2][1:]] == ["frs.fast", "frs.slow"]
+    assert len(list((tmp_path / "o2" / ".cache").glob("frs-*.json"))) == 1
 
 
 def test_parts_at_once_need_fork(tmp_path, monkeypatch):
