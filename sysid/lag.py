@@ -22,8 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
-from scipy.stats import chi2
 
 from sysid.errors import InputError
 from sysid.moment_fit import regressors
@@ -95,6 +93,9 @@ def fit_lag(prep: Prepared, structure: str = "linear", tau_max_s: float = 0.2,
                          f"tau_max_s = {tau_max_s!r}")
     if not 0 < level < 1:
         raise InputError(f"level = {level!r} is invalid: must lie in (0, 1)")
+    from scipy.optimize import brentq, minimize_scalar
+    from scipy.stats import chi2
+
     (z,) = concat(prep.train, prep.moment)
     grid = np.arange(0.0, tau_max_s + 0.5 * step_s, step_s)
     rss = np.array([_rss(prep, float(tau), structure, z)[0] for tau in grid])

@@ -36,8 +36,6 @@ from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
-from scipy.ndimage import binary_dilation, uniform_filter1d
-from scipy.signal import butter, sosfiltfilt
 
 from sysid.errors import InputError, LogError
 
@@ -156,6 +154,8 @@ def runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _lowpass(x: np.ndarray, rate_hz: float, hz: float) -> np.ndarray:
+    from scipy.signal import butter, sosfiltfilt  # here: scipy.signal takes 0.4 s to import
+
     sos = butter(2, hz, fs=rate_hz, output="sos")
     return sosfiltfilt(sos, x, axis=0, padlen=min(3 * 5, x.shape[0] - 1))
 
@@ -227,6 +227,8 @@ def _powered(rate_hz: float, K: int, throttle: np.ndarray | None, motor: np.ndar
              motor_limits: tuple[float, float] | None, c: PhaseConfig, evidence: dict
              ) -> np.ndarray:
     """Samples with the motors powered above idle, shape (K,); ``evidence["power"]`` says how."""
+    from scipy.ndimage import uniform_filter1d
+
     window = _samples(rate_hz, 0.2)
     if throttle is not None:
         evidence["power"] = "throttle"
@@ -286,6 +288,8 @@ def _flight_labels(rate_hz: float, K: int, flights: list[tuple[int, int]], angac
     aa = angacc[inside]
     level = float(np.percentile(aa, 99)) if aa.size else np.inf
     spikes = (angacc > c.impact_factor * level) & inside
+    from scipy.ndimage import binary_dilation
+
     hit = binary_dilation(spikes, iterations=sec(c.impact_margin_s)) & inside
     label[hit & (label == QUIET)] = IMPACT
     evidence["impacts"] = len(runs(spikes))
@@ -298,6 +302,8 @@ def _excited(rate_hz: float, excitation: np.ndarray, usable: np.ndarray, c: Phas
     if usable.sum() < c.min_samples:
         raise LogError(f"{source}: too little airborne data: {int(usable.sum())} usable airborne "
                        f"samples (need {c.min_samples})")
+    from scipy.ndimage import uniform_filter1d
+
     # selecting on the regressor, not on the measured q' (that would bias the fit)
     dev = excitation - np.median(excitation[usable])
     # the running mean of squares can round below 0 by a few ulps

@@ -8,7 +8,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import butter, lfilter, sosfiltfilt
 
 from sysid.errors import InputError
 
@@ -90,6 +89,8 @@ def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float = 100.0, order: int 
     if not 0 < cutoff_hz < 0.5 * rate_hz:
         raise InputError(f"cutoff_hz = {cutoff_hz!r} is invalid: must lie in (0, "
                          f"{0.5 * rate_hz:g}) Hz (the Nyquist frequency)")
+    from scipy.signal import butter, sosfiltfilt  # here: scipy.signal takes 0.4 s to import
+
     sos = butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
     padlen = min(3 * (2 * len(sos) + 1), x.shape[0] - 1)
     return sosfiltfilt(sos, x, axis=0, padlen=padlen)
@@ -124,6 +125,8 @@ def first_order_lag(u: np.ndarray, tau: float, dt: float, y0: float | np.ndarray
         return u.copy()
     a = math.exp(-dt / tau)
     y0 = u[0] if y0 is None else np.broadcast_to(np.asarray(y0, float), u.shape[1:])
+    from scipy.signal import lfilter
+
     y, _ = lfilter([0.0, 1.0 - a], [1.0, -a], u, axis=0, zi=np.asarray(a * y0)[None])
     y[0] = y0
     return y
