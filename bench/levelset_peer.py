@@ -15,7 +15,9 @@ sequentially on a quiet machine: ``python -m bench.levelset_peer`` (all six case
 401:1 801:2.5`` for a subset). It prints the load average before and after, and a Markdown
 table with the area errors, the times and the ratios ours / peer: of ``solve`` in a process,
 and of the ``sfe levelset`` command as a user runs it (a fresh interpreter: imports, kernels
-loaded from numba's cache, the comparison with the exact set, the JSON). ``--lumped`` runs the
+loaded from numba's cache, the comparison with the exact set, the JSON), against the peer's
+solve and against the peer's script as a user runs it (a fresh interpreter: JAX's import and
+compilation, the solve, saving the values). ``--lumped`` runs the
 3-D race of :mod:`bench.levelset_peer_3d` instead.
 """
 
@@ -111,15 +113,18 @@ def _load() -> str:
     return " ".join(f"{v:.2f}" for v in os.getloadavg())
 
 
-def _run_isolated(which: str, n: int, T: float) -> tuple[np.ndarray, float]:
+def _run_isolated(which: str, n: int, T: float) -> tuple[np.ndarray, float, float]:
     """``ours`` or ``peer`` in a fresh process (JAX's threads and our forked workers do not
-    mix in one process; each gets its own memory): values and wall time."""
+    mix in one process; each gets its own memory): the values, the solve's wall time and the
+    whole process's (interpreter, imports, compiling, the solve, saving) [s]."""
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "out.npz")
+        t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "bench.levelset_peer", "--one", which, str(n),
                         str(T), path], check=True)
+        process = time.perf_counter() - t0
         with np.load(path) as z:
-            return z["values"], float(z["wall"])
+            return z["values"], float(z["wall"]), process
 
 
 def command(n: int, T: float) -> tuple[float, float]:
@@ -170,19 +175,20 @@ def main() -> None:
     print(f"load average (1, 5, 15 min) before: {_load()}", flush=True)
     rows = []
     for n, T in cases:
-        v_peer, t_peer = _run_isolated("peer", n, T)
+        v_peer, t_peer, t_script = _run_isolated("peer", n, T)
         e_peer = _area_error(n, v_peer, T)
-        v_ours, t_ours = _run_isolated("ours", n, T)
+        v_ours, t_ours, _ = _run_isolated("ours", n, T)
         e_ours = _area_error(n, v_ours, T)
         e_cmd, t_cmd = command(n, T)
         rows.append(f"| N = {n}, T = {T:g} | {e_peer:.2f} % in {t_peer:.1f} s | "
-                    f"{e_ours:.2f} % in {t_ours:.1f} s | {e_cmd:.2f} % in {t_cmd:.1f} s | "
-                    f"{t_ours / t_peer:.2f} | {t_cmd / t_peer:.2f} |")
+                    f"{t_script:.1f} s | {e_ours:.2f} % in {t_ours:.1f} s | "
+                    f"{e_cmd:.2f} % in {t_cmd:.1f} s | {t_ours / t_peer:.2f} | "
+                    f"{t_cmd / t_peer:.2f} | {t_cmd / t_script:.2f} |")
         print(rows[-1], f"(load {_load()})", flush=True)
     print(f"load average (1, 5, 15 min) after: {_load()}")
-    print("| case | hj_reachability | sfe `solve` | `sfe levelset` command | time ratio solve / hj "
-          "| command / hj |")
-    print("|---|---|---|---|---|---|")
+    print("| case | hj_reachability solve | hj_reachability script | sfe `solve` | `sfe levelset` "
+          "command | solve / hj solve | command / hj solve | command / hj script |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(r)
 

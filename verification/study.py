@@ -134,8 +134,9 @@ def run_study(out: str | Path, cfg: StudyConfig, progress=lambda it, **kw: it,
         Where the sweeps of the parts that take one (``executor`` argument) run; results do
         not depend on it, so it is not part of the cache key. Default: serial.
     jobs : int
-        Parts run at once, each in a forked worker process (:mod:`verification.study_jobs`;
-        give 1 with a cluster ``executor``). The numbers do not depend on it.
+        Tasks run at once, each in a worker process (:mod:`verification.study_jobs`): the
+        parts, and the pieces of those in :data:`~verification.study_parts.SPLIT_PARTS`. With
+        a cluster ``executor`` their sweeps run on it. The numbers do not depend on it.
 
     Raises
     ------
