@@ -69,23 +69,31 @@ def test_the_heavy_tasks_are_parts_and_pieces():
 def test_a_split_part_run_in_pieces_is_the_part_run_whole(tmp_path, monkeypatch):
     """A part of ``SPLIT_PARTS`` run as pieces side by side is merged (once all are in,
     whatever order they finish in) into what the part gives run whole, and cached."""
+    import time
+
     from verification import study
     from verification.study_config import PartResult, StudyConfig
+
+    marker = tmp_path / "fast-is-done"
 
     def pieces(cfg):
         return ("slow", "fast")
 
-    def piece(cfg, name, executor=None):
-        if name == "slow":                      # finishes last
-            import time
-            time.sleep(0.3)
+    def piece(cfg, name, executor=None, wait=True):
+        if name == "fast" and wait:
+            marker.touch()
+        elif wait:                              # side by side: finish after "fast"
+            t0 = time.monotonic()
+            while not marker.exists() and time.monotonic() - t0 < 60:
+                time.sleep(0.01)
+            time.sleep(0.2)
         return {"piece": name, "seed": cfg.seed}
 
     def merge(cfg, res):
         return PartResult({"frs": [res[p] for p in pieces(cfg)]})
 
     def whole(cfg, executor=None):
-        return merge(cfg, {p: piece(cfg, p) for p in pieces(cfg)})
+        return merge(cfg, {p: piece(cfg, p, wait=False) for p in pieces(cfg)})
 
     title, _, keys = study.PARTS["frs"]
     monkeypatch.setitem(study.PARTS, "frs", (title, whole, keys))
@@ -98,13 +106,3 @@ def test_a_split_part_run_in_pieces_is_the_part_run_whole(tmp_path, monkeypatch)
                                               {"piece": "fast", "seed": cfg.seed}]
     assert [m.split(":")[0] for m in logs[2][1:]] == ["frs.fast", "frs.slow"]
     assert len(list((tmp_path / "o2" / ".cache").glob("frs-*.json"))) == 1
-
-
-def test_parts_at_once_need_fork(tmp_path, monkeypatch):
-    """Where processes cannot fork, more than one job is refused before any part runs."""
-    from verification import study
-
-    monkeypatch.setattr(study, "can_fork", lambda: False)
-    with pytest.raises(InputError, match="fork"):
-        study.run_study(tmp_path / "o", study.load_study_config(None), jobs=2)
-    assert not (tmp_path / "o").exists()

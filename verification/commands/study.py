@@ -38,9 +38,10 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar or log lines")
     p.add_argument("--jobs", type=int_at_least(1), default=None,
-                   help="parts run at once, each in its own process (default: 2 on a machine "
-                   "with 2 or more cores); with --workers or --scheduler their sweeps run on "
-                   "the cluster; the numbers do not depend on it")
+                   help="tasks run at once, each in its own process: the parts, and the "
+                   "verification's four experiments (default: 2 on a machine with 2 or more "
+                   "cores); with --workers or --scheduler their sweeps run on the cluster; the "
+                   "numbers do not depend on it")
     add_executor_args(p)
     p.set_defaults(func=run)
 
