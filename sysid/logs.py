@@ -19,6 +19,7 @@ from sysid.csv_log import read_csv
 from sysid.errors import LogError
 from sysid.files import regular_input
 from sysid.flight_log import FlightLog, check_timing
+from sysid.log_cache import cached_decode
 
 __all__ = ["FlightLog", "TruncatedLogWarning", "read_log", "read_csv", "read_blackbox",
            "check_timing", "debug_rpm", "debug_mode_name", "firmware_version", "detect_format",
@@ -41,10 +42,12 @@ def detect_format(path: str | Path) -> str:
 @functools.lru_cache(maxsize=4)
 def _blackbox(path: str, size: int, mtime_ns: int, input: str | None, log_index: int
               ) -> FlightLog:
-    """A blackbox file decoded once per content stamp (size, modification time): decoding is
-    pure Python and takes seconds, and a study reads one log in several parts. The arrays are
-    read-only, so that no caller changes what the next one gets."""
-    log = read_blackbox(path, input=input, log_index=log_index)
+    """A blackbox file decoded once per content stamp (size, modification time) in a process,
+    and once per content across processes (:mod:`sysid.log_cache`): decoding is pure Python
+    and takes seconds, and a study reads one log in several parts. The arrays are read-only,
+    so that no caller changes what the next one gets."""
+    log = cached_decode(path, (input, log_index),
+                        lambda: read_blackbox(path, input=input, log_index=log_index))
     for v in vars(log).values():
         if isinstance(v, np.ndarray):
             v.flags.writeable = False

@@ -1,5 +1,6 @@
 """Test-run configuration: matplotlib's Agg backend for the tests, the doctests and subprocesses;
-studies run in this process take their parts one at a time.
+studies run in this process take their parts one at a time; decoded logs are cached in a
+directory of the run's own.
 
 pytest loads this file before it collects anything of the default run (``tests`` is one of the
 ``testpaths``), so the doctests of the packages also see Agg. The variable is set, not
@@ -16,6 +17,24 @@ os.environ["MPLBACKEND"] = "Agg"
 import matplotlib  # noqa: E402 - after the variable, so the first import already picks Agg
 
 matplotlib.use("Agg")
+
+
+def pytest_configure(config):
+    """The decoded-log cache of the run (:mod:`sysid.log_cache`): one directory of its own,
+    never the user's, shared by the pytest-xdist workers and the child processes (they inherit
+    the variable, set here in the controller before they start), removed at the end."""
+    if hasattr(config, "workerinput"):
+        return
+    import tempfile
+
+    config._sfe_log_cache = tempfile.TemporaryDirectory(prefix="sfe-test-log-cache-")
+    os.environ["SFE_CACHE_DIR"] = config._sfe_log_cache.name
+
+
+def pytest_unconfigure(config):
+    held = getattr(config, "_sfe_log_cache", None)
+    if held is not None:
+        held.cleanup()
 
 
 @pytest.fixture(scope="session", autouse=True)
