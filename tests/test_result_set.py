@@ -123,7 +123,11 @@ def _sfe(argv, **kw):
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_a_signal_anywhere_leaves_the_old_or_the_new_set(tmp_path, sig):
-    """Kill the second run of a cached study at random moments: D is one set or the other."""
+    """Kill the second run of a cached study at random moments: D is one set or the other.
+
+    The moments are drawn from a bracket around the swap, narrowed after each kill (a kill
+    that found the new set moves the bracket's end before it, one that found the old set its
+    start after it), so the kills hit both sides however long a run takes on the machine."""
     cfg = tmp_path / "study.toml"
     cfg.write_text(TINY.format(model="neutral"))
     out, keep = tmp_path / "D", tmp_path / "old-set"
@@ -137,17 +141,20 @@ def test_a_signal_anywhere_leaves_the_old_or_the_new_set(tmp_path, sig):
     new = _snapshot(out)
     assert old != new                                        # reused_parts differs
     rng, seen = random.Random(0), set()
+    lo, hi = 0.1, 1.2                                        # fractions of a run's duration
     for _ in range(12):
         _restore(out, keep)
         assert _snapshot(out) == old
         p = _sfe(argv)
-        time.sleep(rng.uniform(0.6, 1.1) * duration)
+        f = rng.uniform(lo, hi)
+        time.sleep(f * duration)
         p.send_signal(sig)
         rc, err = p.wait(), p.stderr.read().decode()
         result_set.recover(out)
         snap = _snapshot(out)
         assert snap in (old, new)
         seen.add("old" if snap == old else "new")
+        lo, hi = (lo, max(f, lo + 0.02)) if snap == new else (min(f, hi - 0.02), hi)
         if sig == signal.SIGINT:
             assert rc in (0, 130), err
             assert rc == 0 or err.strip().endswith("interrupted"), err
