@@ -277,6 +277,8 @@ def _flights(rate_hz: float, powered: np.ndarray, acc_norm: np.ndarray | None, c
 def _flight_labels(rate_hz: float, K: int, flights: list[tuple[int, int]], angacc: np.ndarray,
                    c: PhaseConfig, evidence: dict) -> np.ndarray:
     """Labels ground, take-off, landing, impact and quiet flight, shape (K,) int8."""
+    from scipy.ndimage import binary_dilation
+
     sec = partial(_samples, rate_hz)
     label = np.full(K, GROUND, dtype=np.int8)
     inside = np.zeros(K, bool)
@@ -288,8 +290,6 @@ def _flight_labels(rate_hz: float, K: int, flights: list[tuple[int, int]], angac
     aa = angacc[inside]
     level = float(np.percentile(aa, 99)) if aa.size else np.inf
     spikes = (angacc > c.impact_factor * level) & inside
-    from scipy.ndimage import binary_dilation
-
     hit = binary_dilation(spikes, iterations=sec(c.impact_margin_s)) & inside
     label[hit & (label == QUIET)] = IMPACT
     evidence["impacts"] = len(runs(spikes))
