@@ -116,8 +116,13 @@ def test_an_edited_model_file_reruns_the_parts_that_use_it(tmp_path, fixed_code_
 
 
 def _sfe(argv, **kw):
+    """``sfe argv`` in a child process with Ctrl-C at its default, as in a terminal: a test run
+    started from a background job inherits SIGINT ignored, which ``sfe`` rightly keeps (the
+    kills would then never stop it)."""
     return subprocess.Popen([sys.executable, "-m", "verification.entry", *argv],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, **kw)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+                            **kw)
 
 
 @pytest.mark.slow
