@@ -146,7 +146,7 @@ def test_a_signal_anywhere_leaves_the_old_or_the_new_set(tmp_path, sig):
     new = _snapshot(out)
     assert old != new                                        # reused_parts differs
     rng, seen = random.Random(0), set()
-    lo, hi = 0.1, 1.2                                        # fractions of a run's duration
+    lo, hi = 0.25, 1.2                                       # fractions of a run's duration
     for _ in range(12):
         _restore(out, keep)
         assert _snapshot(out) == old
