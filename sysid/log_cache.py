@@ -6,7 +6,8 @@ decoded :class:`~sysid.flight_log.FlightLog` is therefore stored under a key mad
 
 * the SHA-256 of the file's bytes (a copy or a renamed file hits; an edited one misses),
 * the reader's options (``input``, ``log_index``),
-* a hash of the ``sysid`` package's sources (a changed reader never serves an old decoding),
+* a hash of the ``sysid`` package's sources and the version of ``orangebox`` (a changed
+  reader never serves an old decoding),
 
 and the warnings the decoding gave are stored with it and given again on a hit. The directory is
 ``$SFE_CACHE_DIR`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/sfe-workbench``
@@ -52,12 +53,19 @@ _CODE: list[str] = []
 
 
 def _code_hash() -> str:
-    """Hash of the ``sysid`` package's Python sources (computed once per process)."""
+    """Hash of the ``sysid`` package's Python sources and the decoder's version (computed
+    once per process)."""
     if not _CODE:
+        from importlib.metadata import PackageNotFoundError, version
+
         h = hashlib.sha256()
         for f in sorted(Path(__file__).parent.glob("*.py")):
             h.update(f.name.encode())
             h.update(f.read_bytes())
+        try:
+            h.update(version("orangebox").encode())
+        except PackageNotFoundError:            # the reader then fails with its own error
+            pass
         _CODE.append(h.hexdigest()[:16])
     return _CODE[0]
 
