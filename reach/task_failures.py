@@ -64,9 +64,10 @@ class TaskFault(TaskError, WorkbenchError):
 
 
 class WorkerLost(WorkbenchError):
-    """Tasks whose worker process or machine was lost more than
-    :data:`reach.dask_map.LOST_RETRIES` times (killed, out of memory, a network cut): a fault of
-    the machines, not of the tasks."""
+    """Tasks whose worker process or machine was lost (killed, out of memory, a network cut):
+    a fault of the machines, not of the tasks. On Dask after
+    :data:`reach.dask_map.LOST_RETRIES` losses; in the study's parts pool
+    (:func:`verification.study_jobs.run_parallel`) at the first."""
 
 
 def _is_fault(exc: BaseException) -> bool:

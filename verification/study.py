@@ -16,6 +16,7 @@ import hashlib
 import inspect
 import json
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -249,6 +250,7 @@ def _run_side_by_side(parts: list[tuple[str, Path]], cfg: StudyConfig, jobs: int
         else None
     cache = dict(parts)
     pieces: dict[str, dict] = {n: {} for n in cache}
+    expected = Counter(n for n, _ in tasks)                     # tasks per part
     done: dict[str, PartResult] = {}
 
     def finished(i: int, timed: tuple) -> None:
@@ -258,7 +260,7 @@ def _run_side_by_side(parts: list[tuple[str, Path]], cfg: StudyConfig, jobs: int
             res = PartResult.from_json(value)
         else:
             pieces[name][piece] = value
-            if len(pieces[name]) < len(_pieces(name, cfg)):
+            if len(pieces[name]) < expected[name]:
                 return
             res = _titled(name, SPLIT_PARTS[name][2](cfg, pieces[name]))
         io.write_json(cache[name], res.to_json())

@@ -22,14 +22,9 @@ from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
-from sysid.errors import WorkbenchError
+from reach.task_failures import WorkerLost
 
 __all__ = ["WorkerLost", "can_fork", "default_jobs", "run_parallel", "usable_cores"]
-
-
-class WorkerLost(WorkbenchError, RuntimeError):
-    """A worker process died (killed by a signal, or by the kernel for want of memory): a
-    fault of the machine, not of the task (the CLI's status 2, one line)."""
 
 #: the most parts that run at once by default (the quick study has one long part and many short
 #: ones: a third worker gains little)
