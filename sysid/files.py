@@ -3,14 +3,17 @@ are written atomically with the permissions the umask gives."""
 
 from __future__ import annotations
 
+import hashlib
 import os
 import stat
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
 from sysid.errors import InputError
 
-__all__ = ["regular_input", "check_output_target", "write_atomic", "pid_alive"]
+__all__ = ["regular_input", "check_output_target", "write_atomic", "pid_alive", "file_sha256",
+           "sources_sha256"]
 
 
 def _umask() -> int:
@@ -91,6 +94,29 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             os.unlink(tmp)
         raise
     return path
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def sources_sha256(root: str | Path, packages: Iterable[str]) -> str:
+    """Hash (16 hex digits) of the Python sources and TOML data files of ``packages`` under
+    ``root``: their paths relative to ``root`` and their bytes, in sorted order
+    (``__pycache__`` left out). It keys caches on the code that made an entry."""
+    h = hashlib.sha256()
+    root = Path(root)
+    for pkg in packages:
+        for f in sorted((root / pkg).rglob("*")):
+            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def pid_alive(pid: int) -> bool:

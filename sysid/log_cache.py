@@ -6,8 +6,8 @@ decoded :class:`~sysid.flight_log.FlightLog` is therefore stored under a key mad
 
 * the SHA-256 of the file's bytes (a copy or a renamed file hits; an edited one misses),
 * the reader's options (``input``, ``log_index``),
-* a hash of the ``sysid`` package's sources and the version of ``orangebox`` (a changed
-  reader never serves an old decoding),
+* a hash of the ``sysid`` package's sources and data files and the version of ``orangebox``
+  (a changed reader never serves an old decoding),
 
 and the warnings the decoding gave are stored with it and given again on a hit. The directory is
 ``$SFE_CACHE_DIR`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/sfe-workbench``
@@ -24,10 +24,12 @@ import dataclasses
 import hashlib
 import os
 import pickle
-import tempfile
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+
+from sysid.errors import InputError
+from sysid.files import file_sha256, sources_sha256, write_atomic
 
 __all__ = ["CACHE_ENV", "KEEP", "cache_dir", "cached_decode"]
 
@@ -53,30 +55,22 @@ _CODE: list[str] = []
 
 
 def _code_hash() -> str:
-    """Hash of the ``sysid`` package's Python sources and the decoder's version (computed
-    once per process)."""
+    """Hash of the ``sysid`` package's sources and the decoder's version (computed once per
+    process)."""
     if not _CODE:
         from importlib.metadata import PackageNotFoundError, version
 
-        h = hashlib.sha256()
-        for f in sorted(Path(__file__).parent.glob("*.py")):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
         try:
-            h.update(version("orangebox").encode())
+            decoder = version("orangebox")
         except PackageNotFoundError:            # the reader then fails with its own error
-            pass
-        _CODE.append(h.hexdigest()[:16])
+            decoder = None
+        _CODE.append(f"{sources_sha256(Path(__file__).parents[1], ('sysid',))} {decoder}")
     return _CODE[0]
 
 
 def _key(path: str, options: tuple) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    h.update(repr((options, _code_hash())).encode())
-    return h.hexdigest()[:32]
+    content = file_sha256(path)
+    return hashlib.sha256(repr((content, options, _code_hash())).encode()).hexdigest()[:32]
 
 
 def cached_decode(path: str, options: tuple, decode: Callable[[], object]):
@@ -118,17 +112,9 @@ def _load(entry: Path):
 
 def _store(entry: Path, value) -> None:
     try:
-        entry.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=entry.parent, prefix=".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                pickle.dump(value, f, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, entry)
-        finally:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
+        write_atomic(entry, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
         _prune(entry.parent)
-    except OSError:                             # read-only or full: the cache only saves time
+    except (OSError, InputError):               # read-only, full, or not a directory
         return
 
 

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from sysid import checks
 from sysid.errors import InputError
-from sysid.files import check_output_target
+from sysid.files import check_output_target, file_sha256, sources_sha256
 from sysid.models import CONFIG_NAMES
 from verification import io, result_set
 from verification.report import Report
@@ -56,14 +56,8 @@ def code_hash(root: str | Path | None = None) -> str:
     root : path, optional
         Directory holding the packages (default: this installation's).
     """
-    h = hashlib.sha256()
-    root = Path(root) if root is not None else Path(__file__).resolve().parents[1]
-    for pkg in PACKAGES:
-        for f in sorted((root / pkg).rglob("*")):
-            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
-                h.update(str(f.relative_to(root)).encode())
-                h.update(f.read_bytes())
-    return h.hexdigest()[:16]
+    return sources_sha256(root if root is not None else Path(__file__).resolve().parents[1],
+                          PACKAGES)
 
 
 def study_work(cfg: StudyConfig, jobs: int = 1) -> tuple[float, float]:
@@ -335,7 +329,7 @@ def _file_sha256(spec: str) -> str | None:
     """SHA-256 of an input file's content; None for a built-in model name."""
     if spec in CONFIG_NAMES:
         return None
-    return hashlib.sha256(Path(spec).read_bytes()).hexdigest()
+    return file_sha256(spec)
 
 
 def _identified(res: PartResult, directory: Path) -> dict[str, str]:
