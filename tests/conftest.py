@@ -1,6 +1,6 @@
 """Test-run configuration: matplotlib's Agg backend for the tests, the doctests and subprocesses;
-studies run in this process take their parts one at a time; decoded logs are cached in a
-directory of the run's own.
+bytecode is cached; studies run in this process take their parts one at a time; decoded logs
+are cached in a directory of the run's own.
 
 pytest loads this file before it collects anything of the default run (``tests`` is one of the
 ``testpaths``), so the doctests of the packages also see Agg. The variable is set, not
@@ -9,10 +9,17 @@ child processes (the examples, ``sfe`` runs) inherit it.
 """
 
 import os
+import sys
 
 import pytest
 
 os.environ["MPLBACKEND"] = "Agg"
+# Bytecode is written (to the usual __pycache__ directories) even where the environment says
+# PYTHONDONTWRITEBYTECODE, as container images often do: otherwise every xdist worker, every
+# child ``sfe`` run and every Dask worker compiles the sources again, and pytest rewrites the
+# test modules again (3.5 s of each worker's collection, 0.3 s of each child's start-up).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 import matplotlib  # noqa: E402 - after the variable, so the first import already picks Agg
 
