@@ -177,7 +177,10 @@ def metrics(region: BaseGeometry, points: np.ndarray | None = None) -> SetMetric
         pts = np.asarray(points, dtype=float)
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         tol = INSIDE_TOL * float(np.hypot(*(hi - lo)))
-        n_outside = int(np.sum(~shapely.dwithin(region, shapely.points(pts), tol)))
+        shapely.prepare(region)
+        # a point on the region is within tol; only the others need the distance
+        off = pts[~shapely.intersects_xy(region, pts[:, 0], pts[:, 1])]
+        n_outside = int(np.sum(~shapely.dwithin(region, shapely.points(off), tol)))
     else:
         x0, y0, x1, y1 = region.bounds
         lo, hi = np.array([x0, y0]), np.array([x1, y1])
@@ -205,7 +208,8 @@ def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> flo
     """
     import shapely
 
-    x0, y0, x1, y1 = a.union(b).bounds
+    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = a.bounds, b.bounds     # the union's bounds
+    x0, y0, x1, y1 = min(ax0, bx0), min(ay0, by0), max(ax1, bx1), max(ay1, by1)
     step = resolution * float(np.hypot(x1 - x0, y1 - y0))
     ba, bb = shapely.segmentize(a.boundary, step), shapely.segmentize(b.boundary, step)
     # the same value as shapely.hausdorff_distance(ba, bb) (vertices of one boundary to the

@@ -119,7 +119,7 @@ class Plant:
     # --- inputs -----------------------------------------------------------------------
     def commands(self, sign: np.ndarray) -> np.ndarray:
         """Rotor commands (n, 4) [eRPM] for bang signs (n,) in {-1, 0, +1}."""
-        return self._table[np.sign(sign).astype(np.intp) + 1]
+        return np.take(self._table, np.sign(sign).astype(np.intp) + 1, axis=0)
 
     def moment(self, w: np.ndarray) -> np.ndarray:
         """Pitching moment ``M_y`` [N m] for rotor speeds (..., n, 4), with the per-trajectory

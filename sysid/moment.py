@@ -26,6 +26,22 @@ MOMENT_STRUCTURES: tuple[str, ...] = ("linear", "thrust")
 #: coefficient names of each structure, in the order of :func:`moment_basis`
 COEFFICIENT_NAMES: dict[str, tuple[str, str, str]] = {"linear": ("M0", "M1", "M2"),
                                                       "thrust": ("M0", "kF", "kA")}
+
+
+def _terms(w: np.ndarray, structure: str, axis: str) -> tuple[np.ndarray, np.ndarray]:
+    """The basis' two non-constant terms ``f1(w), f2(w)``, each of shape (...)."""
+    w = np.asarray(w, float)
+    if structure == "linear":
+        uq = w @ SIGNS[axis]
+        return np.maximum(uq, 0.0), np.minimum(uq, 0.0)
+    if structure == "thrust":
+        sq = w * w
+        (p1, p2), (n1, n2) = np.flatnonzero(POSITIVE[axis]), np.flatnonzero(~POSITIVE[axis])
+        return sq[..., p1] + sq[..., p2], -(sq[..., n1] + sq[..., n2])
+    raise ValueError(f"structure = {structure!r} is invalid: choose one of "
+                     f"{', '.join(MOMENT_STRUCTURES)}")
+
+
 def moment_basis(w: np.ndarray, structure: str = "linear", axis: str = "pitch") -> np.ndarray:
     """The basis ``[1, f1(w), f2(w)]`` of a structure, shape (..., 3), for rotor signals
     ``w`` (..., 4), motors 1-4; the moment is ``basis @ coefficients``. On the roll axis the
@@ -38,17 +54,8 @@ def moment_basis(w: np.ndarray, structure: str = "linear", axis: str = "pitch") 
     >>> moment_basis(np.array([[1.0, 2.0, 3.0, 4.0]]), "thrust").tolist()
     [[1.0, 20.0, -10.0]]
     """
-    w = np.asarray(w, float)
-    one = np.ones(w.shape[:-1])
-    if structure == "linear":
-        uq = w @ SIGNS[axis]
-        return np.stack([one, np.maximum(uq, 0.0), np.minimum(uq, 0.0)], axis=-1)
-    if structure == "thrust":
-        sq = w * w
-        (p1, p2), (n1, n2) = np.flatnonzero(POSITIVE[axis]), np.flatnonzero(~POSITIVE[axis])
-        return np.stack([one, sq[..., p1] + sq[..., p2], -(sq[..., n1] + sq[..., n2])], axis=-1)
-    raise ValueError(f"structure = {structure!r} is invalid: choose one of "
-                     f"{', '.join(MOMENT_STRUCTURES)}")
+    f1, f2 = _terms(w, structure, axis)
+    return np.stack([np.ones(np.shape(f1)), f1, f2], axis=-1)
 
 
 def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear",
@@ -61,5 +68,5 @@ def moment_of(w: np.ndarray, coefficients: np.ndarray, structure: str = "linear"
     4.5
     """
     c = np.asarray(coefficients, float)
-    b = moment_basis(w, structure, axis)
-    return c[..., 0] + c[..., 1] * b[..., 1] + c[..., 2] * b[..., 2]
+    f1, f2 = _terms(w, structure, axis)        # the basis without its stacked copy
+    return c[..., 0] + c[..., 1] * f1 + c[..., 2] * f2

@@ -232,8 +232,9 @@ def disk_min_time(x1: np.ndarray, x2: np.ndarray, r: float, t_max: float, ds: fl
         if not todo.any():
             break
         poly = Polygon(-frs_boundary(float(s), u_lo, u_hi, 200))
+        shapely.prepare(poly)               # one polygon against many points: 15-50x faster
         pts = shapely.points(x1[todo] + s * x2[todo], x2[todo])
-        hit = shapely.distance(poly, pts) <= r if r > 0 else shapely.covers(poly, pts)
+        hit = shapely.dwithin(poly, pts, r) if r > 0 else shapely.covers(poly, pts)
         idx = np.flatnonzero(todo)[hit]
         out.flat[idx] = s
     return out
