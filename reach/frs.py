@@ -114,8 +114,8 @@ def thesis_signs(n_traj: int, k: int, p_c: float, n_switch: float,
     flips[0] = False
     parity = np.logical_xor.accumulate(flips, axis=0)
     at_occasion = np.where(parity, -first, first).astype(np.int8)
-    step_to_occasion = np.searchsorted(occasions, np.arange(k), side="right") - 1
-    return at_occasion[step_to_occasion]
+    # each occasion's signs hold until the next occasion (the last: to step k)
+    return np.repeat(at_occasion, np.diff(occasions, append=k), axis=0)
 
 
 def switch_signs(n_traj: int, k: int, rng: np.random.Generator, switches: int = 1
