@@ -89,10 +89,25 @@ def test_hull_sign_matches_an_independent_point_location():
     inside = Delaunay(pts).find_simplex(x) >= 0
     d = hull.signed_distance(tuple(x.T))
     assert np.mean((d <= 0) != inside) < 1e-3
+    # the sign alone, by the facet planes without the neighbour search: the same answer
+    # everywhere, the hull's own vertices (distance 0) included
+    assert np.array_equal(hull.contains(tuple(x.T)), d <= 0)
+    v = pts[hull._hull.qhull.vertices]
+    assert np.array_equal(hull.contains(tuple(v.T)), hull.signed_distance(tuple(v.T)) <= 0)
     again = pickle.loads(pickle.dumps(hull))
     assert np.array_equal(again.signed_distance(tuple(x.T)), d)
     with pytest.raises(InputError):
         ConvexHullSet(np.column_stack([pts[:, :2], np.zeros(len(pts))]))      # flat
+
+
+def test_hull_on_grid_is_computed_per_grid_and_handed_out_as_a_copy():
+    hull = ConvexHullSet(CUBE * 0.5)
+    a, b = Grid.from_bounds(-1.0, 1.0, 21, ndim=3), Grid.from_bounds(-1.0, 1.0, 25, ndim=3)
+    va = hull.on_grid(a)
+    va[10, 10, 10] = 99.0                          # a caller's change stays its own
+    for g in (a, b, a):
+        want = hull.signed_distance(np.meshgrid(*g.axes, indexing="ij"))
+        assert np.array_equal(hull.on_grid(g), want)
 
 
 @pytest.fixture(scope="module")

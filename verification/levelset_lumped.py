@@ -232,7 +232,7 @@ def grid_case(p: Problem, n: int, refs: dict, threads: int = 0) -> tuple[list[di
         seed_wrong = int(np.sum((seed.on_grid(grid) <= 0) != (t_star <= p.eps)))
     else:
         z = np.meshgrid(*grid.axes, indexing="ij")
-        inside = {T: refs["hulls"][T].signed_distance(z) <= 0 for T in p.times}
+        inside = {T: refs["hulls"][T].contains(z) for T in p.times}
         seed_wrong = None
     td = solve(grid, dyn, seed, horizon, mode=p.mode, tube=True,
                settings=SolverSettings(threads=threads),

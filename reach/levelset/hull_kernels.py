@@ -1,5 +1,6 @@
 """Compiled (numba) implicit function of :class:`reach.levelset.sets.ConvexHullSet`: the largest
-facet-plane value per point, over the facets incident to nearby vertices or over all facets."""
+facet-plane value per point, over the facets incident to nearby vertices or over all facets,
+and whether it is <= 0."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 
 from reach.levelset.kernels import JIT_OPTIONS as _JIT
 
-__all__ = ["incident_planes_max", "planes_max"]
+__all__ = ["incident_planes_max", "planes_max", "planes_nonpositive"]
 
 
 @numba.njit(inline="always", **_JIT)
@@ -72,4 +73,22 @@ def planes_max(pts: np.ndarray, eq: np.ndarray) -> np.ndarray:
     :func:`incident_planes_max`."""
     out = np.empty(pts.shape[0])
     _planes_max(np.ascontiguousarray(pts, float), np.ascontiguousarray(eq, float), out)
+    return out
+
+
+@numba.njit(**_JIT)
+def _planes_nonpositive(pts, eq, out):  # pragma: no cover - compiled
+    for i in range(pts.shape[0]):
+        out[i] = True
+        for f in range(eq.shape[0]):
+            if _plane(eq, f, pts, i) > 0:
+                out[i] = False
+                break
+
+
+def planes_nonpositive(pts: np.ndarray, eq: np.ndarray) -> np.ndarray:
+    """``planes_max(pts, eq) <= 0`` per point (bool), stopping at the first positive plane
+    (the same plane values, so the same answer). Shapes as :func:`incident_planes_max`."""
+    out = np.empty(pts.shape[0], np.bool_)
+    _planes_nonpositive(np.ascontiguousarray(pts, float), np.ascontiguousarray(eq, float), out)
     return out

@@ -40,6 +40,10 @@ class Target(ABC):
         may return a cheaper bound far from it."""
         return self.signed_distance(x, grid)
 
+    def contains(self, x: Sequence[np.ndarray], grid: Grid | None = None) -> np.ndarray:
+        """Whether points ``x`` lie in the set: ``signed_distance(x, grid) <= 0`` (bool)."""
+        return self.signed_distance(x, grid) <= 0
+
     def on_grid(self, grid: Grid) -> np.ndarray:
         """Signed distance at every node, shape ``grid.shape``; checks the set is resolved.
 
@@ -290,6 +294,25 @@ class ConvexHullSet(Target):
             pts = tuple(np.broadcast_to(np.asarray(v, float), shape).ravel()[near] for v in x)
             out.ravel()[near] = self.signed_distance(pts, grid)
         return out
+
+    def on_grid(self, grid: Grid) -> np.ndarray:
+        """As :meth:`Target.on_grid`, computed once for the last grid asked (a level-set
+        problem asks for its target on one grid several times: the solvers, the checks)."""
+        held = self.__dict__.get("_last_on_grid")
+        if held is None or held[0] != grid:
+            held = (grid, super().on_grid(grid))
+            object.__setattr__(self, "_last_on_grid", held)
+        return held[1].copy()
+
+    def contains(self, x, grid=None):
+        """Whether points ``x`` lie in the hull: ``signed_distance(x) <= 0`` exactly (the
+        largest facet-plane value is <= 0), without the nearest-vertex search."""
+        from reach.levelset.hull_kernels import planes_nonpositive
+
+        shape = np.broadcast_shapes(*(np.shape(v) for v in x))
+        pts = np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
+                               for v in x])
+        return planes_nonpositive(pts, self._hull.equations).reshape(shape)
 
     def signed_distance(self, x, grid=None):
         from reach.levelset.hull_kernels import incident_planes_max, planes_max
