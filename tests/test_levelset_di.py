@@ -307,6 +307,9 @@ def test_work_estimates_bound_the_allocations(solver, dims):
         dyn = LumpedLagDynamics(LumpedModel(-1.0, 1.0, 0.1))
     target, T = Ball((0.0,) * dims, 0.2), 0.3
     s = SolverSettings(threads=1, chunk_size=2000)   # small slabs: the grid's arrays dominate
+    # numba's first call of a compiled kernel allocates (loading it), not the solver's arrays
+    small = Grid.from_bounds([-3.0] * dims, [3.0] * dims, [7] * dims)
+    solve_min_time(small, dyn, Ball((0.0,) * dims, 2.0), 0.1)
     tracemalloc.start()
     if solver == "time-dependent":            # a few steps: the arrays do not depend on T
         estimate = estimate_work(g, dyn, 0.02, s, save_times=[0.01])[0]

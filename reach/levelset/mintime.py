@@ -39,6 +39,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -190,7 +191,10 @@ def estimate_min_time_work(grid: Grid, dynamics: Dynamics, horizon: float,
     n_vert = len(dynamics.control_vertices())
     corners = 2 ** d * (4 if grid.size < 2**31 else 8)
     per_vertex = 8 + corners + 8 * 2 ** d + 1 + 8          # dt, corners, weights, valid, hits
-    per_node = n_vert * per_vertex + 8 * (d + 1) + 8 * (4 * d + 20)   # + search, iterates
+    # + one vertex's stencil (with its foot and fractional indices) before it is packed,
+    # the search, the iterates
+    unpacked = corners + 8 * 2 ** d + 16 * d
+    per_node = n_vert * per_vertex + unpacked + 8 * (d + 1) + 8 * (4 * d + 20)
     return float(grid.size) * per_node, float(grid.size) * iters
 
 
@@ -275,23 +279,35 @@ def solve_min_time(grid: Grid, dynamics: Dynamics, target: Target, T: float,
     direction = 1.0 if mode == "brs" else -1.0
     cap = T * (1.0 + settings.margin)
 
-    cands, hit_best = _candidates(grid, dynamics, target, x, l0, direction, cap, settings)
+    steps, hit_best = _candidates(grid, dynamics, target, x, l0, direction, cap, settings)
     # start from the clip value (an over-estimate below which every value is finite)
     t = np.minimum(np.where(inside, 0.0, cap), hit_best)
-    t, n_iter, converged = _iterate(t, cands, cap, settings, progress)
+    t, n_iter, converged = _iterate(t, steps, cap, settings, progress)
     times = np.where(t >= cap, np.inf, t).reshape(grid.shape)
     return MinTimeResult(grid=grid, times=times, n_iter=n_iter, converged=converged,
                          wall_s=time.perf_counter() - t_start, mode=mode, horizon=float(T))
 
 
+class _Steps(NamedTuple):
+    """The semi-Lagrangian steps of every candidate input ``v`` (``V`` of them) at every node
+    (``n``), with the ``K = 2^d`` corners of each foot's interpolation."""
+
+    corners: np.ndarray         # (n, V, K) flat node indices, unsigned
+    weights: np.ndarray         # (n, V, K)
+    dt: np.ndarray              # (n, V) [s]
+    valid: np.ndarray           # (n, V) bool
+
+
 def _candidates(grid: Grid, dynamics: Dynamics, target: Target, x: tuple, l0: np.ndarray,
-                direction: float, cap: float, settings: MinTimeSettings) -> tuple[list, np.ndarray]:
-    """Per control vertex the semi-Lagrangian step (dt, stencil corners, weights, valid), and
+                direction: float, cap: float, settings: MinTimeSettings
+                ) -> tuple[_Steps, np.ndarray]:
+    """Per control vertex the semi-Lagrangian step (stencil corners, weights, dt, valid), and
     the earliest direct hit of the target over the vertices [s] (inf inside it)."""
     inside = l0 <= 0
     h = grid.spacing
-    cands, hits = [], []
-    for u in dynamics.control_vertices():
+    verts = dynamics.control_vertices()
+    steps, hits = None, []
+    for v, u in enumerate(verts):
         f = dynamics.f(x, u)
         rate = np.zeros(grid.size)
         for fk, hk in zip(f, h):
@@ -307,30 +323,30 @@ def _candidates(grid: Grid, dynamics: Dynamics, target: Target, x: tuple, l0: np
         dt = np.minimum(dt1, cap)
         foot = dynamics.flow(x, u, direction * dt)
         corners, weights, valid = _stencil(grid, foot)
-        valid &= (hit_u > dt) & ~inside
-        cands.append((dt, corners, weights, valid))
-    return cands, np.minimum.reduce(hits)
+        if steps is None:
+            shape = (grid.size, len(verts), len(corners))
+            index = np.uint32 if corners[0].dtype == np.int32 else np.uint64
+            steps = _Steps(np.empty(shape, index), np.empty(shape), np.empty(shape[:2]),
+                           np.empty(shape[:2], bool))
+        for j, (c, w) in enumerate(zip(corners, weights)):
+            steps.corners[:, v, j], steps.weights[:, v, j] = c, w
+        steps.dt[:, v] = dt
+        steps.valid[:, v] = valid & (hit_u > dt) & ~inside
+    return steps, np.minimum.reduce(hits)
 
 
-def _iterate(t: np.ndarray, cands: list, cap: float, settings: MinTimeSettings,
+def _iterate(t: np.ndarray, steps: _Steps, cap: float, settings: MinTimeSettings,
              progress) -> tuple[np.ndarray, int, bool]:
     """Value iteration from ``t`` until the largest change is below the tolerance: the times,
     the iterations run and whether it converged."""
+    from reach.levelset.mintime_kernel import sweep
+
     iters: Iterable[int] = range(settings.max_iter)
     if progress is not None:
         iters = progress(iters)
     converged, n_iter = False, 0
     for n_iter in iters:  # noqa: B007 - n_iter is reported
-        new = t.copy()
-        for dt, corners, weights, valid in cands:
-            acc = weights[0] * np.take(t, corners[0])
-            for c, w in zip(corners[1:], weights[1:]):
-                acc += w * np.take(t, c)
-            acc += dt
-            np.minimum(new, np.where(valid, acc, cap), out=new)
-        np.minimum(new, cap, out=new)
-        change = float(np.max(t - new))          # monotone: new <= t
-        t = new
+        t, change = sweep(t, *steps, cap)          # monotone: the change is a decrease
         if change < settings.tol:
             converged = True
             break
