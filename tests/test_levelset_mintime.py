@@ -61,3 +61,29 @@ def test_exact_hits_only_lower_the_times():
     a, b = (np.nan_to_num(r.times, posinf=99.0) for r in (new, old))
     assert np.all(a <= b + 1e-3)              # 1e-3 s: the crossing's interpolation error
     assert np.any(a < b - 1e-3)
+
+
+def test_compiled_sweep_is_the_array_formula_bit_for_bit():
+    """One value-iteration step of the compiled sweep against the same step written with numpy
+    arrays (gathers, multiply-adds, minimum with the clip): equal to the last bit, and the
+    decrease is the array maximum of ``t - new``."""
+    from reach.levelset.mintime_kernel import sweep
+
+    rng = np.random.default_rng(7)
+    n, V, K, cap = 5000, 3, 8, 2.5
+    t = np.minimum(rng.uniform(0.0, 3.0, n), cap)
+    corners = rng.integers(0, n, (n, V, K)).astype(np.uint32)
+    weights = rng.dirichlet(np.ones(K), (n, V))
+    dt = rng.uniform(0.0, 0.05, (n, V))
+    valid = rng.random((n, V)) < 0.8
+    new, change = sweep(t, corners, weights, dt, valid, cap)
+    want = t.copy()
+    for v in range(V):
+        acc = weights[:, v, 0] * t[corners[:, v, 0]]
+        for j in range(1, K):
+            acc += weights[:, v, j] * t[corners[:, v, j]]
+        acc += dt[:, v]
+        np.minimum(want, np.where(valid[:, v], acc, cap), out=want)
+    np.minimum(want, cap, out=want)
+    assert np.array_equal(new, want) and np.any(new < t)
+    assert change == float(np.max(t - want))
