@@ -208,8 +208,7 @@ def hausdorff(a: BaseGeometry, b: BaseGeometry, resolution: float = 1e-3) -> flo
     """
     import shapely
 
-    (ax0, ay0, ax1, ay1), (bx0, by0, bx1, by1) = a.bounds, b.bounds     # the union's bounds
-    x0, y0, x1, y1 = min(ax0, bx0), min(ay0, by0), max(ax1, bx1), max(ay1, by1)
+    x0, y0, x1, y1 = shapely.total_bounds([a, b])      # the union's bounds, without the union
     step = resolution * float(np.hypot(x1 - x0, y1 - y0))
     ba, bb = shapely.segmentize(a.boundary, step), shapely.segmentize(b.boundary, step)
     # the same value as shapely.hausdorff_distance(ba, bb) (vertices of one boundary to the
