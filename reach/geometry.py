@@ -160,7 +160,8 @@ def metrics(region: BaseGeometry, points: np.ndarray | None = None) -> SetMetric
     Parameters
     ----------
     region : shapely geometry
-        A (Multi)Polygon in (theta [rad], q [rad/s]).
+        A (Multi)Polygon in (theta [rad], q [rad/s]); with ``points`` it is prepared in place
+        (``shapely.prepare``: the same geometry, faster point tests).
     points : array (n, 2), optional
         The end states the region was built from: the extremes come from them (else from the
         region's bounds), and those outside the region are counted.
