@@ -165,6 +165,14 @@ class Intersection(Target):
             *[p.signed_distance(x, grid) for p in self.parts]))
 
 
+def _point_rows(x: Sequence[np.ndarray]) -> tuple[tuple[int, ...], np.ndarray]:
+    """The broadcast shape of coordinate arrays ``x`` (d of them) and their points as rows
+    (m, d)."""
+    shape = np.broadcast_shapes(*(np.shape(v) for v in x))
+    return shape, np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
+                                   for v in x])
+
+
 #: the batch size [points] from which the hull's k-d tree queries run on every core
 _THREADED_FROM = 20_000
 
@@ -309,18 +317,14 @@ class ConvexHullSet(Target):
         largest facet-plane value is <= 0), without the nearest-vertex search."""
         from reach.levelset.hull_kernels import planes_nonpositive
 
-        shape = np.broadcast_shapes(*(np.shape(v) for v in x))
-        pts = np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
-                               for v in x])
+        shape, pts = _point_rows(x)
         return planes_nonpositive(pts, self._hull.equations).reshape(shape)
 
     def signed_distance(self, x, grid=None):
         from reach.levelset.hull_kernels import incident_planes_max, planes_max
 
         tree, indptr, facets, eq = self._hull[:4]
-        shape = np.broadcast_shapes(*(np.shape(v) for v in x))
-        pts = np.column_stack([np.broadcast_to(np.asarray(v, float), shape).ravel()
-                               for v in x])
+        shape, pts = _point_rows(x)
         k = min(self.neighbours, tree.n)
         # threads pay off only on large batches (each query call starts its own)
         _, near = tree.query(pts, k=k, workers=-1 if pts.shape[0] >= _THREADED_FROM else 1)
