@@ -147,35 +147,38 @@ def test_bias_from_another_window_when_the_log_starts_with_a_gap():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speeds", [True, False])
-def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated(speeds):
+def test_twenty_seeds_ols_biased_iv_unbiased_and_calibrated():
     """Over 20 rate-mode flights (docs/sysid.md, `python -m bench.closed_loop`), from rotor
     speeds and from motor commands only: OLS is biased by more than 10 %; IV is unbiased within
-    3 % on average with a calibrated std; the lag is within 5 % on average."""
+    3 % on average with a calibrated std; the lag is within 5 % on average. Each flight is
+    flown once and fitted both ways (the flight is most of the cost)."""
     from dataclasses import replace
 
     m = replace(load_model("neutral"), tau_s=(0.03,) * 4, actuator="custom")
     cfg = replace(CLOSED_LOOP, free_s=60.0)
-    err = {k: [] for k in ("ols", "iv")}
-    sd, tau = [], []
+    variants = (True, False)                  # from rotor speeds; from motor commands only
+    err = {(v, k): [] for v in variants for k in ("ols", "iv")}
+    sd, tau = {v: [] for v in variants}, {v: [] for v in variants}
     for seed in range(20):
         syn = fly_manoeuvres(m, seed, cfg)
         common = dict(t=syn.t, q=np.radians(syn.q_deg_s[:, 0]), throttle=syn.throttle[:, 0],
                       stick=syn.stick[:, 0], theta=syn.theta[:, 0], source=f"s{seed}")
-        log = (FlightLog(w=syn.w[:, 0], cmd=syn.cmd[:, 0], **common) if speeds else
-               FlightLog(w=syn.cmd[:, 0], input="motor", **common))
-        for method in err:
-            s = fit_held_out(log, I_yy=m.I_yy, method=method, structure="linear")[1].summary
-            err[method].append([s["coefficients"]["M1"] / m.M1 - 1,
-                                s["coefficients"]["M2"] / m.M2 - 1])
-        sd.append([s["std"]["M1"] / m.M1, s["std"]["M2"] / m.M2])
-        tau.append(np.mean(s["tau_s"]) / 0.03 - 1)
-    ols, iv = np.mean(err["ols"], axis=0), np.array(err["iv"])
-    assert np.all(ols < -0.1)
-    assert np.all(np.abs(iv.mean(axis=0)) < 0.03)
-    ratio = iv.std(axis=0, ddof=1) / np.mean(sd, axis=0)
-    assert np.all((0.7 < ratio) & (ratio < 1.5))
-    assert abs(np.mean(tau)) < 0.05
+        for speeds in variants:
+            log = (FlightLog(w=syn.w[:, 0], cmd=syn.cmd[:, 0], **common) if speeds else
+                   FlightLog(w=syn.cmd[:, 0], input="motor", **common))
+            for method in ("ols", "iv"):
+                s = fit_held_out(log, I_yy=m.I_yy, method=method, structure="linear")[1].summary
+                err[(speeds, method)].append([s["coefficients"]["M1"] / m.M1 - 1,
+                                              s["coefficients"]["M2"] / m.M2 - 1])
+            sd[speeds].append([s["std"]["M1"] / m.M1, s["std"]["M2"] / m.M2])
+            tau[speeds].append(np.mean(s["tau_s"]) / 0.03 - 1)
+    for speeds in variants:
+        ols, iv = np.mean(err[(speeds, "ols")], axis=0), np.array(err[(speeds, "iv")])
+        assert np.all(ols < -0.1), (speeds, ols)
+        assert np.all(np.abs(iv.mean(axis=0)) < 0.03), (speeds, iv.mean(axis=0))
+        ratio = iv.std(axis=0, ddof=1) / np.mean(sd[speeds], axis=0)
+        assert np.all((0.7 < ratio) & (ratio < 1.5)), (speeds, ratio)
+        assert abs(np.mean(tau[speeds])) < 0.05, (speeds, np.mean(tau[speeds]))
 
 
 def test_an_unusable_rotor_thrust_model_falls_back_to_the_linear_one(rate_mode_log, truth,
